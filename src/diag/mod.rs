@@ -1,0 +1,1 @@
+//! Diagnostics: codes, labelled spans, help lines, and their plain and colour rendering.

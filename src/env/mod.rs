@@ -1,0 +1,5 @@
+//! Environments: the batched-env interface the trainer drives, and the tasks behind it.
+
+pub mod vec_env;
+
+pub use vec_env::{Step, TermInfo, VecEnv};

@@ -1,0 +1,1 @@
+//! The arena IR: lowering from the checked AST, folding, sharing, variants, and the text dump.

@@ -1,0 +1,25 @@
+//! pbrsc: reward specs compiled to batched evaluators, a humanoid locomotion
+//! environment that runs them, and a PPO trainer that learns from them.
+//!
+//! The pipeline, one stage per module, dependencies flowing down only:
+//!
+//! ```text
+//!  .reward text ─ syntax::parse ─▶ AST ─ check::check ─▶ typed AST ─ ir::lower ─▶ Program
+//!                                          ▲ schema                                 │
+//!                                          │                          eval::Evaluator
+//!  env (URDF ─▶ rapier multibody ─▶ HumanoidEnv) ─ SignalBatch ──────────▶ rewards
+//!        └────────── VecEnv ◀── train (PPO on candle) ◀── cli (pbrsc ...)
+//! ```
+//!
+//! See ARCHITECTURE.md for the code map and the invariants.
+
+pub mod check;
+pub mod cli;
+pub mod diag;
+pub mod env;
+pub mod eval;
+pub mod ir;
+pub mod schema;
+pub mod source;
+pub mod syntax;
+pub mod train;

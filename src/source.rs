@@ -1,0 +1,1 @@
+//! Source files and spans: byte offsets and their line/column lookup.

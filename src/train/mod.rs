@@ -1,0 +1,1 @@
+//! The PPO trainer: policy and critic, rollout storage, GAE, the update, checkpoints.
