@@ -18,6 +18,7 @@ pub mod cli;
 pub mod diag;
 pub mod env;
 pub mod eval;
+pub mod fsutil;
 pub mod ir;
 pub mod schema;
 pub mod source;

@@ -2,4 +2,4 @@
 
 pub mod vec_env;
 
-pub use vec_env::{Step, TermInfo, VecEnv};
+pub use vec_env::{EnvStateError, Step, TermInfo, VecEnv};

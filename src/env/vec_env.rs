@@ -45,4 +45,23 @@ pub trait VecEnv {
     /// Applies `actions` (row-major `n_envs x action_dim`) and advances one
     /// control step; envs whose episode ended are reset before returning.
     fn step(&mut self, actions: &[f32]) -> Step<'_>;
+    /// Everything that determines future steps (physics state, random
+    /// generators, episode counters, reward history), so that a run resumed
+    /// from a checkpoint continues exactly as if it had never stopped.
+    fn save_state(&self) -> Result<Vec<u8>, EnvStateError>;
+    /// Restores what [`VecEnv::save_state`] saved, on an env built with the
+    /// same configuration and size.
+    fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError>;
 }
+
+/// A saved env state that cannot be restored (or an env that cannot be saved).
+#[derive(Debug)]
+pub struct EnvStateError(pub String);
+
+impl std::fmt::Display for EnvStateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "env state: {}", self.0)
+    }
+}
+
+impl std::error::Error for EnvStateError {}
