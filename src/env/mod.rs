@@ -3,3 +3,12 @@
 pub mod vec_env;
 
 pub use vec_env::{EnvStateError, Step, TermInfo, VecEnv};
+
+// The humanoid: URDF -> robot model -> rapier worlds -> the locomotion task.
+mod error;
+pub mod humanoid;
+pub mod sim;
+pub mod urdf;
+
+pub use error::EnvError;
+pub use humanoid::{HumanoidConfig, HumanoidEnv};
