@@ -25,8 +25,6 @@ pub(crate) struct RobotHandles {
     pub multibody: MultibodyIndex,
     /// Multibody link id of each model body.
     pub body_links: Vec<usize>,
-    /// Index of each joint's velocity in the multibody's generalized velocity.
-    pub joint_dofs: Vec<usize>,
 }
 
 pub(crate) fn to_pose(iso: &Isometry3<f64>) -> Pose {
@@ -198,6 +196,9 @@ pub(crate) fn add_robot(
         .collect();
     // Damping and armature are set deliberately: rapier gives every angular
     // DoF (the free base's too) a default damping of 0.1.
+    // The root link's pose is read from its rigid body only by forward kinematics.
+    multibody.forward_kinematics(&world.bodies, true);
+    multibody.update_rigid_bodies(&mut world.bodies, true);
     multibody.damping_mut().fill(0.0);
     multibody.armature_mut().fill(0.0);
     multibody.set_self_contacts_enabled(false);
@@ -210,7 +211,6 @@ pub(crate) fn add_robot(
         colliders,
         multibody: root.multibody,
         body_links,
-        joint_dofs,
     }
 }
 

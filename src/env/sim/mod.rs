@@ -129,7 +129,8 @@ impl RobotWorld {
                 JointKind::Prismatic => 0,
             };
             q[j] = link.joint().coords()[coord];
-            qd[j] = velocities[handles.joint_dofs[j]];
+            // Read the DoF index each time: it shifts when the base is fixed or freed.
+            qd[j] = velocities[link.assembly_id()];
         }
     }
 
@@ -138,9 +139,13 @@ impl RobotWorld {
         let mb = self.multibody(robot);
         let pose = mb.link(0).expect("root link").local_to_world();
         let v = mb.generalized_velocity();
-        // The root's generalized velocity is that of the base frame's origin.
-        let origin_vel = Vector::new(v[0], v[1], v[2]);
-        let angvel = Vector::new(v[3], v[4], v[5]);
+        // The root's generalized velocity is that of the base frame's origin;
+        // a fixed base has no DoFs of its own.
+        let (origin_vel, angvel) = if Self::base_is_free(mb, self.axes.len()) {
+            (Vector::new(v[0], v[1], v[2]), Vector::new(v[3], v[4], v[5]))
+        } else {
+            (Vector::ZERO, Vector::ZERO)
+        };
         let lever = pose.rotation * self.base_com;
         BaseState {
             position: pose.translation,
@@ -148,6 +153,10 @@ impl RobotWorld {
             linvel: origin_vel + angvel.cross(lever),
             angvel,
         }
+    }
+
+    fn base_is_free(mb: &Multibody, n_joints: usize) -> bool {
+        mb.ndofs() == n_joints + 6
     }
 
     /// World poses of every body of one robot, in model order.
@@ -181,23 +190,34 @@ impl RobotWorld {
             .multibody_joints
             .get_multibody_mut(handles.multibody)
             .expect("robot multibody exists");
+        let n_joints = self.axes.len();
+        let dofs: Vec<usize> = (0..n_joints)
+            .map(|j| {
+                mb.link(handles.body_links[self.joint_bodies[j].1])
+                    .expect("link")
+                    .assembly_id()
+            })
+            .collect();
         let mut displacement = vec![0.0; mb.ndofs()];
-        for j in 0..self.axes.len() {
-            displacement[handles.joint_dofs[j]] = state.q[j] - q_now[j];
+        for j in 0..n_joints {
+            displacement[dofs[j]] = state.q[j] - q_now[j];
         }
         mb.apply_displacements(&displacement);
         mb.forward_kinematics(&world.bodies, true);
         mb.update_rigid_bodies(&mut world.bodies, true);
         let lever = state.base.rotation * self.base_com;
         let origin_vel = state.base.linvel - state.base.angvel.cross(lever);
+        let free = Self::base_is_free(mb, n_joints);
         let mut v = mb.generalized_velocity_mut();
         v.fill(0.0);
-        for k in 0..3 {
-            v[k] = origin_vel[k];
-            v[3 + k] = state.base.angvel[k];
+        if free {
+            for k in 0..3 {
+                v[k] = origin_vel[k];
+                v[3 + k] = state.base.angvel[k];
+            }
         }
-        for j in 0..self.axes.len() {
-            v[handles.joint_dofs[j]] = state.qd[j];
+        for j in 0..n_joints {
+            v[dofs[j]] = state.qd[j];
         }
         for &body in &handles.bodies {
             let rb = world.bodies.get_mut(body).expect("body");
@@ -206,8 +226,12 @@ impl RobotWorld {
         }
     }
 
-    /// Sets the base's world velocity (centre of mass, angular), keeping joint velocities.
+    /// Sets the base's world velocity (centre of mass, angular), keeping joint
+    /// velocities. A fixed base stays still.
     pub fn set_base_velocity(&mut self, robot: usize, linvel: Vector, angvel: Vector) {
+        if !Self::base_is_free(self.multibody(robot), self.axes.len()) {
+            return;
+        }
         let rotation = self.base_state(robot).rotation;
         let lever = rotation * self.base_com;
         let origin_vel = linvel - angvel.cross(lever);

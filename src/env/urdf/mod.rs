@@ -369,6 +369,15 @@ fn build_model(
             stack.push(child);
         }
     }
+    if let Some(lost) = placement.iter().position(Option::is_none) {
+        return Err(EnvError::urdf(
+            format!("link `{}`", robot.links[lost].name),
+            format!(
+                "is not connected to the root link `{}` (a cycle of joints?)",
+                robot.links[tree.root].name
+            ),
+        ));
+    }
     // Bodies were numbered depth first; traversal order is not file order, so
     // joints are listed in file order and point at their bodies by index.
     let mut joints = Vec::new();

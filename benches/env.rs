@@ -1,0 +1,119 @@
+//! Humanoid env throughput: control steps/s and physics robot-steps/s with
+//! random actions, for 64, 256 and 1024 envs on 1 and 2 threads.
+//!
+//! Three settings, all measured in this run:
+//! - `baseline`: the study's physics (1 kHz, decimation 10, 1 solver
+//!   iteration) with one rapier world per robot, the naive layout;
+//! - `study`: the same physics with the default layout (many robots per world);
+//! - `fast`: 500 Hz physics with decimation 5 (same 100 Hz control), the
+//!   faster documented setting (ARCHITECTURE.md, "Environment").
+//!
+//! Ratios are against `baseline` at the same size and thread count.
+//! Run: `cargo bench --bench env` (`-- --quick` for a short run).
+
+#[path = "support/timing.rs"]
+mod timing;
+
+use std::time::Duration;
+
+use pbrsc::env::{HumanoidConfig, HumanoidEnv};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn config(setting: &str, threads: usize) -> HumanoidConfig {
+    let mut config = HumanoidConfig::default();
+    config.threads = threads;
+    match setting {
+        "baseline" => config.sim.robots_per_world = 1,
+        "study" => {}
+        "fast" => {
+            config.sim.dt = 0.002;
+            config.control.decimation = 5;
+        }
+        other => panic!("unknown setting {other}"),
+    }
+    config
+}
+
+/// (control steps/s, physics robot-steps/s)
+fn measure(setting: &str, n_envs: usize, threads: usize, min_sample: Duration) -> (f64, f64) {
+    let config = config(setting, threads);
+    let mut env = HumanoidEnv::new(&config, n_envs, 7).expect("the bench config is valid");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut actions = vec![0.0f32; n_envs * env.action_dim()];
+    let per_step = timing::median_time(3, min_sample, || {
+        for a in actions.iter_mut() {
+            *a = rng.random_range(-1.0..1.0);
+        }
+        env.step(&actions);
+        env.reset_done();
+    });
+    let control = n_envs as f64 / per_step.as_secs_f64();
+    (control, control * config.control.decimation as f64)
+}
+
+/// `--steps SETTING ENVS THREADS STEPS`: run exactly that and print nothing
+/// else, for profilers (`perf stat`, `perf record`).
+fn fixed_run(args: &[String]) {
+    let [setting, n_envs, threads, steps] = args else {
+        panic!("--steps SETTING ENVS THREADS STEPS");
+    };
+    let (n_envs, threads, steps): (usize, usize, usize) = (
+        n_envs.parse().unwrap(),
+        threads.parse().unwrap(),
+        steps.parse().unwrap(),
+    );
+    let config = config(setting, threads);
+    let mut env = HumanoidEnv::new(&config, n_envs, 7).expect("the bench config is valid");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut actions = vec![0.0f32; n_envs * env.action_dim()];
+    let start = std::time::Instant::now();
+    for _ in 0..steps {
+        for a in actions.iter_mut() {
+            *a = rng.random_range(-1.0..1.0);
+        }
+        env.step(&actions);
+        env.reset_done();
+    }
+    let robot_steps = (n_envs * steps * config.control.decimation) as f64;
+    println!(
+        "{setting} {n_envs} envs {threads} threads: {:.0} physics robot-steps/s (wall)",
+        robot_steps / start.elapsed().as_secs_f64()
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(at) = args.iter().position(|a| a == "--steps") {
+        return fixed_run(&args[at + 1..]);
+    }
+    let quick = args.iter().any(|a| a == "--quick");
+    let min_sample = Duration::from_millis(if quick { 200 } else { 1000 });
+    let sizes: &[usize] = if quick { &[64, 256] } else { &[64, 256, 1024] };
+    println!("humanoid env, random actions in [-1, 1], step + reset_done per control step");
+    println!(
+        "{:<9} {:>6} {:>7} {:>14} {:>20} {:>9}",
+        "setting", "envs", "threads", "control/s", "physics robot-st/s", "vs base"
+    );
+    for &threads in &[1usize, 2] {
+        for &n_envs in sizes {
+            let (base_control, _) = measure("baseline", n_envs, threads, min_sample);
+            for setting in ["baseline", "study", "fast"] {
+                let (control, physics) = if setting == "baseline" {
+                    (base_control, base_control * 10.0)
+                } else {
+                    measure(setting, n_envs, threads, min_sample)
+                };
+                println!(
+                    "{:<9} {:>6} {:>7} {:>14.0} {:>20.0} {:>8.2}x",
+                    setting,
+                    n_envs,
+                    threads,
+                    control,
+                    physics,
+                    control / base_control
+                );
+            }
+        }
+    }
+}

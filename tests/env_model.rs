@@ -1,0 +1,197 @@
+//! The URDF loader: the MIT Humanoid's figures survive loading, and bad robot
+//! files are clear errors naming the element at fault.
+
+use pbrsc::env::EnvError;
+use pbrsc::env::humanoid::MIT_HUMANOID_URDF;
+use pbrsc::env::urdf::{JointKind, load_urdf, parse_urdf};
+use pbrsc::schema::HUMANOID_JOINTS;
+
+#[test]
+fn total_mass_and_joints_equal_the_urdf() {
+    let model = parse_urdf(MIT_HUMANOID_URDF).unwrap();
+    // Independent sum of every <mass> in the file, and its joint census.
+    let robot = urdf_rs::read_from_string(MIT_HUMANOID_URDF).unwrap();
+    let mass: f64 = robot.links.iter().map(|l| l.inertial.mass.value).sum();
+    assert!((model.total_mass() - mass).abs() < 1e-9);
+    assert!(
+        (mass - 24.27).abs() < 0.05,
+        "about 24.3 kg with the fixed arms, got {mass}"
+    );
+    let moving = robot
+        .joints
+        .iter()
+        .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
+        .count();
+    assert_eq!(model.joints.len(), moving);
+    assert_eq!(model.joints.len(), 10);
+    assert_eq!(model.links.len(), robot.links.len());
+    // Ten leg links each move; the arms are welded to the torso.
+    assert_eq!(model.bodies.len(), 11);
+    assert_eq!(model.body_of_link("left_hand"), Some(0));
+    let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    let expected: Vec<&str> = HUMANOID_JOINTS.iter().map(|j| j.full).collect();
+    assert_eq!(names, expected);
+}
+
+#[test]
+fn limits_efforts_and_rotor_inertias_are_the_papers() {
+    let model = parse_urdf(MIT_HUMANOID_URDF).unwrap();
+    let efforts: Vec<f64> = model.joints.iter().map(|j| j.effort).collect();
+    assert_eq!(
+        efforts,
+        [34.0, 34.0, 72.0, 144.0, 68.0, 34.0, 34.0, 72.0, 144.0, 68.0]
+    );
+    let armature: Vec<f64> = model.joints.iter().map(|j| j.armature).collect();
+    let leg = [0.01188, 0.01188, 0.0198, 0.0792, 0.04752];
+    assert_eq!(armature, [leg, leg].concat());
+    let knee = &model.joints[3];
+    assert_eq!((knee.lower, knee.upper), (0.0, 3.0));
+    assert_eq!((model.joints[4].lower, model.joints[4].upper), (-1.5, 1.5));
+    assert!(
+        model
+            .joints
+            .iter()
+            .all(|j| j.kind == JointKind::Revolute && j.damping == 0.0)
+    );
+    // The inflated foot Iyy is kept, and reported.
+    assert_eq!(model.warnings.len(), 2, "{:?}", model.warnings);
+    assert!(model.warnings[0].contains("left_foot"));
+}
+
+/// A small valid robot to break in one place at a time.
+const TWO_LINKS: &str = r#"<robot name="r">
+  <link name="a"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <link name="b"><inertial><mass value="MASS"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+    <collision><geometry>GEOMETRY</geometry></collision></link>
+  <joint name="j" type="TYPE"><parent link="a"/><child link="CHILD"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
+</robot>"#;
+
+fn robot(mass: &str, geometry: &str, joint_type: &str, child: &str) -> String {
+    TWO_LINKS
+        .replace("MASS", mass)
+        .replace("GEOMETRY", geometry)
+        .replace("TYPE", joint_type)
+        .replace("CHILD", child)
+}
+
+fn urdf_error(text: &str) -> (String, String) {
+    match parse_urdf(text) {
+        Err(EnvError::Urdf {
+            element, message, ..
+        }) => (element, message),
+        Err(other) => panic!("not a URDF error: {other}"),
+        Ok(_) => panic!("accepted a bad URDF:\n{text}"),
+    }
+}
+
+#[test]
+fn the_small_robot_loads() {
+    let model = parse_urdf(&robot("2", r#"<box size="0.1 0.1 0.1"/>"#, "revolute", "b")).unwrap();
+    assert_eq!(model.bodies.len(), 2);
+    assert_eq!(model.total_mass(), 3.0);
+    let fixed = parse_urdf(&robot("2", r#"<sphere radius="0.1"/>"#, "fixed", "b")).unwrap();
+    assert_eq!(fixed.bodies.len(), 1);
+    assert!(fixed.joints.is_empty());
+}
+
+#[test]
+fn bad_robot_files_are_errors_naming_the_element() {
+    let cube = r#"<box size="0.1 0.1 0.1"/>"#;
+    // (case, urdf text, element named, words the message must contain)
+    let cases: Vec<(&str, String, &str, &str)> = vec![
+        (
+            "negative mass",
+            robot("-1", cube, "revolute", "b"),
+            "link `b`",
+            "non-negative",
+        ),
+        (
+            "non-finite mass",
+            robot("inf", cube, "revolute", "b"),
+            "link `b`",
+            "finite",
+        ),
+        (
+            "unsupported joint type",
+            robot("1", cube, "floating", "b"),
+            "joint `j`",
+            "unsupported joint type",
+        ),
+        (
+            "dangling link",
+            robot("1", cube, "revolute", "c"),
+            "joint `j`",
+            "`c` does not exist",
+        ),
+        (
+            "mesh collision",
+            robot("1", r#"<mesh filename="m.stl"/>"#, "revolute", "b"),
+            "link `b` collision",
+            "mesh",
+        ),
+        (
+            "zero-sized shape",
+            robot("1", r#"<sphere radius="0"/>"#, "revolute", "b"),
+            "link `b` collision",
+            "positive",
+        ),
+        // A joint from `a` to itself: `b` becomes the root and `a` a loop.
+        (
+            "cycle",
+            robot("1", cube, "revolute", "a"),
+            "link `a`",
+            "not connected",
+        ),
+        (
+            "no links",
+            "<robot name=\"r\"></robot>".to_string(),
+            "robot `r`",
+            "no links",
+        ),
+    ];
+    for (case, text, element, words) in cases {
+        let (got_element, message) = urdf_error(&text);
+        assert_eq!(got_element, element, "{case}: {message}");
+        assert!(
+            message.contains(words),
+            "{case}: `{message}` lacks `{words}`"
+        );
+    }
+}
+
+#[test]
+fn unknown_joint_types_and_malformed_xml_are_errors() {
+    let cube = r#"<box size="0.1 0.1 0.1"/>"#;
+    for text in [
+        robot("1", cube, "hinge", "b"),
+        "<robot name=\"r\"><link name=\"a\">".to_string(),
+        "not xml at all".to_string(),
+    ] {
+        let err = parse_urdf(&text).expect_err("must be rejected");
+        assert!(matches!(err, EnvError::Urdf { .. }), "{err}");
+        assert!(err.to_string().contains("malformed URDF"), "{err}");
+    }
+}
+
+#[test]
+fn a_missing_file_is_an_error_naming_it() {
+    let path = std::path::Path::new("tests/data/no_such_robot.urdf");
+    let err = load_urdf(path).expect_err("missing file");
+    let text = err.to_string();
+    assert!(
+        text.contains("no_such_robot.urdf") && text.contains("cannot read"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_rotor_inertia_is_an_error_naming_the_joint() {
+    let text = robot("1", r#"<box size="0.1 0.1 0.1"/>"#, "revolute", "b").replace(
+        "</joint>",
+        r#"<dynamics damping="0" rotor_inertia="-2"/></joint>"#,
+    );
+    let (element, message) = urdf_error(&text);
+    assert_eq!(element, "joint `j`");
+    assert!(message.contains("rotor_inertia"), "{message}");
+}
