@@ -8,8 +8,14 @@
 //! - `fast`: 500 Hz physics with decimation 5 (same 100 Hz control), the
 //!   faster documented setting (ARCHITECTURE.md, "Environment").
 //!
-//! Ratios are against `baseline` at the same size and thread count.
-//! Run: `cargo bench --bench env` (`-- --quick` for a short run).
+//! Ratios are against `baseline` at the same size and thread count. A last
+//! table compares what the robot does under `reference` (4 solver
+//! iterations), `study` and `fast`.
+//! Run: `cargo bench --bench env` (`-- --quick` for a short run,
+//! `-- --fidelity` for the behaviour table alone).
+
+// Configs read best as edits of the study's defaults.
+#![allow(clippy::field_reassign_with_default)]
 
 #[path = "support/timing.rs"]
 mod timing;
@@ -26,6 +32,8 @@ fn config(setting: &str, threads: usize) -> HumanoidConfig {
     match setting {
         "baseline" => config.sim.robots_per_world = 1,
         "study" => {}
+        // The accuracy reference: four solver substeps per physics step.
+        "reference" => config.sim.solver_iterations = 4,
         "fast" => {
             config.sim.dt = 0.002;
             config.control.decimation = 5;
@@ -82,12 +90,50 @@ fn fixed_run(args: &[String]) {
     );
 }
 
+/// Does a setting change the robot's behaviour? The same random-action
+/// sequence from the same reset states, measured by what training sees.
+fn fidelity() {
+    println!("\nbehaviour under one random-action sequence (64 envs, 2 s, pushes on, no noise):");
+    println!("{:<10} {:>9} {:>16} {:>13} {:>11}", "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|");
+    for setting in ["reference", "study", "fast"] {
+        let mut config = config(setting, 1);
+        config.observations.noise = false;
+        config.reset.randomize_initial_episode_length = false;
+        let n_envs = 64;
+        let mut env = HumanoidEnv::new(&config, n_envs, 3).expect("valid config");
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let [z, tau, failed] = ["z", "tau", "failed"].map(|name| env.schema().lookup(name).expect("schema signal"));
+        let (mut failures, mut z_sum, mut tau_sum, mut samples) = (0usize, 0.0f64, 0.0f64, 0usize);
+        let steps = 200;
+        for _ in 0..steps {
+            let actions: Vec<f32> = (0..n_envs * 10).map(|_| rng.random_range(-0.5..0.5)).collect();
+            env.step(&actions);
+            let s = env.signals();
+            for e in 0..n_envs {
+                z_sum += s.get(z, 0, e) as f64;
+                tau_sum += (0..10).map(|j| s.get(tau, j, e).abs() as f64).sum::<f64>() / 10.0;
+                failures += (s.get(failed, 0, e) == 1.0) as usize;
+                samples += 1;
+            }
+            env.reset_done();
+        }
+        let episode = (steps * n_envs) as f64 * 0.01 / (failures.max(1)) as f64;
+        println!(
+            "{:<10} {:>9} {:>16.2} {:>13.3} {:>11.2}",
+            setting, failures, episode, z_sum / samples as f64, tau_sum / samples as f64
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if let Some(at) = args.iter().position(|a| a == "--steps") {
         return fixed_run(&args[at + 1..]);
     }
     let quick = args.iter().any(|a| a == "--quick");
+    if args.iter().any(|a| a == "--fidelity") {
+        return fidelity();
+    }
     let min_sample = Duration::from_millis(if quick { 200 } else { 1000 });
     let sizes: &[usize] = if quick { &[64, 256] } else { &[64, 256, 1024] };
     println!("humanoid env, random actions in [-1, 1], step + reset_done per control step");
@@ -116,4 +162,5 @@ fn main() {
             }
         }
     }
+    fidelity();
 }

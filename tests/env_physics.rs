@@ -64,7 +64,8 @@ fn pinned_response(settings: &SimSettings, targets: &[f32], seconds: f32) -> Vec
     for step in 0..steps {
         world.step_pd(targets, &pd, &mut torques);
         // Sample every 10 ms whatever the time step.
-        if ((step + 1) as f32 * world.dt() * 1000.0).round() as usize % 10 == 0 {
+        let elapsed_ms = ((step + 1) as f32 * world.dt() * 1000.0).round() as usize;
+        if elapsed_ms.is_multiple_of(10) {
             world.joint_state(0, &mut q, &mut qd);
             trajectory.push(q.clone());
         }

@@ -1,6 +1,9 @@
 //! The humanoid task: resets, terminations, observations, signals, batching,
 //! determinism across threads, exact resumes, and its config file.
 
+// Configs read best as edits of the study's defaults.
+#![allow(clippy::field_reassign_with_default)]
+
 use pbrsc::env::sim::{BaseState, RobotState};
 use pbrsc::env::{EnvError, HumanoidConfig, HumanoidEnv};
 use pbrsc::schema::SignalId;
@@ -203,7 +206,7 @@ fn time_outs_end_episodes_apart_from_failures() {
 #[test]
 fn observations_have_the_documented_layout() {
     let mut env = HumanoidEnv::new(&quiet(), 3, 5).unwrap();
-    env.step(&vec![0.3; 30]);
+    env.step(&[0.3; 30]);
     assert_eq!((env.obs_dim(), env.action_dim()), (38, 10));
     let obs = env.observations().to_vec();
     for e in 0..3 {
@@ -247,7 +250,7 @@ fn observation_noise_stays_in_its_documented_ranges() {
     .flat_map(|&(w, n)| std::iter::repeat_n(w, n))
     .collect();
     assert_eq!(half_widths.len(), 38);
-    let mut widest = vec![0.0f32; 38];
+    let mut widest = [0.0f32; 38];
     for _ in 0..20 {
         env.step(&[0.0; 80]);
         let obs = env.observations().to_vec();

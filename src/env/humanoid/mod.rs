@@ -255,7 +255,7 @@ impl HumanoidEnv {
             "actions must be n_envs x action_dim"
         );
         self.common_step += 1;
-        let push_now = self.pushes && self.common_step % self.task.push_steps == 0;
+        let push_now = self.pushes && self.common_step.is_multiple_of(self.task.push_steps);
         let (robot, task, fixed) = (&self.robot, &self.task, self.fixed_command);
         let per_world = self.robots_per_world;
         run_shards(self.pool.as_ref(), &mut self.shards, |k, shard| {

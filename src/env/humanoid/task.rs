@@ -172,7 +172,7 @@ impl Shard {
             let failed = env.readout.failed;
             env.readout.timeout = !failed && env.episode_step >= task.episode_steps;
             let done = failed || env.readout.timeout;
-            if !done && env.episode_step % task.resample_steps == 0 {
+            if !done && env.episode_step.is_multiple_of(task.resample_steps) {
                 env.command = fixed_command.unwrap_or_else(|| draw_command(&mut env.rng, task));
             }
         }
