@@ -94,7 +94,10 @@ fn fixed_run(args: &[String]) {
 /// sequence from the same reset states, measured by what training sees.
 fn fidelity() {
     println!("\nbehaviour under one random-action sequence (64 envs, 2 s, pushes on, no noise):");
-    println!("{:<10} {:>9} {:>16} {:>13} {:>11}", "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|");
+    println!(
+        "{:<10} {:>9} {:>16} {:>13} {:>11}",
+        "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|"
+    );
     for setting in ["reference", "study", "fast"] {
         let mut config = config(setting, 1);
         config.observations.noise = false;
@@ -102,11 +105,14 @@ fn fidelity() {
         let n_envs = 64;
         let mut env = HumanoidEnv::new(&config, n_envs, 3).expect("valid config");
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let [z, tau, failed] = ["z", "tau", "failed"].map(|name| env.schema().lookup(name).expect("schema signal"));
+        let [z, tau, failed] =
+            ["z", "tau", "failed"].map(|name| env.schema().lookup(name).expect("schema signal"));
         let (mut failures, mut z_sum, mut tau_sum, mut samples) = (0usize, 0.0f64, 0.0f64, 0usize);
         let steps = 200;
         for _ in 0..steps {
-            let actions: Vec<f32> = (0..n_envs * 10).map(|_| rng.random_range(-0.5..0.5)).collect();
+            let actions: Vec<f32> = (0..n_envs * 10)
+                .map(|_| rng.random_range(-0.5..0.5))
+                .collect();
             env.step(&actions);
             let s = env.signals();
             for e in 0..n_envs {
@@ -120,7 +126,11 @@ fn fidelity() {
         let episode = (steps * n_envs) as f64 * 0.01 / (failures.max(1)) as f64;
         println!(
             "{:<10} {:>9} {:>16.2} {:>13.3} {:>11.2}",
-            setting, failures, episode, z_sum / samples as f64, tau_sum / samples as f64
+            setting,
+            failures,
+            episode,
+            z_sum / samples as f64,
+            tau_sum / samples as f64
         );
     }
 }

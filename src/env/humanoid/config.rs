@@ -309,7 +309,7 @@ impl HumanoidConfig {
         Ok(config)
     }
 
-    /// The physics steps of one episode... in control steps.
+    /// Control steps in one episode.
     pub fn episode_steps(&self) -> usize {
         (self.reset.episode_s / self.control_dt()).round().max(1.0) as usize
     }
@@ -321,6 +321,18 @@ impl HumanoidConfig {
 
     /// Checks every value; the error names the first bad key.
     pub fn validate(&self) -> Result<(), EnvError> {
+        self.validate_sim()?;
+        self.validate_control()?;
+        self.validate_reset()?;
+        self.validate_terminations()?;
+        check(
+            self.threads <= 256,
+            "threads",
+            format!("must be in 0..=256, found {}", self.threads),
+        )
+    }
+
+    fn validate_sim(&self) -> Result<(), EnvError> {
         let s = &self.sim;
         check(
             s.dt.is_finite() && s.dt > 0.0 && s.dt <= 0.05,
@@ -350,6 +362,10 @@ impl HumanoidConfig {
             format!("must be in 1..=4096, found {}", s.robots_per_world),
         )?;
         positive(s.spacing, "sim.spacing")?;
+        Ok(())
+    }
+
+    fn validate_control(&self) -> Result<(), EnvError> {
         let c = &self.control;
         check(
             (1..=1000).contains(&c.decimation),
@@ -378,7 +394,10 @@ impl HumanoidConfig {
         positive(p.interval_s, "pushes.interval_s")?;
         non_negative(p.max_vx, "pushes.max_vx")?;
         non_negative(p.max_vy, "pushes.max_vy")?;
-        self.validate_reset()?;
+        Ok(())
+    }
+
+    fn validate_terminations(&self) -> Result<(), EnvError> {
         let t = &self.terminations;
         non_negative(t.contact_force, "terminations.contact_force")?;
         non_negative(t.foot_contact_force, "terminations.foot_contact_force")?;
@@ -409,11 +428,7 @@ impl HumanoidConfig {
         }
         positive(o.clip, "observations.clip")?;
         positive(o.phase_frequency, "observations.phase_frequency")?;
-        check(
-            self.threads <= 256,
-            "threads",
-            format!("must be in 0..=256, found {}", self.threads),
-        )
+        Ok(())
     }
 
     fn validate_reset(&self) -> Result<(), EnvError> {

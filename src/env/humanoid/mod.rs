@@ -100,6 +100,66 @@ fn env_rng(seed: u64, env_idx: usize) -> ChaCha8Rng {
     rng
 }
 
+/// The worlds of `n_envs` robots, `sim.robots_per_world` each (the last may
+/// hold fewer), every robot at its own origin on a grid.
+fn build_shards(
+    config: &HumanoidConfig,
+    robot: &RobotSpec,
+    n_envs: usize,
+    seed: u64,
+) -> Vec<Shard> {
+    let per_world = config.sim.robots_per_world;
+    let cols = (per_world as f64).sqrt().ceil() as usize;
+    let spacing = config.sim.spacing as f32;
+    let mut shards = Vec::new();
+    for first in (0..n_envs).step_by(per_world) {
+        let count = per_world.min(n_envs - first);
+        let origins: Vec<[f32; 2]> = (0..count)
+            .map(|k| [(k % cols) as f32 * spacing, (k / cols) as f32 * spacing])
+            .collect();
+        let bases: Vec<Isometry3<f64>> = origins
+            .iter()
+            .map(|o| {
+                let at = Translation3::new(o[0] as f64, o[1] as f64, config.reset.height);
+                Isometry3::from_parts(at, Default::default())
+            })
+            .collect();
+        let world = RobotWorld::new(&robot.model, &bases, &config.sim);
+        let envs = origins
+            .iter()
+            .enumerate()
+            .map(|(k, origin)| EnvTask {
+                rng: env_rng(seed, first + k),
+                episode_step: 0,
+                command: [0.0; 3],
+                phase: 0.0,
+                action: vec![0.0; robot.n_joints()],
+                torque: vec![0.0; robot.n_joints()],
+                readout: Readout::default(),
+                origin: *origin,
+            })
+            .collect();
+        shards.push(Shard::new(world, envs));
+    }
+    shards
+}
+
+/// A pool of `threads` workers (0: one per core); none for a single thread.
+fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, EnvError> {
+    let threads = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
+    if threads <= 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| EnvError::config("threads", format!("cannot start the threads: {e}")))
+}
+
 impl HumanoidEnv {
     /// Builds `n_envs` robots (every env reset, signals and observations valid).
     pub fn new(config: &HumanoidConfig, n_envs: usize, seed: u64) -> Result<Self, EnvError> {
@@ -112,58 +172,8 @@ impl HumanoidEnv {
         let robot = RobotSpec::new(config, &schema)?;
         let task = task_spec(config);
         let per_world = config.sim.robots_per_world;
-        let cols = (per_world as f64).sqrt().ceil() as usize;
-        let mut shards = Vec::new();
-        for first in (0..n_envs).step_by(per_world) {
-            let count = per_world.min(n_envs - first);
-            let origins: Vec<[f32; 2]> = (0..count)
-                .map(|k| {
-                    let s = config.sim.spacing as f32;
-                    [(k % cols) as f32 * s, (k / cols) as f32 * s]
-                })
-                .collect();
-            let bases: Vec<Isometry3<f64>> = origins
-                .iter()
-                .map(|o| {
-                    Isometry3::from_parts(
-                        Translation3::new(o[0] as f64, o[1] as f64, config.reset.height),
-                        Default::default(),
-                    )
-                })
-                .collect();
-            let world = RobotWorld::new(&robot.model, &bases, &config.sim);
-            let envs = origins
-                .iter()
-                .enumerate()
-                .map(|(k, origin)| EnvTask {
-                    rng: env_rng(seed, first + k),
-                    episode_step: 0,
-                    command: [0.0; 3],
-                    phase: 0.0,
-                    action: vec![0.0; robot.n_joints()],
-                    torque: vec![0.0; robot.n_joints()],
-                    readout: Readout::default(),
-                    origin: *origin,
-                })
-                .collect();
-            shards.push(Shard::new(world, envs));
-        }
-        let threads = match config.threads {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        };
-        let pool = if threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(|e| {
-                        EnvError::config("threads", format!("cannot start the threads: {e}"))
-                    })?,
-            )
-        } else {
-            None
-        };
+        let shards = build_shards(config, &robot, n_envs, seed);
+        let pool = thread_pool(config.threads)?;
         let obs_dim = observe::obs_dim(robot.n_joints());
         let mut env = HumanoidEnv {
             signals: SignalBatch::new(&schema, n_envs),

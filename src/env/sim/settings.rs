@@ -21,7 +21,8 @@ pub struct SimSettings {
     /// Position-correction passes inside each solver iteration.
     pub stabilization_iterations: usize,
     /// Reuse a contact pair's points while it moved less than rapier's
-    /// recycle distance, instead of recomputing them every step.
+    /// recycle distance, instead of recomputing them every step. Off: it
+    /// saves nothing measurable here and leaves contact data stale.
     pub contact_recycling: bool,
     /// Friction coefficient of the ground and of the robot's shapes.
     pub friction: f64,
@@ -42,7 +43,7 @@ impl Default for SimSettings {
             solver_iterations: 1,
             pgs_iterations: 1,
             stabilization_iterations: 1,
-            contact_recycling: true,
+            contact_recycling: false,
             friction: 1.0,
             robots_per_world: 32,
             spacing: 3.0,

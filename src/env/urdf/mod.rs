@@ -312,64 +312,76 @@ fn moving_joint(
     })
 }
 
-fn build_model(
-    robot: &urdf_rs::Robot,
-    rotor_inertia: &HashMap<String, f64>,
-) -> Result<RobotModel, EnvError> {
-    let tree = build_tree(robot)?;
-    let mut warnings = Vec::new();
-    let n_links = robot.links.len();
-    // Per link: its body and its pose in that body's frame.
-    let mut placement: Vec<Option<(usize, Isometry3<f64>)>> = vec![None; n_links];
-    let mut bodies_links: Vec<Vec<usize>> = Vec::new();
-    let mut body_joint: Vec<Option<usize>> = Vec::new();
-    // Moving joints by index in `robot.joints`, with their checked figures.
-    let mut moving: HashMap<usize, Joint> = HashMap::new();
+/// Links assigned to bodies: the result of walking the tree from the root.
+struct Placement {
+    /// Per link: its body and its pose in that body's frame.
+    links: Vec<Option<(usize, Isometry3<f64>)>>,
+    /// Per body: its links, the body's own link first.
+    bodies: Vec<Vec<usize>>,
+    /// Per body: the index in `robot.joints` of the joint that moves it.
+    body_joint: Vec<Option<usize>>,
+    /// Moving joints by index in `robot.joints`, with their checked figures.
+    moving: HashMap<usize, Joint>,
+}
 
-    placement[tree.root] = Some((0, Isometry3::identity()));
-    bodies_links.push(vec![tree.root]);
-    body_joint.push(None);
-    // Depth first from the root, children in file order: parents get lower body indices.
+fn joint_kind(joint: &urdf_rs::Joint) -> Result<Option<(JointKind, bool)>, EnvError> {
+    Ok(match joint.joint_type {
+        urdf_rs::JointType::Fixed => None,
+        urdf_rs::JointType::Revolute => Some((JointKind::Revolute, true)),
+        urdf_rs::JointType::Continuous => Some((JointKind::Revolute, false)),
+        urdf_rs::JointType::Prismatic => Some((JointKind::Prismatic, true)),
+        ref other => {
+            return Err(EnvError::urdf(
+                format!("joint `{}`", joint.name),
+                format!("unsupported joint type `{other:?}` (supported: revolute, continuous, prismatic, fixed)")
+                    .to_lowercase(),
+            ));
+        }
+    })
+}
+
+/// Walks the tree depth first from the root, children in file order, so a
+/// parent body always has a lower index than its children.
+fn place_links(
+    robot: &urdf_rs::Robot,
+    tree: &Tree<'_>,
+    rotor_inertia: &HashMap<String, f64>,
+) -> Result<Placement, EnvError> {
+    let mut placed = Placement {
+        links: vec![None; robot.links.len()],
+        bodies: vec![vec![tree.root]],
+        body_joint: vec![None],
+        moving: HashMap::new(),
+    };
+    placed.links[tree.root] = Some((0, Isometry3::identity()));
     let mut stack = vec![tree.root];
     while let Some(link) = stack.pop() {
-        let (link_body, link_offset) = placement[link].expect("placed before visited");
+        let (link_body, link_offset) = placed.links[link].expect("placed before visited");
         for &j in tree.child_joints[link].iter().rev() {
             let joint = &robot.joints[j];
             let child = tree.link_index[joint.child.link.as_str()];
-            let element = format!("joint `{}`", joint.name);
-            let kind = match joint.joint_type {
-                urdf_rs::JointType::Fixed => None,
-                urdf_rs::JointType::Revolute => Some((JointKind::Revolute, true)),
-                urdf_rs::JointType::Continuous => Some((JointKind::Revolute, false)),
-                urdf_rs::JointType::Prismatic => Some((JointKind::Prismatic, true)),
-                ref other => {
-                    return Err(EnvError::urdf(
-                        element,
-                        format!("unsupported joint type `{other:?}` (supported: revolute, continuous, prismatic, fixed)").to_lowercase(),
-                    ));
-                }
-            };
-            match kind {
+            match joint_kind(joint)? {
                 None => {
+                    let element = format!("joint `{}`", joint.name);
                     let offset = link_offset * pose(&joint.origin, &element)?;
-                    placement[child] = Some((link_body, offset));
-                    bodies_links[link_body].push(child);
+                    placed.links[child] = Some((link_body, offset));
+                    placed.bodies[link_body].push(child);
                 }
                 Some((kind, limited)) => {
                     let mut checked = moving_joint(joint, kind, limited, rotor_inertia)?;
                     checked.origin = link_offset * checked.origin;
                     checked.parent = link_body;
-                    checked.child = bodies_links.len();
-                    moving.insert(j, checked);
-                    placement[child] = Some((bodies_links.len(), Isometry3::identity()));
-                    bodies_links.push(vec![child]);
-                    body_joint.push(Some(j));
+                    checked.child = placed.bodies.len();
+                    placed.moving.insert(j, checked);
+                    placed.links[child] = Some((placed.bodies.len(), Isometry3::identity()));
+                    placed.bodies.push(vec![child]);
+                    placed.body_joint.push(Some(j));
                 }
             }
             stack.push(child);
         }
     }
-    if let Some(lost) = placement.iter().position(Option::is_none) {
+    if let Some(lost) = placed.links.iter().position(Option::is_none) {
         return Err(EnvError::urdf(
             format!("link `{}`", robot.links[lost].name),
             format!(
@@ -378,19 +390,71 @@ fn build_model(
             ),
         ));
     }
-    // Bodies were numbered depth first; traversal order is not file order, so
-    // joints are listed in file order and point at their bodies by index.
+    Ok(placed)
+}
+
+/// One body from its links: combined mass properties and every collision shape.
+fn assemble_body(
+    robot: &urdf_rs::Robot,
+    members: &[usize],
+    links: &[LinkFrame],
+    parent_joint: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<Body, EnvError> {
+    let mut mass = MassAccumulator::new();
+    let mut shapes = Vec::new();
+    for &l in members {
+        let link = &robot.links[l];
+        let (m, frame, tensor) = inertial(link, warnings)?;
+        mass.add(m, &(links[l].offset * frame), &tensor);
+        for collision in &link.collision {
+            let element = format!("link `{}` collision", link.name);
+            shapes.push(CollisionShape {
+                link: l,
+                pose: links[l].offset * pose(&collision.origin, &element)?,
+                geometry: geometry(&collision.geometry, &element)?,
+            });
+        }
+    }
+    let name = robot.links[members[0]].name.clone();
+    if mass.mass() <= 0.0 {
+        return Err(EnvError::urdf(
+            format!("link `{name}`"),
+            "a moving body needs a positive mass",
+        ));
+    }
+    let (com, inertia) = mass.finish();
+    Ok(Body {
+        name,
+        mass: mass.mass(),
+        com,
+        inertia,
+        shapes,
+        parent_joint,
+    })
+}
+
+fn build_model(
+    robot: &urdf_rs::Robot,
+    rotor_inertia: &HashMap<String, f64>,
+) -> Result<RobotModel, EnvError> {
+    let tree = build_tree(robot)?;
+    let mut placed = place_links(robot, &tree, rotor_inertia)?;
+    // Bodies are numbered depth first, joints listed in file order.
     let mut joints = Vec::new();
     let mut joint_slot = HashMap::new();
     for j in 0..robot.joints.len() {
-        if let Some(joint) = moving.remove(&j) {
+        if let Some(joint) = placed.moving.remove(&j) {
             joint_slot.insert(j, joints.len());
             joints.push(joint);
         }
     }
-    let links: Vec<LinkFrame> = (0..n_links)
-        .map(|i| {
-            let (body, offset) = placement[i].expect("every link is reachable from the root");
+    let links: Vec<LinkFrame> = placed
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, place)| {
+            let (body, offset) = place.expect("every link is reachable from the root");
             LinkFrame {
                 name: robot.links[i].name.clone(),
                 body,
@@ -398,40 +462,16 @@ fn build_model(
             }
         })
         .collect();
-    let mut bodies = Vec::new();
-    for (b, members) in bodies_links.iter().enumerate() {
-        let mut mass = MassAccumulator::new();
-        let mut shapes = Vec::new();
-        for &l in members {
-            let link = &robot.links[l];
-            let (m, frame, tensor) = inertial(link, &mut warnings)?;
-            mass.add(m, &(links[l].offset * frame), &tensor);
-            for collision in &link.collision {
-                let element = format!("link `{}` collision", link.name);
-                shapes.push(CollisionShape {
-                    link: l,
-                    pose: links[l].offset * pose(&collision.origin, &element)?,
-                    geometry: geometry(&collision.geometry, &element)?,
-                });
-            }
-        }
-        let name = robot.links[members[0]].name.clone();
-        if mass.mass() <= 0.0 {
-            return Err(EnvError::urdf(
-                format!("link `{name}`"),
-                "a moving body needs a positive mass",
-            ));
-        }
-        let (com, inertia) = mass.finish();
-        bodies.push(Body {
-            name,
-            mass: mass.mass(),
-            com,
-            inertia,
-            shapes,
-            parent_joint: body_joint[b].map(|j| joint_slot[&j]),
-        });
-    }
+    let mut warnings = Vec::new();
+    let bodies = placed
+        .bodies
+        .iter()
+        .zip(&placed.body_joint)
+        .map(|(members, joint)| {
+            let parent_joint = joint.map(|j| joint_slot[&j]);
+            assemble_body(robot, members, &links, parent_joint, &mut warnings)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(RobotModel {
         name: robot.name.clone(),
         bodies,
