@@ -219,3 +219,70 @@ fn set_state_puts_the_robot_in_the_given_state() {
     // The other robot in the world is untouched.
     assert!((world.base_state(0).position.z - 1.0).abs() < 1e-6);
 }
+
+#[test]
+fn joint_angles_follow_the_urdf_convention() {
+    // Forward kinematics computed here from the model alone: the child frame is
+    // the joint origin turned by q about the joint axis (URDF), right-handed.
+    let model = model();
+    let mut world = RobotWorld::new(&model, &[base_at(1.0)], &SimSettings::default());
+    let q: Vec<f32> = TARGETS.to_vec();
+    let base = Isometry3::from_parts(
+        Translation3::new(0.1, -0.2, 1.1),
+        nalgebra::UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+    );
+    let base_pose = pbrsc_pose(&base);
+    world.set_state(
+        0,
+        &RobotState {
+            base: BaseState {
+                position: base_pose.translation,
+                rotation: base_pose.rotation,
+                linvel: Vector::ZERO,
+                angvel: Vector::ZERO,
+            },
+            q: q.clone(),
+            qd: vec![0.0; 10],
+        },
+    );
+    let mut expected = vec![base; model.bodies.len()];
+    for (b, body) in model.bodies.iter().enumerate().skip(1) {
+        let j = body.parent_joint.unwrap();
+        let joint = &model.joints[j];
+        let turn = nalgebra::UnitQuaternion::from_axis_angle(&joint.axis, q[j] as f64);
+        expected[b] =
+            expected[joint.parent] * joint.origin * Isometry3::from_parts(Default::default(), turn);
+    }
+    let mut poses = Vec::new();
+    world.body_poses(0, &mut poses);
+    for (b, pose) in poses.iter().enumerate() {
+        let want = pbrsc_pose(&expected[b]);
+        assert!(
+            (pose.translation - want.translation).length() < 1e-5,
+            "body {b} position"
+        );
+        assert!(
+            pose.rotation.angle_between(want.rotation) < 1e-4,
+            "body {b} orientation"
+        );
+    }
+    // A positive knee angle bends the knee backwards: in the thigh's frame the
+    // foot goes behind the knee.
+    let thigh = model.joints[3].parent;
+    let foot = model.joints[4].child;
+    let in_thigh_frame = expected[thigh].inverse() * expected[foot];
+    assert!(
+        in_thigh_frame.translation.x < -0.1,
+        "{:?}",
+        in_thigh_frame.translation
+    );
+}
+
+fn pbrsc_pose(iso: &Isometry3<f64>) -> rapier3d::prelude::Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    rapier3d::prelude::Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
+    )
+}
