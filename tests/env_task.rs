@@ -524,6 +524,13 @@ fn config_files_reject_unknown_keys_and_out_of_range_values() {
         ("threads = 1000\n", "threads"),
         ("[sim]\nsolver_iterations = 0\n", "sim.solver_iterations"),
     ];
+    let missing = HumanoidConfig::load(std::path::Path::new("tests/data/no_such_env.toml"));
+    assert!(
+        missing
+            .expect_err("missing file")
+            .to_string()
+            .contains("no_such_env.toml")
+    );
     for (text, key) in cases {
         let err = HumanoidConfig::from_toml_str(text)
             .and_then(|config| HumanoidEnv::new(&config, 1, 0).map(|_| config))

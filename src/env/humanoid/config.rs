@@ -301,6 +301,19 @@ fn range(value: [f64; 2], key: &str) -> Result<(), EnvError> {
 }
 
 impl HumanoidConfig {
+    /// Reads a TOML file (see [`HumanoidConfig::from_toml_str`]).
+    pub fn load(path: &std::path::Path) -> Result<Self, EnvError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| EnvError::config("", format!("cannot read `{}`: {e}", path.display())))?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            EnvError::Config { key, message } => EnvError::Config {
+                key,
+                message: format!("{message} (in `{}`)", path.display()),
+            },
+            other => other,
+        })
+    }
+
     /// Parses TOML (every key optional) and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self, EnvError> {
         let config: HumanoidConfig =
