@@ -1,1 +1,43 @@
 //! The PPO trainer: policy and critic, rollout storage, GAE, the update, checkpoints.
+//!
+//! PPO as rsl_rl runs it (and so as the study ran it), on any
+//! [`VecEnv`](crate::env::VecEnv), with a hand-written CPU learner:
+//!
+//! ```text
+//!  Trainer::iteration
+//!   ├─ snapshot (to roll back to on a NaN)
+//!   ├─ rollout: num_steps_per_env x { policy + critic forward, sample, env.step, checks }
+//!   ├─ GAE returns and advantages (time-outs bootstrapped with gamma V(s))
+//!   └─ update: epochs x minibatches x Learner::gradient_step
+//!        forward (gemm + fused bias/ELU) ─ KL → learning rate ─ loss heads
+//!        ─ backward (fused ELU'/bias grad, gemm) ─ clip ─ Adam in place
+//! ```
+//!
+//! [`reference`] holds the same model and loss written with candle's
+//! autograd: the tests check the hand-written gradients against it, and the
+//! learner benchmark measures both.
+
+mod adam;
+mod checkpoint;
+mod config;
+mod error;
+pub mod kernels;
+mod learner;
+mod loss;
+mod mlp;
+mod model;
+mod policy;
+pub mod reference;
+mod rollout;
+mod stats;
+mod trainer;
+
+pub use config::{ConfigError, NoiseStdType, PpoConfig, Schedule};
+pub use error::{CheckpointError, NonFinite, Site, TrainError};
+pub use learner::{Learner, StepFault, StepStats};
+pub use loss::{LossTerms, Minibatch};
+pub use mlp::{Mlp, Workspace};
+pub use model::{ActorCritic, ParamTensor};
+pub use policy::{Policy, PolicyError};
+pub use stats::{EpisodeStats, IterationStats};
+pub use trainer::Trainer;

@@ -1,0 +1,263 @@
+//! A hand-written ELU multilayer perceptron over a flat parameter slice: forward, backward, init.
+//!
+//! Parameters of layer `l` sit in PyTorch's order and layout: the weight
+//! `[fan_out x fan_in]` row-major, then the bias `[fan_out]`. Activations are
+//! row-major `rows x width`. The hidden activations of a forward pass are kept
+//! in a [`Workspace`] that is reused across calls (no per-call allocation of
+//! the big buffers); the backward pass reads the ELU slope from them.
+
+use std::ops::Range;
+
+use rand::Rng;
+
+use super::kernels::{self, Operand};
+
+/// The widths of an MLP: input, hidden layers (ELU after each), output (linear).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Mlp {
+    dims: Vec<usize>,
+}
+
+/// Buffers of one MLP's forward and backward passes, grown on demand and reused.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    /// Post-ELU activation of every hidden layer.
+    hidden: Vec<Vec<f32>>,
+    output: Vec<f32>,
+    grad: Vec<f32>,
+    grad_next: Vec<f32>,
+    rows: usize,
+}
+
+fn ensure_len(buffer: &mut Vec<f32>, len: usize) {
+    if buffer.len() < len {
+        buffer.resize(len, 0.0);
+    }
+}
+
+impl Mlp {
+    pub fn new(input: usize, hidden: &[usize], output: usize) -> Self {
+        let mut dims = Vec::with_capacity(hidden.len() + 2);
+        dims.push(input);
+        dims.extend_from_slice(hidden);
+        dims.push(output);
+        Mlp { dims }
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.dims[0]
+    }
+
+    pub fn output_dim(&self) -> usize {
+        *self.dims.last().expect("an MLP has an output layer")
+    }
+
+    /// Number of linear layers.
+    pub fn n_layers(&self) -> usize {
+        self.dims.len() - 1
+    }
+
+    /// `(fan_in, fan_out)` of layer `layer`.
+    pub fn layer_dims(&self, layer: usize) -> (usize, usize) {
+        (self.dims[layer], self.dims[layer + 1])
+    }
+
+    pub fn n_params(&self) -> usize {
+        (0..self.n_layers())
+            .map(|l| self.bias_range(l).end - self.weight_range(l).start)
+            .sum()
+    }
+
+    fn layer_start(&self, layer: usize) -> usize {
+        (0..layer)
+            .map(|l| {
+                let (fan_in, fan_out) = self.layer_dims(l);
+                fan_out * (fan_in + 1)
+            })
+            .sum()
+    }
+
+    /// Where layer `layer`'s weight lies in the flat parameter slice.
+    pub fn weight_range(&self, layer: usize) -> Range<usize> {
+        let (fan_in, fan_out) = self.layer_dims(layer);
+        let start = self.layer_start(layer);
+        start..start + fan_in * fan_out
+    }
+
+    /// Where layer `layer`'s bias lies in the flat parameter slice.
+    pub fn bias_range(&self, layer: usize) -> Range<usize> {
+        let end = self.weight_range(layer).end;
+        end..end + self.layer_dims(layer).1
+    }
+
+    /// PyTorch's default `nn.Linear` init (rsl_rl leaves it in place): weight
+    /// and bias uniform in `+-1/sqrt(fan_in)`, drawn layer by layer.
+    pub fn init(&self, params: &mut [f32], rng: &mut impl Rng) {
+        for layer in 0..self.n_layers() {
+            let bound = 1.0 / (self.layer_dims(layer).0 as f32).sqrt();
+            for p in &mut params[self.weight_range(layer)] {
+                *p = rng.random_range(-bound..bound);
+            }
+            for p in &mut params[self.bias_range(layer)] {
+                *p = rng.random_range(-bound..bound);
+            }
+        }
+    }
+
+    /// Runs `rows` rows of `input` through the network; the output
+    /// (`rows x output_dim`) stays in the workspace, with the hidden
+    /// activations that [`Mlp::backward`] needs.
+    pub fn forward<'w>(
+        &self,
+        params: &[f32],
+        input: &[f32],
+        rows: usize,
+        ws: &'w mut Workspace,
+    ) -> &'w [f32] {
+        assert_eq!(params.len(), self.n_params(), "parameter count");
+        assert!(input.len() >= rows * self.input_dim(), "input too short");
+        ws.hidden.resize_with(self.n_layers() - 1, Vec::new);
+        ws.rows = rows;
+        for layer in 0..self.n_layers() {
+            let (fan_in, fan_out) = self.layer_dims(layer);
+            let (before, rest) = ws.hidden.split_at_mut(layer);
+            let source: &[f32] = if layer == 0 {
+                input
+            } else {
+                &before[layer - 1]
+            };
+            let dest = if layer + 1 == self.n_layers() {
+                &mut ws.output
+            } else {
+                &mut rest[0]
+            };
+            ensure_len(dest, rows * fan_out);
+            let dest = &mut dest[..rows * fan_out];
+            let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
+            kernels::matmul(dest, Operand::new(source, rows, fan_in), weight.t(), false);
+            let bias = &params[self.bias_range(layer)];
+            if layer + 1 == self.n_layers() {
+                kernels::add_bias(dest, bias);
+            } else {
+                kernels::bias_elu(dest, bias);
+            }
+        }
+        &ws.output[..rows * self.output_dim()]
+    }
+
+    /// The output of the last [`Mlp::forward`] on this workspace.
+    pub fn output<'w>(&self, ws: &'w Workspace) -> &'w [f32] {
+        &ws.output[..ws.rows * self.output_dim()]
+    }
+
+    /// Backward pass of the last [`Mlp::forward`] (same `params`, `input`):
+    /// given `d loss / d output`, writes `d loss / d params` into `grads`.
+    pub fn backward(
+        &self,
+        params: &[f32],
+        input: &[f32],
+        ws: &mut Workspace,
+        grad_output: &[f32],
+        grads: &mut [f32],
+    ) {
+        assert_eq!(grads.len(), self.n_params(), "gradient count");
+        let rows = ws.rows;
+        let widest = self.dims[1..].iter().copied().max().unwrap_or(0);
+        ensure_len(&mut ws.grad, rows * widest);
+        ensure_len(&mut ws.grad_next, rows * widest);
+        let out_dim = self.output_dim();
+        ws.grad[..rows * out_dim].copy_from_slice(&grad_output[..rows * out_dim]);
+        for layer in (0..self.n_layers()).rev() {
+            let (fan_in, fan_out) = self.layer_dims(layer);
+            let grad_z = &mut ws.grad[..rows * fan_out];
+            let bias_grad = &mut grads[self.bias_range(layer)];
+            if layer + 1 == self.n_layers() {
+                kernels::column_sums(grad_z, bias_grad);
+            } else {
+                kernels::elu_backward_bias_grad(
+                    grad_z,
+                    &ws.hidden[layer][..rows * fan_out],
+                    bias_grad,
+                );
+            }
+            let source: &[f32] = if layer == 0 {
+                input
+            } else {
+                &ws.hidden[layer - 1]
+            };
+            kernels::matmul(
+                &mut grads[self.weight_range(layer)],
+                Operand::new(grad_z, rows, fan_out).t(),
+                Operand::new(source, rows, fan_in),
+                false,
+            );
+            if layer > 0 {
+                let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
+                kernels::matmul(
+                    &mut ws.grad_next[..rows * fan_in],
+                    Operand::new(grad_z, rows, fan_out),
+                    weight,
+                    false,
+                );
+                std::mem::swap(&mut ws.grad, &mut ws.grad_next);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn loss_of(mlp: &Mlp, params: &[f32], input: &[f32], rows: usize, weights: &[f32]) -> f64 {
+        let mut ws = Workspace::default();
+        let out = mlp.forward(params, input, rows, &mut ws);
+        out.iter()
+            .zip(weights)
+            .map(|(&o, &w)| f64::from(o) * f64::from(w))
+            .sum()
+    }
+
+    #[test]
+    fn layout_follows_pytorch_and_counts_every_parameter() {
+        let mlp = Mlp::new(3, &[4, 5], 2);
+        assert_eq!(mlp.weight_range(0), 0..12);
+        assert_eq!(mlp.bias_range(0), 12..16);
+        assert_eq!(mlp.weight_range(1), 16..36);
+        assert_eq!(mlp.bias_range(1), 36..41);
+        assert_eq!(mlp.weight_range(2), 41..51);
+        assert_eq!(mlp.bias_range(2), 51..53);
+        assert_eq!(mlp.n_params(), 53);
+    }
+
+    #[test]
+    fn backward_matches_finite_differences() {
+        let mlp = Mlp::new(3, &[6, 5], 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut params = vec![0.0; mlp.n_params()];
+        mlp.init(&mut params, &mut rng);
+        let rows = 9;
+        let input: Vec<f32> = (0..rows * 3).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let weights: Vec<f32> = (0..rows * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut ws = Workspace::default();
+        mlp.forward(&params, &input, rows, &mut ws);
+        let mut grads = vec![0.0; mlp.n_params()];
+        mlp.backward(&params, &input, &mut ws, &weights, &mut grads);
+        for i in 0..params.len() {
+            let step = 1e-3;
+            let mut plus = params.clone();
+            plus[i] += step;
+            let mut minus = params.clone();
+            minus[i] -= step;
+            let numeric = (loss_of(&mlp, &plus, &input, rows, &weights)
+                - loss_of(&mlp, &minus, &input, rows, &weights))
+                / (2.0 * f64::from(step));
+            let analytic = f64::from(grads[i]);
+            assert!(
+                (numeric - analytic).abs() < 2e-3,
+                "param {i}: {analytic} vs {numeric}"
+            );
+        }
+    }
+}

@@ -1,0 +1,136 @@
+//! A trained policy on its own, for inference: observations in, actions out.
+//!
+//! `pbrsc play` loads one from a checkpoint without building a trainer; the
+//! trainer hands out a copy of its current one. The policy owns its buffers,
+//! so acting allocates nothing after the first call of a given batch size.
+
+use std::path::Path;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::error::CheckpointError;
+use super::mlp::{Mlp, Workspace};
+use super::model::ActorCritic;
+
+/// RNG stream of a standalone policy's exploration noise.
+const POLICY_STREAM: u64 = 3;
+
+/// Observations that a policy cannot act on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PolicyError {
+    /// The observation slice is not a whole number of rows.
+    Shape { len: usize, obs_dim: usize },
+    /// An observation is NaN or infinite.
+    NonFinite {
+        row: usize,
+        component: usize,
+        value: f32,
+    },
+}
+
+impl std::fmt::Display for PolicyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PolicyError::Shape { len, obs_dim } => {
+                write!(
+                    f,
+                    "{len} observation values are not whole rows of {obs_dim}"
+                )
+            }
+            PolicyError::NonFinite {
+                row,
+                component,
+                value,
+            } => {
+                write!(
+                    f,
+                    "observation component {component} of row {row} is {value}"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for PolicyError {}
+
+/// The policy network and its action std, detached from training.
+#[derive(Clone, Debug)]
+pub struct Policy {
+    actor: Mlp,
+    params: Vec<f32>,
+    std: Vec<f32>,
+    workspace: Workspace,
+    actions: Vec<f32>,
+    rng: ChaCha8Rng,
+}
+
+impl Policy {
+    /// The current policy of `model`; exploration noise seeded by `seed`.
+    pub fn from_model(model: &ActorCritic, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(POLICY_STREAM);
+        Policy {
+            actor: model.actor().clone(),
+            params: model.actor_params().to_vec(),
+            std: model.action_std(),
+            workspace: Workspace::default(),
+            actions: Vec::new(),
+            rng,
+        }
+    }
+
+    /// The policy stored in a trainer checkpoint.
+    pub fn from_checkpoint(path: &Path, seed: u64) -> Result<Self, CheckpointError> {
+        let model = super::checkpoint::read_model(path)?;
+        Ok(Policy::from_model(&model, seed))
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.actor.input_dim()
+    }
+
+    pub fn action_dim(&self) -> usize {
+        self.actor.output_dim()
+    }
+
+    /// The action std per action.
+    pub fn action_std(&self) -> &[f32] {
+        &self.std
+    }
+
+    /// Actions for the observation rows in `obs` (row-major, `rows x
+    /// obs_dim`): the policy mean when `deterministic`, else a sample of the
+    /// Gaussian policy.
+    pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Result<&[f32], PolicyError> {
+        let obs_dim = self.obs_dim();
+        if obs.len() % obs_dim != 0 {
+            return Err(PolicyError::Shape {
+                len: obs.len(),
+                obs_dim,
+            });
+        }
+        if let Some(at) = obs.iter().position(|v| !v.is_finite()) {
+            return Err(PolicyError::NonFinite {
+                row: at / obs_dim,
+                component: at % obs_dim,
+                value: obs[at],
+            });
+        }
+        let rows = obs.len() / obs_dim;
+        let mean = self
+            .actor
+            .forward(&self.params, obs, rows, &mut self.workspace);
+        self.actions.clear();
+        self.actions.extend_from_slice(mean);
+        if !deterministic {
+            let dim = self.std.len();
+            for (i, a) in self.actions.iter_mut().enumerate() {
+                let noise: f32 = StandardNormal.sample(&mut self.rng);
+                *a += self.std[i % dim] * noise;
+            }
+        }
+        Ok(&self.actions)
+    }
+}
