@@ -133,8 +133,10 @@ pub fn expm1_non_positive(x: f32) -> f32 {
     let shifted = x * std::f32::consts::LOG2_E + ROUND;
     let n = shifted - ROUND;
     let n_int = shifted.to_bits() as i32 - ROUND.to_bits() as i32;
-    // ln 2 split in two so that `n * LN2_HI` is exact.
-    let r = (x - n * 0.693_359_375) + n * 2.121_944_4e-4;
+    // ln 2 split in two: 355/512 has few mantissa bits, so `n * LN2_HI` is exact.
+    const LN2_HI: f32 = 355.0 / 512.0;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
     let series = r + r
         * r
         * (0.5

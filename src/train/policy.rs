@@ -105,7 +105,7 @@ impl Policy {
     /// Gaussian policy.
     pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Result<&[f32], PolicyError> {
         let obs_dim = self.obs_dim();
-        if obs.len() % obs_dim != 0 {
+        if !obs.len().is_multiple_of(obs_dim) {
             return Err(PolicyError::Shape {
                 len: obs.len(),
                 obs_dim,

@@ -92,10 +92,10 @@ impl EpisodeTracker {
     /// Adds one step of every env; closes the episodes that ended on it.
     pub fn record(&mut self, reward: &[f32], terms: &[f32], failed: &[bool], timeout: &[bool]) {
         let n = self.n_envs;
-        for env in 0..n {
-            self.running_return[env] += f64::from(reward[env]);
-            self.running_length[env] += 1;
+        for (running, &r) in self.running_return.iter_mut().zip(reward) {
+            *running += f64::from(r);
         }
+        self.running_length.iter_mut().for_each(|l| *l += 1);
         for (running, step) in self.running_terms.iter_mut().zip(terms) {
             *running += f64::from(*step);
         }

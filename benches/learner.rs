@@ -1,0 +1,110 @@
+//! Learner benchmark: one PPO gradient step on 24,576 rows and one policy forward on 4,096 rows,
+//! candle as shipped against the hand-written path, in the same run.
+//!
+//! `cargo bench --bench learner`. The shapes are the study's: 38 observations,
+//! 10 actions, actor and critic [256, 256, 256] ELU; 24,576 rows is one of the
+//! four minibatches of 4096 envs x 24 steps.
+
+#[path = "support/timing.rs"]
+mod timing;
+
+use std::time::Duration;
+
+use pbrsc::train::reference::{CandleLearner, CandleModel};
+use pbrsc::train::{ActorCritic, Learner, Minibatch, Policy, PpoConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const OBS_DIM: usize = 38;
+const ACTION_DIM: usize = 10;
+const UPDATE_ROWS: usize = 24_576;
+const FORWARD_ROWS: usize = 4_096;
+
+/// A minibatch of plausible rollout data, drawn from `seed`.
+fn minibatch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut draw = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n).map(|_| rng.random_range(-scale..scale)).collect()
+    };
+    let obs = draw(rows * OBS_DIM, 1.0);
+    let mut policy = Policy::from_model(model, seed);
+    let mean = policy
+        .act(&obs, true)
+        .expect("finite observations")
+        .to_vec();
+    let noise = draw(rows * ACTION_DIM, 1.0);
+    let actions: Vec<f32> = mean.iter().zip(&noise).map(|(m, n)| m + n).collect();
+    let old_log_prob: Vec<f32> = noise
+        .chunks(ACTION_DIM)
+        .map(|row| -0.5 * row.iter().map(|x| x * x).sum::<f32>() - 9.19)
+        .collect();
+    Minibatch {
+        rows,
+        obs,
+        actions,
+        old_log_prob,
+        old_mean: mean,
+        old_std: model.action_std(),
+        advantages: draw(rows, 1.5),
+        returns: draw(rows, 2.0),
+        old_values: draw(rows, 2.0),
+    }
+}
+
+fn report(what: &str, candle: Duration, ours: Duration, goal_ms: f64) {
+    let ratio = candle.as_secs_f64() / ours.as_secs_f64();
+    let verdict = if ours.as_secs_f64() * 1e3 <= goal_ms {
+        "meets"
+    } else {
+        "misses"
+    };
+    println!(
+        "{what:<34} candle {:>10}   hand-written {:>10}   {ratio:5.2}x faster   ({verdict} the {goal_ms} ms goal)",
+        timing::pretty(candle),
+        timing::pretty(ours)
+    );
+}
+
+fn main() {
+    let config = PpoConfig::default();
+    let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 0);
+    let batch = minibatch(&model, UPDATE_ROWS, 1);
+    println!(
+        "learner benchmark: {} threads, actor/critic {:?}",
+        rayon::current_num_threads(),
+        config.actor_hidden_dims
+    );
+
+    let mut candle = CandleLearner::new(&model, &config).expect("candle model");
+    let candle_update = timing::median_time(5, Duration::from_millis(200), || {
+        candle.gradient_step(&batch).expect("candle step");
+    });
+    let mut learner = Learner::from_model(model.clone(), &config);
+    let our_update = timing::median_time(9, Duration::from_millis(200), || {
+        learner.gradient_step(&batch).expect("finite step");
+    });
+    report(
+        "update (fwd+bwd+Adam, 24,576 rows)",
+        candle_update,
+        our_update,
+        530.0,
+    );
+
+    let obs = &batch.obs[..FORWARD_ROWS * OBS_DIM];
+    let candle_model = CandleModel::from_model(&model, &config).expect("candle model");
+    let candle_forward = timing::median_time(9, Duration::from_millis(200), || {
+        candle_model
+            .actor_forward(obs, FORWARD_ROWS)
+            .expect("candle forward");
+    });
+    let mut policy = Policy::from_model(&model, 0);
+    let our_forward = timing::median_time(15, Duration::from_millis(200), || {
+        policy.act(obs, true).expect("finite observations");
+    });
+    report(
+        "policy forward (4,096 rows)",
+        candle_forward,
+        our_forward,
+        15.0,
+    );
+}

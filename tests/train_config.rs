@@ -1,0 +1,122 @@
+//! PPO settings: the study's figures by default, TOML in, every bad key named.
+
+use pbrsc::env::cart_pole::CartPole;
+use pbrsc::train::{ConfigError, NoiseStdType, PpoConfig, Schedule, TrainError, Trainer};
+
+#[test]
+fn defaults_are_the_studys_figures() {
+    let c = PpoConfig::default();
+    assert_eq!(
+        (
+            c.actor_hidden_dims.as_slice(),
+            c.critic_hidden_dims.as_slice()
+        ),
+        (&[256, 256, 256][..], &[256, 256, 256][..])
+    );
+    assert_eq!(
+        (c.init_noise_std, c.noise_std_type),
+        (1.0, NoiseStdType::Scalar)
+    );
+    assert_eq!(
+        (
+            c.num_steps_per_env,
+            c.num_learning_epochs,
+            c.num_mini_batches
+        ),
+        (24, 5, 4)
+    );
+    assert_eq!((c.gamma, c.lam, c.clip_param), (0.99, 0.95, 0.2));
+    assert_eq!(
+        (c.value_loss_coef, c.use_clipped_value_loss, c.entropy_coef),
+        (1.0, true, 0.01)
+    );
+    assert_eq!(
+        (c.learning_rate, c.schedule, c.desired_kl),
+        (1e-5, Schedule::Adaptive, 0.01)
+    );
+    assert_eq!(
+        (c.min_learning_rate, c.max_learning_rate, c.max_grad_norm),
+        (1e-5, 1e-2, 1.0)
+    );
+    assert_eq!(c.weight_decay, 1e-5);
+    assert!(!c.reshuffle_each_epoch && !c.normalize_advantage_per_mini_batch);
+    assert_eq!(c.mini_batch_rows(4096), 24_576);
+    c.validate().unwrap();
+}
+
+#[test]
+fn toml_sets_some_keys_and_leaves_the_rest_at_their_defaults() {
+    let c = PpoConfig::from_toml_str("entropy_coef = 0.1\nactor_hidden_dims = [128, 64]\nschedule = \"fixed\"\nnoise_std_type = \"log\"\n").unwrap();
+    assert_eq!(c.entropy_coef, 0.1);
+    assert_eq!(c.actor_hidden_dims, vec![128, 64]);
+    assert_eq!(c.schedule, Schedule::Fixed);
+    assert_eq!(c.noise_std_type, NoiseStdType::Log);
+    assert_eq!(c.critic_hidden_dims, vec![256, 256, 256]);
+    assert_eq!(PpoConfig::from_toml_str("").unwrap(), PpoConfig::default());
+}
+
+/// Each bad input and a piece of the message it must produce.
+#[test]
+fn bad_settings_are_errors_that_name_the_key() {
+    let cases = [
+        ("entropy_cof = 0.1", "entropy_cof"),
+        ("clip_param = \"wide\"", "clip_param"),
+        ("schedule = \"cosine\"", "cosine"),
+        (
+            "clip_param = -0.2",
+            "invalid PPO setting `clip_param`: must be a finite number > 0, got -0.2",
+        ),
+        (
+            "gamma = 1.5",
+            "invalid PPO setting `gamma`: must lie in [0, 1], got 1.5",
+        ),
+        (
+            "actor_hidden_dims = []",
+            "invalid PPO setting `actor_hidden_dims`: needs at least one hidden layer",
+        ),
+        (
+            "critic_hidden_dims = [64, 0]",
+            "invalid PPO setting `critic_hidden_dims`: layer 1 has width 0",
+        ),
+        (
+            "num_mini_batches = 0",
+            "invalid PPO setting `num_mini_batches`: must be at least 1, got 0",
+        ),
+        (
+            "min_learning_rate = 0.1",
+            "invalid PPO setting `min_learning_rate`: must not exceed max_learning_rate",
+        ),
+        ("weight_decay = nan", "invalid PPO setting `weight_decay`"),
+    ];
+    for (text, expected) in cases {
+        let message = PpoConfig::from_toml_str(text).unwrap_err().to_string();
+        assert!(message.contains(expected), "`{text}` gave: {message}");
+    }
+}
+
+#[test]
+fn a_rollout_too_small_for_its_minibatches_is_refused_before_training() {
+    let config = PpoConfig {
+        num_steps_per_env: 2,
+        num_mini_batches: 7,
+        ..PpoConfig::default()
+    };
+    let Err(TrainError::Config(ConfigError::Invalid { key, message })) =
+        Trainer::new(CartPole::new(3, 0).unwrap(), &config, 0)
+    else {
+        panic!("a 6-row rollout cannot fill 7 minibatches");
+    };
+    assert_eq!(key, "num_mini_batches");
+    assert!(message.contains("3 envs x 2 steps has 6 rows"), "{message}");
+}
+
+#[test]
+fn a_config_round_trips_through_toml() {
+    let c = PpoConfig {
+        lam: 0.9,
+        actor_hidden_dims: vec![7],
+        ..PpoConfig::default()
+    };
+    let text = toml::to_string(&c).unwrap();
+    assert_eq!(PpoConfig::from_toml_str(&text).unwrap(), c);
+}

@@ -1,0 +1,176 @@
+//! The hand-written learner against candle's autograd: same weights, same batch, same gradients.
+
+use pbrsc::train::reference::CandleModel;
+use pbrsc::train::{ActorCritic, Learner, Minibatch, NoiseStdType, Policy, PpoConfig, StepFault};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const OBS_DIM: usize = 38;
+const ACTION_DIM: usize = 10;
+
+/// A batch where the rollout policy differs from the current one (so ratios
+/// leave the clip range both ways) and value targets are far (so the value
+/// clip binds on some rows).
+fn batch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut draw = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n).map(|_| rng.random_range(-scale..scale)).collect()
+    };
+    let obs = draw(rows * OBS_DIM, 2.0);
+    let mean = Policy::from_model(model, 0)
+        .act(&obs, true)
+        .unwrap()
+        .to_vec();
+    let actions: Vec<f32> = mean
+        .iter()
+        .zip(draw(rows * ACTION_DIM, 1.5))
+        .map(|(m, n)| m + n)
+        .collect();
+    let old_log_prob: Vec<f32> = draw(rows, 0.6).iter().map(|d| d - 13.0).collect();
+    let old_mean: Vec<f32> = mean
+        .iter()
+        .zip(draw(rows * ACTION_DIM, 0.3))
+        .map(|(m, n)| m + n)
+        .collect();
+    Minibatch {
+        rows,
+        obs,
+        actions,
+        old_log_prob,
+        old_mean,
+        old_std: vec![0.9; ACTION_DIM],
+        advantages: draw(rows, 2.0),
+        returns: draw(rows, 3.0),
+        old_values: draw(rows, 0.5),
+    }
+}
+
+/// Fractions of rows whose probability ratio lies below, inside and above the clip range.
+fn ratio_coverage(model: &ActorCritic, batch: &Minibatch) -> [f64; 3] {
+    let mean = Policy::from_model(model, 0)
+        .act(&batch.obs, true)
+        .unwrap()
+        .to_vec();
+    let std = model.action_std();
+    let mut counts = [0usize; 3];
+    for i in 0..batch.rows {
+        let log_prob: f64 = (0..ACTION_DIM)
+            .map(|j| {
+                let (d, s) = (
+                    f64::from(batch.actions[i * ACTION_DIM + j] - mean[i * ACTION_DIM + j]),
+                    f64::from(std[j]),
+                );
+                -d * d / (2.0 * s * s) - s.ln() - 0.918_938_533
+            })
+            .sum();
+        let ratio = (log_prob - f64::from(batch.old_log_prob[i])).exp();
+        counts[usize::from(ratio >= 0.8) + usize::from(ratio > 1.2)] += 1;
+    }
+    counts.map(|c| c as f64 / batch.rows as f64)
+}
+
+/// Loss terms within 1e-5, and every tensor's gradient within 2e-5 of its
+/// largest entry (measured: about 1e-6).
+fn compare(config: &PpoConfig) {
+    let model = ActorCritic::new(OBS_DIM, ACTION_DIM, config, 11);
+    let batch = batch(&model, 700, 2);
+    let coverage = ratio_coverage(&model, &batch);
+    assert!(
+        coverage.iter().all(|&f| f > 0.05),
+        "every branch of the clip is exercised: {coverage:?}"
+    );
+    let mut learner = Learner::from_model(model.clone(), config);
+    let (ours, grads) = learner.gradients(&batch);
+    let grads = grads.to_vec();
+    let (theirs, reference) = CandleModel::from_model(&model, config)
+        .unwrap()
+        .gradients(&batch)
+        .unwrap();
+    for (name, a, b) in [
+        ("surrogate", ours.surrogate, theirs.surrogate),
+        ("value", ours.value, theirs.value),
+        ("entropy", ours.entropy, theirs.entropy),
+        ("kl", ours.kl, theirs.kl),
+    ] {
+        assert!(
+            (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+            "{name} loss: {a} vs candle {b}"
+        );
+    }
+    for t in model.tensors() {
+        let (g, r) = (&grads[t.range.clone()], &reference[t.range.clone()]);
+        let scale = r.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+        assert!(scale > 0.0, "{} has no gradient in the reference", t.name);
+        let worst = g
+            .iter()
+            .zip(r)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            worst <= 2e-5 * scale,
+            "{}: max difference {worst} at gradient scale {scale}",
+            t.name
+        );
+    }
+}
+
+#[test]
+fn gradients_match_candle_autograd_for_the_studys_network() {
+    compare(&PpoConfig::default());
+}
+
+#[test]
+fn gradients_match_candle_autograd_with_log_std_and_unclipped_value_loss() {
+    compare(&PpoConfig {
+        actor_hidden_dims: vec![64, 48],
+        critic_hidden_dims: vec![40],
+        noise_std_type: NoiseStdType::Log,
+        init_noise_std: 0.7,
+        use_clipped_value_loss: false,
+        entropy_coef: 0.1,
+        value_loss_coef: 0.5,
+        ..PpoConfig::default()
+    });
+}
+
+#[test]
+fn a_gradient_step_gives_the_same_bits_on_one_thread_and_on_two() {
+    let config = PpoConfig::default();
+    let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 3);
+    let batch = batch(&model, 3000, 4);
+    let run = || {
+        let mut learner = Learner::from_model(model.clone(), &config);
+        for _ in 0..2 {
+            learner.gradient_step(&batch).unwrap();
+        }
+        learner.model().params().to_vec()
+    };
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let one = pool(1).install(run);
+    let two = pool(2).install(run);
+    assert!(one == two, "parameters differ between 1 and 2 threads");
+}
+
+#[test]
+fn a_nan_in_the_batch_stops_the_step_before_the_model_changes() {
+    let config = PpoConfig::default();
+    let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 3);
+    let mut poisoned = batch(&model, 64, 5);
+    poisoned.advantages[7] = f32::NAN;
+    let mut learner = Learner::from_model(model.clone(), &config);
+    assert_eq!(
+        learner.gradient_step(&poisoned),
+        Err(StepFault::Loss("surrogate"))
+    );
+    assert!(learner.model().params() == model.params());
+    poisoned.advantages[7] = 0.0;
+    poisoned.returns[3] = f32::INFINITY;
+    assert_eq!(
+        learner.gradient_step(&poisoned),
+        Err(StepFault::Loss("value"))
+    );
+}
