@@ -51,17 +51,50 @@ fn minibatch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
     }
 }
 
-fn report(what: &str, candle: Duration, ours: Duration, goal_ms: f64) {
-    let ratio = candle.as_secs_f64() / ours.as_secs_f64();
-    let verdict = if ours.as_secs_f64() * 1e3 <= goal_ms {
+/// CPU time of the whole process so far (all threads), from `/proc/self/stat`
+/// (Linux; `None` elsewhere). On a machine shared with other jobs, CPU time
+/// per call divided by the thread count estimates the wall time on a quiet one.
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Median wall time of `f`, and its mean CPU time over at least a second of calls.
+fn measure(samples: usize, mut f: impl FnMut()) -> (Duration, Option<Duration>) {
+    let wall = timing::median_time(samples, Duration::from_millis(200), &mut f);
+    let calls = (1.0 / wall.as_secs_f64()).ceil().max(3.0) as u32;
+    let before = process_cpu_seconds();
+    for _ in 0..calls {
+        f();
+    }
+    let cpu = before
+        .zip(process_cpu_seconds())
+        .map(|(a, b)| Duration::from_secs_f64((b - a) / f64::from(calls)));
+    (wall, cpu)
+}
+
+type Timing = (Duration, Option<Duration>);
+
+fn report(what: &str, candle: Timing, ours: Timing, goal_ms: f64) {
+    let ratio = candle.0.as_secs_f64() / ours.0.as_secs_f64();
+    let verdict = if ours.0.as_secs_f64() * 1e3 <= goal_ms {
         "meets"
     } else {
         "misses"
     };
     println!(
         "{what:<34} candle {:>10}   hand-written {:>10}   {ratio:5.2}x faster   ({verdict} the {goal_ms} ms goal)",
-        timing::pretty(candle),
-        timing::pretty(ours)
+        timing::pretty(candle.0),
+        timing::pretty(ours.0)
+    );
+    let cpu = |d: Option<Duration>| d.map_or("n/a".to_owned(), timing::pretty);
+    println!(
+        "{:<34}    cpu {:>10}            cpu {:>10}   (process CPU time per call, all threads)",
+        "",
+        cpu(candle.1),
+        cpu(ours.1)
     );
 }
 
@@ -76,11 +109,11 @@ fn main() {
     );
 
     let mut candle = CandleLearner::new(&model, &config).expect("candle model");
-    let candle_update = timing::median_time(5, Duration::from_millis(200), || {
+    let candle_update = measure(5, || {
         candle.gradient_step(&batch).expect("candle step");
     });
     let mut learner = Learner::from_model(model.clone(), &config);
-    let our_update = timing::median_time(9, Duration::from_millis(200), || {
+    let our_update = measure(9, || {
         learner.gradient_step(&batch).expect("finite step");
     });
     report(
@@ -92,13 +125,13 @@ fn main() {
 
     let obs = &batch.obs[..FORWARD_ROWS * OBS_DIM];
     let candle_model = CandleModel::from_model(&model, &config).expect("candle model");
-    let candle_forward = timing::median_time(9, Duration::from_millis(200), || {
+    let candle_forward = measure(9, || {
         candle_model
             .actor_forward(obs, FORWARD_ROWS)
             .expect("candle forward");
     });
     let mut policy = Policy::from_model(&model, 0);
-    let our_forward = timing::median_time(15, Duration::from_millis(200), || {
+    let our_forward = measure(15, || {
         policy.act(obs, true).expect("finite observations");
     });
     report(

@@ -7,10 +7,8 @@
 
 use rayon::prelude::*;
 
-use super::kernels::CHUNK_ROWS;
-
 /// Elements per parallel chunk of an optimizer pass (fixed, for determinism).
-const CHUNK: usize = CHUNK_ROWS * 64;
+const CHUNK: usize = 16_384;
 
 pub const BETA1: f64 = 0.9;
 pub const BETA2: f64 = 0.999;

@@ -3,26 +3,19 @@
 //! candle spends most of a CPU train step outside matmul: its ELU and
 //! bias-gradient reductions run on one thread, transposes copy, and every op
 //! allocates a fresh temporary. Here a product reads its operands through
-//! strides (no transposed copies) straight into a caller-owned buffer, and
-//! each elementwise pass is fused and split over threads.
+//! strides (no transposed copies) straight into a caller-owned buffer, and the
+//! elementwise passes are fused and vectorized (`pulp` picks AVX-512 or AVX2
+//! at run time).
 //!
-//! Determinism: every reduction runs over fixed chunks of [`CHUNK_ROWS`] rows
-//! whose partial results are combined in chunk order, and `gemm` splits work
-//! over output tiles only (never over the summed dimension), so results do not
-//! depend on the number of threads.
+//! Every kernel here runs on the calling thread: the learner parallelizes
+//! over blocks of rows instead (see `mlp`), so a block's activations stay in
+//! cache from one kernel to the next and no kernel waits for a descheduled
+//! thread. Only [`gather_rows`] splits itself over threads.
 
 use rayon::prelude::*;
 
-/// Rows per chunk of an elementwise pass or a reduction; fixed so that the
-/// order of floating-point sums never depends on the thread count.
-pub const CHUNK_ROWS: usize = 256;
-
-fn parallelism() -> gemm::Parallelism {
-    match rayon::current_num_threads() {
-        0 | 1 => gemm::Parallelism::None,
-        n => gemm::Parallelism::Rayon(n),
-    }
-}
+/// Rows per parallel chunk of a row gather.
+const GATHER_ROWS: usize = 256;
 
 /// A row-major matrix operand, possibly read transposed.
 #[derive(Clone, Copy)]
@@ -118,7 +111,7 @@ pub fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: b
             false,
             false,
             false,
-            parallelism(),
+            gemm::Parallelism::None,
         );
     }
 }
@@ -154,97 +147,76 @@ fn elu(z: f32) -> f32 {
 
 /// `values[r, c] = elu(values[r, c] + bias[c])` in place, over rows of `bias.len()`.
 pub fn bias_elu(values: &mut [f32], bias: &[f32]) {
-    let cols = bias.len();
-    values.par_chunks_mut(CHUNK_ROWS * cols).for_each(|chunk| {
-        pulp::Arch::new().dispatch(|| {
-            for row in chunk.chunks_exact_mut(cols) {
-                for (v, &b) in row.iter_mut().zip(bias) {
-                    *v = elu(*v + b);
-                }
+    pulp::Arch::new().dispatch(|| {
+        for row in values.chunks_exact_mut(bias.len()) {
+            for (v, &b) in row.iter_mut().zip(bias) {
+                *v = elu(*v + b);
             }
-        })
-    });
+        }
+    })
 }
 
 /// `values[r, c] += bias[c]` in place.
 pub fn add_bias(values: &mut [f32], bias: &[f32]) {
-    let cols = bias.len();
-    values.par_chunks_mut(CHUNK_ROWS * cols).for_each(|chunk| {
-        pulp::Arch::new().dispatch(|| {
-            for row in chunk.chunks_exact_mut(cols) {
-                for (v, &b) in row.iter_mut().zip(bias) {
-                    *v += b;
-                }
+    pulp::Arch::new().dispatch(|| {
+        for row in values.chunks_exact_mut(bias.len()) {
+            for (v, &b) in row.iter_mut().zip(bias) {
+                *v += b;
             }
-        })
-    });
+        }
+    })
 }
 
 /// Backward through `act = elu(z)`: `grad *= elu'(z)` in place, with the
 /// derivative read from the output (`1` where `act > 0`, `act + 1` else),
-/// fused with the bias gradient `bias_grad[c] = sum_r grad[r, c]`.
-pub fn elu_backward_bias_grad(grad: &mut [f32], act: &[f32], bias_grad: &mut [f32]) {
-    let cols = bias_grad.len();
+/// fused with the bias gradient: `bias_grad[c] (+)= sum_r grad[r, c]`
+/// (added to what is there when `accumulate`).
+pub fn elu_backward_bias_grad(
+    grad: &mut [f32],
+    act: &[f32],
+    bias_grad: &mut [f32],
+    accumulate: bool,
+) {
     assert_eq!(
         grad.len(),
         act.len(),
         "gradient and activation sizes differ"
     );
-    let partials: Vec<Vec<f32>> = grad
-        .par_chunks_mut(CHUNK_ROWS * cols)
-        .zip(act.par_chunks(CHUNK_ROWS * cols))
-        .map(|(grad_chunk, act_chunk)| {
-            let mut sums = vec![0.0f32; cols];
-            pulp::Arch::new().dispatch(|| {
-                for (g_row, a_row) in grad_chunk
-                    .chunks_exact_mut(cols)
-                    .zip(act_chunk.chunks_exact(cols))
-                {
-                    for ((g, &a), s) in g_row.iter_mut().zip(a_row).zip(sums.iter_mut()) {
-                        let slope = if a > 0.0 { 1.0 } else { a + 1.0 };
-                        *g *= slope;
-                        *s += *g;
-                    }
-                }
-            });
-            sums
-        })
-        .collect();
-    reduce_partials(&partials, bias_grad);
-}
-
-/// `sums[c] = sum_r values[r, c]`.
-pub fn column_sums(values: &[f32], sums: &mut [f32]) {
-    let cols = sums.len();
-    let partials: Vec<Vec<f32>> = values
-        .par_chunks(CHUNK_ROWS * cols)
-        .map(|chunk| {
-            let mut part = vec![0.0f32; cols];
-            pulp::Arch::new().dispatch(|| {
-                for row in chunk.chunks_exact(cols) {
-                    for (s, &v) in part.iter_mut().zip(row) {
-                        *s += v;
-                    }
-                }
-            });
-            part
-        })
-        .collect();
-    reduce_partials(&partials, sums);
-}
-
-/// Sums per-chunk partials in chunk order (in f64, then rounded once).
-fn reduce_partials(partials: &[Vec<f32>], out: &mut [f32]) {
-    for (c, o) in out.iter_mut().enumerate() {
-        *o = partials.iter().map(|p| f64::from(p[c])).sum::<f64>() as f32;
+    if !accumulate {
+        bias_grad.fill(0.0);
     }
+    let cols = bias_grad.len();
+    pulp::Arch::new().dispatch(|| {
+        for (g_row, a_row) in grad.chunks_exact_mut(cols).zip(act.chunks_exact(cols)) {
+            for ((g, &a), s) in g_row.iter_mut().zip(a_row).zip(bias_grad.iter_mut()) {
+                let slope = if a > 0.0 { 1.0 } else { a + 1.0 };
+                *g *= slope;
+                *s += *g;
+            }
+        }
+    })
+}
+
+/// `sums[c] (+)= sum_r values[r, c]` (added to what is there when `accumulate`).
+pub fn column_sums(values: &[f32], sums: &mut [f32], accumulate: bool) {
+    if !accumulate {
+        sums.fill(0.0);
+    }
+    let cols = sums.len();
+    pulp::Arch::new().dispatch(|| {
+        for row in values.chunks_exact(cols) {
+            for (s, &v) in sums.iter_mut().zip(row) {
+                *s += v;
+            }
+        }
+    })
 }
 
 /// Copies rows `indices` of `src` (rows of `cols`) into consecutive rows of `dst`.
 pub fn gather_rows(src: &[f32], cols: usize, indices: &[u32], dst: &mut [f32]) {
     dst[..indices.len() * cols]
-        .par_chunks_mut(CHUNK_ROWS * cols)
-        .zip(indices.par_chunks(CHUNK_ROWS))
+        .par_chunks_mut(GATHER_ROWS * cols)
+        .zip(indices.par_chunks(GATHER_ROWS))
         .for_each(|(dst_chunk, idx_chunk)| {
             for (row, &i) in dst_chunk.chunks_exact_mut(cols).zip(idx_chunk) {
                 let i = i as usize;
@@ -299,49 +271,12 @@ mod tests {
     fn elu_backward_scales_by_the_slope_and_sums_columns() {
         let act = [2.0, -0.5, 0.0, -0.25];
         let mut grad = [1.0, 2.0, 3.0, 4.0];
-        let mut bias_grad = [0.0; 2];
-        elu_backward_bias_grad(&mut grad, &act, &mut bias_grad);
+        let mut bias_grad = [9.0; 2];
+        elu_backward_bias_grad(&mut grad, &act, &mut bias_grad, false);
         assert_eq!(grad, [1.0, 1.0, 3.0, 3.0]);
         assert_eq!(bias_grad, [4.0, 4.0]);
-    }
-
-    #[test]
-    fn kernels_give_the_same_bits_on_one_thread_and_on_two() {
-        let (rows, k, n) = (1000, 70, 90);
-        let lhs: Vec<f32> = (0..rows * k)
-            .map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0)
-            .collect();
-        let rhs: Vec<f32> = (0..n * k)
-            .map(|i| ((i * 53 % 97) as f32 - 48.0) / 48.0)
-            .collect();
-        let run = || {
-            let mut z = vec![0.0; rows * n];
-            matmul(
-                &mut z,
-                Operand::new(&lhs, rows, k),
-                Operand::new(&rhs, n, k).t(),
-                false,
-            );
-            let mut w_grad = vec![0.0; n * k];
-            matmul(
-                &mut w_grad,
-                Operand::new(&z, rows, n).t(),
-                Operand::new(&lhs, rows, k),
-                false,
-            );
-            bias_elu(&mut z, &rhs[..n]);
-            let mut sums = vec![0.0; n];
-            column_sums(&z, &mut sums);
-            (z, w_grad, sums)
-        };
-        let pool = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-        };
-        let one = pool(1).install(run);
-        let two = pool(2).install(run);
-        assert!(one == two, "results differ between 1 and 2 threads");
+        let mut sums = [1.0; 2];
+        column_sums(&grad, &mut sums, true);
+        assert_eq!(sums, [5.0, 5.0]);
     }
 }

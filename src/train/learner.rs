@@ -3,13 +3,94 @@
 //! The order within a step is rsl_rl's: forward both networks, estimate the
 //! KL to the rollout policy and adapt the learning rate (per minibatch), then
 //! the loss and its gradient, the global norm clip, and Adam at the adapted
-//! rate. Every buffer lives in the learner and is reused across minibatches.
+//! rate. Since rows are independent until the loss is summed, forward, loss
+//! and backward run block by block (each block's activations stay in cache),
+//! spread over a fixed number of row groups that each sum their own
+//! gradients; the groups are then added in order. Every buffer lives in the
+//! learner and is reused across minibatches.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
 
 use super::adam::{self, Adam};
 use super::config::{PpoConfig, Schedule};
-use super::loss::{self, LossTerms, Minibatch};
-use super::mlp::Workspace;
+use super::loss::{self, HeadSums, LossTerms, Minibatch, PolicyHead};
+use super::mlp::{self, Workspace};
 use super::model::ActorCritic;
+
+/// Parameters per parallel chunk when the groups' gradients are added.
+const REDUCE_CHUNK: usize = 16_384;
+
+/// One row group's buffers and sums.
+#[derive(Clone, Debug, Default)]
+struct GroupState {
+    actor_ws: Workspace,
+    critic_ws: Workspace,
+    /// Gradient of the actor and critic parameters over the group's rows
+    /// (the std's slot is unused: its gradient is summed in `sums`).
+    grads: Vec<f32>,
+    d_mean: Vec<f32>,
+    d_values: Vec<f32>,
+    sums: HeadSums,
+}
+
+impl GroupState {
+    /// Forward, loss and backward over the blocks of `rows`.
+    fn run(
+        &mut self,
+        model: &ActorCritic,
+        config: &PpoConfig,
+        head: &PolicyHead,
+        batch: &Minibatch,
+        rows: Range<usize>,
+    ) {
+        let (obs_dim, action_dim) = (model.obs_dim(), model.action_dim());
+        self.grads.resize(model.n_params(), 0.0);
+        self.sums.clear(action_dim);
+        let (actor_grads, rest) = self.grads.split_at_mut(model.std_range().start);
+        let critic_grads = &mut rest[action_dim..];
+        for (k, block) in mlp::blocks(rows).enumerate() {
+            let n = block.len();
+            let obs = &batch.obs[block.start * obs_dim..block.end * obs_dim];
+            let mean = model
+                .actor
+                .forward_block(model.actor_params(), obs, n, &mut self.actor_ws);
+            self.d_mean.resize(n * action_dim, 0.0);
+            head.add_rows(mean, batch, block.clone(), &mut self.d_mean, &mut self.sums);
+            model.actor.backward_block(
+                model.actor_params(),
+                obs,
+                &mut self.actor_ws,
+                &self.d_mean,
+                actor_grads,
+                k > 0,
+            );
+            let values =
+                model
+                    .critic
+                    .forward_block(model.critic_params(), obs, n, &mut self.critic_ws);
+            self.d_values.resize(n, 0.0);
+            loss::add_value_rows(
+                config,
+                values,
+                batch,
+                block,
+                batch.rows,
+                &mut self.d_values,
+                &mut self.sums,
+            );
+            model.critic.backward_block(
+                model.critic_params(),
+                obs,
+                &mut self.critic_ws,
+                &self.d_values,
+                critic_grads,
+                k > 0,
+            );
+        }
+    }
+}
 
 /// Where a step found a value that is not finite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,10 +122,7 @@ pub struct Learner {
     pub(crate) learning_rate: f64,
     config: PpoConfig,
     grads: Vec<f32>,
-    actor_ws: Workspace,
-    critic_ws: Workspace,
-    d_mean: Vec<f32>,
-    d_values: Vec<f32>,
+    groups: Vec<GroupState>,
 }
 
 impl Learner {
@@ -62,10 +140,7 @@ impl Learner {
             learning_rate: config.learning_rate,
             config: config.clone(),
             grads: vec![0.0; n],
-            actor_ws: Workspace::default(),
-            critic_ws: Workspace::default(),
-            d_mean: Vec::new(),
-            d_values: Vec::new(),
+            groups: Vec::new(),
         }
     }
 
@@ -91,59 +166,57 @@ impl Learner {
     /// learning rate when `adapt_learning_rate` (the KL is only known after
     /// the forward pass).
     fn loss_and_gradients(&mut self, batch: &Minibatch, adapt_learning_rate: bool) -> LossTerms {
-        let rows = batch.rows;
         let model = &self.model;
-        let action_dim = model.action_dim();
-        let std_param = &model.params[model.std_range()];
-        let std = loss::std_from_param(model.std_type, std_param);
-        let mean = model
-            .actor
-            .forward(model.actor_params(), &batch.obs, rows, &mut self.actor_ws);
-        let kl = loss::kl_mean(
-            mean,
-            &std,
-            &batch.old_mean[..rows * action_dim],
-            &batch.old_std,
-        );
-        if adapt_learning_rate && self.config.schedule == Schedule::Adaptive && kl.is_finite() {
-            self.learning_rate = adapted_learning_rate(&self.config, self.learning_rate, kl);
-        }
-        self.d_mean.resize(rows * action_dim, 0.0);
-        let (actor_grads, rest) = self.grads.split_at_mut(model.std_range().start);
-        let (std_grads, critic_grads) = rest.split_at_mut(action_dim);
-        let (surrogate, entropy) = loss::policy_head(
-            &self.config,
+        let config = &self.config;
+        let head = PolicyHead::new(
+            config,
             model.std_type,
-            mean,
-            std_param,
-            batch,
-            &mut self.d_mean,
-            std_grads,
+            &model.params[model.std_range()],
+            batch.rows,
         );
-        let values =
-            model
-                .critic
-                .forward(model.critic_params(), &batch.obs, rows, &mut self.critic_ws);
-        self.d_values.resize(rows, 0.0);
-        let value = loss::value_head(&self.config, values, batch, &mut self.d_values);
-        model.actor.backward(
-            model.actor_params(),
-            &batch.obs,
-            &mut self.actor_ws,
-            &self.d_mean,
-            actor_grads,
-        );
-        model.critic.backward(
-            model.critic_params(),
-            &batch.obs,
-            &mut self.critic_ws,
-            &self.d_values,
-            critic_grads,
-        );
+        let ranges = mlp::row_groups(batch.rows);
+        if self.groups.len() < ranges.len() {
+            self.groups.resize_with(ranges.len(), GroupState::default);
+        }
+        let groups = &mut self.groups[..ranges.len()];
+        ranges
+            .into_par_iter()
+            .zip(groups.par_iter_mut())
+            .for_each(|(rows, group)| group.run(model, config, &head, batch, rows));
+        // Add the groups' gradients in group order, parameter chunks in parallel.
+        let groups = &*groups;
+        self.grads
+            .par_chunks_mut(REDUCE_CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let span = c * REDUCE_CHUNK..c * REDUCE_CHUNK + chunk.len();
+                chunk.copy_from_slice(&groups[0].grads[span.clone()]);
+                for group in &groups[1..] {
+                    for (g, &x) in chunk.iter_mut().zip(&group.grads[span.clone()]) {
+                        *g += x;
+                    }
+                }
+            });
+        let mut total = HeadSums::default();
+        total.clear(model.action_dim());
+        for group in groups {
+            total.surrogate += group.sums.surrogate;
+            total.value += group.sums.value;
+            total.kl_quad += group.sums.kl_quad;
+            for (t, g) in total.d_std.iter_mut().zip(&group.sums.d_std) {
+                *t += g;
+            }
+        }
+        head.std_param_grad(&total.d_std, &mut self.grads[model.std_range()]);
+        let rows = batch.rows as f64;
+        let kl = head.kl(total.kl_quad, &batch.old_std);
+        if adapt_learning_rate && config.schedule == Schedule::Adaptive && kl.is_finite() {
+            self.learning_rate = adapted_learning_rate(config, self.learning_rate, kl);
+        }
         LossTerms {
-            surrogate,
-            value,
-            entropy,
+            surrogate: total.surrogate / rows,
+            value: total.value / rows,
+            entropy: head.entropy(),
             kl,
         }
     }

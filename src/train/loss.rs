@@ -7,6 +7,8 @@
 //! passes it on the closed interval), so the hand-written gradient is the one
 //! autograd would give.
 
+use std::ops::Range;
+
 use super::config::{NoiseStdType, PpoConfig};
 
 /// `ln(sqrt(2 pi))`: the Gaussian log-density's constant.
@@ -108,86 +110,153 @@ fn max_grad(a: f64, b: f64) -> (f64, f64) {
     }
 }
 
-/// The clipped surrogate and the entropy bonus with their gradients w.r.t.
-/// the policy mean (`d_mean`, per row) and the std parameter (`d_std_param`).
-/// Returns `(surrogate, entropy)`.
-pub fn policy_head(
-    config: &PpoConfig,
-    std_type: NoiseStdType,
-    mean: &[f32],
-    std_param: &[f32],
-    batch: &Minibatch,
-    d_mean: &mut [f32],
-    d_std_param: &mut [f32],
-) -> (f64, f64) {
-    let dim = std_param.len();
-    let rows = batch.rows;
-    let std = std_from_param(std_type, std_param);
-    let inv_var: Vec<f64> = std
-        .iter()
-        .map(|&s| 1.0 / (f64::from(s) * f64::from(s)))
-        .collect();
-    let ln_std: f64 = std.iter().map(|&s| f64::from(s).ln()).sum();
-    let (lo, hi) = (
-        1.0 - f64::from(config.clip_param),
-        1.0 + f64::from(config.clip_param),
-    );
-    let inv_rows = 1.0 / rows as f64;
-    let mut surrogate = 0.0f64;
-    let mut d_std = vec![0.0f64; dim];
-    for i in 0..rows {
-        let a_row = &batch.actions[i * dim..(i + 1) * dim];
-        let m_row = &mean[i * dim..(i + 1) * dim];
-        let mut quad = 0.0;
-        for j in 0..dim {
-            let d = f64::from(a_row[j] - m_row[j]);
-            quad += 0.5 * d * d * inv_var[j];
-        }
-        let log_prob = -quad - ln_std - dim as f64 * HALF_LN_TWO_PI;
-        let ratio = (log_prob - f64::from(batch.old_log_prob[i])).exp();
-        let advantage = f64::from(batch.advantages[i]);
-        let clipped = ratio.clamp(lo, hi);
-        let (unclipped_term, clipped_term) = (-advantage * ratio, -advantage * clipped);
-        surrogate += unclipped_term.max(clipped_term);
-        let (g_unclipped, g_clipped) = max_grad(unclipped_term, clipped_term);
-        let inside = (lo..=hi).contains(&ratio);
-        let d_ratio = -advantage * (g_unclipped + if inside { g_clipped } else { 0.0 });
-        // d ratio / d log_prob = ratio; the surrogate is a mean over rows.
-        let d_log_prob = d_ratio * ratio * inv_rows;
-        let d_row = &mut d_mean[i * dim..(i + 1) * dim];
-        for j in 0..dim {
-            let d = f64::from(a_row[j] - m_row[j]);
-            d_row[j] = (d_log_prob * d * inv_var[j]) as f32;
-            d_std[j] += d_log_prob * (d * d * inv_var[j] - 1.0) / f64::from(std[j]);
-        }
-    }
-    // Entropy of N(m, s) per action: 1/2 + ln(sqrt(2 pi)) + ln s; the loss
-    // subtracts entropy_coef times its row mean (the same for every row).
-    let entropy = dim as f64 * (0.5 + HALF_LN_TWO_PI) + ln_std;
-    for j in 0..dim {
-        let d_s = d_std[j] - f64::from(config.entropy_coef) / f64::from(std[j]);
-        d_std_param[j] = match std_type {
-            NoiseStdType::Scalar => d_s,
-            NoiseStdType::Log => d_s * f64::from(std[j]),
-        } as f32;
-    }
-    (surrogate * inv_rows, entropy)
+/// Sums over a group of rows of everything the loss averages, and of the
+/// std gradient, combined across groups in a fixed order.
+#[derive(Clone, Debug, Default)]
+pub struct HeadSums {
+    pub surrogate: f64,
+    pub value: f64,
+    /// `sum_j (old_mean - mean)^2 / (2 std^2)` summed over rows (the KL's row-dependent part).
+    pub kl_quad: f64,
+    /// `d surrogate / d std` summed over rows (already divided by the row count).
+    pub d_std: Vec<f64>,
 }
 
-/// The (clipped) value loss, already weighted by `value_loss_coef` in its
-/// gradient `d_values`; returns the unweighted loss.
-pub fn value_head(
+impl HeadSums {
+    pub fn clear(&mut self, action_dim: usize) {
+        self.surrogate = 0.0;
+        self.value = 0.0;
+        self.kl_quad = 0.0;
+        self.d_std.clear();
+        self.d_std.resize(action_dim, 0.0);
+    }
+}
+
+/// The policy side of the loss (clipped surrogate, entropy, KL) for one
+/// minibatch: constants computed once, then rows added block by block.
+pub struct PolicyHead {
+    std_type: NoiseStdType,
+    std: Vec<f32>,
+    inv_var: Vec<f64>,
+    ln_std: f64,
+    clip: (f64, f64),
+    entropy_coef: f64,
+    inv_rows: f64,
+}
+
+impl PolicyHead {
+    pub fn new(config: &PpoConfig, std_type: NoiseStdType, std_param: &[f32], rows: usize) -> Self {
+        let std = std_from_param(std_type, std_param);
+        PolicyHead {
+            std_type,
+            inv_var: std
+                .iter()
+                .map(|&s| 1.0 / (f64::from(s) * f64::from(s)))
+                .collect(),
+            ln_std: std.iter().map(|&s| f64::from(s).ln()).sum(),
+            std,
+            clip: (
+                1.0 - f64::from(config.clip_param),
+                1.0 + f64::from(config.clip_param),
+            ),
+            entropy_coef: f64::from(config.entropy_coef),
+            inv_rows: 1.0 / rows as f64,
+        }
+    }
+
+    /// Adds batch rows `rows`, whose policy mean is `mean` (block-relative),
+    /// to `sums`, and writes the surrogate's gradient w.r.t. their mean.
+    pub fn add_rows(
+        &self,
+        mean: &[f32],
+        batch: &Minibatch,
+        rows: Range<usize>,
+        d_mean: &mut [f32],
+        sums: &mut HeadSums,
+    ) {
+        let dim = self.std.len();
+        let (lo, hi) = self.clip;
+        for (k, i) in rows.enumerate() {
+            let a_row = &batch.actions[i * dim..(i + 1) * dim];
+            let old_row = &batch.old_mean[i * dim..(i + 1) * dim];
+            let m_row = &mean[k * dim..(k + 1) * dim];
+            let mut quad = 0.0;
+            for j in 0..dim {
+                let d = f64::from(a_row[j] - m_row[j]);
+                quad += 0.5 * d * d * self.inv_var[j];
+                let drift = f64::from(old_row[j] - m_row[j]);
+                sums.kl_quad += 0.5 * drift * drift * self.inv_var[j];
+            }
+            let log_prob = -quad - self.ln_std - dim as f64 * HALF_LN_TWO_PI;
+            let ratio = (log_prob - f64::from(batch.old_log_prob[i])).exp();
+            let advantage = f64::from(batch.advantages[i]);
+            let (unclipped, clipped) = (-advantage * ratio, -advantage * ratio.clamp(lo, hi));
+            sums.surrogate += unclipped.max(clipped);
+            let (g_unclipped, g_clipped) = max_grad(unclipped, clipped);
+            let inside = (lo..=hi).contains(&ratio);
+            let d_ratio = -advantage * (g_unclipped + if inside { g_clipped } else { 0.0 });
+            // d ratio / d log_prob = ratio; the surrogate is a mean over rows.
+            let d_log_prob = d_ratio * ratio * self.inv_rows;
+            let d_row = &mut d_mean[k * dim..(k + 1) * dim];
+            for j in 0..dim {
+                let d = f64::from(a_row[j] - m_row[j]);
+                d_row[j] = (d_log_prob * d * self.inv_var[j]) as f32;
+                sums.d_std[j] +=
+                    d_log_prob * (d * d * self.inv_var[j] - 1.0) / f64::from(self.std[j]);
+            }
+        }
+    }
+
+    /// Entropy of N(m, s) summed over actions: `1/2 + ln(sqrt(2 pi)) + ln s`
+    /// each (the same for every row, so also its row mean).
+    pub fn entropy(&self) -> f64 {
+        self.std.len() as f64 * (0.5 + HALF_LN_TWO_PI) + self.ln_std
+    }
+
+    /// The gradient w.r.t. the std parameter from the summed surrogate part
+    /// `d_std` plus the entropy bonus (the loss subtracts `entropy_coef` times it).
+    pub fn std_param_grad(&self, d_std: &[f64], out: &mut [f32]) {
+        for (j, o) in out.iter_mut().enumerate() {
+            let s = f64::from(self.std[j]);
+            let d_s = d_std[j] - self.entropy_coef / s;
+            *o = match self.std_type {
+                NoiseStdType::Scalar => d_s,
+                NoiseStdType::Log => d_s * s,
+            } as f32;
+        }
+    }
+
+    /// The KL estimate from the summed row part (see [`kl_mean`]).
+    pub fn kl(&self, kl_quad: f64, old_std: &[f32]) -> f64 {
+        let constant: f64 = self
+            .std
+            .iter()
+            .zip(old_std)
+            .map(|(&s, &o)| {
+                let (s, o) = (f64::from(s), f64::from(o));
+                (s / o + 1e-5).ln() + o * o / (2.0 * s * s) - 0.5
+            })
+            .sum();
+        constant + kl_quad * self.inv_rows
+    }
+}
+
+/// Adds the (clipped) value loss of batch rows `rows` (their values in
+/// `values`, block-relative) to `sums`, and writes its gradient, weighted by
+/// `value_loss_coef` and averaged over `total_rows`, into `d_values`.
+pub fn add_value_rows(
     config: &PpoConfig,
     values: &[f32],
     batch: &Minibatch,
+    rows: Range<usize>,
+    total_rows: usize,
     d_values: &mut [f32],
-) -> f64 {
-    let rows = batch.rows;
-    let scale = f64::from(config.value_loss_coef) / rows as f64;
+    sums: &mut HeadSums,
+) {
+    let scale = f64::from(config.value_loss_coef) / total_rows as f64;
     let clip = f64::from(config.clip_param);
-    let mut loss = 0.0f64;
-    for i in 0..rows {
-        let value = f64::from(values[i]);
+    for (k, i) in rows.enumerate() {
+        let value = f64::from(values[k]);
         let target = f64::from(batch.returns[i]);
         let error = value - target;
         let grad = if config.use_clipped_value_loss {
@@ -195,7 +264,7 @@ pub fn value_head(
             let offset = value - old;
             let clipped_error = old + offset.clamp(-clip, clip) - target;
             let (unclipped_loss, clipped_loss) = (error * error, clipped_error * clipped_error);
-            loss += unclipped_loss.max(clipped_loss);
+            sums.value += unclipped_loss.max(clipped_loss);
             let (g_unclipped, g_clipped) = max_grad(unclipped_loss, clipped_loss);
             let inside = (-clip..=clip).contains(&offset);
             2.0 * (g_unclipped * error
@@ -205,12 +274,11 @@ pub fn value_head(
                     0.0
                 })
         } else {
-            loss += error * error;
+            sums.value += error * error;
             2.0 * error
         };
-        d_values[i] = (grad * scale) as f32;
+        d_values[k] = (grad * scale) as f32;
     }
-    loss / rows as f64
 }
 
 /// Normalizes `values` to zero mean and unit (Bessel-corrected) std, plus
@@ -275,36 +343,23 @@ mod tests {
             entropy_coef: 0.0,
             ..PpoConfig::default()
         };
-        // Mean 0, action 0 => log prob at the mode; the old log prob makes the
-        // ratio exp(1) > 1.2, and a positive advantage: clipped, no gradient.
+        // Mean 0, action 0.5, and an old log prob 1 below the mode: the ratio
+        // is exp(0.875) > 1.2, and with a positive advantage it is clipped.
         let mode = -HALF_LN_TWO_PI as f32;
         let batch = batch_of(vec![0.5], vec![1.0], vec![mode - 1.0]);
-        let (mut d_mean, mut d_std) = (vec![0.0], vec![0.0]);
-        let (surrogate, _) = policy_head(
-            &config,
-            NoiseStdType::Scalar,
-            &[0.0],
-            &[1.0],
-            &batch,
-            &mut d_mean,
-            &mut d_std,
-        );
+        let head = PolicyHead::new(&config, NoiseStdType::Scalar, &[1.0], 1);
+        let (mut d_mean, mut sums) = (vec![0.0], HeadSums::default());
+        sums.clear(1);
+        head.add_rows(&[0.0], &batch, 0..1, &mut d_mean, &mut sums);
         assert!(
-            (surrogate + 1.2).abs() < 1e-6,
-            "clipped at 1 + clip: {surrogate}"
+            (sums.surrogate + 1.2).abs() < 1e-6,
+            "clipped at 1 + clip: {}",
+            sums.surrogate
         );
-        assert_eq!((d_mean[0], d_std[0]), (0.0, 0.0));
+        assert_eq!((d_mean[0], sums.d_std[0]), (0.0, 0.0));
         // A negative advantage takes the unclipped branch: gradient flows.
         let batch = batch_of(vec![0.5], vec![-1.0], vec![mode - 1.0]);
-        policy_head(
-            &config,
-            NoiseStdType::Scalar,
-            &[0.0],
-            &[1.0],
-            &batch,
-            &mut d_mean,
-            &mut d_std,
-        );
+        head.add_rows(&[0.0], &batch, 0..1, &mut d_mean, &mut sums);
         assert!(
             d_mean[0] > 0.0,
             "a mean nearer a bad action raises the loss: {}",
@@ -318,14 +373,15 @@ mod tests {
         let mut batch = batch_of(vec![0.0], vec![0.0], vec![0.0]);
         batch.returns = vec![1.0];
         batch.old_values = vec![0.0];
-        let mut d = vec![0.0];
+        let (mut d, mut sums) = (vec![0.0], HeadSums::default());
         // Value 0.5 moved past the clip (0.2): clipped error 0.8 > 0.5, no gradient.
-        let loss = value_head(&config, &[0.5], &batch, &mut d);
-        assert!((loss - 0.64).abs() < 1e-6);
+        add_value_rows(&config, &[0.5], &batch, 0..1, 1, &mut d, &mut sums);
+        assert!((sums.value - 0.64).abs() < 1e-6);
         assert_eq!(d[0], 0.0);
         // Value -0.5 overshoots the other way: unclipped error 1.5 dominates.
-        let loss = value_head(&config, &[-0.5], &batch, &mut d);
-        assert!((loss - 2.25).abs() < 1e-6);
+        sums.value = 0.0;
+        add_value_rows(&config, &[-0.5], &batch, 0..1, 1, &mut d, &mut sums);
+        assert!((sums.value - 2.25).abs() < 1e-6);
         assert!((d[0] + 3.0).abs() < 1e-6);
     }
 

@@ -2,15 +2,46 @@
 //!
 //! Parameters of layer `l` sit in PyTorch's order and layout: the weight
 //! `[fan_out x fan_in]` row-major, then the bias `[fan_out]`. Activations are
-//! row-major `rows x width`. The hidden activations of a forward pass are kept
-//! in a [`Workspace`] that is reused across calls (no per-call allocation of
-//! the big buffers); the backward pass reads the ELU slope from them.
+//! row-major `rows x width`.
+//!
+//! Work is cut into blocks of at most [`BLOCK_ROWS`] rows, small enough that
+//! a block's activations stay in a core's cache between the kernels of a
+//! pass; each block runs on one thread, and blocks are spread over threads in
+//! a fixed number of [`row_groups`], each summing its own gradients in row
+//! order. So results never depend on the thread count, and a thread that the
+//! OS deschedules delays only its group (rayon lends its other groups out).
+//! A [`Workspace`] holds one block's buffers and is reused from block to block.
 
 use std::ops::Range;
 
 use rand::Rng;
+use rayon::prelude::*;
 
 use super::kernels::{self, Operand};
+
+/// Rows of one block of a pass.
+pub const BLOCK_ROWS: usize = 256;
+
+/// Row groups a batch is split into; fixed so that sums never depend on the thread count.
+pub const ROW_GROUPS: usize = 8;
+
+/// Contiguous ranges of whole blocks covering `0..rows`, at most [`ROW_GROUPS`] of them.
+pub fn row_groups(rows: usize) -> Vec<Range<usize>> {
+    let blocks = rows.div_ceil(BLOCK_ROWS);
+    let per_group = blocks.div_ceil(ROW_GROUPS).max(1) * BLOCK_ROWS;
+    (0..rows)
+        .step_by(per_group)
+        .map(|start| start..(start + per_group).min(rows))
+        .collect()
+}
+
+/// The blocks of a row range.
+pub fn blocks(range: Range<usize>) -> impl Iterator<Item = Range<usize>> {
+    range
+        .clone()
+        .step_by(BLOCK_ROWS)
+        .map(move |start| start..(start + BLOCK_ROWS).min(range.end))
+}
 
 /// The widths of an MLP: input, hidden layers (ELU after each), output (linear).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -18,7 +49,7 @@ pub struct Mlp {
     dims: Vec<usize>,
 }
 
-/// Buffers of one MLP's forward and backward passes, grown on demand and reused.
+/// Buffers of one block's forward and backward pass, grown on demand and reused.
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     /// Post-ELU activation of every hidden layer.
@@ -27,6 +58,12 @@ pub struct Workspace {
     grad: Vec<f32>,
     grad_next: Vec<f32>,
     rows: usize,
+}
+
+/// One workspace per row group, for the parallel passes.
+#[derive(Clone, Debug, Default)]
+pub struct WorkspacePool {
+    workspaces: Vec<Workspace>,
 }
 
 fn ensure_len(buffer: &mut Vec<f32>, len: usize) {
@@ -104,10 +141,10 @@ impl Mlp {
         }
     }
 
-    /// Runs `rows` rows of `input` through the network; the output
-    /// (`rows x output_dim`) stays in the workspace, with the hidden
-    /// activations that [`Mlp::backward`] needs.
-    pub fn forward<'w>(
+    /// Runs one block of `rows` rows of `input` through the network on this
+    /// thread; the output (`rows x output_dim`) stays in the workspace, with
+    /// the hidden activations that [`Mlp::backward_block`] needs.
+    pub fn forward_block<'w>(
         &self,
         params: &[f32],
         input: &[f32],
@@ -145,20 +182,58 @@ impl Mlp {
         &ws.output[..rows * self.output_dim()]
     }
 
-    /// The output of the last [`Mlp::forward`] on this workspace.
-    pub fn output<'w>(&self, ws: &'w Workspace) -> &'w [f32] {
-        &ws.output[..ws.rows * self.output_dim()]
+    /// Runs `rows` rows of `input` through the network, spread over
+    /// threads by row group, into `output` (`rows x output_dim`).
+    pub fn forward_batch(
+        &self,
+        params: &[f32],
+        input: &[f32],
+        rows: usize,
+        pool: &mut WorkspacePool,
+        output: &mut Vec<f32>,
+    ) {
+        let (in_dim, out_dim) = (self.input_dim(), self.output_dim());
+        output.resize(rows * out_dim, 0.0);
+        let groups = row_groups(rows);
+        pool.workspaces
+            .resize_with(groups.len().max(pool.workspaces.len()), Workspace::default);
+        let mut outputs: Vec<&mut [f32]> = Vec::with_capacity(groups.len());
+        let mut rest = &mut output[..];
+        for g in &groups {
+            let (head, tail) = rest.split_at_mut(g.len() * out_dim);
+            outputs.push(head);
+            rest = tail;
+        }
+        groups
+            .into_par_iter()
+            .zip(outputs)
+            .zip(&mut pool.workspaces)
+            .for_each(|((group, out), ws)| {
+                let start = group.start;
+                for block in blocks(group) {
+                    let result = self.forward_block(
+                        params,
+                        &input[block.start * in_dim..block.end * in_dim],
+                        block.len(),
+                        ws,
+                    );
+                    out[(block.start - start) * out_dim..(block.end - start) * out_dim]
+                        .copy_from_slice(result);
+                }
+            });
     }
 
-    /// Backward pass of the last [`Mlp::forward`] (same `params`, `input`):
-    /// given `d loss / d output`, writes `d loss / d params` into `grads`.
-    pub fn backward(
+    /// Backward pass of the last [`Mlp::forward_block`] (same `params`,
+    /// `input`): given `d loss / d output`, writes `d loss / d params` into
+    /// `grads`, or adds to what is there when `accumulate`.
+    pub fn backward_block(
         &self,
         params: &[f32],
         input: &[f32],
         ws: &mut Workspace,
         grad_output: &[f32],
         grads: &mut [f32],
+        accumulate: bool,
     ) {
         assert_eq!(grads.len(), self.n_params(), "gradient count");
         let rows = ws.rows;
@@ -172,13 +247,10 @@ impl Mlp {
             let grad_z = &mut ws.grad[..rows * fan_out];
             let bias_grad = &mut grads[self.bias_range(layer)];
             if layer + 1 == self.n_layers() {
-                kernels::column_sums(grad_z, bias_grad);
+                kernels::column_sums(grad_z, bias_grad, accumulate);
             } else {
-                kernels::elu_backward_bias_grad(
-                    grad_z,
-                    &ws.hidden[layer][..rows * fan_out],
-                    bias_grad,
-                );
+                let act = &ws.hidden[layer][..rows * fan_out];
+                kernels::elu_backward_bias_grad(grad_z, act, bias_grad, accumulate);
             }
             let source: &[f32] = if layer == 0 {
                 input
@@ -189,7 +261,7 @@ impl Mlp {
                 &mut grads[self.weight_range(layer)],
                 Operand::new(grad_z, rows, fan_out).t(),
                 Operand::new(source, rows, fan_in),
-                false,
+                accumulate,
             );
             if layer > 0 {
                 let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
@@ -212,7 +284,7 @@ mod tests {
 
     fn loss_of(mlp: &Mlp, params: &[f32], input: &[f32], rows: usize, weights: &[f32]) -> f64 {
         let mut ws = Workspace::default();
-        let out = mlp.forward(params, input, rows, &mut ws);
+        let out = mlp.forward_block(params, input, rows, &mut ws);
         out.iter()
             .zip(weights)
             .map(|(&o, &w)| f64::from(o) * f64::from(w))
@@ -241,9 +313,9 @@ mod tests {
         let input: Vec<f32> = (0..rows * 3).map(|_| rng.random_range(-2.0..2.0)).collect();
         let weights: Vec<f32> = (0..rows * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
         let mut ws = Workspace::default();
-        mlp.forward(&params, &input, rows, &mut ws);
-        let mut grads = vec![0.0; mlp.n_params()];
-        mlp.backward(&params, &input, &mut ws, &weights, &mut grads);
+        mlp.forward_block(&params, &input, rows, &mut ws);
+        let mut grads = vec![7.0; mlp.n_params()];
+        mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false);
         for i in 0..params.len() {
             let step = 1e-3;
             let mut plus = params.clone();
@@ -258,6 +330,44 @@ mod tests {
                 (numeric - analytic).abs() < 2e-3,
                 "param {i}: {analytic} vs {numeric}"
             );
+        }
+    }
+
+    #[test]
+    fn row_groups_cover_the_rows_in_whole_blocks() {
+        assert_eq!(row_groups(24_576).len(), ROW_GROUPS);
+        assert_eq!(row_groups(24_576)[1], 3072..6144);
+        assert_eq!(row_groups(100), vec![0..100]);
+        assert_eq!(row_groups(600), vec![0..256, 256..512, 512..600]);
+        assert!(row_groups(0).is_empty());
+        let split: Vec<_> = blocks(256..700).collect();
+        assert_eq!(split, vec![256..512, 512..700]);
+    }
+
+    #[test]
+    fn the_batch_forward_equals_the_block_forward_row_for_row() {
+        let mlp = Mlp::new(5, &[16], 3);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut params = vec![0.0; mlp.n_params()];
+        mlp.init(&mut params, &mut rng);
+        let rows = 1000;
+        let input: Vec<f32> = (0..rows * 5).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut out = Vec::new();
+        mlp.forward_batch(
+            &params,
+            &input,
+            rows,
+            &mut WorkspacePool::default(),
+            &mut out,
+        );
+        let mut ws = Workspace::default();
+        // The same block gives the same bits; one row alone agrees to rounding
+        // (gemm may take another kernel for a single row).
+        let block = mlp.forward_block(&params, &input[256 * 5..512 * 5], 256, &mut ws);
+        assert_eq!(&out[256 * 3..512 * 3], block);
+        let one = mlp.forward_block(&params, &input[999 * 5..], 1, &mut ws);
+        for (a, b) in out[999 * 3..].iter().zip(one) {
+            assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "{a} vs {b}");
         }
     }
 }

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::error::CheckpointError;
-use super::mlp::{Mlp, Workspace};
+use super::mlp::{Mlp, WorkspacePool};
 use super::model::ActorCritic;
 
 /// RNG stream of a standalone policy's exploration noise.
@@ -61,7 +61,7 @@ pub struct Policy {
     actor: Mlp,
     params: Vec<f32>,
     std: Vec<f32>,
-    workspace: Workspace,
+    pool: WorkspacePool,
     actions: Vec<f32>,
     rng: ChaCha8Rng,
 }
@@ -75,7 +75,7 @@ impl Policy {
             actor: model.actor().clone(),
             params: model.actor_params().to_vec(),
             std: model.action_std(),
-            workspace: Workspace::default(),
+            pool: WorkspacePool::default(),
             actions: Vec::new(),
             rng,
         }
@@ -119,11 +119,8 @@ impl Policy {
             });
         }
         let rows = obs.len() / obs_dim;
-        let mean = self
-            .actor
-            .forward(&self.params, obs, rows, &mut self.workspace);
-        self.actions.clear();
-        self.actions.extend_from_slice(mean);
+        self.actor
+            .forward_batch(&self.params, obs, rows, &mut self.pool, &mut self.actions);
         if !deterministic {
             let dim = self.std.len();
             for (i, a) in self.actions.iter_mut().enumerate() {

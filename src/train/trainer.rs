@@ -23,7 +23,7 @@ use super::config::{ConfigError, PpoConfig};
 use super::error::{CheckpointError, NonFinite, Site, TrainError};
 use super::learner::{Learner, StepFault};
 use super::loss::{self, Minibatch};
-use super::mlp::Workspace;
+use super::mlp::WorkspacePool;
 use super::policy::Policy;
 use super::rollout::Rollout;
 use super::stats::{EpisodeTracker, IterationStats};
@@ -62,8 +62,11 @@ pub struct Trainer<E: VecEnv> {
     shuffle_rng: ChaCha8Rng,
     iteration: u64,
     total_env_steps: u64,
-    actor_ws: Workspace,
-    critic_ws: Workspace,
+    actor_pool: WorkspacePool,
+    critic_pool: WorkspacePool,
+    /// Policy mean and value of the current observations.
+    mean: Vec<f32>,
+    values: Vec<f32>,
     /// The env's terms, kept so they can be named while a `Step` borrows the env.
     terms: Vec<TermInfo>,
 }
@@ -137,8 +140,10 @@ impl<E: VecEnv> Trainer<E> {
             shuffle_rng: stream(SHUFFLE_STREAM),
             iteration: 0,
             total_env_steps: 0,
-            actor_ws: Workspace::default(),
-            critic_ws: Workspace::default(),
+            actor_pool: WorkspacePool::default(),
+            critic_pool: WorkspacePool::default(),
+            mean: Vec::new(),
+            values: Vec::new(),
             terms: env.terms().to_vec(),
             config: config.clone(),
             seed,
@@ -177,8 +182,10 @@ impl<E: VecEnv> Trainer<E> {
             shuffle_rng: snapshot.shuffle_rng.clone(),
             iteration: 0,
             total_env_steps: 0,
-            actor_ws: Workspace::default(),
-            critic_ws: Workspace::default(),
+            actor_pool: WorkspacePool::default(),
+            critic_pool: WorkspacePool::default(),
+            mean: Vec::new(),
+            values: Vec::new(),
             terms: env.terms().to_vec(),
             config,
             seed: saved.seed,
@@ -343,9 +350,14 @@ impl<E: VecEnv> Trainer<E> {
         let model = &self.learner.model;
         let (obs_dim, action_dim) = (model.obs_dim(), model.action_dim());
         let rows = self.rollout.step_rows(step);
-        let mean = model
-            .actor
-            .forward(model.actor_params(), &self.obs, n, &mut self.actor_ws);
+        let (mean, values) = (&mut self.mean, &mut self.values);
+        model.actor.forward_batch(
+            model.actor_params(),
+            &self.obs,
+            n,
+            &mut self.actor_pool,
+            mean,
+        );
         if let Some((at, value)) = first_non_finite(mean) {
             let site = Site::ActionMean {
                 step,
@@ -354,9 +366,13 @@ impl<E: VecEnv> Trainer<E> {
             };
             return Err(Fault::NonFinite(site, value));
         }
-        let values = model
-            .critic
-            .forward(model.critic_params(), &self.obs, n, &mut self.critic_ws);
+        model.critic.forward_batch(
+            model.critic_params(),
+            &self.obs,
+            n,
+            &mut self.critic_pool,
+            values,
+        );
         if let Some((env, value)) = first_non_finite(values) {
             return Err(Fault::NonFinite(Site::Value { step, env }, value));
         }
@@ -366,7 +382,7 @@ impl<E: VecEnv> Trainer<E> {
         let action_rows = rows.start * action_dim..rows.end * action_dim;
         r.mean[action_rows.clone()].copy_from_slice(mean);
         let actions = &mut r.actions[action_rows];
-        for (i, (a, &m)) in actions.iter_mut().zip(mean).enumerate() {
+        for (i, (a, &m)) in actions.iter_mut().zip(mean.iter()).enumerate() {
             let noise: f32 = StandardNormal.sample(&mut self.sample_rng);
             *a = m + r.std[i % action_dim] * noise;
         }
@@ -412,10 +428,14 @@ impl<E: VecEnv> Trainer<E> {
     fn learn(&mut self) -> Result<UpdateMeans, Fault> {
         let n = self.env.n_envs();
         let model = &self.learner.model;
-        let last_values =
-            model
-                .critic
-                .forward(model.critic_params(), &self.obs, n, &mut self.critic_ws);
+        let last_values = &mut self.values;
+        model.critic.forward_batch(
+            model.critic_params(),
+            &self.obs,
+            n,
+            &mut self.critic_pool,
+            last_values,
+        );
         if let Some((env, value)) = first_non_finite(last_values) {
             let site = Site::Value {
                 step: self.config.num_steps_per_env,
