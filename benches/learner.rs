@@ -10,8 +10,9 @@ mod timing;
 
 use std::time::Duration;
 
+use pbrsc::env::{EnvStateError, Step, TermInfo, VecEnv};
 use pbrsc::train::reference::{CandleLearner, CandleModel};
-use pbrsc::train::{ActorCritic, Learner, Minibatch, Policy, PpoConfig};
+use pbrsc::train::{ActorCritic, Learner, Minibatch, Policy, PpoConfig, Trainer};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -48,6 +49,80 @@ fn minibatch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
         advantages: draw(rows, 1.5),
         returns: draw(rows, 2.0),
         old_values: draw(rows, 2.0),
+    }
+}
+
+/// An env of the study's sizes that costs nothing to step, so that a trainer
+/// iteration on it times the trainer alone.
+struct FreeEnv {
+    n_envs: usize,
+    step: u64,
+    terms: Vec<TermInfo>,
+    obs: Vec<f32>,
+    reward: Vec<f32>,
+    failed: Vec<bool>,
+    timeout: Vec<bool>,
+}
+
+impl FreeEnv {
+    fn new(n_envs: usize) -> Self {
+        FreeEnv {
+            n_envs,
+            step: 0,
+            terms: vec![TermInfo {
+                name: "task".into(),
+                baseline: true,
+            }],
+            obs: vec![0.0; n_envs * OBS_DIM],
+            reward: vec![0.0; n_envs],
+            failed: vec![false; n_envs],
+            timeout: vec![false; n_envs],
+        }
+    }
+}
+
+impl VecEnv for FreeEnv {
+    fn n_envs(&self) -> usize {
+        self.n_envs
+    }
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+    fn action_dim(&self) -> usize {
+        ACTION_DIM
+    }
+    fn terms(&self) -> &[TermInfo] {
+        &self.terms
+    }
+    fn reset(&mut self) -> &[f32] {
+        &self.obs
+    }
+    fn step(&mut self, actions: &[f32]) -> Step<'_> {
+        self.step += 1;
+        for (i, o) in self.obs.iter_mut().enumerate() {
+            *o = ((i as u64 + self.step) as f32 * 0.01).sin();
+        }
+        for (env, r) in self.reward.iter_mut().enumerate() {
+            *r = -actions[env * ACTION_DIM].abs();
+            self.timeout[env] = (self.step + env as u64).is_multiple_of(100);
+        }
+        Step {
+            obs: &self.obs,
+            reward: &self.reward,
+            failed: &self.failed,
+            timeout: &self.timeout,
+            terms: &self.reward,
+        }
+    }
+    fn save_state(&self) -> Result<Vec<u8>, EnvStateError> {
+        Ok(self.step.to_le_bytes().to_vec())
+    }
+    fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
+        let bytes: [u8; 8] = state
+            .try_into()
+            .map_err(|_| EnvStateError("8 bytes expected".into()))?;
+        self.step = u64::from_le_bytes(bytes);
+        Ok(())
     }
 }
 
@@ -139,5 +214,16 @@ fn main() {
         candle_forward,
         our_forward,
         15.0,
+    );
+
+    // A whole iteration at the study's size: 4096 envs x 24 steps, 5 x 4 minibatch steps.
+    let mut trainer = Trainer::new(FreeEnv::new(4096), &config, 0).expect("trainer");
+    trainer.iteration().expect("warm-up iteration");
+    let stats = trainer.iteration().expect("iteration");
+    println!(
+        "trainer iteration, 4096 envs x 24 steps: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
+        stats.rollout_seconds - stats.env_seconds,
+        stats.env_seconds,
+        stats.learn_seconds
     );
 }

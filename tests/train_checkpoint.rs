@@ -180,3 +180,25 @@ fn checkpoints_of_another_run_are_refused_with_the_reason() {
     let e = resume_error(longer, &path, SPEC);
     assert!(e.to_string().contains("rejected its saved state"), "{e}");
 }
+
+#[test]
+fn a_run_is_set_by_its_seed_alone_not_by_the_thread_count() {
+    let run = |seed: u64| {
+        move || {
+            let mut t = trainer(seed);
+            let stats: Vec<_> = (0..2).map(|_| timeless(t.iteration().unwrap())).collect();
+            (stats, t.learner().model().params().to_vec())
+        }
+    };
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let one = pool(1).install(run(11));
+    let two = pool(2).install(run(11));
+    assert!(one == two, "one and two threads disagree");
+    let other = pool(2).install(run(12));
+    assert!(other.1 != two.1, "another seed trains another policy");
+}

@@ -18,12 +18,14 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::env::{Step, TermInfo, VecEnv};
 
+use super::adam::Adam;
 use super::checkpoint::{self, Checkpoint, Snapshot};
 use super::config::{ConfigError, PpoConfig};
 use super::error::{CheckpointError, NonFinite, Site, TrainError};
 use super::learner::{Learner, StepFault};
 use super::loss::{self, Minibatch};
 use super::mlp::WorkspacePool;
+use super::model::ActorCritic;
 use super::policy::Policy;
 use super::rollout::Rollout;
 use super::stats::{EpisodeTracker, IterationStats};
@@ -129,15 +131,46 @@ impl<E: VecEnv> Trainer<E> {
             rng.set_stream(s);
             rng
         };
-        let tracker = EpisodeTracker::new(n, env.terms());
-        Ok(Trainer {
-            learner: Learner::new(obs_dim, action_dim, config, seed),
-            rollout: Rollout::new(n, config.num_steps_per_env, obs_dim, action_dim),
-            minibatch: Minibatch::default(),
-            tracker,
+        let model = ActorCritic::new(obs_dim, action_dim, config, seed);
+        let start = Snapshot {
+            adam: Adam::new(model.n_params()),
+            model,
+            learning_rate: config.learning_rate,
             obs,
+            tracker: EpisodeTracker::new(n, env.terms()),
             sample_rng: stream(SAMPLE_STREAM),
             shuffle_rng: stream(SHUFFLE_STREAM),
+            iteration: 0,
+            total_env_steps: 0,
+            env_state: Vec::new(),
+        };
+        Ok(Trainer::assemble(
+            env,
+            config.clone(),
+            seed,
+            String::new(),
+            start,
+        ))
+    }
+
+    /// A trainer in the state `snapshot` describes (its env state aside:
+    /// `env` is already in it).
+    fn assemble(
+        env: E,
+        config: PpoConfig,
+        seed: u64,
+        spec_hash: String,
+        snapshot: Snapshot,
+    ) -> Self {
+        let (n, obs_dim, action_dim) = (env.n_envs(), env.obs_dim(), env.action_dim());
+        let mut trainer = Trainer {
+            learner: Learner::from_model(snapshot.model.clone(), &config),
+            rollout: Rollout::new(n, config.num_steps_per_env, obs_dim, action_dim),
+            minibatch: Minibatch::default(),
+            tracker: snapshot.tracker.clone(),
+            obs: Vec::new(),
+            sample_rng: snapshot.sample_rng.clone(),
+            shuffle_rng: snapshot.shuffle_rng.clone(),
             iteration: 0,
             total_env_steps: 0,
             actor_pool: WorkspacePool::default(),
@@ -145,11 +178,13 @@ impl<E: VecEnv> Trainer<E> {
             mean: Vec::new(),
             values: Vec::new(),
             terms: env.terms().to_vec(),
-            config: config.clone(),
+            config,
             seed,
-            spec_hash: String::new(),
+            spec_hash,
             env,
-        })
+        };
+        trainer.restore_own_state(snapshot);
+        trainer
     }
 
     /// Records the hash of the reward spec this run trains on (saved in checkpoints).
@@ -169,31 +204,13 @@ impl<E: VecEnv> Trainer<E> {
                 path: path.to_owned(),
                 reason: format!("the env rejected its saved state ({e})"),
             })?;
-        let config = saved.config.clone();
-        let (n, obs_dim, action_dim) = (env.n_envs(), env.obs_dim(), env.action_dim());
-        let snapshot = saved.snapshot;
-        let mut trainer = Trainer {
-            learner: Learner::from_model(snapshot.model.clone(), &config),
-            rollout: Rollout::new(n, config.num_steps_per_env, obs_dim, action_dim),
-            minibatch: Minibatch::default(),
-            tracker: snapshot.tracker.clone(),
-            obs: Vec::new(),
-            sample_rng: snapshot.sample_rng.clone(),
-            shuffle_rng: snapshot.shuffle_rng.clone(),
-            iteration: 0,
-            total_env_steps: 0,
-            actor_pool: WorkspacePool::default(),
-            critic_pool: WorkspacePool::default(),
-            mean: Vec::new(),
-            values: Vec::new(),
-            terms: env.terms().to_vec(),
-            config,
-            seed: saved.seed,
-            spec_hash: saved.spec_hash,
+        Ok(Trainer::assemble(
             env,
-        };
-        trainer.restore_own_state(snapshot);
-        Ok(trainer)
+            saved.config,
+            saved.seed,
+            saved.spec_hash,
+            saved.snapshot,
+        ))
     }
 
     pub fn config(&self) -> &PpoConfig {
