@@ -162,15 +162,17 @@ fn a_nan_in_the_batch_stops_the_step_before_the_model_changes() {
     let mut poisoned = batch(&model, 64, 5);
     poisoned.advantages[7] = f32::NAN;
     let mut learner = Learner::from_model(model.clone(), &config);
-    assert_eq!(
-        learner.gradient_step(&poisoned),
-        Err(StepFault::Loss("surrogate"))
+    let fault = learner.gradient_step(&poisoned);
+    assert!(
+        matches!(fault, Err(StepFault::Loss("surrogate", v)) if v.is_nan()),
+        "{fault:?}"
     );
     assert!(learner.model().params() == model.params());
     poisoned.advantages[7] = 0.0;
     poisoned.returns[3] = f32::INFINITY;
-    assert_eq!(
-        learner.gradient_step(&poisoned),
-        Err(StepFault::Loss("value"))
+    let fault = learner.gradient_step(&poisoned);
+    assert!(
+        matches!(fault, Err(StepFault::Loss("value", v)) if v.is_infinite()),
+        "{fault:?}"
     );
 }

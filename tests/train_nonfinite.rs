@@ -2,6 +2,7 @@
 
 mod train_support;
 
+use pbrsc::env::VecEnv;
 use pbrsc::env::cart_pole::CartPole;
 use pbrsc::train::{NonFinite, Site, TrainError, Trainer};
 use train_support::{Fault, Faulty, Scratch, small_config};
@@ -102,4 +103,34 @@ fn a_nan_total_with_finite_terms_is_reported_as_the_total() {
     let (error, message) = non_finite(t.iteration());
     assert_eq!(error.site, Site::Reward { step: 6, env: 1 });
     assert!(message.contains("total reward of env 1"), "{message}");
+}
+
+#[test]
+fn an_overflow_inside_the_update_names_the_loss_and_rolls_back_the_env() {
+    let mut t = trainer(Fault::HugeReward { env: 0 });
+    t.iteration().unwrap();
+    let env_before = t.env().inner.save_state().unwrap();
+    let (error, message) = non_finite(t.iteration());
+    assert!(
+        matches!(
+            error.site,
+            Site::Loss {
+                epoch: 0,
+                mini_batch: 0,
+                ..
+            }
+        ),
+        "{message}"
+    );
+    assert!(
+        message.contains("loss in epoch 0, minibatch 0"),
+        "{message}"
+    );
+    assert!(error.rolled_back);
+    assert_eq!(t.iterations_done(), 1);
+    assert_eq!(
+        t.env().inner.save_state().unwrap(),
+        env_before,
+        "the env is back where the iteration began"
+    );
 }

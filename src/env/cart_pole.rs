@@ -244,8 +244,21 @@ impl VecEnv for CartPole {
     }
 
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
+        let mut reader = self.check_saved_header(state)?;
+        self.read_saved_body(&mut reader)
+            .ok_or_else(|| EnvStateError("saved state is truncated".into()))?;
+        for env in 0..self.n_envs {
+            self.write_obs(env);
+        }
+        Ok(())
+    }
+}
+
+impl CartPole {
+    /// Checks the magic, sizes and episode length of a saved state; returns a
+    /// reader positioned at its body.
+    fn check_saved_header<'a>(&self, state: &'a [u8]) -> Result<ByteReader<'a>, EnvStateError> {
         let n = self.n_envs;
-        let expected = 16 + 8 + 4 + n * 20 + 32 + 8 + 16;
         if state.len() < 16 || &state[..16] != STATE_MAGIC {
             return Err(EnvStateError("not a saved cart-pole state".into()));
         }
@@ -258,52 +271,44 @@ impl VecEnv for CartPole {
                 "saved with {saved_envs} envs, this env has {n}"
             )));
         }
+        let expected = 16 + 8 + 4 + n * 20 + 32 + 8 + 16;
         if state.len() != expected {
             return Err(EnvStateError(format!(
                 "saved state is {} bytes, expected {expected}",
                 state.len()
             )));
         }
-        let max_steps = reader.u32().expect("length checked");
+        let max_steps = reader.u32().unwrap_or(0);
         if max_steps != self.max_episode_steps {
             return Err(EnvStateError(format!(
                 "saved with episodes of {max_steps} steps, this env has {}",
                 self.max_episode_steps
             )));
         }
+        Ok(reader)
+    }
+
+    fn read_saved_body(&mut self, reader: &mut ByteReader<'_>) -> Option<()> {
         for column in [
             &mut self.x,
             &mut self.x_dot,
             &mut self.theta,
             &mut self.theta_dot,
         ] {
-            column
-                .iter_mut()
-                .for_each(|v| *v = f32::from_bits(reader.u32().expect("length checked")));
+            for v in column.iter_mut() {
+                *v = f32::from_bits(reader.u32()?);
+            }
         }
-        self.episode_step
-            .iter_mut()
-            .for_each(|s| *s = reader.u32().expect("length checked"));
-        let seed: [u8; 32] = reader
-            .take(32)
-            .expect("length checked")
-            .try_into()
-            .expect("32 bytes");
-        let stream = reader.u64().expect("length checked");
-        let word_pos = u128::from_le_bytes(
-            reader
-                .take(16)
-                .expect("length checked")
-                .try_into()
-                .expect("16 bytes"),
-        );
+        for s in self.episode_step.iter_mut() {
+            *s = reader.u32()?;
+        }
+        let seed: [u8; 32] = reader.take(32)?.try_into().ok()?;
+        let stream = reader.u64()?;
+        let word_pos = u128::from_le_bytes(reader.take(16)?.try_into().ok()?);
         self.rng = ChaCha8Rng::from_seed(seed);
         self.rng.set_stream(stream);
         self.rng.set_word_pos(word_pos);
-        for env in 0..n {
-            self.write_obs(env);
-        }
-        Ok(())
+        Some(())
     }
 }
 

@@ -92,16 +92,15 @@ impl GroupState {
     }
 }
 
-/// Where a step found a value that is not finite.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Where a step found a value that is NaN or beyond the range of `f32`.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepFault {
-    /// A loss term (`surrogate`, `value`, `entropy` or `kl`).
-    Loss(&'static str),
-    GradientNorm,
+    /// A loss term (`surrogate`, `value`, `entropy` or `kl`) and its value.
+    Loss(&'static str, f64),
+    /// The global gradient norm, and its value.
+    GradientNorm(f64),
     /// The std of action `action` left `(0, inf)` after the step.
-    ActionStd {
-        action: usize,
-    },
+    ActionStd { action: usize },
 }
 
 /// What one gradient step measured.
@@ -239,13 +238,15 @@ impl Learner {
             ("entropy", losses.entropy),
             ("kl", losses.kl),
         ] {
-            if !value.is_finite() {
-                return Err(StepFault::Loss(name));
+            // Sums run in f64, but a loss beyond f32's range is as broken as
+            // it would be in PyTorch's f32 arithmetic.
+            if !(value as f32).is_finite() {
+                return Err(StepFault::Loss(name, value));
             }
         }
         let grad_norm = adam::clip_grad_norm(&mut self.grads, self.config.max_grad_norm);
-        if !grad_norm.is_finite() {
-            return Err(StepFault::GradientNorm);
+        if !(grad_norm as f32).is_finite() {
+            return Err(StepFault::GradientNorm(grad_norm));
         }
         self.adam.step(
             &mut self.model.params,

@@ -466,6 +466,34 @@ impl<E: VecEnv> Trainer<E> {
         self.update()
     }
 
+    /// Where a gradient step's fault lies, and the offending value when known.
+    fn site_of(&self, fault: StepFault, epoch: usize, mini_batch: usize) -> (Site, f32) {
+        match fault {
+            StepFault::Loss(term, value) => {
+                let site = Site::Loss {
+                    epoch,
+                    mini_batch,
+                    term,
+                };
+                (site, value as f32)
+            }
+            StepFault::GradientNorm(norm) => {
+                (Site::GradientNorm { epoch, mini_batch }, norm as f32)
+            }
+            StepFault::ActionStd { action } => {
+                let value = self.learner.model().action_std()[action];
+                (
+                    Site::ActionStd {
+                        epoch,
+                        mini_batch,
+                        action,
+                    },
+                    value,
+                )
+            }
+        }
+    }
+
     /// `num_learning_epochs x num_mini_batches` gradient steps.
     fn update(&mut self) -> Result<UpdateMeans, Fault> {
         let batches = self.config.num_mini_batches;
@@ -488,30 +516,7 @@ impl<E: VecEnv> Trainer<E> {
                     .learner
                     .gradient_step(&self.minibatch)
                     .map_err(|fault| {
-                        let (site, value) = match fault {
-                            StepFault::Loss(term) => (
-                                Site::Loss {
-                                    epoch,
-                                    mini_batch,
-                                    term,
-                                },
-                                f32::NAN,
-                            ),
-                            StepFault::GradientNorm => {
-                                (Site::GradientNorm { epoch, mini_batch }, f32::NAN)
-                            }
-                            StepFault::ActionStd { action } => {
-                                let value = self.learner.model().action_std()[action];
-                                (
-                                    Site::ActionStd {
-                                        epoch,
-                                        mini_batch,
-                                        action,
-                                    },
-                                    value,
-                                )
-                            }
-                        };
+                        let (site, value) = self.site_of(fault, epoch, mini_batch);
                         Fault::NonFinite(site, value)
                     })?;
                 means.surrogate += step.losses.surrogate;

@@ -46,6 +46,9 @@ pub enum Fault {
     TermNan { term: usize, env: usize },
     /// The total reward of env `env` becomes NaN while every term stays finite.
     TotalNan { env: usize },
+    /// Env `env` gets a finite but enormous reward (term 0 and total): the
+    /// returns overflow only inside the update.
+    HugeReward { env: usize },
     /// Observation `component` of env `env` becomes +inf.
     ObsInf { env: usize, component: usize },
 }
@@ -112,6 +115,10 @@ impl VecEnv for Faulty {
                     self.reward[env] = f32::NAN;
                 }
                 Fault::TotalNan { env } => self.reward[env] = f32::NAN,
+                Fault::HugeReward { env } => {
+                    self.terms[env] = f32::MAX;
+                    self.reward[env] = f32::MAX;
+                }
                 Fault::ObsInf { env, component } => {
                     self.obs[env * obs_dim + component] = f32::INFINITY
                 }
