@@ -10,8 +10,8 @@ use rand_distr::{Distribution, StandardNormal};
 /// a random policy (forces from N(0, 1), the initial policy's spread)
 /// averages 29.4 and its best episode in 4,000 returned 152.4; the untrained
 /// policy's first iteration averages 17.8; the trained policy (seed 1)
-/// averages 270.1 over iterations 26-30 (seeds 2-4: 210-282 at iteration 30).
-/// The most an episode can return is 200 * 1.5 = 300.
+/// averages 251.5 over iterations 26-30 (seeds 2-5: 244.9-290.0). The most
+/// an episode can return is 200 * 1.5 = 300.
 const THRESHOLD: f64 = 180.0;
 const ITERATIONS: u64 = 30;
 
