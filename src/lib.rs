@@ -16,6 +16,7 @@
 pub mod check;
 pub mod cli;
 pub mod diag;
+pub mod driver;
 pub mod env;
 pub mod eval;
 pub mod fsutil;
@@ -24,3 +25,8 @@ pub mod schema;
 pub mod source;
 pub mod syntax;
 pub mod train;
+
+pub use check::Shaping;
+pub use driver::{
+    CompileFailure, CompileOptions, Compiled, compile_file, compile_source, compile_with,
+};

@@ -1,1 +1,260 @@
 //! Checking: names against the env's signal schema, shapes, arity and term kinds.
+//!
+//! [`check`] takes the items of a spec (its files, includes inlined in order)
+//! and returns a [`CheckedSpec`] (every name resolved, every node typed) with
+//! all the diagnostics found, or only diagnostics if there was an error. It
+//! never panics. [`CheckedSpec::variant`] picks the terms of one variant
+//! (baseline, DRS or PBRS), which both the IR and the reference interpreter use.
+
+pub mod builtins;
+mod context;
+mod exprs;
+pub mod hir;
+mod items;
+mod names;
+mod select;
+mod settings;
+pub mod value;
+mod whole;
+
+#[cfg(test)]
+mod tests;
+
+pub use builtins::{Builtin, FUNCTIONS, clamp, sign, sqexp};
+pub use exprs::MAX_LAG;
+pub use hir::{BinaryOp, ExprId, HExpr, HKind, Hir, LetId, Ty, UnaryOp};
+pub use names::canonical;
+pub use settings::SETTINGS;
+pub use value::{Leaves, Value, evaluate};
+
+use crate::diag::Diagnostic;
+use crate::schema::{Schema, SignalId};
+use crate::source::{SourceId, Span};
+
+use crate::syntax::ast::{Broken, Item, TermKind};
+
+/// How `shape` terms are compiled: the study's three variants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Shaping {
+    /// As rewards, `w * R(s')` (DRS).
+    Direct,
+    /// As potentials, `w * (gamma_s * R(s') - R(s))` (PBRS).
+    Potential,
+    /// Left out: the baseline.
+    Off,
+}
+
+impl Shaping {
+    /// The form used when neither the spec nor the command line chooses.
+    pub const DEFAULT: Shaping = Shaping::Potential;
+
+    pub fn from_name(name: &str) -> Option<Shaping> {
+        match name {
+            "direct" => Some(Shaping::Direct),
+            "potential" => Some(Shaping::Potential),
+            "off" => Some(Shaping::Off),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Shaping::Direct => "direct",
+            Shaping::Potential => "potential",
+            Shaping::Off => "off",
+        }
+    }
+}
+
+/// Where the shaping form of a compiled variant came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShapingOrigin {
+    Default,
+    Spec,
+    Override,
+}
+
+/// The form a term takes in a compiled program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Form {
+    /// `w * f(s')` (times `dt` when weights are scaled).
+    Reward,
+    /// `w * (gamma_s * Phi(s') - Phi(s))`, 0 on a step that ends an episode.
+    Potential,
+}
+
+impl Form {
+    pub fn name(self) -> &'static str {
+        match self {
+            Form::Reward => "reward",
+            Form::Potential => "potential",
+        }
+    }
+}
+
+/// Per-spec settings, with the reference code's choices as defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// The spec's own choice of form for `shape` terms, and where it says so.
+    pub shaping: Option<(Shaping, Span)>,
+    /// Discount of the potential difference (default 1: the study found 0.99 unstable).
+    pub gamma_s: f64,
+    /// Multiply reward-form weights by the control time step `dt` (the
+    /// reference code does). A potential's dt cancels: `w dt (Phi' - Phi) / dt`.
+    pub scale_by_dt: bool,
+    /// Clip the total at 0 (terms in `clip_exempt` are added after the clip).
+    pub only_positive: bool,
+    pub clip_exempt: Vec<String>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            shaping: None,
+            gamma_s: 1.0,
+            scale_by_dt: true,
+            only_positive: false,
+            clip_exempt: Vec::new(),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct LetDef {
+    pub name: String,
+    pub expr: ExprId,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TermWeights {
+    One(f64),
+    PerForm { direct: f64, potential: f64 },
+}
+
+#[derive(Clone, Debug)]
+pub struct CheckedTerm {
+    pub name: String,
+    pub kind: TermKind,
+    pub weights: TermWeights,
+    pub expr: ExprId,
+    /// Span of the term's name.
+    pub span: Span,
+    /// Reads `failed`, `timeout` or `done`.
+    pub reads_episode: bool,
+}
+
+/// A spec that passed every check.
+#[derive(Clone, Debug)]
+pub struct CheckedSpec {
+    pub schema: Schema,
+    pub hir: Hir,
+    pub lets: Vec<LetDef>,
+    pub terms: Vec<CheckedTerm>,
+    pub settings: Settings,
+    /// The control time step, when the schema has one.
+    pub dt_signal: Option<SignalId>,
+    /// The episode-end flag, when the schema has one.
+    pub done_signal: Option<SignalId>,
+}
+
+/// One term of one variant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VariantTerm {
+    pub name: String,
+    pub form: Form,
+    pub weight: f64,
+    pub expr: ExprId,
+    /// Part of the baseline (not shaping): the study compares variants by these alone.
+    pub baseline: bool,
+    /// Clipped with the total under `only_positive` (not exempt).
+    pub clipped: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct Variant {
+    pub shaping: Shaping,
+    pub origin: ShapingOrigin,
+    pub terms: Vec<VariantTerm>,
+}
+
+impl CheckedSpec {
+    /// The terms of the variant chosen by `shaping` (the command line's
+    /// override), else by the spec, else [`Shaping::DEFAULT`]. Terms whose
+    /// weight in their form is 0 are left out.
+    pub fn variant(&self, shaping: Option<Shaping>) -> Variant {
+        let (shaping, origin) = match (shaping, self.settings.shaping) {
+            (Some(s), _) => (s, ShapingOrigin::Override),
+            (None, Some((s, _))) => (s, ShapingOrigin::Spec),
+            (None, None) => (Shaping::DEFAULT, ShapingOrigin::Default),
+        };
+        let terms = self
+            .terms
+            .iter()
+            .filter_map(|t| {
+                let (form, weight, baseline) = match (t.kind, t.weights, shaping) {
+                    (TermKind::Reward, TermWeights::One(w), _) => (Form::Reward, w, true),
+                    (TermKind::Potential, TermWeights::One(w), _) => (Form::Potential, w, false),
+                    (TermKind::Shape, _, Shaping::Off) => return None,
+                    (TermKind::Shape, weights, Shaping::Direct) => {
+                        (Form::Reward, direct_weight(weights), false)
+                    }
+                    (TermKind::Shape, weights, Shaping::Potential) => {
+                        (Form::Potential, potential_weight(weights), false)
+                    }
+                    (_, TermWeights::PerForm { .. }, _) => {
+                        unreachable!("the checker allows forms on shape terms only")
+                    }
+                };
+                (weight != 0.0).then(|| VariantTerm {
+                    name: t.name.clone(),
+                    form,
+                    weight,
+                    expr: t.expr,
+                    baseline,
+                    clipped: self.settings.only_positive
+                        && !self.settings.clip_exempt.contains(&t.name),
+                })
+            })
+            .collect();
+        Variant {
+            shaping,
+            origin,
+            terms,
+        }
+    }
+}
+
+fn direct_weight(w: TermWeights) -> f64 {
+    match w {
+        TermWeights::One(w) | TermWeights::PerForm { direct: w, .. } => w,
+    }
+}
+
+fn potential_weight(w: TermWeights) -> f64 {
+    match w {
+        TermWeights::One(w) | TermWeights::PerForm { potential: w, .. } => w,
+    }
+}
+
+/// What the checker reads: a spec's items with its includes inlined in order.
+pub struct Input<'a> {
+    pub items: Vec<&'a Item>,
+    /// Items that did not parse (already reported).
+    pub broken: Vec<&'a Broken>,
+    /// The file being compiled, for diagnostics about the spec as a whole.
+    pub root: SourceId,
+}
+
+/// Checks a spec against the schema its `env` line names.
+pub fn check(input: &Input) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
+    match items::resolve_env(input) {
+        Ok(schema) => items::check_items(input, &schema),
+        Err(diagnostics) => (None, diagnostics),
+    }
+}
+
+/// Checks against a given schema, ignoring what the `env` line says (for
+/// schemas that are not registered in `schema::by_name`, such as test ones).
+pub fn check_against(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
+    items::check_items(input, schema)
+}

@@ -1,15 +1,135 @@
 //! The command-line interface: one file per subcommand, dispatched from here.
+//!
+//! Each subcommand is a clap `Args` struct and a `run` function that writes
+//! to the [`Io`] it is given, so tests can run it in-process. Adding one is
+//! adding a file and a line to [`Command`] and [`run`].
 
-use clap::Parser;
+mod check;
+mod compile;
+mod eval;
+mod trajectory;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::{self, IsTerminal, Write};
 use std::process::ExitCode;
+
+pub use trajectory::{Trajectory, TrajectoryError, read_trajectory};
 
 /// Reward specs compiled to batched evaluators, a humanoid env and a PPO trainer.
 #[derive(Parser, Debug)]
 #[command(name = "pbrsc", version, about)]
-pub struct Cli {}
+pub struct Cli {
+    /// When to colour diagnostics.
+    #[arg(long, global = true, value_enum, default_value_t = ColorChoice::Auto)]
+    pub color: ColorChoice,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Check specs and print their diagnostics (exit 1 if any has an error).
+    Check(check::CheckArgs),
+    /// Compile a spec and print its IR.
+    Compile(compile::CompileArgs),
+    /// Evaluate a spec along a logged trajectory (CSV) of one env.
+    Eval(eval::EvalArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ColorChoice {
+    Auto,
+    Always,
+    Never,
+}
+
+/// `--shaping`: the form of `shape` terms, over the spec's own choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ShapingArg {
+    /// Shaping terms added directly (DRS).
+    Direct,
+    /// Shaping terms as potential differences (PBRS).
+    Potential,
+    /// Shaping terms left out (the baseline).
+    Off,
+}
+
+impl From<ShapingArg> for crate::Shaping {
+    fn from(arg: ShapingArg) -> Self {
+        match arg {
+            ShapingArg::Direct => crate::Shaping::Direct,
+            ShapingArg::Potential => crate::Shaping::Potential,
+            ShapingArg::Off => crate::Shaping::Off,
+        }
+    }
+}
+
+/// Where a subcommand writes, and whether diagnostics are coloured.
+pub struct Io<'a> {
+    pub out: &'a mut dyn Write,
+    pub err: &'a mut dyn Write,
+    pub color: bool,
+}
+
+/// A failure that is not a spec's diagnostics (those are printed as they are).
+#[derive(Debug)]
+pub struct CliError(pub String);
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl From<io::Error> for CliError {
+    fn from(e: io::Error) -> Self {
+        CliError(format!("cannot write the output: {e}"))
+    }
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
+    match &cli.command {
+        Command::Check(args) => check::run(args, io),
+        Command::Compile(args) => compile::run(args, io),
+        Command::Eval(args) => eval::run(args, io),
+    }
+}
+
+fn use_color(choice: ColorChoice) -> bool {
+    match choice {
+        ColorChoice::Always => true,
+        ColorChoice::Never => false,
+        ColorChoice::Auto => std::env::var_os("NO_COLOR").is_none() && io::stderr().is_terminal(),
+    }
+}
 
 /// Parses `std::env::args` and runs the chosen subcommand.
 pub fn main() -> ExitCode {
-    let _cli = Cli::parse();
-    ExitCode::SUCCESS
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    let stdout = io::stdout();
+    let stderr = io::stderr();
+    let (mut out, mut err) = (stdout.lock(), stderr.lock());
+    let mut io = Io {
+        out: &mut out,
+        err: &mut err,
+        color: use_color(cli.color),
+    };
+    match run(&cli, &mut io) {
+        Ok(code) => code,
+        Err(e) => {
+            let _ = writeln!(io.err, "error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

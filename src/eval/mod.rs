@@ -1,1 +1,507 @@
 //! The batched evaluator: a compiled program run over columns of N envs, with per-env state.
+//!
+//! ```text
+//!  Program ─ codegen ─▶ register code ─ run per chunk of CHUNK lanes ─▶ term columns ─▶ total
+//!                                          ▲ SignalBatch, history           │
+//!                                          └────── push history, potentials ┘
+//! ```
+//!
+//! The env calls [`Evaluator::eval`] once per control step with the signals
+//! after the step (`failed`, `timeout`, `done` set for envs whose episode
+//! ended), then resets those envs and calls [`Evaluator::reset`] with their
+//! fresh signals. So a potential's previous value is its value at the last
+//! signals the evaluator saw for that env, and a potential term is 0 on a step
+//! with `done` set. History (`prev`) is zero after a reset and pushed after
+//! each `eval`. Call [`Evaluator::reset_all`] with the first signals before
+//! the first `eval`. Nothing is allocated per call.
+
+mod codegen;
+mod fastmath;
+mod kernels;
+pub mod reference;
+mod state;
+
+#[cfg(test)]
+mod tests;
+
+pub use codegen::CHUNK;
+pub use fastmath::exp as fast_exp;
+
+use crate::check::Form;
+use crate::ir::{Program, TermMeta};
+use crate::schema::{Schema, SignalBatch, SignalId};
+use codegen::{Code, Col};
+use kernels::{Frame, Src};
+use state::{History, Reader, Writer};
+
+/// A program that cannot run against a schema, or a saved state that cannot be restored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalError(pub String);
+
+impl std::fmt::Display for EvalError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for EvalError {}
+
+/// The rewards of one step, borrowed from the evaluator.
+#[derive(Debug, Clone, Copy)]
+pub struct Rewards<'a> {
+    /// Total reward per env.
+    pub total: &'a [f32],
+    /// Every term's reward, term-major (`n_terms x n_envs`), in `Program::terms` order.
+    pub terms: &'a [f32],
+    n_envs: usize,
+}
+
+impl<'a> Rewards<'a> {
+    /// Term `t`'s reward for every env.
+    pub fn term(&self, t: usize) -> &'a [f32] {
+        &self.terms[t * self.n_envs..(t + 1) * self.n_envs]
+    }
+}
+
+/// How one term turns its value column into reward.
+#[derive(Clone, Copy, Debug)]
+struct TermRun {
+    form: Form,
+    weight: f32,
+    value: Col,
+    /// Index among the potential terms, for their previous values.
+    potential: Option<usize>,
+    clipped: bool,
+}
+
+/// The step from term values to rewards and the total.
+struct Epilogue {
+    runs: Vec<TermRun>,
+    gamma_s: f32,
+    dt: Option<Col>,
+    done: Option<Col>,
+    only_positive: bool,
+}
+
+const STATE_MAGIC: &[u8] = b"pbrsc-eval-state";
+const STATE_VERSION: u64 = 1;
+
+pub struct Evaluator {
+    n_envs: usize,
+    terms: Vec<TermMeta>,
+    code: Code,
+    /// Potentials only, with zero history: run on envs just reset.
+    reset_code: Code,
+    /// The potential index of each root of `reset_code`.
+    reset_potentials: Vec<usize>,
+    /// Signal columns `reset_code` reads, to gather for a partial reset.
+    reset_columns: Vec<u32>,
+    epilogue: Epilogue,
+    regs: Vec<f32>,
+    history: History,
+    /// `[potential term][env]`: each potential's value at the last signals seen.
+    potentials: Vec<f32>,
+    n_potentials: usize,
+    out_terms: Vec<f32>,
+    out_total: Vec<f32>,
+    /// Gathered signals of envs being reset, `CHUNK` lanes per column.
+    scratch: Vec<f32>,
+    widths: Vec<usize>,
+    fingerprint: String,
+}
+
+fn signal_column(program: &Program, signal: SignalId) -> Col {
+    let k: usize = program.signals()[..signal.index()]
+        .iter()
+        .map(|s| s.width)
+        .sum();
+    Col::Signal(k as u32)
+}
+
+fn check_schema(program: &Program, schema: &Schema) -> Result<Vec<usize>, EvalError> {
+    if program.env() != schema.env {
+        return Err(EvalError(format!(
+            "the program was compiled for `{}`, not `{}`",
+            program.env(),
+            schema.env
+        )));
+    }
+    let widths: Vec<usize> = (0..schema.signals.len())
+        .map(|i| schema.width(SignalId(i as u32)))
+        .collect();
+    let same = program.signals().len() == widths.len()
+        && program
+            .signals()
+            .iter()
+            .zip(schema.signals.iter().zip(&widths))
+            .all(|(p, (s, &w))| p.name == s.name && p.width == w);
+    if !same {
+        return Err(EvalError(format!(
+            "the program's signal layout differs from the `{}` schema's",
+            schema.env
+        )));
+    }
+    Ok(widths)
+}
+
+impl Evaluator {
+    /// An evaluator of `program` for `n_envs` envs whose signals `schema` lays out.
+    pub fn new(program: &Program, schema: &Schema, n_envs: usize) -> Result<Evaluator, EvalError> {
+        let widths = check_schema(program, schema)?;
+        let defs = program.term_defs();
+        let values: Vec<_> = defs.iter().map(|d| d.value).collect();
+        let code = codegen::generate(program, &values, false);
+        let mut runs = Vec::new();
+        let mut reset_roots = Vec::new();
+        let mut reset_potentials = Vec::new();
+        for (t, (meta, def)) in program.terms().iter().zip(defs).enumerate() {
+            let potential = (meta.form == Form::Potential).then(|| {
+                reset_roots.push(def.value);
+                reset_potentials.push(reset_potentials.len());
+                reset_potentials.len() - 1
+            });
+            runs.push(TermRun {
+                form: meta.form,
+                weight: def.weight as f32,
+                value: code.roots[t],
+                potential,
+                clipped: def.clipped,
+            });
+        }
+        let reset_code = codegen::generate(program, &reset_roots, true);
+        let mut reset_columns: Vec<u32> = reset_code
+            .instrs
+            .iter()
+            .flat_map(|i| i.args.iter().flatten())
+            .chain(&reset_code.roots)
+            .filter_map(|c| match c {
+                Col::Signal(k) => Some(*k),
+                _ => None,
+            })
+            .collect();
+        reset_columns.sort();
+        reset_columns.dedup();
+        let n_columns: usize = widths.iter().sum();
+        let n_potentials = reset_potentials.len();
+        let n_regs = code.n_regs.max(reset_code.n_regs);
+        Ok(Evaluator {
+            n_envs,
+            terms: program.terms().to_vec(),
+            history: History::new(&code.slots, n_envs),
+            code,
+            reset_code,
+            reset_potentials,
+            reset_columns,
+            epilogue: Epilogue {
+                runs,
+                gamma_s: program.gamma_s() as f32,
+                dt: program.dt_signal().map(|s| signal_column(program, s)),
+                done: program.done_signal().map(|s| signal_column(program, s)),
+                only_positive: program.only_positive(),
+            },
+            regs: vec![0.0; n_regs * codegen::CHUNK],
+            potentials: vec![0.0; n_potentials * n_envs],
+            n_potentials,
+            out_terms: vec![0.0; program.terms().len() * n_envs],
+            out_total: vec![0.0; n_envs],
+            scratch: vec![0.0; n_columns * codegen::CHUNK],
+            widths,
+            fingerprint: program.fingerprint(),
+        })
+    }
+
+    pub fn n_envs(&self) -> usize {
+        self.n_envs
+    }
+
+    pub fn terms(&self) -> &[TermMeta] {
+        &self.terms
+    }
+
+    fn check_batch(&self, signals: &SignalBatch) {
+        assert_eq!(
+            signals.n_envs(),
+            self.n_envs,
+            "the signal batch is for a different number of envs"
+        );
+        let same_layout = signals.n_signals() == self.widths.len()
+            && (0..self.widths.len()).all(|i| signals.width(SignalId(i as u32)) == self.widths[i]);
+        assert!(
+            same_layout,
+            "the signal batch is laid out for a different schema"
+        );
+    }
+
+    /// The rewards of the step whose resulting signals are `signals`.
+    pub fn eval(&mut self, signals: &SignalBatch) -> Rewards<'_> {
+        self.check_batch(signals);
+        let n = self.n_envs;
+        for start in (0..n).step_by(codegen::CHUNK) {
+            let len = codegen::CHUNK.min(n - start);
+            let frame = Frame {
+                signals: signals.as_slice(),
+                stride: n,
+                history: &self.history,
+                start,
+                len,
+            };
+            kernels::run(&self.code, &mut self.regs, &frame);
+            self.epilogue.apply(
+                &self.regs,
+                &frame,
+                &mut self.potentials,
+                &mut self.out_terms,
+                &mut self.out_total,
+                n,
+            );
+            push_history(
+                &self.code,
+                &self.regs,
+                signals.as_slice(),
+                &mut self.history,
+                start,
+                len,
+                n,
+            );
+        }
+        self.history.advance();
+        Rewards {
+            total: &self.out_total,
+            terms: &self.out_terms,
+            n_envs: n,
+        }
+    }
+
+    /// Starts new episodes for `env_ids`: their history is zeroed and their
+    /// potentials taken from `signals` (the states they were reset to).
+    pub fn reset(&mut self, env_ids: &[usize], signals: &SignalBatch) {
+        self.check_batch(signals);
+        for &env in env_ids {
+            assert!(env < self.n_envs, "env {env} of {}", self.n_envs);
+            self.history.reset_env(env);
+        }
+        if self.n_potentials == 0 {
+            return;
+        }
+        let (n, data) = (self.n_envs, signals.as_slice());
+        for group in env_ids.chunks(codegen::CHUNK) {
+            for &k in &self.reset_columns {
+                let column = &mut self.scratch[k as usize * codegen::CHUNK..][..group.len()];
+                for (lane, &env) in column.iter_mut().zip(group) {
+                    *lane = data[k as usize * n + env];
+                }
+            }
+            let frame = Frame {
+                signals: &self.scratch,
+                stride: codegen::CHUNK,
+                history: &self.history,
+                start: 0,
+                len: group.len(),
+            };
+            kernels::run(&self.reset_code, &mut self.regs, &frame);
+            for (&root, &p) in self.reset_code.roots.iter().zip(&self.reset_potentials) {
+                let mut buf = [0.0f32; codegen::CHUNK];
+                let values = materialize(frame.read(root, &self.regs), &mut buf, group.len());
+                for (&env, &v) in group.iter().zip(values) {
+                    self.potentials[p * n + env] = v;
+                }
+            }
+        }
+    }
+
+    /// Starts new episodes for every env (see [`Evaluator::reset`]).
+    pub fn reset_all(&mut self, signals: &SignalBatch) {
+        self.check_batch(signals);
+        self.history.reset_all();
+        let n = self.n_envs;
+        for start in (0..n).step_by(codegen::CHUNK) {
+            let len = codegen::CHUNK.min(n - start);
+            let frame = Frame {
+                signals: signals.as_slice(),
+                stride: n,
+                history: &self.history,
+                start,
+                len,
+            };
+            kernels::run(&self.reset_code, &mut self.regs, &frame);
+            for (&root, &p) in self.reset_code.roots.iter().zip(&self.reset_potentials) {
+                let mut buf = [0.0f32; codegen::CHUNK];
+                let values = materialize(frame.read(root, &self.regs), &mut buf, len);
+                self.potentials[p * n + start..][..len].copy_from_slice(values);
+            }
+        }
+    }
+
+    /// The per-env state (history, previous potentials), for checkpoints.
+    pub fn save_state(&self) -> Vec<u8> {
+        let mut w = Writer(Vec::new());
+        w.bytes(STATE_MAGIC);
+        w.u64(STATE_VERSION);
+        w.bytes(self.fingerprint.as_bytes());
+        w.u64(self.n_envs as u64);
+        let mut history = Vec::with_capacity(self.history.saved_len());
+        self.history.save(&mut history);
+        w.floats(&history);
+        w.floats(&self.potentials);
+        w.0
+    }
+
+    /// Restores what [`Evaluator::save_state`] saved, from an evaluator of the
+    /// same program and number of envs. On error nothing changes.
+    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), EvalError> {
+        let fail = |m: String| EvalError(format!("cannot restore the reward state: {m}"));
+        let mut r = Reader { bytes };
+        if r.bytes().map_err(fail)? != STATE_MAGIC {
+            return Err(fail("it is not a reward state".into()));
+        }
+        let version = r.u64().map_err(fail)?;
+        if version != STATE_VERSION {
+            return Err(fail(format!(
+                "it has version {version}, this pbrsc reads {STATE_VERSION}"
+            )));
+        }
+        if r.bytes().map_err(fail)? != self.fingerprint.as_bytes() {
+            return Err(fail("it was saved by a different reward program".into()));
+        }
+        let n_envs = r.u64().map_err(fail)?;
+        if n_envs != self.n_envs as u64 {
+            return Err(fail(format!("it holds {n_envs} envs, not {}", self.n_envs)));
+        }
+        let history = r.floats(self.history.saved_len()).map_err(fail)?;
+        let potentials = r.floats(self.potentials.len()).map_err(fail)?;
+        if !r.bytes.is_empty() {
+            return Err(fail("it has trailing bytes".into()));
+        }
+        self.history.load(&history);
+        self.potentials.copy_from_slice(&potentials);
+        Ok(())
+    }
+}
+
+/// The lanes of a column as a slice (a constant is spread into `buf`).
+fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; codegen::CHUNK], len: usize) -> &'a [f32] {
+    match src {
+        Src::Slice(s) => s,
+        Src::Splat(x) => {
+            buf[..len].fill(x);
+            &buf[..len]
+        }
+    }
+}
+
+/// Records this step's value of every history slot for the chunk's lanes.
+fn push_history(
+    code: &Code,
+    regs: &[f32],
+    signals: &[f32],
+    history: &mut History,
+    start: usize,
+    len: usize,
+    n: usize,
+) {
+    for (slot, cols) in code.tracked.iter().enumerate() {
+        for (comp, &col) in cols.iter().enumerate() {
+            let dst = history.next_column_start(slot, comp) + start;
+            match col {
+                Col::Reg(r) => history.data_mut()[dst..dst + len]
+                    .copy_from_slice(&regs[r as usize * codegen::CHUNK..][..len]),
+                Col::Signal(k) => history.data_mut()[dst..dst + len]
+                    .copy_from_slice(&signals[k as usize * n + start..][..len]),
+                Col::Const(c) => history.data_mut()[dst..dst + len].fill(c),
+                Col::Hist {
+                    slot: s,
+                    comp: c,
+                    lag,
+                } => {
+                    let src = history.column_start(s as usize, c as usize, lag as usize) + start;
+                    history.data_mut().copy_within(src..src + len, dst);
+                }
+            }
+        }
+    }
+}
+
+impl Epilogue {
+    /// Term rewards and the total for one chunk; updates previous potentials.
+    fn apply(
+        &self,
+        regs: &[f32],
+        frame: &Frame,
+        potentials: &mut [f32],
+        out_terms: &mut [f32],
+        total: &mut [f32],
+        n: usize,
+    ) {
+        let (start, len) = (frame.start, frame.len);
+        let total = &mut total[start..start + len];
+        total.fill(0.0);
+        let mut value_buf = [0.0f32; codegen::CHUNK];
+        let mut dt_buf = [0.0f32; codegen::CHUNK];
+        let mut done_buf = [0.0f32; codegen::CHUNK];
+        let dt = self
+            .dt
+            .map(|c| materialize(frame.read(c, regs), &mut dt_buf, len));
+        let done = self
+            .done
+            .map(|c| materialize(frame.read(c, regs), &mut done_buf, len));
+        // Clipped terms first, then the clip, then the terms added after it.
+        for pass_clipped in [true, false] {
+            for (t, run) in self.runs.iter().enumerate() {
+                let in_pass = if self.only_positive {
+                    run.clipped == pass_clipped
+                } else {
+                    pass_clipped
+                };
+                if !in_pass {
+                    continue;
+                }
+                let value = materialize(frame.read(run.value, regs), &mut value_buf, len);
+                let out = &mut out_terms[t * n + start..][..len];
+                match (run.form, run.potential) {
+                    (Form::Potential, Some(p)) => {
+                        let previous = &mut potentials[p * n + start..][..len];
+                        let done = done.expect("a program with potentials reads `done`");
+                        potential_rewards(out, value, previous, done, run.weight, self.gamma_s);
+                    }
+                    _ => match dt {
+                        Some(dt) => {
+                            for ((o, &v), &d) in out.iter_mut().zip(value).zip(dt) {
+                                *o = run.weight * d * v;
+                            }
+                        }
+                        None => {
+                            for (o, &v) in out.iter_mut().zip(value) {
+                                *o = run.weight * v;
+                            }
+                        }
+                    },
+                }
+                for (s, &o) in total.iter_mut().zip(out.iter()) {
+                    *s += o;
+                }
+            }
+            if self.only_positive && pass_clipped {
+                for s in total.iter_mut() {
+                    *s = s.max(0.0);
+                }
+            }
+        }
+    }
+}
+
+/// `w * (gamma_s * Phi(s') - Phi(s))`, 0 where the step ended an episode;
+/// `Phi(s')` becomes the previous potential.
+fn potential_rewards(
+    out: &mut [f32],
+    value: &[f32],
+    previous: &mut [f32],
+    done: &[f32],
+    weight: f32,
+    gamma_s: f32,
+) {
+    for (((o, &v), p), &d) in out.iter_mut().zip(value).zip(previous.iter_mut()).zip(done) {
+        let difference = weight * (gamma_s * v - *p);
+        *o = if d != 0.0 { 0.0 } else { difference };
+        *p = v;
+    }
+}

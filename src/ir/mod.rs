@@ -1,1 +1,155 @@
 //! The arena IR: lowering from the checked AST, folding, sharing, variants, and the text dump.
+//!
+//! A [`Program`] is one variant of a spec: an arena of typed nodes (scalar or
+//! fixed-length vector), constants folded and common subexpressions shared
+//! across all terms, and the list of terms that read it. Its text form
+//! ([`Program::dump`]) is stable and is what snapshot tests pin down; its
+//! [`Program::fingerprint`] identifies it in checkpoints.
+
+mod builder;
+mod dump;
+mod lower;
+mod node;
+
+pub use crate::check::{Form, Shaping, ShapingOrigin, Ty};
+pub use lower::lower;
+pub use node::{BinOp, Handle, Node, NodeData, Number, ReduceOp, UnOp};
+
+use crate::schema::SignalId;
+
+/// What a term is, for logging and for comparing variants.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TermMeta {
+    pub name: String,
+    pub form: Form,
+    /// Part of the baseline. Every `shape` term (in whatever form it was
+    /// lowered to) and every `potential` term is not: the study compares
+    /// variants by the accumulated baseline terms alone.
+    pub baseline: bool,
+}
+
+/// How a term's value becomes its reward.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TermDef {
+    pub weight: f64,
+    /// The node holding `f(s')` (a reward) or `Phi(s')` (a potential).
+    pub value: Handle,
+    /// Clipped with the total under `only_positive`.
+    pub clipped: bool,
+}
+
+/// A signal of the schema the program was compiled against.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SignalInfo {
+    pub name: String,
+    pub width: usize,
+    /// How each component is named in the dump (`x`, `yaw`, `L.knee`), when it has a name.
+    pub component_names: Option<Vec<String>>,
+}
+
+/// One compiled variant of a spec.
+#[derive(Clone, Debug)]
+pub struct Program {
+    pub(crate) env: String,
+    pub(crate) signals: Vec<SignalInfo>,
+    pub(crate) nodes: Vec<NodeData>,
+    pub(crate) terms: Vec<TermMeta>,
+    pub(crate) defs: Vec<TermDef>,
+    pub(crate) shaping: Shaping,
+    pub(crate) shaping_origin: ShapingOrigin,
+    pub(crate) gamma_s: f64,
+    pub(crate) dt: Option<SignalId>,
+    pub(crate) done: Option<SignalId>,
+    pub(crate) only_positive: bool,
+}
+
+impl Program {
+    /// The schema name (`humanoid`).
+    pub fn env(&self) -> &str {
+        &self.env
+    }
+
+    /// Every term, in spec order (the order of the evaluator's term columns).
+    pub fn terms(&self) -> &[TermMeta] {
+        &self.terms
+    }
+
+    /// How each term (same order as [`Program::terms`]) turns its value into reward.
+    pub fn term_defs(&self) -> &[TermDef] {
+        &self.defs
+    }
+
+    pub fn nodes(&self) -> &[NodeData] {
+        &self.nodes
+    }
+
+    pub fn node(&self, h: Handle) -> &NodeData {
+        &self.nodes[h.index()]
+    }
+
+    /// The layout of the signal batch the program reads.
+    pub fn signals(&self) -> &[SignalInfo] {
+        &self.signals
+    }
+
+    pub fn shaping(&self) -> Shaping {
+        self.shaping
+    }
+
+    pub fn shaping_origin(&self) -> ShapingOrigin {
+        self.shaping_origin
+    }
+
+    pub fn gamma_s(&self) -> f64 {
+        self.gamma_s
+    }
+
+    /// The signal that reward-form weights are multiplied by (`dt`), if they are scaled.
+    pub fn dt_signal(&self) -> Option<SignalId> {
+        self.dt
+    }
+
+    /// The episode-end flag that zeroes potentials, if the program has any.
+    pub fn done_signal(&self) -> Option<SignalId> {
+        self.done
+    }
+
+    pub fn only_positive(&self) -> bool {
+        self.only_positive
+    }
+
+    /// Signals the program reads (its terms' loads, `dt` and `done`), in schema order.
+    pub fn signals_read(&self) -> Vec<SignalId> {
+        let mut read: Vec<SignalId> = self
+            .nodes
+            .iter()
+            .filter_map(|n| match &n.node {
+                Node::Load { signal, .. } => Some(*signal),
+                _ => None,
+            })
+            .chain(self.dt)
+            .chain(self.done)
+            .collect();
+        read.sort();
+        read.dedup();
+        read
+    }
+
+    /// The stable text form.
+    pub fn dump(&self) -> String {
+        dump::dump(self)
+    }
+
+    /// A hash of the dump (FNV-1a, 64 bits, hex): equal programs, equal fingerprints.
+    pub fn fingerprint(&self) -> String {
+        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+        for byte in self.dump().bytes() {
+            hash ^= byte as u64;
+            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("{hash:016x}")
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,357 @@
+//! Checking expressions: names, operators, calls and their shapes.
+//!
+//! Each function checks all of its operands before giving up, so one run
+//! reports every error of an expression; `None` means "already reported".
+
+use super::builtins::{self, Builtin, Signature};
+use super::context::{Binding, Checker, Labels};
+use super::hir::{BinaryOp, ExprId, HKind, LetId, Ty, UnaryOp};
+use super::names::{canonical, did_you_mean};
+use super::value::Value;
+use crate::diag::{Code, Diagnostic};
+use crate::schema::{Layout, SignalId};
+use crate::source::Span;
+use crate::syntax::ast::{self, ExprKind};
+
+/// Deepest `prev` history a spec may ask for.
+pub const MAX_LAG: u32 = 8;
+
+impl Checker<'_> {
+    pub fn expr(&mut self, e: &ast::Expr) -> Option<ExprId> {
+        match &e.kind {
+            ExprKind::Number(v) => {
+                Some(self.add(HKind::Const(*v), Ty::Scalar, e.span, Labels::None))
+            }
+            ExprKind::Name(name) => self.name(name, e.span),
+            ExprKind::Unary(op, x) => {
+                let x = self.expr(x)?;
+                let op = match op {
+                    ast::UnaryOp::Neg => UnaryOp::Neg,
+                    ast::UnaryOp::Not => UnaryOp::Not,
+                };
+                let labels = self.facts(x).labels.clone();
+                Some(self.add(HKind::Unary(op, x), self.ty(x), e.span, labels))
+            }
+            ExprKind::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a), self.expr(b));
+                self.binary(*op, a?, b?, e.span)
+            }
+            ExprKind::Call { func, args } => self.call(func, args, e.span),
+            ExprKind::Vector(items) => self.vector(items, e.span),
+            ExprKind::Member { base, member } => {
+                let base = self.expr(base)?;
+                self.member(base, member, e.span)
+            }
+            ExprKind::Index { base, items } => {
+                let base = self.expr(base)?;
+                self.index(base, items, e.span)
+            }
+            ExprKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let parts = [self.expr(cond), self.expr(then), self.expr(otherwise)];
+                let [c, a, b] = [parts[0]?, parts[1]?, parts[2]?];
+                let (ty, labels) = self.broadcast(&[c, a, b])?;
+                Some(self.add(HKind::If(c, a, b), ty, e.span, labels))
+            }
+            ExprKind::Error => None,
+        }
+    }
+
+    /// The signal with this name (ASCII, alias, or Greek spelling).
+    pub fn lookup_signal(&self, name: &str) -> Option<SignalId> {
+        self.schema
+            .lookup(name)
+            .or_else(|| self.schema.lookup(&canonical(name)))
+    }
+
+    /// A signal read, with its type and component labels.
+    pub fn signal_node(&mut self, signal: SignalId, span: Span) -> ExprId {
+        let width = self.schema.width(signal);
+        let (ty, labels) = match &self.schema.signal(signal).layout {
+            Layout::Scalar => (Ty::Scalar, Labels::None),
+            Layout::Named(names) => (Ty::Vector(width as u16), Labels::Components(names.clone())),
+            Layout::Joints => (Ty::Vector(width as u16), Labels::Joints),
+        };
+        let components = (0..width as u16).collect();
+        self.add(HKind::Signal { signal, components }, ty, span, labels)
+    }
+
+    fn name(&mut self, name: &str, span: Span) -> Option<ExprId> {
+        let key = canonical(name).into_owned();
+        match self.scope.get(&key) {
+            Some(Binding::Let(id)) => {
+                let id = *id;
+                return Some(self.let_ref(id, span));
+            }
+            Some(Binding::Constant(v)) => {
+                let v = *v;
+                return Some(self.add(HKind::Const(v), Ty::Scalar, span, Labels::None));
+            }
+            Some(Binding::Poisoned) => return None,
+            None => {}
+        }
+        if let Some(signal) = self.lookup_signal(name) {
+            return Some(self.signal_node(signal, span));
+        }
+        if !self.poisoned.contains(&key) {
+            self.report_unknown_name(name, &key, span);
+        }
+        None
+    }
+
+    fn let_ref(&mut self, id: LetId, span: Span) -> ExprId {
+        let info = &mut self.lets[id.0 as usize];
+        info.used = true;
+        let expr = info.expr;
+        let (ty, labels) = (self.ty(expr), self.facts(expr).labels.clone());
+        self.add(HKind::Let(id), ty, span, labels)
+    }
+
+    fn report_unknown_name(&mut self, name: &str, key: &str, span: Span) {
+        let env = self.schema.env;
+        let mut d = Diagnostic::new(Code::UnknownName, format!("unknown name `{name}`")).label(
+            span,
+            format!("not a signal of `{env}`, a constant or a `let`"),
+        );
+        let mut candidates: Vec<&str> = self.schema.all_names().collect();
+        let let_names: Vec<String> = self.lets.iter().map(|l| l.name.clone()).collect();
+        candidates.extend(let_names.iter().map(String::as_str));
+        candidates.push("pi");
+        if let Some(later) = self.later_lets.get(key).copied() {
+            d = d
+                .label(later, "defined here, after its use")
+                .help(format!("move `let {name}` above its first use"));
+        } else if builtins::function(name).is_some() {
+            d = d.help(format!("`{name}` is a function: call it as `{name}(...)`"));
+        } else if !self.schema.joints_named(name).is_empty()
+            || self.schema.joint_index(None, name).is_some()
+        {
+            d = d.help(format!(
+                "joint names select components of per-joint signals, as in `q[{name}]`"
+            ));
+        } else {
+            d = d.maybe_help(did_you_mean(name, candidates));
+        }
+        self.report(d);
+    }
+
+    /// The common shape of operands that combine elementwise (scalars broadcast).
+    pub fn broadcast(&mut self, operands: &[ExprId]) -> Option<(Ty, Labels)> {
+        let mut first_vector: Option<ExprId> = None;
+        for &op in operands {
+            let Ty::Vector(n) = self.ty(op) else { continue };
+            match first_vector {
+                None => first_vector = Some(op),
+                Some(first) if self.ty(first) != Ty::Vector(n) => {
+                    let d = Diagnostic::new(
+                        Code::ShapeMismatch,
+                        format!(
+                            "shapes do not match: {} and {}",
+                            self.ty(first).describe(),
+                            self.ty(op).describe()
+                        ),
+                    )
+                    .label(self.span(op), self.ty(op).describe())
+                    .label(self.span(first), self.ty(first).describe())
+                    .help("pick matching components with `[...]`, or reduce a vector with `sum(...)`; scalars combine with anything");
+                    self.report(d);
+                    return None;
+                }
+                Some(_) => {}
+            }
+        }
+        let Some(first) = first_vector else {
+            return Some((Ty::Scalar, Labels::None));
+        };
+        let labels = self.facts(first).labels.clone();
+        let same_labels = operands
+            .iter()
+            .filter(|&&op| self.ty(op) != Ty::Scalar)
+            .all(|&op| self.facts(op).labels == labels);
+        Some((
+            self.ty(first),
+            if same_labels { labels } else { Labels::None },
+        ))
+    }
+
+    fn binary(&mut self, op: BinaryOp, a: ExprId, b: ExprId, span: Span) -> Option<ExprId> {
+        let (ty, labels) = self.broadcast(&[a, b])?;
+        let divides_by_zero = op == BinaryOp::Div
+            && self.value(a).is_none()
+            && self.value(b).is_some_and(|v| v.components().contains(&0.0));
+        if divides_by_zero {
+            self.report(
+                Diagnostic::new(Code::DivisionByZero, "division by zero")
+                    .label(self.span(b), "this is 0")
+                    .help("the result is infinite or NaN wherever it is evaluated"),
+            );
+        }
+        Some(self.add(HKind::Binary(op, a, b), ty, span, labels))
+    }
+
+    fn vector(&mut self, items: &[ast::Expr], span: Span) -> Option<ExprId> {
+        let checked: Vec<Option<ExprId>> = items.iter().map(|i| self.expr(i)).collect();
+        let parts: Vec<ExprId> = checked.into_iter().collect::<Option<_>>()?;
+        let width: usize = parts.iter().map(|&p| self.ty(p).width()).sum();
+        if width == 0 || width > u16::MAX as usize {
+            let why = if width == 0 {
+                "an empty vector"
+            } else {
+                "a vector too long"
+            };
+            self.report(
+                Diagnostic::new(Code::ShapeMismatch, format!("{why} has no meaning here"))
+                    .label(span, why)
+                    .help("a vector literal lists one or more components, like `[v.x, v.y]`"),
+            );
+            return None;
+        }
+        Some(self.add(
+            HKind::Vector(parts),
+            Ty::Vector(width as u16),
+            span,
+            Labels::None,
+        ))
+    }
+
+    fn call(&mut self, func: &ast::Ident, args: &[ast::Expr], span: Span) -> Option<ExprId> {
+        let Some(def) = builtins::function(&func.name) else {
+            let names: Vec<&str> = builtins::FUNCTIONS.iter().map(|f| f.name).collect();
+            let help = if self.lookup_signal(&func.name).is_some()
+                || self.scope.contains_key(canonical(&func.name).as_ref())
+            {
+                Some(format!(
+                    "`{}` is a value, not a function: to multiply, write `{} * (...)`",
+                    func.name, func.name
+                ))
+            } else {
+                did_you_mean(&func.name, names)
+            };
+            // Check the arguments anyway, for their own errors.
+            for a in args {
+                self.expr(a);
+            }
+            self.report(
+                Diagnostic::new(
+                    Code::UnknownFunction,
+                    format!("unknown function `{}`", func.name),
+                )
+                .label(func.span, "no built-in function has this name")
+                .maybe_help(help),
+            );
+            return None;
+        };
+        let arity_ok = match def.signature {
+            Signature::Map => args.len() == 1,
+            Signature::Broadcast(n) => args.len() == n,
+            Signature::Reduce | Signature::MinMax => !args.is_empty(),
+            Signature::Prev => matches!(args.len(), 1 | 2),
+        };
+        if !arity_ok {
+            for a in args {
+                self.expr(a);
+            }
+            let expected = match def.signature {
+                Signature::Map => "1 argument".to_string(),
+                Signature::Broadcast(n) => format!("{n} arguments"),
+                Signature::Reduce | Signature::MinMax => "one or more arguments".to_string(),
+                Signature::Prev => "1 or 2 arguments".to_string(),
+            };
+            let given = match args.len() {
+                1 => "1 was given".to_string(),
+                n => format!("{n} were given"),
+            };
+            self.report(
+                Diagnostic::new(
+                    Code::WrongArity,
+                    format!(
+                        "`{}` takes {expected} ({}), but {given}",
+                        def.name, def.params
+                    ),
+                )
+                .label(
+                    span,
+                    format!(
+                        "{} argument{}",
+                        args.len(),
+                        if args.len() == 1 { "" } else { "s" }
+                    ),
+                ),
+            );
+            return None;
+        }
+        if def.signature == Signature::Prev {
+            return self.prev(args, span);
+        }
+        let checked: Vec<Option<ExprId>> = args.iter().map(|a| self.expr(a)).collect();
+        let args: Vec<ExprId> = checked.into_iter().collect::<Option<_>>()?;
+        let builtin = def
+            .resolve(args.len())
+            .expect("every function but prev resolves");
+        let (ty, labels) = match builtin {
+            Builtin::Min
+            | Builtin::Max
+            | Builtin::Sum
+            | Builtin::Mean
+            | Builtin::Norm
+            | Builtin::Prod => (Ty::Scalar, Labels::None),
+            _ => self.broadcast(&args)?,
+        };
+        Some(self.add(HKind::Call(builtin, args), ty, span, labels))
+    }
+
+    fn prev(&mut self, args: &[ast::Expr], span: Span) -> Option<ExprId> {
+        let x = self.expr(&args[0]);
+        let lag = match args.get(1) {
+            None => Some(1),
+            Some(k) => {
+                let k_id = self.expr(k);
+                k_id.and_then(|id| self.lag_value(id))
+            }
+        };
+        let (x, lag) = (x?, lag?);
+        let total = lag + self.facts(x).max_lag;
+        if total > MAX_LAG {
+            let inner = self.facts(x).max_lag;
+            self.report(
+                Diagnostic::new(
+                    Code::BadPrev,
+                    format!("`prev` looks {total} steps back; the limit is {MAX_LAG}"),
+                )
+                .label(
+                    span,
+                    format!("{lag} steps back of an expression that already looks {inner} back"),
+                )
+                .help(format!("history is kept for at most {MAX_LAG} steps")),
+            );
+            return None;
+        }
+        let labels = self.facts(x).labels.clone();
+        Some(self.add(HKind::Prev(x, lag), self.ty(x), span, labels))
+    }
+
+    /// The lag argument of `prev`: a constant whole number from 1 to [`MAX_LAG`].
+    fn lag_value(&mut self, id: ExprId) -> Option<u32> {
+        let span = self.span(id);
+        let problem = match self.value(id) {
+            None => "the lag must be a constant".to_string(),
+            Some(Value::Vector(_)) => "the lag must be a scalar".to_string(),
+            Some(Value::Scalar(k)) if k.fract() != 0.0 || *k < 1.0 || *k > MAX_LAG as f64 => {
+                format!("the lag is {k}")
+            }
+            Some(Value::Scalar(k)) => return Some(*k as u32),
+        };
+        self.report(
+            Diagnostic::new(
+                Code::BadPrev,
+                format!("the lag of `prev` must be a whole number from 1 to {MAX_LAG}"),
+            )
+            .label(span, problem)
+            .help("write `prev(x)` for the previous step, `prev(x, 2)` for the one before"),
+        );
+        None
+    }
+}

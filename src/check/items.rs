@@ -1,0 +1,436 @@
+//! Checking items: the `env` line, `let`s, terms and their weights, and the spec as a whole.
+
+use super::context::{Binding, Checker, Forbidden};
+use super::hir::{ExprId, LetId, Ty};
+use super::names::{canonical, did_you_mean};
+use super::value::Value;
+use super::{CheckedSpec, CheckedTerm, Input, LetDef, TermWeights};
+use crate::diag::{Code, Diagnostic};
+use crate::schema::{self, Schema, SignalKind};
+use crate::source::Span;
+use crate::syntax::ast::{self, Ident, Item, TermKind, Weight};
+use std::collections::HashMap;
+
+/// The schema named by the spec's `env` lines, or the diagnostics that say why there is none.
+pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
+    if input.broken.iter().any(|b| b.keyword == "env") {
+        // The `env` line did not parse; its error is reported, and nothing
+        // can be checked without knowing the environment.
+        return Err(Vec::new());
+    }
+    let root = input.root;
+    let envs: Vec<&Ident> = input
+        .items
+        .iter()
+        .filter_map(|i| match i {
+            Item::Env(name) => Some(name),
+            _ => None,
+        })
+        .collect();
+    let Some(first) = envs.first() else {
+        return Err(vec![
+            Diagnostic::new(
+                Code::MissingEnv,
+                "the spec does not say which environment it is for",
+            )
+            .label(
+                Span::new(root, 0, 0),
+                "no `env` line in this file or its includes",
+            )
+            .help(format!(
+                "start the spec with `env {}`",
+                schema::ENV_NAMES[0]
+            )),
+        ]);
+    };
+    let mut errors = Vec::new();
+    for other in &envs[1..] {
+        if other.name != first.name {
+            errors.push(
+                Diagnostic::new(
+                    Code::ConflictingEnv,
+                    format!("the spec is for `{}` and for `{}`", first.name, other.name),
+                )
+                .label(other.span, "this `env` line")
+                .label(first.span, "disagrees with this one")
+                .help("a spec and every file it includes must be for the same environment"),
+            );
+        }
+    }
+    match schema::by_name(&first.name) {
+        Some(schema) if errors.is_empty() => Ok(schema),
+        Some(_) => Err(errors),
+        None => {
+            errors.insert(
+                0,
+                Diagnostic::new(
+                    Code::UnknownEnv,
+                    format!("unknown environment `{}`", first.name),
+                )
+                .label(first.span, "no environment has this name")
+                .maybe_help(did_you_mean(&first.name, schema::ENV_NAMES.iter().copied()))
+                .note(format!(
+                    "the environments are {}",
+                    schema::ENV_NAMES.join(", ")
+                )),
+            );
+            Err(errors)
+        }
+    }
+}
+
+impl Checker<'_> {
+    pub fn check_let(&mut self, l: &ast::Let) {
+        let key = canonical(&l.name.name).into_owned();
+        self.later_lets.remove(&key);
+        let conflict = match self.scope.get(&key) {
+            Some(Binding::Let(id)) => Some((
+                format!("`{}` is already defined", l.name.name),
+                Some(self.lets[id.0 as usize].name_span),
+            )),
+            Some(Binding::Constant(_)) => {
+                Some((format!("`{}` is a built-in constant", l.name.name), None))
+            }
+            Some(Binding::Poisoned) => {
+                Some((format!("`{}` is already defined", l.name.name), None))
+            }
+            None => self.lookup_signal(&l.name.name).map(|s| {
+                (
+                    format!(
+                        "`{}` is a signal of `{}`",
+                        self.schema.signal(s).name,
+                        self.schema.env
+                    ),
+                    None,
+                )
+            }),
+        };
+        let value = self.expr(&l.value);
+        if let Some((why, previous)) = conflict {
+            let mut d = Diagnostic::new(
+                Code::DuplicateDefinition,
+                format!("`{}` cannot be defined here", l.name.name),
+            )
+            .label(l.name.span, why);
+            if let Some(previous) = previous {
+                d = d.label(previous, "first defined here");
+            }
+            self.report(d.help("choose another name"));
+            return;
+        }
+        let binding = match value {
+            Some(expr) => {
+                self.lets.push(super::context::LetInfo {
+                    name: l.name.name.clone(),
+                    name_span: l.name.span,
+                    expr,
+                    used: false,
+                });
+                Binding::Let(LetId(self.lets.len() as u32 - 1))
+            }
+            None => Binding::Poisoned,
+        };
+        self.scope.insert(key, binding);
+    }
+
+    /// A weight: a constant, finite scalar.
+    fn weight_value(&mut self, e: &ast::Expr) -> Option<f64> {
+        let id = self.expr(e)?;
+        let problem = match self.value(id) {
+            None => "this depends on signals".to_string(),
+            Some(Value::Vector(_)) => "this is a vector".to_string(),
+            Some(Value::Scalar(w)) if !w.is_finite() => format!("this is {w}"),
+            Some(Value::Scalar(w)) => return Some(*w),
+        };
+        self.report(
+            Diagnostic::new(Code::BadWeight, "a weight must be a finite constant")
+                .label(e.span, problem)
+                .help("write a number, a constant `let`, or a constant expression in parentheses"),
+        );
+        None
+    }
+
+    fn weights(&mut self, term: &ast::Term) -> Option<TermWeights> {
+        let forms = match &term.weight {
+            Weight::Single(e) => return self.weight_value(e).map(TermWeights::One),
+            Weight::Forms { forms, span } if term.kind != TermKind::Shape => {
+                self.report(
+                    Diagnostic::new(
+                        Code::BadWeightForms,
+                        "only `shape` terms take a weight per form",
+                    )
+                    .label(
+                        *span,
+                        format!("per-form weights on a `{}` term", term.kind.keyword()),
+                    )
+                    .help(format!(
+                        "give one weight, as in `{} {} 1.0 ...`",
+                        term.kind.keyword(),
+                        term.name.name
+                    )),
+                );
+                return None;
+            }
+            Weight::Forms { forms, .. } => forms,
+        };
+        let mut direct: Option<(f64, Span)> = None;
+        let mut potential: Option<(f64, Span)> = None;
+        let mut ok = true;
+        for (form, value) in forms {
+            let w = self.weight_value(value);
+            let slot = match form.name.as_str() {
+                "direct" => &mut direct,
+                "potential" => &mut potential,
+                other => {
+                    self.report(
+                        Diagnostic::new(Code::BadWeightForms, format!("unknown form `{other}`"))
+                            .label(form.span, "not a form")
+                            .maybe_help(did_you_mean(other, ["direct", "potential"]))
+                            .note("a `shape` term has a `direct` and a `potential` form"),
+                    );
+                    ok = false;
+                    continue;
+                }
+            };
+            if let Some((_, first)) = slot {
+                let first = *first;
+                self.report(
+                    Diagnostic::new(
+                        Code::BadWeightForms,
+                        format!("the `{}` weight is given twice", form.name),
+                    )
+                    .label(form.span, "again here")
+                    .label(first, "first here"),
+                );
+                ok = false;
+                continue;
+            }
+            match w {
+                Some(w) => *slot = Some((w, form.span)),
+                None => ok = false,
+            }
+        }
+        if !ok {
+            return None;
+        }
+        match (direct, potential) {
+            (Some((d, _)), Some((p, _))) => Some(TermWeights::PerForm {
+                direct: d,
+                potential: p,
+            }),
+            (d, _) => {
+                let missing = if d.is_none() { "direct" } else { "potential" };
+                let span = match &term.weight {
+                    Weight::Forms { span, .. } => *span,
+                    Weight::Single(e) => e.span,
+                };
+                self.report(
+                    Diagnostic::new(
+                        Code::BadWeightForms,
+                        format!("no weight for the `{missing}` form"),
+                    )
+                    .label(span, format!("`{missing}` is missing"))
+                    .help("write `(direct W, potential W)`, or one weight for both forms"),
+                );
+                None
+            }
+        }
+    }
+
+    pub fn check_term(
+        &mut self,
+        term: &ast::Term,
+        names: &mut HashMap<String, Span>,
+    ) -> Option<CheckedTerm> {
+        if let Some(&first) = names.get(&term.name.name) {
+            self.report(
+                Diagnostic::new(
+                    Code::DuplicateTerm,
+                    format!("a term named `{}` already exists", term.name.name),
+                )
+                .label(term.name.span, "defined again here")
+                .label(first, "first defined here")
+                .help("term names label logs and plots, so they must be unique"),
+            );
+        } else {
+            names.insert(term.name.name.clone(), term.name.span);
+        }
+        let weights = self.weights(term);
+        let expr = self.expr(&term.expr)?;
+        if let Ty::Vector(n) = self.ty(expr) {
+            self.report(
+                Diagnostic::new(
+                    Code::NotScalar,
+                    format!("the expression of `{}` is a {n}-vector", term.name.name),
+                )
+                .label(self.span(expr), "a term must be a scalar")
+                .help(
+                    "reduce it with `sum(...)`, `mean(...)` or `norm(...)`, or pick one component",
+                ),
+            );
+            return None;
+        }
+        if term.kind != TermKind::Reward
+            && let Some(forbidden) = self.facts(expr).forbidden.clone()
+        {
+            self.forbidden_read(term, &forbidden);
+        }
+        self.warn_if_constant(term, expr);
+        let weights = weights?;
+        self.warn_zero_weights(term, &weights);
+        Some(CheckedTerm {
+            name: term.name.name.clone(),
+            kind: term.kind,
+            weights,
+            expr,
+            span: term.name.span,
+            reads_episode: self.facts(expr).reads_episode,
+        })
+    }
+
+    fn forbidden_read(&mut self, term: &ast::Term, forbidden: &Forbidden) {
+        let signal = self.schema.signal(forbidden.signal);
+        let what = match signal.kind {
+            SignalKind::Action => "the policy's action",
+            _ => "an episode flag",
+        };
+        let mut d = Diagnostic::new(
+            Code::PotentialReads,
+            format!(
+                "{} `{}` reads `{}`, {what}",
+                term.kind.keyword(),
+                term.name.name,
+                signal.name
+            ),
+        )
+        .label(forbidden.span, "read here");
+        if let Some((name, span)) = &forbidden.via_let {
+            d = d.label(*span, format!("through `let {name}`"));
+        }
+        if term.kind == TermKind::Shape {
+            d = d.note("a `shape` term is a potential in the PBRS variant");
+        }
+        self.report(d.help(
+            "a potential depends on the state alone: make this a `reward` term, or drop the read",
+        ));
+    }
+
+    fn warn_if_constant(&mut self, term: &ast::Term, expr: ExprId) {
+        let Some(Value::Scalar(c)) = self.value(expr).cloned() else {
+            return;
+        };
+        let message = match term.kind {
+            TermKind::Reward if c == 0.0 => "is always 0".to_string(),
+            TermKind::Reward => return,
+            TermKind::Potential => {
+                "is a constant potential, whose difference is always 0".to_string()
+            }
+            TermKind::Shape => "is constant: as a potential it is always 0".to_string(),
+        };
+        self.report(
+            Diagnostic::new(
+                Code::NeverNonZero,
+                format!("term `{}` {message}", term.name.name),
+            )
+            .label(self.span(expr), format!("this is the constant {c}"))
+            .help("a reward term contributes when its expression depends on the signals"),
+        );
+    }
+
+    fn warn_zero_weights(&mut self, term: &ast::Term, weights: &TermWeights) {
+        let zero_forms: Vec<&str> = match *weights {
+            TermWeights::One(0.0) => vec![""],
+            TermWeights::PerForm { direct, potential } => {
+                [("direct", direct), ("potential", potential)]
+                    .into_iter()
+                    .filter(|(_, w)| *w == 0.0)
+                    .map(|(f, _)| f)
+                    .collect()
+            }
+            _ => vec![],
+        };
+        let span = match &term.weight {
+            Weight::Single(e) => e.span,
+            Weight::Forms { span, .. } => *span,
+        };
+        for form in zero_forms {
+            let (message, label) = if form.is_empty() {
+                (
+                    format!("`{}` has a weight of 0", term.name.name),
+                    "the term is left out".to_string(),
+                )
+            } else {
+                (
+                    format!("the `{form}` weight of `{}` is 0", term.name.name),
+                    format!("the term is left out of its `{form}` form"),
+                )
+            };
+            self.report(
+                Diagnostic::new(Code::ZeroWeight, message)
+                    .label(span, label)
+                    .help("remove the term, or comment it out, if this is intended"),
+            );
+        }
+    }
+}
+
+/// Checks every item (in include order) against `schema`.
+pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
+    let mut checker = Checker::new(schema);
+    let items = &input.items;
+    for b in &input.broken {
+        if let Some(name) = &b.name {
+            checker.poisoned.insert(canonical(&name.name).into_owned());
+        }
+    }
+    for item in items {
+        if let Item::Let(l) = item {
+            checker
+                .later_lets
+                .entry(canonical(&l.name.name).into_owned())
+                .or_insert(l.name.span);
+        }
+    }
+    let mut terms = Vec::new();
+    let mut term_names = HashMap::new();
+    let mut settings = Vec::new();
+    let mut any_term = false;
+    for item in items {
+        match item {
+            Item::Let(l) => checker.check_let(l),
+            Item::Term(t) => {
+                any_term = true;
+                if let Some(term) = checker.check_term(t, &mut term_names) {
+                    terms.push(term);
+                }
+            }
+            Item::Setting(s) => settings.push(s),
+            Item::Env(_) | Item::Include(_) => {}
+        }
+    }
+    let (settings, except) = checker.settings(&settings);
+    let broken_term = input
+        .broken
+        .iter()
+        .any(|b| matches!(b.keyword.as_str(), "reward" | "potential" | "shape"));
+    if !any_term && !broken_term {
+        checker.report(
+            Diagnostic::new(Code::NoTerms, "the spec defines no terms")
+                .label(Span::new(input.root, 0, 0), "nothing to reward here")
+                .help("add a term, e.g. `reward alive 1.0 1`"),
+        );
+    }
+    super::whole::finish(checker, terms, settings, except, &term_names)
+}
+
+/// `let`s as the checked spec keeps them.
+pub fn let_defs(checker: &Checker) -> Vec<LetDef> {
+    checker
+        .lets
+        .iter()
+        .map(|l| LetDef {
+            name: l.name.clone(),
+            expr: l.expr,
+        })
+        .collect()
+}

@@ -1,0 +1,97 @@
+//! Spellings of names: Greek letters and their ASCII names, and "did you mean" suggestions.
+//!
+//! A spec may write `σ` or `sigma`, `τ_max` or `tau_max`: both spell the same
+//! name. [`canonical`] turns every Greek letter into its English name, and the
+//! checker compares names in that form.
+
+use std::borrow::Cow;
+
+#[rustfmt::skip]
+const GREEK: &[(char, &str)] = &[
+    ('α', "alpha"), ('β', "beta"), ('γ', "gamma"), ('δ', "delta"), ('ε', "epsilon"),
+    ('ϵ', "epsilon"), ('ζ', "zeta"), ('η', "eta"), ('θ', "theta"), ('ϑ', "theta"),
+    ('ι', "iota"), ('κ', "kappa"), ('λ', "lambda"), ('μ', "mu"), ('µ', "mu"), ('ν', "nu"),
+    ('ξ', "xi"), ('ο', "omicron"), ('π', "pi"), ('ρ', "rho"), ('σ', "sigma"), ('ς', "sigma"),
+    ('τ', "tau"), ('υ', "upsilon"), ('φ', "phi"), ('ϕ', "phi"), ('χ', "chi"), ('ψ', "psi"),
+    ('ω', "omega"),
+    ('Α', "Alpha"), ('Β', "Beta"), ('Γ', "Gamma"), ('Δ', "Delta"), ('Ε', "Epsilon"),
+    ('Ζ', "Zeta"), ('Η', "Eta"), ('Θ', "Theta"), ('Ι', "Iota"), ('Κ', "Kappa"),
+    ('Λ', "Lambda"), ('Μ', "Mu"), ('Ν', "Nu"), ('Ξ', "Xi"), ('Ο', "Omicron"), ('Π', "Pi"),
+    ('Ρ', "Rho"), ('Σ', "Sigma"), ('Τ', "Tau"), ('Υ', "Upsilon"), ('Φ', "Phi"), ('Χ', "Chi"),
+    ('Ψ', "Psi"), ('Ω', "Omega"),
+];
+
+/// The name with every Greek letter spelled out (`τ_max` -> `tau_max`).
+pub fn canonical(name: &str) -> Cow<'_, str> {
+    if name.is_ascii() {
+        return Cow::Borrowed(name);
+    }
+    let mut out = String::with_capacity(name.len() + 8);
+    for c in name.chars() {
+        match GREEK.iter().find(|(g, _)| *g == c) {
+            Some((_, ascii)) => out.push_str(ascii),
+            None => out.push(c),
+        }
+    }
+    Cow::Owned(out)
+}
+
+/// Edit distance between two names, counting characters.
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let substitution = diagonal + usize::from(ca != cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitution.min(row[j] + 1).min(row[j + 1] + 1);
+        }
+    }
+    row[b.len()]
+}
+
+/// The candidate closest to `name`, if it is close enough to be a likely typo.
+pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let name_canonical = canonical(name).to_lowercase();
+    let limit = (name_canonical.chars().count() / 3).max(1);
+    candidates
+        .into_iter()
+        .map(|c| (distance(&name_canonical, &canonical(c).to_lowercase()), c))
+        .filter(|&(d, _)| d <= limit)
+        .min_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(b.1)))
+        .map(|(_, c)| c)
+}
+
+/// `did you mean `x`?` when there is a close candidate.
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
+    suggest(name, candidates).map(|s| format!("did you mean `{s}`?"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn greek_letters_spell_out() {
+        assert_eq!(canonical("σ"), "sigma");
+        assert_eq!(canonical("τ_max"), "tau_max");
+        assert_eq!(canonical("ω"), "omega");
+        assert_eq!(canonical("z_des"), "z_des");
+        assert_eq!(canonical("Δz"), "Deltaz");
+    }
+
+    #[test]
+    fn suggestions_find_typos_but_not_strangers() {
+        let names = ["height", "z", "omega", "tau_max"];
+        assert_eq!(suggest("hieght", names), Some("height"));
+        assert_eq!(suggest("omgea", names), Some("omega"));
+        assert_eq!(suggest("τ_mx", names), Some("tau_max"));
+        assert_eq!(suggest("banana", names), None);
+        assert_eq!(distance("kitten", "sitting"), 3);
+    }
+}

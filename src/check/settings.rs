@@ -1,0 +1,156 @@
+//! Per-spec settings: `shaping`, `gamma_s`, `scale_by_dt`, `only_positive [except ...]`.
+
+use super::context::Checker;
+use super::names::did_you_mean;
+use super::{Settings, Shaping};
+use crate::diag::{Code, Diagnostic};
+use crate::source::Span;
+use crate::syntax::ast::{Ident, Setting, SettingValue};
+use std::collections::HashMap;
+
+/// Every setting, with what it accepts (for messages).
+pub const SETTINGS: &[(&str, &str)] = &[
+    ("shaping", "`direct`, `potential` or `off`"),
+    ("gamma_s", "a number in (0, 1]"),
+    ("scale_by_dt", "`true` or `false`"),
+    (
+        "only_positive",
+        "`true` or `false`, optionally followed by `except TERM, ...`",
+    ),
+];
+
+impl Checker<'_> {
+    /// Reads the settings of a spec (all files); unknown, repeated or
+    /// malformed ones are reported and left at their defaults.
+    pub fn settings(&mut self, settings: &[&Setting]) -> (Settings, Vec<Ident>) {
+        let mut out = Settings::default();
+        let mut except = Vec::new();
+        let mut seen: HashMap<&str, Span> = HashMap::new();
+        for s in settings {
+            let name = s.name.name.as_str();
+            let Some(&(_, accepts)) = SETTINGS.iter().find(|(n, _)| *n == name) else {
+                self.unknown_setting(s);
+                continue;
+            };
+            if let Some(&first) = seen.get(name) {
+                self.report(
+                    Diagnostic::new(Code::DuplicateSetting, format!("`{name}` is set twice"))
+                        .label(s.name.span, "set again here")
+                        .label(first, "first set here")
+                        .help("a setting is given once per spec, including its included files"),
+                );
+                continue;
+            }
+            seen.insert(name, s.name.span);
+            if !s.except.is_empty() && name != "only_positive" {
+                self.bad_value(
+                    s.except[0].span,
+                    name,
+                    accepts,
+                    "`except` belongs to `only_positive`",
+                );
+            }
+            match name {
+                "shaping" => out.shaping = self.shaping_value(&s.value, accepts),
+                "gamma_s" => {
+                    if let Some(g) = self.gamma_value(&s.value, accepts) {
+                        out.gamma_s = g;
+                    }
+                }
+                "scale_by_dt" => {
+                    if let Some(b) = self.bool_value(&s.value, name, accepts) {
+                        out.scale_by_dt = b;
+                    }
+                }
+                _ => {
+                    if let Some(b) = self.bool_value(&s.value, name, accepts) {
+                        out.only_positive = b;
+                        if !b && !s.except.is_empty() {
+                            self.report(
+                                Diagnostic::new(
+                                    Code::SettingNoEffect,
+                                    "`except` has no effect when `only_positive = false`",
+                                )
+                                .label(
+                                    s.except[0].span,
+                                    "nothing is clipped, so nothing is exempt",
+                                ),
+                            );
+                        }
+                        except = s.except.clone();
+                    }
+                }
+            }
+        }
+        (out, except)
+    }
+
+    fn unknown_setting(&mut self, s: &Setting) {
+        let name = &s.name.name;
+        let help = did_you_mean(name, SETTINGS.iter().map(|(n, _)| *n)).or_else(|| {
+            matches!(s.value, SettingValue::Number(..))
+                .then(|| format!("to name a constant, write `let {name} = ...`"))
+        });
+        let known: Vec<&str> = SETTINGS.iter().map(|(n, _)| *n).collect();
+        self.report(
+            Diagnostic::new(Code::UnknownSetting, format!("unknown setting `{name}`"))
+                .label(s.name.span, "not a setting")
+                .maybe_help(help)
+                .note(format!("the settings are {}", known.join(", "))),
+        );
+    }
+
+    fn bad_value(&mut self, span: Span, name: &str, accepts: &str, problem: &str) {
+        self.report(
+            Diagnostic::new(Code::BadSettingValue, format!("invalid value for `{name}`"))
+                .label(span, problem.to_string())
+                .help(format!("`{name}` takes {accepts}")),
+        );
+    }
+
+    fn shaping_value(&mut self, value: &SettingValue, accepts: &str) -> Option<(Shaping, Span)> {
+        if let SettingValue::Word(w) = value
+            && let Some(shaping) = Shaping::from_name(&w.name)
+        {
+            return Some((shaping, w.span));
+        }
+        let problem = match value {
+            SettingValue::Word(w) => {
+                let names = ["direct", "potential", "off"];
+                match did_you_mean(&w.name, names) {
+                    Some(s) => format!("not a shaping form; {s}"),
+                    None => "not a shaping form".to_string(),
+                }
+            }
+            SettingValue::Number(..) => "a number, not a shaping form".to_string(),
+        };
+        self.bad_value(value.span(), "shaping", accepts, &problem);
+        None
+    }
+
+    fn gamma_value(&mut self, value: &SettingValue, accepts: &str) -> Option<f64> {
+        match value {
+            SettingValue::Number(g, _) if *g > 0.0 && *g <= 1.0 => Some(*g),
+            SettingValue::Number(g, span) if g.is_finite() => {
+                self.bad_value(*span, "gamma_s", accepts, &format!("{g} is outside (0, 1]"));
+                None
+            }
+            SettingValue::Number(..) => None, // already reported as a bad number
+            SettingValue::Word(w) => {
+                self.bad_value(w.span, "gamma_s", accepts, "not a number");
+                None
+            }
+        }
+    }
+
+    fn bool_value(&mut self, value: &SettingValue, name: &str, accepts: &str) -> Option<bool> {
+        match value {
+            SettingValue::Word(w) if w.name == "true" => Some(true),
+            SettingValue::Word(w) if w.name == "false" => Some(false),
+            _ => {
+                self.bad_value(value.span(), name, accepts, "not `true` or `false`");
+                None
+            }
+        }
+    }
+}

@@ -1,0 +1,41 @@
+//! `pbrsc compile FILE [--shaping direct|potential|off]`: print the program's IR.
+
+use super::{CliError, Io, ShapingArg};
+use crate::driver::{CompileOptions, compile_file};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct CompileArgs {
+    /// The spec to compile.
+    pub file: PathBuf,
+    /// The form of `shape` terms, over the spec's own `shaping` setting.
+    #[arg(long, value_enum)]
+    pub shaping: Option<ShapingArg>,
+}
+
+pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let options = CompileOptions {
+        shaping: args.shaping.map(Into::into),
+    };
+    match compile_file(&args.file, &options) {
+        Ok(compiled) => {
+            if !compiled.warnings.is_empty() {
+                writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
+            }
+            write!(io.out, "{}", compiled.program.dump())?;
+            writeln!(io.out, "\nfingerprint {}", compiled.program.fingerprint())?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(failure) => {
+            let rendered = if io.color {
+                failure.render_color()
+            } else {
+                failure.render_plain()
+            };
+            writeln!(io.err, "{rendered}")?;
+            Ok(ExitCode::FAILURE)
+        }
+    }
+}

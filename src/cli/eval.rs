@@ -1,0 +1,113 @@
+//! `pbrsc eval FILE [--shaping ...] --trajectory IN.csv [--out OUT.csv]`: rewards along a logged trajectory.
+//!
+//! Each row is one control step of one env. The first row, and every row
+//! after one with `done` = 1, starts an episode: the evaluator is reset with
+//! that row's signals and then evaluates it, so no potential difference
+//! crosses an episode boundary and the history starts at zero. Output:
+//! `step,total,<term>...`, one row per input row; nothing is written on error.
+
+use super::trajectory::read_trajectory;
+use super::{CliError, Io, ShapingArg};
+use crate::driver::{CompileOptions, compile_file};
+use crate::eval::Evaluator;
+use crate::fsutil;
+use crate::schema::{self, SignalBatch};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// The spec to evaluate.
+    pub file: PathBuf,
+    /// The form of `shape` terms, over the spec's own `shaping` setting.
+    #[arg(long, value_enum)]
+    pub shaping: Option<ShapingArg>,
+    /// The trajectory: CSV with a header of signal components.
+    #[arg(long, value_name = "IN.csv")]
+    pub trajectory: PathBuf,
+    /// Where to write the rewards (standard output if left out).
+    #[arg(long, value_name = "OUT.csv")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let options = CompileOptions {
+        shaping: args.shaping.map(Into::into),
+    };
+    let compiled = match compile_file(&args.file, &options) {
+        Ok(c) => c,
+        Err(failure) => {
+            let rendered = if io.color {
+                failure.render_color()
+            } else {
+                failure.render_plain()
+            };
+            writeln!(io.err, "{rendered}")?;
+            return Ok(ExitCode::FAILURE);
+        }
+    };
+    if !compiled.warnings.is_empty() {
+        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
+    }
+    let program = &compiled.program;
+    let schema = schema::by_name(program.env())
+        .ok_or_else(|| CliError(format!("no schema for `{}`", program.env())))?;
+    let trajectory_name = args.trajectory.display();
+    let text = std::fs::read_to_string(&args.trajectory)
+        .map_err(|e| CliError(format!("cannot read `{trajectory_name}`: {e}")))?;
+    let mut required = program.signals_read();
+    required.extend(schema.lookup("done"));
+    let trajectory = read_trajectory(&text, &schema, &required)
+        .map_err(|e| CliError(format!("`{trajectory_name}`: {e}")))?;
+    let mut evaluator = Evaluator::new(program, &schema, 1).map_err(|e| CliError(e.to_string()))?;
+    let rows = rewards_along(&mut evaluator, &trajectory.rows, schema.lookup("done"));
+    let csv = to_csv(program.terms().iter().map(|t| t.name.as_str()), &rows)?;
+    match &args.out {
+        Some(path) => fsutil::write_atomic(path, &csv)
+            .map_err(|e| CliError(format!("cannot write `{}`: {e}", path.display())))?,
+        None => io.out.write_all(&csv)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `[total, term...]` for each row, with episodes starting at the first row
+/// and after every row whose `done` is set.
+pub fn rewards_along(
+    evaluator: &mut Evaluator,
+    rows: &[SignalBatch],
+    done: Option<schema::SignalId>,
+) -> Vec<Vec<f32>> {
+    let mut out = Vec::with_capacity(rows.len());
+    let mut starts_episode = true;
+    for row in rows {
+        if starts_episode {
+            evaluator.reset(&[0], row);
+        }
+        let rewards = evaluator.eval(row);
+        let mut values = vec![rewards.total[0]];
+        values.extend_from_slice(rewards.terms);
+        out.push(values);
+        starts_episode = done.is_some_and(|d| row.get(d, 0, 0) != 0.0);
+    }
+    out
+}
+
+fn to_csv<'a>(
+    terms: impl Iterator<Item = &'a str>,
+    rows: &[Vec<f32>],
+) -> Result<Vec<u8>, CliError> {
+    let fail = |e: csv::Error| CliError(format!("cannot format the output: {e}"));
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    let header: Vec<&str> = ["step", "total"].into_iter().chain(terms).collect();
+    writer.write_record(&header).map_err(fail)?;
+    for (step, values) in rows.iter().enumerate() {
+        let mut record = vec![step.to_string()];
+        // `{}` of an f32 is its shortest round-trip form: reading it back is exact.
+        record.extend(values.iter().map(|v| v.to_string()));
+        writer.write_record(&record).map_err(fail)?;
+    }
+    writer
+        .into_inner()
+        .map_err(|e| CliError(format!("cannot format the output: {e}")))
+}

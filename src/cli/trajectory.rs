@@ -1,0 +1,193 @@
+//! Reading a logged trajectory of one env: CSV, one row per control step, one column per signal component.
+//!
+//! Headers name scalars by their signal name (`z`, `dt`, `done`) and vector
+//! components as `name[i]`, 0-based (`v[0]`, `q[9]`, `tau[3]`); ASCII and
+//! Greek spellings (`omega[2]`, `ω[2]`) are both accepted. Columns for the
+//! signals the program reads (and `done`) are required; others may be left
+//! out and read as 0.
+
+use crate::check::canonical;
+use crate::schema::{Schema, SignalBatch, SignalId};
+use std::collections::HashMap;
+
+/// A trajectory as one-env signal batches, one per row.
+#[derive(Debug)]
+pub struct Trajectory {
+    pub rows: Vec<SignalBatch>,
+}
+
+/// Why a trajectory could not be read: a message naming the column or line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryError(pub String);
+
+impl std::fmt::Display for TrajectoryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+fn error<T>(message: String) -> Result<T, TrajectoryError> {
+    Err(TrajectoryError(message))
+}
+
+/// The signal component a header names.
+fn parse_header(header: &str, schema: &Schema) -> Result<(SignalId, usize), TrajectoryError> {
+    let (name, index) = match header.find('[') {
+        Some(open) if header.ends_with(']') => {
+            let index = &header[open + 1..header.len() - 1];
+            match index.trim().parse::<usize>() {
+                Ok(i) => (&header[..open], Some(i)),
+                Err(_) => {
+                    return error(format!(
+                        "column `{header}`: `{index}` is not a component index"
+                    ));
+                }
+            }
+        }
+        _ => (header, None),
+    };
+    let name = name.trim();
+    let Some(signal) = schema
+        .lookup(name)
+        .or_else(|| schema.lookup(&canonical(name)))
+    else {
+        return error(format!(
+            "column `{header}`: `{name}` is not a signal of `{}`",
+            schema.env
+        ));
+    };
+    let width = schema.width(signal);
+    let canonical_name = schema.signal(signal).name;
+    match (index, width) {
+        (None, 1) | (Some(0), 1) => Ok((signal, 0)),
+        (None, _) => error(format!(
+            "column `{header}`: `{canonical_name}` has {width} components; name one as `{canonical_name}[0]` to `{canonical_name}[{}]`",
+            width - 1
+        )),
+        (Some(i), _) if i < width => Ok((signal, i)),
+        (Some(i), _) => error(format!(
+            "column `{header}`: `{canonical_name}` has {width} components, so index {i} is out of range"
+        )),
+    }
+}
+
+/// `name[i]` (or `name` for a scalar), as headers and messages write a component.
+fn component_name(schema: &Schema, signal: SignalId, component: usize) -> String {
+    let name = schema.signal(signal).name;
+    if schema.width(signal) == 1 {
+        name.to_string()
+    } else {
+        format!("{name}[{component}]")
+    }
+}
+
+/// Reads a trajectory from CSV text; every component of `required` signals
+/// must have a column.
+pub fn read_trajectory(
+    text: &str,
+    schema: &Schema,
+    required: &[SignalId],
+) -> Result<Trajectory, TrajectoryError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers = match reader.headers() {
+        Ok(h) => h.clone(),
+        Err(e) => return error(format!("cannot read the header row: {e}")),
+    };
+    let mut columns = Vec::with_capacity(headers.len());
+    let mut seen: HashMap<(SignalId, usize), String> = HashMap::new();
+    for header in headers.iter() {
+        let column = parse_header(header, schema)?;
+        if let Some(first) = seen.insert(column, header.to_string()) {
+            return error(format!(
+                "columns `{first}` and `{header}` name the same signal component"
+            ));
+        }
+        columns.push(column);
+    }
+    for &signal in required {
+        for c in 0..schema.width(signal) {
+            if !seen.contains_key(&(signal, c)) {
+                return error(format!(
+                    "column `{}` is missing: the spec reads it",
+                    component_name(schema, signal, c)
+                ));
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => return error(format!("malformed CSV: {e}")),
+        };
+        let line = record.position().map_or(0, |p| p.line());
+        let mut row = SignalBatch::new(schema, 1);
+        for (cell, &(signal, component)) in record.iter().zip(&columns) {
+            match cell.parse::<f32>() {
+                Ok(v) => row.set(signal, component, 0, v),
+                Err(_) => {
+                    let header = component_name(schema, signal, component);
+                    return error(format!(
+                        "line {line}, column `{header}`: `{cell}` is not a number"
+                    ));
+                }
+            }
+        }
+        rows.push(row);
+    }
+    Ok(Trajectory { rows })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::schema::humanoid;
+
+    #[test]
+    fn headers_accept_ascii_greek_and_components() {
+        let schema = humanoid();
+        let omega = schema.lookup("omega").unwrap();
+        assert_eq!(parse_header("ω[2]", &schema).unwrap(), (omega, 2));
+        assert_eq!(parse_header("omega[2]", &schema).unwrap(), (omega, 2));
+        assert_eq!(
+            parse_header("z", &schema).unwrap(),
+            (schema.lookup("z").unwrap(), 0)
+        );
+        assert!(parse_header("q", &schema).unwrap_err().0.contains("q[0]"));
+        assert!(
+            parse_header("q[10]", &schema)
+                .unwrap_err()
+                .0
+                .contains("out of range")
+        );
+        assert!(
+            parse_header("hieght", &schema)
+                .unwrap_err()
+                .0
+                .contains("not a signal")
+        );
+        assert!(
+            parse_header("q[x]", &schema)
+                .unwrap_err()
+                .0
+                .contains("not a component index")
+        );
+    }
+
+    #[test]
+    fn missing_and_malformed_cells_name_their_column() {
+        let schema = humanoid();
+        let z = schema.lookup("z").unwrap();
+        let dt = schema.lookup("dt").unwrap();
+        let err = read_trajectory("z\n1\n", &schema, &[z, dt]).unwrap_err();
+        assert_eq!(err.0, "column `dt` is missing: the spec reads it");
+        let err = read_trajectory("z,dt\n1,0.01\n2,oops\n", &schema, &[z, dt]).unwrap_err();
+        assert_eq!(err.0, "line 3, column `dt`: `oops` is not a number");
+        let err = read_trajectory("z,dt\n1,0.01,5\n", &schema, &[z]).unwrap_err();
+        assert!(err.0.starts_with("malformed CSV"), "{}", err.0);
+        let ok = read_trajectory("z , dt\n 1.5 , 0.01\n", &schema, &[z, dt]).unwrap();
+        assert_eq!(ok.rows[0].get(z, 0, 0), 1.5);
+    }
+}

@@ -1,0 +1,179 @@
+//! Turning pest's parse errors into diagnostics a person can act on.
+//!
+//! pest reports the rules it tried at the furthest position it reached; this
+//! file names them in words ("expected an expression, found `)`"), points at
+//! the offending token and adds a hint for the common mistakes.
+
+use super::parser::Rule;
+use crate::diag::{Code, Diagnostic};
+use crate::source::{SourceId, Span};
+use pest::error::{Error, ErrorVariant, InputLocation};
+
+const KEYWORDS: &[&str] = &[
+    "env",
+    "include",
+    "let",
+    "reward",
+    "potential",
+    "shape",
+    "if",
+    "then",
+    "else",
+    "and",
+    "or",
+    "not",
+    "except",
+];
+
+/// What pest wanted, in words, in a stable order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Expected {
+    Expression,
+    Operator,
+    Name,
+    Weight,
+    FormWeight,
+    Index,
+    Path,
+    SettingValue,
+    Except,
+    Item,
+    End,
+    Token(&'static str),
+}
+
+impl Expected {
+    fn words(self) -> String {
+        match self {
+            Expected::Expression => "an expression".into(),
+            Expected::Operator => "an operator".into(),
+            Expected::Name => "a name".into(),
+            Expected::Weight => "a weight".into(),
+            Expected::FormWeight => "a form and its weight (`direct 5.0`)".into(),
+            Expected::Index => "an index (a number, a range `a..b`, or a joint name)".into(),
+            Expected::Path => "a quoted file name".into(),
+            Expected::SettingValue => "a value (a number or a word)".into(),
+            Expected::Except => "`except`".into(),
+            Expected::Item => "a new item (`let`, `reward`, `potential`, `shape`, ...)".into(),
+            Expected::End => "the end of the file".into(),
+            Expected::Token(t) => format!("`{t}`"),
+        }
+    }
+}
+
+fn classify(rule: Rule) -> Expected {
+    use Rule::*;
+    match rule {
+        expr | operand | number | call | vector | paren_expr | neg | not | kw_if => {
+            Expected::Expression
+        }
+        add | sub | mul | div | pow | le | ge | ne | eq | lt | gt | and | or | kw_then
+        | kw_else | member | index => Expected::Operator,
+        name | word => Expected::Name,
+        weight | weight_value | signed_number => Expected::Weight,
+        weight_forms | form_weight => Expected::FormWeight,
+        int | index_range | joint_ref => Expected::Index,
+        string | string_inner => Expected::Path,
+        setting_value => Expected::SettingValue,
+        except_list | kw_except => Expected::Except,
+        env_decl | include_decl | let_decl | term_decl | setting | term_kind | kw_env
+        | kw_include | kw_let | kw_reward | kw_potential | kw_shape | chunk | keyword => {
+            Expected::Item
+        }
+        EOI => Expected::End,
+        _ => Expected::Token("?"),
+    }
+}
+
+/// The token at `at`, for "found ..." (a word, a two-character operator, or one character).
+fn token_at(text: &str, at: usize) -> Option<&str> {
+    let rest = text.get(at..)?;
+    let first = rest.chars().next()?;
+    let len = if first.is_alphanumeric() || first == '_' {
+        rest.find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(rest.len())
+    } else if ["**", "=>", "->", "&&", "||", ".."]
+        .iter()
+        .any(|op| rest.starts_with(op))
+    {
+        2
+    } else {
+        first.len_utf8()
+    };
+    Some(&rest[..len])
+}
+
+fn join_words(items: &[Expected]) -> String {
+    let words: Vec<String> = items.iter().map(|e| e.words()).collect();
+    match words.len() {
+        0 => "something else".into(),
+        1 => words[0].clone(),
+        n => format!("{} or {}", words[..n - 1].join(", "), words[n - 1]),
+    }
+}
+
+fn hint(expected: &[Expected], found: Option<&str>) -> Option<String> {
+    let found = found?;
+    if KEYWORDS.contains(&found) && expected.contains(&Expected::Name) {
+        return Some(format!(
+            "`{found}` is a keyword and cannot be used as a name"
+        ));
+    }
+    match found {
+        "**" => Some("write powers as `x^2`".into()),
+        "=" if expected.contains(&Expected::Operator) => {
+            Some("compare with `==`; name a value with `let NAME = ...`".into())
+        }
+        "&&" | "||" => Some("write logic as `and`, `or`, `not`".into()),
+        _ if expected.contains(&Expected::Weight) => Some(
+            "a term reads `reward NAME WEIGHT EXPRESSION`, e.g. `reward alive 1.0 1`; \
+             wrap a computed weight in parentheses"
+                .into(),
+        ),
+        _ => None,
+    }
+}
+
+pub(super) fn from_pest(
+    source: SourceId,
+    text: &str,
+    offset: usize,
+    error: &Error<Rule>,
+) -> Diagnostic {
+    let at = match error.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    let found = token_at(text, at);
+    let span = Span::new(source, offset + at, offset + at + found.map_or(0, str::len));
+    let mut expected: Vec<Expected> = match &error.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            positives.iter().map(|&r| classify(r)).collect()
+        }
+        ErrorVariant::CustomError { message } => {
+            // pest's own limits ("stack limit reached") end up here.
+            return Diagnostic::new(Code::TooDeep, format!("the parser gave up: {message}"))
+                .label(span, "here")
+                .help("split the expression into named parts with `let`");
+        }
+    };
+    expected.sort();
+    expected.dedup();
+    // A name in expression position is part of "an expression".
+    if expected.contains(&Expected::Expression) {
+        expected.retain(|e| *e != Expected::Name);
+    }
+    let found_words = match found {
+        Some(token) => format!("`{token}`"),
+        None => "the end of the file".into(),
+    };
+    let message = format!("expected {}, found {found_words}", join_words(&expected));
+    let label = if found.is_some() {
+        "unexpected here"
+    } else {
+        "the file ends here"
+    };
+    Diagnostic::new(Code::Syntax, message)
+        .label(span, label)
+        .maybe_help(hint(&expected, found))
+}
