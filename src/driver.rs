@@ -191,8 +191,16 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
         files,
         order,
         mut diagnostics,
+        incomplete,
         ..
     } = loaded;
+    if incomplete {
+        sort_by_position(&mut diagnostics);
+        return Err(CompileFailure {
+            diagnostics,
+            sources,
+        });
+    }
     let input = check::Input {
         items: order.iter().map(|&(f, i)| &files[f].items[i]).collect(),
         broken: files.iter().flat_map(|f| f.broken.iter()).collect(),
@@ -233,6 +241,9 @@ struct Loaded<'l> {
     diagnostics: Vec<Diagnostic>,
     /// Identity of each file read, to read it once.
     seen: HashMap<PathBuf, SourceId>,
+    /// An include could not be read: the spec's items are incomplete, and
+    /// checking them would only report what the missing file defines.
+    incomplete: bool,
 }
 
 impl<'l> Loaded<'l> {
@@ -244,6 +255,7 @@ impl<'l> Loaded<'l> {
             order: Vec::new(),
             diagnostics: Vec::new(),
             seen: HashMap::new(),
+            incomplete: false,
         }
     }
 
@@ -296,6 +308,7 @@ impl<'l> Loaded<'l> {
             return; // read once: its items are already in the order
         }
         if stack.len() >= MAX_INCLUDE_DEPTH {
+            self.incomplete = true;
             self.diagnostics.push(
                 Diagnostic::new(Code::TooDeep, "includes are nested too deeply").label(
                     include.span,
@@ -311,14 +324,17 @@ impl<'l> Loaded<'l> {
                 self.visit(id, stack);
                 stack.pop();
             }
-            Err(e) => self.diagnostics.push(
-                Diagnostic::new(
-                    Code::UnreadableFile,
-                    format!("cannot include `{}`: {e}", include.path),
-                )
-                .label(include.span, format!("looked for `{name}`"))
-                .help("include paths are relative to the file that includes them"),
-            ),
+            Err(e) => {
+                self.incomplete = true;
+                self.diagnostics.push(
+                    Diagnostic::new(
+                        Code::UnreadableFile,
+                        format!("cannot include `{}`: {e}", include.path),
+                    )
+                    .label(include.span, format!("looked for `{name}`"))
+                    .help("include paths are relative to the file that includes them"),
+                );
+            }
         }
     }
 

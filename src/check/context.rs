@@ -65,6 +65,8 @@ pub struct Checker<'s> {
     pub later_lets: HashMap<String, Span>,
     /// Names of `let`s that did not parse: their uses report nothing more.
     pub poisoned: HashSet<String>,
+    /// Names used (and reported) before their `let`.
+    pub used_before_definition: HashSet<String>,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -85,6 +87,7 @@ impl<'s> Checker<'s> {
             scope,
             later_lets: HashMap::new(),
             poisoned: HashSet::new(),
+            used_before_definition: HashSet::new(),
             diagnostics: Vec::new(),
         }
     }

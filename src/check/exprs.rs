@@ -6,7 +6,7 @@
 use super::builtins::{self, Builtin, Signature};
 use super::context::{Binding, Checker, Labels};
 use super::hir::{BinaryOp, ExprId, HKind, LetId, Ty, UnaryOp};
-use super::names::{canonical, did_you_mean};
+use super::names::{canonical, did_you_mean, suggest};
 use super::value::Value;
 use crate::diag::{Code, Diagnostic};
 use crate::schema::{Layout, SignalId};
@@ -121,6 +121,7 @@ impl Checker<'_> {
         candidates.extend(let_names.iter().map(String::as_str));
         candidates.push("pi");
         if let Some(later) = self.later_lets.get(key).copied() {
+            self.used_before_definition.insert(key.to_string());
             d = d
                 .label(later, "defined here, after its use")
                 .help(format!("move `let {name}` above its first use"));
@@ -133,9 +134,34 @@ impl Checker<'_> {
                 "joint names select components of per-joint signals, as in `q[{name}]`"
             ));
         } else {
-            d = d.maybe_help(did_you_mean(name, candidates));
+            let help = did_you_mean(name, candidates).or_else(|| self.signal_by_meaning(name));
+            d = d.maybe_help(help);
         }
         self.report(d);
+    }
+
+    /// A signal whose meaning mentions a word close to `name` (`height` ->
+    /// `z`, the base height above the ground).
+    fn signal_by_meaning(&self, name: &str) -> Option<String> {
+        let words: Vec<(&str, usize)> = self
+            .schema
+            .signals
+            .iter()
+            .enumerate()
+            .flat_map(|(i, s)| {
+                s.meaning
+                    .split(|c: char| !c.is_alphanumeric())
+                    .map(move |w| (w, i))
+            })
+            .filter(|(w, _)| w.len() >= 4)
+            .collect();
+        let word = suggest(name, words.iter().map(|(w, _)| *w))?;
+        let &(_, i) = words.iter().find(|(w, _)| *w == word)?;
+        let signal = &self.schema.signals[i];
+        Some(format!(
+            "did you mean `{}`, the {}?",
+            signal.name, signal.meaning
+        ))
     }
 
     /// The common shape of operands that combine elementwise (scalars broadcast).

@@ -83,6 +83,8 @@ impl Checker<'_> {
     pub fn check_let(&mut self, l: &ast::Let) {
         let key = canonical(&l.name.name).into_owned();
         self.later_lets.remove(&key);
+        // A use before the definition was reported; the `let` is not unused.
+        let used_early = self.used_before_definition.contains(&key);
         let conflict = match self.scope.get(&key) {
             Some(Binding::Let(id)) => Some((
                 format!("`{}` is already defined", l.name.name),
@@ -124,7 +126,7 @@ impl Checker<'_> {
                     name: l.name.name.clone(),
                     name_span: l.name.span,
                     expr,
-                    used: false,
+                    used: used_early,
                 });
                 Binding::Let(LetId(self.lets.len() as u32 - 1))
             }
@@ -139,7 +141,8 @@ impl Checker<'_> {
         let problem = match self.value(id) {
             None => "this depends on signals".to_string(),
             Some(Value::Vector(_)) => "this is a vector".to_string(),
-            Some(Value::Scalar(w)) if !w.is_finite() => format!("this is {w}"),
+            // A non-finite constant was reported where it arose.
+            Some(Value::Scalar(w)) if !w.is_finite() => return None,
             Some(Value::Scalar(w)) => return Some(*w),
         };
         self.report(
@@ -291,13 +294,13 @@ impl Checker<'_> {
     fn forbidden_read(&mut self, term: &ast::Term, forbidden: &Forbidden) {
         let signal = self.schema.signal(forbidden.signal);
         let what = match signal.kind {
-            SignalKind::Action => "the policy's action",
-            _ => "an episode flag",
+            SignalKind::Action => "the action signal",
+            _ => "the episode flag",
         };
         let mut d = Diagnostic::new(
             Code::PotentialReads,
             format!(
-                "{} `{}` reads `{}`, {what}",
+                "{} `{}` reads {what} `{}`",
                 term.kind.keyword(),
                 term.name.name,
                 signal.name

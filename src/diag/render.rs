@@ -56,9 +56,11 @@ pub fn render(diagnostic: &Diagnostic, sources: &Sources, color: bool) -> String
         .with_code(diagnostic.code.id())
         .with_message(&diagnostic.message);
     for (i, label) in diagnostic.labels.iter().enumerate() {
+        // Ordered by position: ariadne starts a new snippet whenever a label
+        // comes before the previous one in the file.
         let mut l = Label::new((label.span.source, label.span.range()))
             .with_message(&label.message)
-            .with_order(i as i32);
+            .with_order(label.span.start.min(i32::MAX as u32) as i32);
         if color {
             let c = if i == 0 {
                 match diagnostic.severity() {

@@ -182,9 +182,21 @@ impl Builder {
                 return self.unary(op, inner);
             }
             (UnOp::Abs, Node::Unary(UnOp::Square | UnOp::Abs, _)) => return x,
+            // `norm(v)^2` is the sum of squares again (never negative, so
+            // the square root loses nothing).
+            (UnOp::Square, Node::Unary(UnOp::Sqrt, inner)) if self.is_sum_of_squares(inner) => {
+                return inner;
+            }
             _ => {}
         }
         self.intern(Node::Unary(op, x), ty)
+    }
+
+    fn is_sum_of_squares(&self, h: Handle) -> bool {
+        match self.node(h) {
+            Node::Reduce(ReduceOp::Sum, x) => matches!(self.node(*x), Node::Unary(UnOp::Square, _)),
+            _ => false,
+        }
     }
 
     pub fn binary(&mut self, op: BinOp, a: Handle, b: Handle) -> Handle {

@@ -56,7 +56,7 @@ impl Expected {
             Expected::Except => "`except`".into(),
             Expected::Item => "a new item (`let`, `reward`, `potential`, `shape`, ...)".into(),
             Expected::End => "the end of the file".into(),
-            Expected::Token(t) => format!("`{t}`"),
+            Expected::Token(t) => t.to_string(),
         }
     }
 }
@@ -64,11 +64,11 @@ impl Expected {
 fn classify(rule: Rule) -> Expected {
     use Rule::*;
     match rule {
-        expr | operand | number | call | vector | paren_expr | neg | not | kw_if => {
+        expr | operand | number | call | vector | paren_expr | neg | not | kw_not | kw_if => {
             Expected::Expression
         }
-        add | sub | mul | div | pow | le | ge | ne | eq | lt | gt | and | or | kw_then
-        | kw_else | member | index => Expected::Operator,
+        add | sub | mul | div | pow | le | ge | ne | eq | lt | gt | and | or | kw_and | kw_or
+        | kw_then | kw_else | member | index => Expected::Operator,
         name | word => Expected::Name,
         weight | weight_value | signed_number => Expected::Weight,
         weight_forms | form_weight => Expected::FormWeight,
@@ -81,7 +81,7 @@ fn classify(rule: Rule) -> Expected {
             Expected::Item
         }
         EOI => Expected::End,
-        _ => Expected::Token("?"),
+        _ => Expected::Token("a token"),
     }
 }
 
@@ -134,9 +134,36 @@ fn hint(expected: &[Expected], found: Option<&str>) -> Option<String> {
     }
 }
 
+/// The innermost bracket of `text` that is still open at its end, if any.
+fn unclosed_bracket(text: &str) -> Option<(usize, char)> {
+    let mut open = Vec::new();
+    let mut in_comment = false;
+    let mut in_string = false;
+    for (i, c) in text.char_indices() {
+        match c {
+            '\n' => {
+                in_comment = false;
+                in_string = false;
+            }
+            _ if in_comment => {}
+            '"' => in_string = !in_string,
+            _ if in_string => {}
+            '#' => in_comment = true,
+            '(' | '[' => open.push((i, c)),
+            ')' | ']' => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    open.pop()
+}
+
+/// `chunk` is the text pest was given, starting at byte `offset` of `file`.
 pub(super) fn from_pest(
     source: SourceId,
-    text: &str,
+    file: &str,
+    chunk: &str,
     offset: usize,
     error: &Error<Rule>,
 ) -> Diagnostic {
@@ -144,8 +171,21 @@ pub(super) fn from_pest(
         InputLocation::Pos(p) => p,
         InputLocation::Span((s, _)) => s,
     };
-    let found = token_at(text, at);
+    // Past the end of the chunk is the next item of the file (or its end).
+    let found = token_at(file, offset + at);
     let span = Span::new(source, offset + at, offset + at + found.map_or(0, str::len));
+    let at_chunk_end = chunk.get(at..).is_none_or(|rest| rest.trim().is_empty());
+    if at_chunk_end && let Some((open_at, bracket)) = unclosed_bracket(chunk) {
+        let close = if bracket == '(' { ')' } else { ']' };
+        return Diagnostic::new(Code::Syntax, format!("this `{bracket}` is never closed"))
+            .label(
+                Span::new(source, offset + open_at, offset + open_at + 1),
+                "opened here",
+            )
+            .label(span, format!("expected `{close}` before this"))
+            .help(format!("add the missing `{close}`"));
+    }
+    let after_star = at > 0 && chunk.as_bytes()[at - 1] == b'*' && found == Some("*");
     let mut expected: Vec<Expected> = match &error.variant {
         ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().map(|&r| classify(r)).collect()
@@ -173,7 +213,12 @@ pub(super) fn from_pest(
     } else {
         "the file ends here"
     };
+    let help = if after_star {
+        Some("write powers as `x^2`".to_string())
+    } else {
+        hint(&expected, found)
+    };
     Diagnostic::new(Code::Syntax, message)
         .label(span, label)
-        .maybe_help(hint(&expected, found))
+        .maybe_help(help)
 }

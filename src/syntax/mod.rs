@@ -28,7 +28,7 @@ pub fn parse(source: SourceId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut diagnostics = Vec::new();
     let mut items = Vec::new();
     let mut broken = Vec::new();
-    if parse_chunk(source, text, 0, &mut items, &mut diagnostics).is_err() {
+    if parse_chunk(source, text, text, 0, &mut items, &mut diagnostics).is_err() {
         // Recover: parse item by item, keeping what parses.
         items.clear();
         diagnostics.clear();
@@ -36,7 +36,7 @@ pub fn parse(source: SourceId, text: &str) -> (ast::File, Vec<Diagnostic>) {
         for (i, &start) in bounds.iter().enumerate() {
             let end = bounds.get(i + 1).copied().unwrap_or(text.len());
             let chunk = &text[start..end];
-            if parse_chunk(source, chunk, start, &mut items, &mut diagnostics).is_err() {
+            if parse_chunk(source, text, chunk, start, &mut items, &mut diagnostics).is_err() {
                 broken.extend(broken_item(source, chunk, start));
             }
         }
@@ -44,10 +44,11 @@ pub fn parse(source: SourceId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     (ast::File { items, broken }, diagnostics)
 }
 
-/// Parses `text` (which starts at byte `offset` of the file) as a sequence of
-/// items. Errors are pushed to `diagnostics` and also returned as `Err`.
+/// Parses `text` (which starts at byte `offset` of the file `file`) as a
+/// sequence of items. Errors are pushed to `diagnostics` and also returned as `Err`.
 fn parse_chunk(
     source: SourceId,
+    file: &str,
     text: &str,
     offset: usize,
     items: &mut Vec<ast::Item>,
@@ -79,7 +80,7 @@ fn parse_chunk(
             Ok(())
         }
         Err(error) => {
-            diagnostics.push(errors::from_pest(source, text, offset, &error));
+            diagnostics.push(errors::from_pest(source, file, text, offset, &error));
             Err(())
         }
     }

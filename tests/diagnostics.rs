@@ -1,0 +1,65 @@
+//! Golden tests of diagnostics: every spec in `tests/data/bad` renders (without
+//! colour) as its reviewed snapshot, and together they use every code.
+
+use pbrsc::diag::Code;
+use pbrsc::{CompileOptions, compile_file};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+fn corpus() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir("tests/data/bad")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "reward"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Every diagnostic of a spec, rendered plain, and their codes.
+fn diagnose(path: &Path) -> (String, Vec<Code>) {
+    match compile_file(path, &CompileOptions::default()) {
+        Ok(compiled) => (
+            compiled.render_warnings(false),
+            compiled.warnings.iter().map(|d| d.code).collect(),
+        ),
+        Err(failure) => (
+            failure.render_plain(),
+            failure.diagnostics.iter().map(|d| d.code).collect(),
+        ),
+    }
+}
+
+#[test]
+fn every_bad_spec_renders_its_diagnostics() {
+    let files = corpus();
+    assert!(files.len() >= 30, "the corpus has {} specs", files.len());
+    for path in &files {
+        let (rendered, codes) = diagnose(path);
+        assert!(
+            !codes.is_empty(),
+            "{} produced no diagnostic",
+            path.display()
+        );
+        assert!(
+            !rendered.contains('\u{1b}'),
+            "colour codes in plain rendering"
+        );
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        insta::assert_snapshot!(name, rendered);
+    }
+}
+
+#[test]
+fn the_corpus_uses_every_code() {
+    let used: BTreeSet<Code> = corpus().iter().flat_map(|p| diagnose(p).1).collect();
+    // E0029 needs a schema without `dt` or `done`; the humanoid has both, so
+    // the checker's unit tests cover it with a test schema.
+    let elsewhere = [Code::MissingSignal];
+    let missing: Vec<&str> = Code::ALL
+        .iter()
+        .filter(|c| !used.contains(c) && !elsewhere.contains(c))
+        .map(|c| c.id())
+        .collect();
+    assert!(missing.is_empty(), "no bad spec produces {missing:?}");
+}
