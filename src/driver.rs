@@ -90,8 +90,9 @@ pub struct FsLoader;
 impl SourceLoader for FsLoader {
     fn load(&self, path: &Path) -> io::Result<String> {
         let meta = std::fs::metadata(path)?;
-        if meta.is_dir() {
-            return Err(io::Error::other("it is a directory"));
+        if !meta.is_file() {
+            // A directory, or a device that may never end (`/dev/zero`).
+            return Err(io::Error::other("it is not a regular file"));
         }
         if meta.len() > MAX_FILE_BYTES {
             return Err(io::Error::other(format!(
