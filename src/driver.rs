@@ -355,3 +355,105 @@ impl<'l> Loaded<'l> {
         .help("move what both files need into a third file that both include")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diag::Code;
+
+    fn compile(loader: &MemoryLoader, root: &str) -> Result<Compiled, CompileFailure> {
+        compile_with(loader, Path::new(root), &CompileOptions::default())
+    }
+
+    #[test]
+    fn includes_resolve_relative_to_the_including_file() {
+        let loader = MemoryLoader::default()
+            .with(
+                "specs/main.reward",
+                "include \"parts/terms.reward\"\nreward top 1 z",
+            )
+            .with(
+                "specs/parts/terms.reward",
+                "include \"../common.reward\"\nreward part 1 z * k",
+            )
+            .with("specs/common.reward", "env humanoid\nlet k = 2");
+        let compiled = compile(&loader, "specs/main.reward").unwrap_or_else(|f| panic!("{f}"));
+        let names: Vec<&str> = compiled
+            .program
+            .terms()
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect();
+        assert_eq!(names, ["part", "top"]);
+        let files: Vec<&str> = compiled
+            .sources
+            .iter()
+            .map(|(_, f)| f.name.as_str())
+            .collect();
+        assert_eq!(
+            files,
+            [
+                "specs/main.reward",
+                "specs/parts/terms.reward",
+                "specs/common.reward"
+            ]
+        );
+    }
+
+    #[test]
+    fn a_file_included_twice_contributes_once() {
+        let loader = MemoryLoader::default()
+            .with(
+                "a.reward",
+                "include \"b.reward\"\ninclude \"c.reward\"\nreward a 1 k",
+            )
+            .with("b.reward", "include \"d.reward\"\nreward b 1 k")
+            .with("c.reward", "include \"./d.reward\"\nreward c 1 k")
+            .with("d.reward", "env humanoid\nlet k = z");
+        let compiled = compile(&loader, "a.reward").unwrap_or_else(|f| panic!("{f}"));
+        assert_eq!(compiled.program.terms().len(), 3);
+    }
+
+    #[test]
+    fn errors_in_included_files_name_those_files() {
+        let loader = MemoryLoader::default()
+            .with(
+                "a.reward",
+                "env humanoid\ninclude \"b.reward\"\nreward a 1 z",
+            )
+            .with("b.reward", "reward b 1 hieght");
+        let failure = compile(&loader, "a.reward").unwrap_err();
+        assert_eq!(failure.diagnostics.len(), 1);
+        assert!(
+            failure.render_plain().contains("b.reward:1:12"),
+            "{}",
+            failure.render_plain()
+        );
+    }
+
+    #[test]
+    fn cycles_and_missing_files_are_reported() {
+        let loader = MemoryLoader::default()
+            .with(
+                "a.reward",
+                "env humanoid\ninclude \"b.reward\"\nreward a 1 z",
+            )
+            .with("b.reward", "include \"a.reward\"");
+        let failure = compile(&loader, "a.reward").unwrap_err();
+        assert_eq!(
+            failure.errors().map(|d| d.code).collect::<Vec<_>>(),
+            [Code::IncludeCycle]
+        );
+        let failure = compile(&loader, "nowhere.reward").unwrap_err();
+        assert_eq!(failure.diagnostics[0].code, Code::UnreadableFile);
+    }
+
+    #[test]
+    fn paths_normalize_without_the_file_system() {
+        assert_eq!(
+            normalize(Path::new("a/./b/../c.reward")),
+            PathBuf::from("a/c.reward")
+        );
+        assert_eq!(normalize(Path::new("../x/../y")), PathBuf::from("../y"));
+    }
+}
