@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::diag::Code;
-use crate::schema::{Layout, SignalDef, SignalKind, humanoid};
+use crate::schema::{Layout, SignalDef, SignalKind};
 use crate::source::SourceId;
 use crate::syntax::parse;
 
