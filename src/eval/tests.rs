@@ -166,3 +166,23 @@ fn bad_states_are_errors_and_change_nothing() {
             .contains("different reward program")
     );
 }
+
+#[test]
+fn the_study_programs_registers_fit_in_l1() {
+    // A chunk's working set is its register file; it must stay in a 32 KiB L1.
+    let compiled =
+        compile_source("specs/shaped.reward", SHAPED, &CompileOptions::default()).unwrap();
+    let roots: Vec<_> = compiled
+        .program
+        .term_defs()
+        .iter()
+        .map(|d| d.value)
+        .collect();
+    let code = codegen::generate(&compiled.program, &roots, false);
+    let bytes = code.n_regs * CHUNK * std::mem::size_of::<f32>();
+    assert!(
+        bytes <= 32 << 10,
+        "{} registers of {CHUNK} lanes: {bytes} bytes",
+        code.n_regs
+    );
+}
