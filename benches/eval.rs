@@ -72,6 +72,8 @@ impl HandWritten {
         }
     }
 
+    /// One function by nature: the point of a fused loop is one pass
+    /// computing every term of an env.
     #[inline(always)]
     fn eval(&mut self, batch: &SignalBatch, schema: &Schema, exp: impl Fn(f32) -> f32) {
         let data = batch.as_slice();
@@ -199,6 +201,7 @@ impl HandColumns {
         }
     }
 
+    /// One loop per term, in the spec's order (a table of loops, kept together).
     fn eval(&mut self, batch: &SignalBatch, schema: &Schema) {
         let data = batch.as_slice();
         let n = N_ENVS;
@@ -320,6 +323,77 @@ fn max_difference(a: &[f32], b: &[f32]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The largest difference between the evaluator and the hand-written loops
+/// after two common steps from zero history (the first sets the potentials).
+fn agreement(
+    program: &pbrsc::ir::Program,
+    schema: &Schema,
+    start: &SignalBatch,
+    batch: &SignalBatch,
+) -> f64 {
+    let mut evaluator = Evaluator::new(program, schema, N_ENVS).unwrap();
+    evaluator.reset_all(&SignalBatch::new(schema, N_ENVS));
+    evaluator.eval(start);
+    let want = evaluator.eval(batch).terms.to_vec();
+    let mut fused = HandWritten::new(schema);
+    fused.eval(start, schema, fast_exp);
+    fused.eval(batch, schema, fast_exp);
+    let mut columns = HandColumns::new(schema);
+    columns.eval(start, schema);
+    columns.eval(batch, schema);
+    max_difference(&fused.terms, &want).max(max_difference(&columns.inner.terms, &want))
+}
+
+/// Median times of one step of each implementation.
+struct Times {
+    compiled: Duration,
+    fused: Duration,
+    fused_libm: Duration,
+    columns: Duration,
+    tree_walk: Duration,
+}
+
+fn measure(
+    compiled: &pbrsc::Compiled,
+    schema: &Schema,
+    start: &SignalBatch,
+    batch: &SignalBatch,
+) -> Times {
+    let min_sample = Duration::from_millis(200);
+    let mut evaluator = Evaluator::new(&compiled.program, schema, N_ENVS).unwrap();
+    evaluator.reset_all(start);
+    let compiled_time = timing::median_time(9, min_sample, || {
+        black_box(evaluator.eval(black_box(batch)));
+    });
+    let mut fused = HandWritten::new(schema);
+    let fused_time = timing::median_time(9, min_sample, || {
+        fused.eval(black_box(batch), schema, fast_exp);
+        black_box(&fused.total);
+    });
+    let mut fused_libm = HandWritten::new(schema);
+    let fused_libm_time = timing::median_time(9, min_sample, || {
+        fused_libm.eval(black_box(batch), schema, f32::exp);
+        black_box(&fused_libm.total);
+    });
+    let mut columns = HandColumns::new(schema);
+    let columns_time = timing::median_time(9, min_sample, || {
+        columns.eval(black_box(batch), schema);
+        black_box(&columns.inner.total);
+    });
+    let mut walker = TreeWalker::new(&compiled.checked, Some(Shaping::Potential), N_ENVS);
+    walker.reset_all(start);
+    let tree_walk = timing::median_time(3, min_sample, || {
+        black_box(walker.eval(black_box(batch)));
+    });
+    Times {
+        compiled: compiled_time,
+        fused: fused_time,
+        fused_libm: fused_libm_time,
+        columns: columns_time,
+        tree_walk,
+    }
+}
+
 fn main() {
     let schema = humanoid();
     let options = CompileOptions {
@@ -330,49 +404,8 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(2023);
     let start = random_batch(&schema, &mut rng);
     let batch = random_batch(&schema, &mut rng);
-
-    let mut evaluator = Evaluator::new(&compiled.program, &schema, N_ENVS).unwrap();
-    let mut hand = HandWritten::new(&schema);
-    let mut hand_libm = HandWritten::new(&schema);
-    let mut walker = TreeWalker::new(&compiled.checked, Some(Shaping::Potential), N_ENVS);
-    evaluator.reset_all(&start);
-    walker.reset_all(&start);
-
-    // The same formulas: from zero history and after one common step (which
-    // sets the previous potentials), a step of each agrees.
-    let mut check = HandWritten::new(&schema);
-    let mut check_evaluator = Evaluator::new(&compiled.program, &schema, N_ENVS).unwrap();
-    check_evaluator.reset_all(&SignalBatch::new(&schema, N_ENVS));
-    check.eval(&start, &schema, fast_exp);
-    check_evaluator.eval(&start);
-    check.eval(&batch, &schema, fast_exp);
-    let want = check_evaluator.eval(&batch).terms.to_vec();
-    let difference = max_difference(&check.terms, &want);
-    let mut check_columns = HandColumns::new(&schema);
-    check_columns.eval(&start, &schema);
-    check_columns.eval(&batch, &schema);
-    let difference = difference.max(max_difference(&check_columns.inner.terms, &want));
-
-    let min_sample = Duration::from_millis(200);
-    let t_compiled = timing::median_time(9, min_sample, || {
-        black_box(evaluator.eval(black_box(&batch)));
-    });
-    let t_hand = timing::median_time(9, min_sample, || {
-        hand.eval(black_box(&batch), &schema, fast_exp);
-        black_box(&hand.total);
-    });
-    let t_hand_libm = timing::median_time(9, min_sample, || {
-        hand_libm.eval(black_box(&batch), &schema, f32::exp);
-        black_box(&hand_libm.total);
-    });
-    let mut columns = HandColumns::new(&schema);
-    let t_columns = timing::median_time(9, min_sample, || {
-        columns.eval(black_box(&batch), &schema);
-        black_box(&columns.inner.total);
-    });
-    let t_walk = timing::median_time(3, min_sample, || {
-        black_box(walker.eval(black_box(&batch)));
-    });
+    let difference = agreement(&compiled.program, &schema, &start, &batch);
+    let t = measure(&compiled, &schema, &start, &batch);
 
     let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
     let row = |name: &str, t: Duration| {
@@ -390,25 +423,23 @@ fn main() {
     println!(
         "  the hand-written loops agree with the evaluator to {difference:.1e} (relative, f32 rounding)"
     );
-    row("compiled evaluator", t_compiled);
-    row("hand-written fused loop (fast exp)", t_hand);
-    row("hand-written fused loop (libm exp)", t_hand_libm);
-    row("hand-written column loops (fast exp)", t_columns);
-    row("tree-walking AST (per env, f64)", t_walk);
-    println!(
-        "  compiled / fused loop, fast exp:  {:.2}x   (goal: at most 1.25x)",
-        ratio(t_compiled, t_hand)
-    );
+    row("compiled evaluator", t.compiled);
+    row("hand-written fused loop (fast exp)", t.fused);
+    row("hand-written fused loop (libm exp)", t.fused_libm);
+    row("hand-written column loops (fast exp)", t.columns);
+    row("tree-walking AST (per env, f64)", t.tree_walk);
+    let fused = ratio(t.compiled, t.fused);
+    println!("  compiled / fused loop, fast exp:  {fused:.2}x   (goal: at most 1.25x)");
     println!(
         "  compiled / fused loop, libm exp:  {:.2}x",
-        ratio(t_compiled, t_hand_libm)
+        ratio(t.compiled, t.fused_libm)
     );
     println!(
         "  compiled / column loops:          {:.2}x",
-        ratio(t_compiled, t_columns)
+        ratio(t.compiled, t.columns)
     );
     println!(
         "  tree walk / compiled:             {:.1}x   (goal: at least 8x)",
-        ratio(t_walk, t_compiled)
+        ratio(t.tree_walk, t.compiled)
     );
 }

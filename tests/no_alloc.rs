@@ -28,7 +28,9 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn eval_and_reset_do_not_allocate() {
-    let options = CompileOptions { shaping: Some(Shaping::Potential) };
+    let options = CompileOptions {
+        shaping: Some(Shaping::Potential),
+    };
     let compiled = compile_file(Path::new("specs/shaped.reward"), &options).unwrap();
     let schema = humanoid();
     let n_envs = 300;

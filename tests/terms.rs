@@ -232,6 +232,38 @@ fn done(b: &SignalBatch, e: usize) -> bool {
     b.get(humanoid().lookup("done").unwrap(), 0, e) != 0.0
 }
 
+/// Each term's reward for one env, from the formulas, with the scale of its
+/// tolerance: `phi` are the shaping values now, `previous` at the last step.
+fn expected_rewards(
+    shaping: Shaping,
+    s: &Env,
+    actions: &Actions,
+    phi: [f64; 3],
+    previous: [f64; 3],
+) -> Vec<(f64, f64)> {
+    let mut want: Vec<(f64, f64)> = baseline_values(s, actions)
+        .iter()
+        .zip(BASELINE_WEIGHTS.iter().zip(BASELINE_SCALES))
+        .map(|(f, (w, scale))| (w * DT * f, w * DT * scale))
+        .collect();
+    let ended = done(s.batch, s.env);
+    match shaping {
+        Shaping::Direct => {
+            want.extend((0..3).map(|k| (DRS_WEIGHTS[k] * DT * phi[k], DRS_WEIGHTS[k] * DT)))
+        }
+        Shaping::Potential => want.extend((0..3).map(|k| {
+            let r = if ended {
+                0.0
+            } else {
+                PBRS_WEIGHTS[k] * (phi[k] - previous[k])
+            };
+            (r, PBRS_WEIGHTS[k])
+        })),
+        Shaping::Off => {}
+    }
+    want
+}
+
 /// Runs a random trajectory with resets, checking every term of every env at
 /// every step against the formulas above.
 fn check_variant(shaping: Shaping, seed: u64) {
@@ -259,26 +291,8 @@ fn check_variant(shaping: Shaping, seed: u64) {
                 batch: &batch,
                 env: e,
             };
-            let mut want: Vec<(f64, f64)> = baseline_values(&s, &actions)
-                .iter()
-                .zip(BASELINE_WEIGHTS.iter().zip(BASELINE_SCALES))
-                .map(|(f, (w, scale))| (w * DT * f, w * DT * scale))
-                .collect();
             let phi = SHAPING.map(|f| f(&s));
-            match shaping {
-                Shaping::Direct => {
-                    want.extend((0..3).map(|k| (DRS_WEIGHTS[k] * DT * phi[k], DRS_WEIGHTS[k] * DT)))
-                }
-                Shaping::Potential => want.extend((0..3).map(|k| {
-                    let r = if done(&batch, e) {
-                        0.0
-                    } else {
-                        PBRS_WEIGHTS[k] * (phi[k] - previous[e][k])
-                    };
-                    (r, PBRS_WEIGHTS[k])
-                })),
-                Shaping::Off => {}
-            }
+            let want = expected_rewards(shaping, &s, &actions, phi, previous[e]);
             assert_eq!(rewards.terms.len(), want.len() * N_ENVS);
             for (t, &(value, weight)) in want.iter().enumerate() {
                 let name = &names[t];

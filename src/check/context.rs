@@ -137,6 +137,23 @@ impl<'s> Checker<'s> {
         ExprId(self.hir.len() as u32 - 1)
     }
 
+    fn signal_facts(&self, signal: SignalId, span: Span, labels: Labels) -> Facts {
+        let kind = self.schema.signal(signal).kind;
+        let forbidden =
+            matches!(kind, SignalKind::Action | SignalKind::Episode).then(|| Forbidden {
+                signal,
+                span,
+                via_let: None,
+            });
+        Facts {
+            labels,
+            value: None,
+            forbidden,
+            reads_episode: kind == SignalKind::Episode,
+            max_lag: 0,
+        }
+    }
+
     fn derive_facts(&self, kind: &HKind, ty: Ty, span: Span, labels: Labels) -> Facts {
         match kind {
             HKind::Const(c) => Facts {
@@ -146,22 +163,7 @@ impl<'s> Checker<'s> {
                 reads_episode: false,
                 max_lag: 0,
             },
-            HKind::Signal { signal, .. } => {
-                let signal_kind = self.schema.signal(*signal).kind;
-                let forbidden = matches!(signal_kind, SignalKind::Action | SignalKind::Episode)
-                    .then(|| Forbidden {
-                        signal: *signal,
-                        span,
-                        via_let: None,
-                    });
-                Facts {
-                    labels,
-                    value: None,
-                    forbidden,
-                    reads_episode: signal_kind == SignalKind::Episode,
-                    max_lag: 0,
-                }
-            }
+            HKind::Signal { signal, .. } => self.signal_facts(*signal, span, labels),
             HKind::Let(l) => {
                 let info = &self.lets[l.0 as usize];
                 let mut facts = self.facts(info.expr).clone();

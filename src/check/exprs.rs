@@ -13,6 +13,15 @@ use crate::schema::{Layout, SignalId};
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind};
 
+fn arity_ok(signature: Signature, n_args: usize) -> bool {
+    match signature {
+        Signature::Map => n_args == 1,
+        Signature::Broadcast(n) => n_args == n,
+        Signature::Reduce | Signature::MinMax => n_args > 0,
+        Signature::Prev => matches!(n_args, 1 | 2),
+    }
+}
+
 /// Deepest `prev` history a spec may ask for.
 pub const MAX_LAG: u32 = 8;
 
@@ -245,68 +254,11 @@ impl Checker<'_> {
 
     fn call(&mut self, func: &ast::Ident, args: &[ast::Expr], span: Span) -> Option<ExprId> {
         let Some(def) = builtins::function(&func.name) else {
-            let names: Vec<&str> = builtins::FUNCTIONS.iter().map(|f| f.name).collect();
-            let help = if self.lookup_signal(&func.name).is_some()
-                || self.scope.contains_key(canonical(&func.name).as_ref())
-            {
-                Some(format!(
-                    "`{}` is a value, not a function: to multiply, write `{} * (...)`",
-                    func.name, func.name
-                ))
-            } else {
-                did_you_mean(&func.name, names)
-            };
-            // Check the arguments anyway, for their own errors.
-            for a in args {
-                self.expr(a);
-            }
-            self.report(
-                Diagnostic::new(
-                    Code::UnknownFunction,
-                    format!("unknown function `{}`", func.name),
-                )
-                .label(func.span, "no built-in function has this name")
-                .maybe_help(help),
-            );
+            self.unknown_function(func, args);
             return None;
         };
-        let arity_ok = match def.signature {
-            Signature::Map => args.len() == 1,
-            Signature::Broadcast(n) => args.len() == n,
-            Signature::Reduce | Signature::MinMax => !args.is_empty(),
-            Signature::Prev => matches!(args.len(), 1 | 2),
-        };
-        if !arity_ok {
-            for a in args {
-                self.expr(a);
-            }
-            let expected = match def.signature {
-                Signature::Map => "1 argument".to_string(),
-                Signature::Broadcast(n) => format!("{n} arguments"),
-                Signature::Reduce | Signature::MinMax => "one or more arguments".to_string(),
-                Signature::Prev => "1 or 2 arguments".to_string(),
-            };
-            let given = match args.len() {
-                1 => "1 was given".to_string(),
-                n => format!("{n} were given"),
-            };
-            self.report(
-                Diagnostic::new(
-                    Code::WrongArity,
-                    format!(
-                        "`{}` takes {expected} ({}), but {given}",
-                        def.name, def.params
-                    ),
-                )
-                .label(
-                    span,
-                    format!(
-                        "{} argument{}",
-                        args.len(),
-                        if args.len() == 1 { "" } else { "s" }
-                    ),
-                ),
-            );
+        if !arity_ok(def.signature, args.len()) {
+            self.wrong_arity(def, args, span);
             return None;
         }
         if def.signature == Signature::Prev {
@@ -317,16 +269,64 @@ impl Checker<'_> {
         let builtin = def
             .resolve(args.len())
             .expect("every function but prev resolves");
-        let (ty, labels) = match builtin {
+        let reduces = matches!(
+            builtin,
             Builtin::Min
-            | Builtin::Max
-            | Builtin::Sum
-            | Builtin::Mean
-            | Builtin::Norm
-            | Builtin::Prod => (Ty::Scalar, Labels::None),
-            _ => self.broadcast(&args)?,
+                | Builtin::Max
+                | Builtin::Sum
+                | Builtin::Mean
+                | Builtin::Norm
+                | Builtin::Prod
+        );
+        let (ty, labels) = if reduces {
+            (Ty::Scalar, Labels::None)
+        } else {
+            self.broadcast(&args)?
         };
         Some(self.add(HKind::Call(builtin, args), ty, span, labels))
+    }
+
+    fn unknown_function(&mut self, func: &ast::Ident, args: &[ast::Expr]) {
+        let name = &func.name;
+        let is_value =
+            self.lookup_signal(name).is_some() || self.scope.contains_key(canonical(name).as_ref());
+        let help = if is_value {
+            Some(format!(
+                "`{name}` is a value, not a function: to multiply, write `{name} * (...)`"
+            ))
+        } else {
+            did_you_mean(name, builtins::FUNCTIONS.iter().map(|f| f.name))
+        };
+        // Check the arguments anyway, for their own errors.
+        for a in args {
+            self.expr(a);
+        }
+        self.report(
+            Diagnostic::new(Code::UnknownFunction, format!("unknown function `{name}`"))
+                .label(func.span, "no built-in function has this name")
+                .maybe_help(help),
+        );
+    }
+
+    fn wrong_arity(&mut self, def: &builtins::FunctionDef, args: &[ast::Expr], span: Span) {
+        for a in args {
+            self.expr(a);
+        }
+        let expected = match def.signature {
+            Signature::Map => "1 argument".to_string(),
+            Signature::Broadcast(n) => format!("{n} arguments"),
+            Signature::Reduce | Signature::MinMax => "one or more arguments".to_string(),
+            Signature::Prev => "1 or 2 arguments".to_string(),
+        };
+        let (given, label) = match args.len() {
+            1 => ("1 was given".to_string(), "1 argument".to_string()),
+            n => (format!("{n} were given"), format!("{n} arguments")),
+        };
+        let message = format!(
+            "`{}` takes {expected} ({}), but {given}",
+            def.name, def.params
+        );
+        self.report(Diagnostic::new(Code::WrongArity, message).label(span, label));
     }
 
     fn prev(&mut self, args: &[ast::Expr], span: Span) -> Option<ExprId> {

@@ -18,7 +18,6 @@ pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
         // can be checked without knowing the environment.
         return Err(Vec::new());
     }
-    let root = input.root;
     let envs: Vec<&Ident> = input
         .items
         .iter()
@@ -28,55 +27,54 @@ pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
         })
         .collect();
     let Some(first) = envs.first() else {
-        return Err(vec![
-            Diagnostic::new(
-                Code::MissingEnv,
-                "the spec does not say which environment it is for",
-            )
-            .label(
-                Span::new(root, 0, 0),
-                "no `env` line in this file or its includes",
-            )
-            .help(format!(
-                "start the spec with `env {}`",
-                schema::ENV_NAMES[0]
-            )),
-        ]);
+        let d = Diagnostic::new(
+            Code::MissingEnv,
+            "the spec does not say which environment it is for",
+        )
+        .label(
+            Span::new(input.root, 0, 0),
+            "no `env` line in this file or its includes",
+        )
+        .help(format!(
+            "start the spec with `env {}`",
+            schema::ENV_NAMES[0]
+        ));
+        return Err(vec![d]);
     };
-    let mut errors = Vec::new();
-    for other in &envs[1..] {
-        if other.name != first.name {
-            errors.push(
-                Diagnostic::new(
-                    Code::ConflictingEnv,
-                    format!("the spec is for `{}` and for `{}`", first.name, other.name),
-                )
-                .label(other.span, "this `env` line")
-                .label(first.span, "disagrees with this one")
-                .help("a spec and every file it includes must be for the same environment"),
-            );
-        }
-    }
+    let mut errors: Vec<Diagnostic> = envs[1..]
+        .iter()
+        .filter(|other| other.name != first.name)
+        .map(|other| {
+            Diagnostic::new(
+                Code::ConflictingEnv,
+                format!("the spec is for `{}` and for `{}`", first.name, other.name),
+            )
+            .label(other.span, "this `env` line")
+            .label(first.span, "disagrees with this one")
+            .help("a spec and every file it includes must be for the same environment")
+        })
+        .collect();
     match schema::by_name(&first.name) {
         Some(schema) if errors.is_empty() => Ok(schema),
         Some(_) => Err(errors),
         None => {
-            errors.insert(
-                0,
-                Diagnostic::new(
-                    Code::UnknownEnv,
-                    format!("unknown environment `{}`", first.name),
-                )
-                .label(first.span, "no environment has this name")
-                .maybe_help(did_you_mean(&first.name, schema::ENV_NAMES.iter().copied()))
-                .note(format!(
-                    "the environments are {}",
-                    schema::ENV_NAMES.join(", ")
-                )),
-            );
+            errors.insert(0, unknown_env(first));
             Err(errors)
         }
     }
+}
+
+fn unknown_env(name: &Ident) -> Diagnostic {
+    Diagnostic::new(
+        Code::UnknownEnv,
+        format!("unknown environment `{}`", name.name),
+    )
+    .label(name.span, "no environment has this name")
+    .maybe_help(did_you_mean(&name.name, schema::ENV_NAMES.iter().copied()))
+    .note(format!(
+        "the environments are {}",
+        schema::ENV_NAMES.join(", ")
+    ))
 }
 
 impl Checker<'_> {
@@ -154,49 +152,49 @@ impl Checker<'_> {
     }
 
     fn weights(&mut self, term: &ast::Term) -> Option<TermWeights> {
-        let forms = match &term.weight {
-            Weight::Single(e) => return self.weight_value(e).map(TermWeights::One),
-            Weight::Forms { forms, span } if term.kind != TermKind::Shape => {
+        match &term.weight {
+            Weight::Single(e) => self.weight_value(e).map(TermWeights::One),
+            Weight::Forms { forms, span } if term.kind == TermKind::Shape => {
+                self.form_weights(forms, *span)
+            }
+            Weight::Forms { span, .. } => {
+                let kind = term.kind.keyword();
                 self.report(
                     Diagnostic::new(
                         Code::BadWeightForms,
                         "only `shape` terms take a weight per form",
                     )
-                    .label(
-                        *span,
-                        format!("per-form weights on a `{}` term", term.kind.keyword()),
-                    )
+                    .label(*span, format!("per-form weights on a `{kind}` term"))
                     .help(format!(
-                        "give one weight, as in `{} {} 1.0 ...`",
-                        term.kind.keyword(),
+                        "give one weight, as in `{kind} {} 1.0 ...`",
                         term.name.name
                     )),
                 );
-                return None;
+                None
             }
-            Weight::Forms { forms, .. } => forms,
-        };
-        let mut direct: Option<(f64, Span)> = None;
-        let mut potential: Option<(f64, Span)> = None;
+        }
+    }
+
+    /// `(direct W, potential W)`: both forms, once each.
+    fn form_weights(&mut self, forms: &[(Ident, ast::Expr)], span: Span) -> Option<TermWeights> {
+        let mut slots: [Option<(f64, Span)>; 2] = [None, None];
         let mut ok = true;
         for (form, value) in forms {
             let w = self.weight_value(value);
-            let slot = match form.name.as_str() {
-                "direct" => &mut direct,
-                "potential" => &mut potential,
-                other => {
-                    self.report(
-                        Diagnostic::new(Code::BadWeightForms, format!("unknown form `{other}`"))
-                            .label(form.span, "not a form")
-                            .maybe_help(did_you_mean(other, ["direct", "potential"]))
-                            .note("a `shape` term has a `direct` and a `potential` form"),
-                    );
-                    ok = false;
-                    continue;
-                }
+            let Some(slot) = ["direct", "potential"].iter().position(|f| *f == form.name) else {
+                self.report(
+                    Diagnostic::new(
+                        Code::BadWeightForms,
+                        format!("unknown form `{}`", form.name),
+                    )
+                    .label(form.span, "not a form")
+                    .maybe_help(did_you_mean(&form.name, ["direct", "potential"]))
+                    .note("a `shape` term has a `direct` and a `potential` form"),
+                );
+                ok = false;
+                continue;
             };
-            if let Some((_, first)) = slot {
-                let first = *first;
+            if let Some((_, first)) = slots[slot] {
                 self.report(
                     Diagnostic::new(
                         Code::BadWeightForms,
@@ -209,23 +207,20 @@ impl Checker<'_> {
                 continue;
             }
             match w {
-                Some(w) => *slot = Some((w, form.span)),
+                Some(w) => slots[slot] = Some((w, form.span)),
                 None => ok = false,
             }
         }
-        if !ok {
-            return None;
-        }
-        match (direct, potential) {
-            (Some((d, _)), Some((p, _))) => Some(TermWeights::PerForm {
-                direct: d,
-                potential: p,
-            }),
-            (d, _) => {
-                let missing = if d.is_none() { "direct" } else { "potential" };
-                let span = match &term.weight {
-                    Weight::Forms { span, .. } => *span,
-                    Weight::Single(e) => e.span,
+        match slots {
+            _ if !ok => None,
+            [Some((direct, _)), Some((potential, _))] => {
+                Some(TermWeights::PerForm { direct, potential })
+            }
+            [direct, _] => {
+                let missing = if direct.is_none() {
+                    "direct"
+                } else {
+                    "potential"
                 };
                 self.report(
                     Diagnostic::new(

@@ -10,6 +10,23 @@ use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use crate::syntax::ast::{Ident, IndexItem};
 
+/// The components `.member` names: one whole name (`yaw`), or one-letter
+/// names run together (`xy`).
+fn swizzle(names: &[&str], member: &str) -> Option<Vec<u16>> {
+    if let Some(i) = names.iter().position(|n| *n == member) {
+        return Some(vec![i as u16]);
+    }
+    member
+        .chars()
+        .map(|c| {
+            names
+                .iter()
+                .position(|n| n.len() == c.len_utf8() && n.starts_with(c))
+                .map(|i| i as u16)
+        })
+        .collect()
+}
+
 /// Components an index item selects, and whether it names exactly one.
 struct Selection {
     components: Vec<u16>,
@@ -18,62 +35,8 @@ struct Selection {
 
 impl Checker<'_> {
     pub fn member(&mut self, base: ExprId, member: &Ident, span: Span) -> Option<ExprId> {
-        let ty = self.ty(base);
-        let Ty::Vector(_) = ty else {
-            self.report(
-                Diagnostic::new(
-                    Code::NotAVector,
-                    format!("a scalar has no component `{}`", member.name),
-                )
-                .label(self.span(base), "this is a scalar")
-                .help("components belong to vectors, like `v.x` or `cmd.xy`"),
-            );
-            return None;
-        };
-        let labels = self.facts(base).labels.clone();
-        let names = match labels {
-            Labels::Components(names) => names,
-            Labels::Joints => {
-                self.report(
-                    Diagnostic::new(
-                        Code::UnknownComponent,
-                        format!("a per-joint vector has no component `{}`", member.name),
-                    )
-                    .label(member.span, "joints are not selected with `.`")
-                    .help(format!(
-                        "select joints by index or name, as in `[{}]` or `[L.knee]`",
-                        member.name
-                    )),
-                );
-                return None;
-            }
-            Labels::None => {
-                self.report(
-                    Diagnostic::new(
-                        Code::UnknownComponent,
-                        format!("this vector has no named component `{}`", member.name),
-                    )
-                    .label(member.span, "its components have no names")
-                    .help("select components by number, as in `[0]`"),
-                );
-                return None;
-            }
-        };
-        let whole = names.iter().position(|n| *n == member.name);
-        let picked: Option<Vec<u16>> = match whole {
-            Some(i) => Some(vec![i as u16]),
-            None => member
-                .name
-                .chars()
-                .map(|c| {
-                    names
-                        .iter()
-                        .position(|n| n.len() == c.len_utf8() && n.starts_with(c))
-                        .map(|i| i as u16)
-                })
-                .collect(),
-        };
-        let Some(components) = picked else {
+        let names = self.component_names(base, member)?;
+        let Some(components) = swizzle(&names, &member.name) else {
             let help = did_you_mean(&member.name, names.iter().copied())
                 .unwrap_or_else(|| format!("its components are {}", names.join(", ")));
             self.report(
@@ -86,16 +49,39 @@ impl Checker<'_> {
             );
             return None;
         };
-        let picked_names: Vec<&'static str> =
-            components.iter().map(|&c| names[c as usize]).collect();
+        let picked: Vec<&'static str> = components.iter().map(|&c| names[c as usize]).collect();
         let single = components.len() == 1;
-        Some(self.select(
-            base,
-            components,
-            single,
-            span,
-            Labels::Components(picked_names),
-        ))
+        Some(self.select(base, components, single, span, Labels::Components(picked)))
+    }
+
+    /// The names of `base`'s components, or why `.member` cannot apply to it.
+    fn component_names(&mut self, base: ExprId, member: &Ident) -> Option<Vec<&'static str>> {
+        let name = &member.name;
+        let d = match (self.ty(base), self.facts(base).labels.clone()) {
+            (Ty::Vector(_), Labels::Components(names)) => return Some(names),
+            (Ty::Scalar, _) => Diagnostic::new(
+                Code::NotAVector,
+                format!("a scalar has no component `{name}`"),
+            )
+            .label(self.span(base), "this is a scalar")
+            .help("components belong to vectors, like `v.x` or `cmd.xy`"),
+            (_, Labels::Joints) => Diagnostic::new(
+                Code::UnknownComponent,
+                format!("a per-joint vector has no component `{name}`"),
+            )
+            .label(member.span, "joints are not selected with `.`")
+            .help(format!(
+                "select joints by index or name, as in `[{name}]` or `[L.knee]`"
+            )),
+            (_, Labels::None) => Diagnostic::new(
+                Code::UnknownComponent,
+                format!("this vector has no named component `{name}`"),
+            )
+            .label(member.span, "its components have no names")
+            .help("select components by number, as in `[0]`"),
+        };
+        self.report(d);
+        None
     }
 
     pub fn index(&mut self, base: ExprId, items: &[IndexItem], span: Span) -> Option<ExprId> {

@@ -50,39 +50,39 @@ impl Checker<'_> {
                     "`except` belongs to `only_positive`",
                 );
             }
-            match name {
-                "shaping" => out.shaping = self.shaping_value(&s.value, accepts),
-                "gamma_s" => {
-                    if let Some(g) = self.gamma_value(&s.value, accepts) {
-                        out.gamma_s = g;
-                    }
-                }
-                "scale_by_dt" => {
-                    if let Some(b) = self.bool_value(&s.value, name, accepts) {
-                        out.scale_by_dt = b;
-                    }
-                }
-                _ => {
-                    if let Some(b) = self.bool_value(&s.value, name, accepts) {
-                        out.only_positive = b;
-                        if !b && !s.except.is_empty() {
-                            self.report(
-                                Diagnostic::new(
-                                    Code::SettingNoEffect,
-                                    "`except` has no effect when `only_positive = false`",
-                                )
-                                .label(
-                                    s.except[0].span,
-                                    "nothing is clipped, so nothing is exempt",
-                                ),
-                            );
-                        }
-                        except = s.except.clone();
-                    }
-                }
-            }
+            self.apply(s, accepts, &mut out, &mut except);
         }
         (out, except)
+    }
+
+    /// Reads one known, first-time setting into `out`.
+    fn apply(&mut self, s: &Setting, accepts: &str, out: &mut Settings, except: &mut Vec<Ident>) {
+        let name = s.name.name.as_str();
+        match name {
+            "shaping" => out.shaping = self.shaping_value(&s.value, accepts),
+            "gamma_s" => out.gamma_s = self.gamma_value(&s.value, accepts).unwrap_or(out.gamma_s),
+            "scale_by_dt" => {
+                out.scale_by_dt = self
+                    .bool_value(&s.value, name, accepts)
+                    .unwrap_or(out.scale_by_dt)
+            }
+            _ => {
+                let Some(b) = self.bool_value(&s.value, name, accepts) else {
+                    return;
+                };
+                out.only_positive = b;
+                if !b && !s.except.is_empty() {
+                    self.report(
+                        Diagnostic::new(
+                            Code::SettingNoEffect,
+                            "`except` has no effect when `only_positive = false`",
+                        )
+                        .label(s.except[0].span, "nothing is clipped, so nothing is exempt"),
+                    );
+                }
+                *except = s.except.clone();
+            }
+        }
     }
 
     fn unknown_setting(&mut self, s: &Setting) {

@@ -16,6 +16,7 @@
 //! the first `eval`. Nothing is allocated per call.
 
 mod codegen;
+mod epilogue;
 mod fastmath;
 mod kernels;
 pub mod reference;
@@ -27,11 +28,11 @@ mod tests;
 pub use codegen::CHUNK;
 pub use fastmath::exp as fast_exp;
 
-use crate::check::Form;
 use crate::ir::{Program, TermMeta};
 use crate::schema::{Schema, SignalBatch, SignalId};
 use codegen::{Code, Col};
-use kernels::{Frame, Src};
+use epilogue::{Epilogue, materialize, term_runs};
+use kernels::Frame;
 use state::{History, Reader, Writer};
 
 /// A program that cannot run against a schema, or a saved state that cannot be restored.
@@ -63,26 +64,6 @@ impl<'a> Rewards<'a> {
     }
 }
 
-/// How one term turns its value column into reward.
-#[derive(Clone, Copy, Debug)]
-struct TermRun {
-    form: Form,
-    weight: f32,
-    value: Col,
-    /// Index among the potential terms, for their previous values.
-    potential: Option<usize>,
-    clipped: bool,
-}
-
-/// The step from term values to rewards and the total.
-struct Epilogue {
-    runs: Vec<TermRun>,
-    gamma_s: f32,
-    dt: Option<Col>,
-    done: Option<Col>,
-    only_positive: bool,
-}
-
 const STATE_MAGIC: &[u8] = b"pbrsc-eval-state";
 const STATE_VERSION: u64 = 1;
 
@@ -92,8 +73,6 @@ pub struct Evaluator {
     code: Code,
     /// Potentials only, with zero history: run on envs just reset.
     reset_code: Code,
-    /// The potential index of each root of `reset_code`.
-    reset_potentials: Vec<usize>,
     /// Signal columns `reset_code` reads, to gather for a partial reset.
     reset_columns: Vec<u32>,
     epilogue: Epilogue,
@@ -108,6 +87,23 @@ pub struct Evaluator {
     scratch: Vec<f32>,
     widths: Vec<usize>,
     fingerprint: String,
+}
+
+/// Signal columns a program reads (to gather for a partial reset).
+fn signal_columns_read(code: &Code) -> Vec<u32> {
+    let mut columns: Vec<u32> = code
+        .instrs
+        .iter()
+        .flat_map(|i| i.args.iter().flatten())
+        .chain(&code.roots)
+        .filter_map(|c| match c {
+            Col::Signal(k) => Some(*k),
+            _ => None,
+        })
+        .collect();
+    columns.sort();
+    columns.dedup();
+    columns
 }
 
 fn signal_column(program: &Program, signal: SignalId) -> Col {
@@ -148,41 +144,14 @@ impl Evaluator {
     /// An evaluator of `program` for `n_envs` envs whose signals `schema` lays out.
     pub fn new(program: &Program, schema: &Schema, n_envs: usize) -> Result<Evaluator, EvalError> {
         let widths = check_schema(program, schema)?;
-        let defs = program.term_defs();
-        let values: Vec<_> = defs.iter().map(|d| d.value).collect();
+        let values: Vec<_> = program.term_defs().iter().map(|d| d.value).collect();
         let code = codegen::generate(program, &values, false);
-        let mut runs = Vec::new();
-        let mut reset_roots = Vec::new();
-        let mut reset_potentials = Vec::new();
-        for (t, (meta, def)) in program.terms().iter().zip(defs).enumerate() {
-            let potential = (meta.form == Form::Potential).then(|| {
-                reset_roots.push(def.value);
-                reset_potentials.push(reset_potentials.len());
-                reset_potentials.len() - 1
-            });
-            runs.push(TermRun {
-                form: meta.form,
-                weight: def.weight as f32,
-                value: code.roots[t],
-                potential,
-                clipped: def.clipped,
-            });
-        }
-        let reset_code = codegen::generate(program, &reset_roots, true);
-        let mut reset_columns: Vec<u32> = reset_code
-            .instrs
-            .iter()
-            .flat_map(|i| i.args.iter().flatten())
-            .chain(&reset_code.roots)
-            .filter_map(|c| match c {
-                Col::Signal(k) => Some(*k),
-                _ => None,
-            })
-            .collect();
-        reset_columns.sort();
-        reset_columns.dedup();
+        let (runs, potential_values) = term_runs(program, &code);
+        // Root `p` of the reset code is potential `p`.
+        let reset_code = codegen::generate(program, &potential_values, true);
+        let reset_columns = signal_columns_read(&reset_code);
         let n_columns: usize = widths.iter().sum();
-        let n_potentials = reset_potentials.len();
+        let n_potentials = potential_values.len();
         let n_regs = code.n_regs.max(reset_code.n_regs);
         Ok(Evaluator {
             n_envs,
@@ -190,7 +159,6 @@ impl Evaluator {
             history: History::new(&code.slots, n_envs),
             code,
             reset_code,
-            reset_potentials,
             reset_columns,
             epilogue: Epilogue {
                 runs,
@@ -299,7 +267,7 @@ impl Evaluator {
                 len: group.len(),
             };
             kernels::run(&self.reset_code, &mut self.regs, &frame);
-            for (&root, &p) in self.reset_code.roots.iter().zip(&self.reset_potentials) {
+            for (p, &root) in self.reset_code.roots.iter().enumerate() {
                 let mut buf = [0.0f32; codegen::CHUNK];
                 let values = materialize(frame.read(root, &self.regs), &mut buf, group.len());
                 for (&env, &v) in group.iter().zip(values) {
@@ -324,7 +292,7 @@ impl Evaluator {
                 len,
             };
             kernels::run(&self.reset_code, &mut self.regs, &frame);
-            for (&root, &p) in self.reset_code.roots.iter().zip(&self.reset_potentials) {
+            for (p, &root) in self.reset_code.roots.iter().enumerate() {
                 let mut buf = [0.0f32; codegen::CHUNK];
                 let values = materialize(frame.read(root, &self.regs), &mut buf, len);
                 self.potentials[p * n + start..][..len].copy_from_slice(values);
@@ -378,17 +346,6 @@ impl Evaluator {
     }
 }
 
-/// The lanes of a column as a slice (a constant is spread into `buf`).
-fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; codegen::CHUNK], len: usize) -> &'a [f32] {
-    match src {
-        Src::Slice(s) => s,
-        Src::Splat(x) => {
-            buf[..len].fill(x);
-            &buf[..len]
-        }
-    }
-}
-
 /// Records this step's value of every history slot for the chunk's lanes.
 fn push_history(
     code: &Code,
@@ -418,90 +375,5 @@ fn push_history(
                 }
             }
         }
-    }
-}
-
-impl Epilogue {
-    /// Term rewards and the total for one chunk; updates previous potentials.
-    fn apply(
-        &self,
-        regs: &[f32],
-        frame: &Frame,
-        potentials: &mut [f32],
-        out_terms: &mut [f32],
-        total: &mut [f32],
-        n: usize,
-    ) {
-        let (start, len) = (frame.start, frame.len);
-        let total = &mut total[start..start + len];
-        total.fill(0.0);
-        let mut value_buf = [0.0f32; codegen::CHUNK];
-        let mut dt_buf = [0.0f32; codegen::CHUNK];
-        let mut done_buf = [0.0f32; codegen::CHUNK];
-        let dt = self
-            .dt
-            .map(|c| materialize(frame.read(c, regs), &mut dt_buf, len));
-        let done = self
-            .done
-            .map(|c| materialize(frame.read(c, regs), &mut done_buf, len));
-        // Clipped terms first, then the clip, then the terms added after it.
-        for pass_clipped in [true, false] {
-            for (t, run) in self.runs.iter().enumerate() {
-                let in_pass = if self.only_positive {
-                    run.clipped == pass_clipped
-                } else {
-                    pass_clipped
-                };
-                if !in_pass {
-                    continue;
-                }
-                let value = materialize(frame.read(run.value, regs), &mut value_buf, len);
-                let out = &mut out_terms[t * n + start..][..len];
-                match (run.form, run.potential) {
-                    (Form::Potential, Some(p)) => {
-                        let previous = &mut potentials[p * n + start..][..len];
-                        let done = done.expect("a program with potentials reads `done`");
-                        potential_rewards(out, value, previous, done, run.weight, self.gamma_s);
-                    }
-                    _ => match dt {
-                        Some(dt) => {
-                            for ((o, &v), &d) in out.iter_mut().zip(value).zip(dt) {
-                                *o = run.weight * d * v;
-                            }
-                        }
-                        None => {
-                            for (o, &v) in out.iter_mut().zip(value) {
-                                *o = run.weight * v;
-                            }
-                        }
-                    },
-                }
-                for (s, &o) in total.iter_mut().zip(out.iter()) {
-                    *s += o;
-                }
-            }
-            if self.only_positive && pass_clipped {
-                for s in total.iter_mut() {
-                    *s = s.max(0.0);
-                }
-            }
-        }
-    }
-}
-
-/// `w * (gamma_s * Phi(s') - Phi(s))`, 0 where the step ended an episode;
-/// `Phi(s')` becomes the previous potential.
-fn potential_rewards(
-    out: &mut [f32],
-    value: &[f32],
-    previous: &mut [f32],
-    done: &[f32],
-    weight: f32,
-    gamma_s: f32,
-) {
-    for (((o, &v), p), &d) in out.iter_mut().zip(value).zip(previous.iter_mut()).zip(done) {
-        let difference = weight * (gamma_s * v - *p);
-        *o = if d != 0.0 { 0.0 } else { difference };
-        *p = v;
     }
 }

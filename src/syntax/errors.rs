@@ -134,6 +134,18 @@ fn hint(expected: &[Expected], found: Option<&str>) -> Option<String> {
     }
 }
 
+/// What pest tried, in words, once each and in a stable order.
+fn expected_words(positives: &[Rule]) -> Vec<Expected> {
+    let mut expected: Vec<Expected> = positives.iter().map(|&r| classify(r)).collect();
+    expected.sort();
+    expected.dedup();
+    // A name in expression position is part of "an expression".
+    if expected.contains(&Expected::Expression) {
+        expected.retain(|e| *e != Expected::Name);
+    }
+    expected
+}
+
 /// The innermost bracket of `text` that is still open at its end, if any.
 fn unclosed_bracket(text: &str) -> Option<(usize, char)> {
     let mut open = Vec::new();
@@ -186,10 +198,8 @@ pub(super) fn from_pest(
             .help(format!("add the missing `{close}`"));
     }
     let after_star = at > 0 && chunk.as_bytes()[at - 1] == b'*' && found == Some("*");
-    let mut expected: Vec<Expected> = match &error.variant {
-        ErrorVariant::ParsingError { positives, .. } => {
-            positives.iter().map(|&r| classify(r)).collect()
-        }
+    let expected = match &error.variant {
+        ErrorVariant::ParsingError { positives, .. } => expected_words(positives),
         ErrorVariant::CustomError { message } => {
             // pest's own limits ("stack limit reached") end up here.
             return Diagnostic::new(Code::TooDeep, format!("the parser gave up: {message}"))
@@ -197,12 +207,6 @@ pub(super) fn from_pest(
                 .help("split the expression into named parts with `let`");
         }
     };
-    expected.sort();
-    expected.dedup();
-    // A name in expression position is part of "an expression".
-    if expected.contains(&Expected::Expression) {
-        expected.retain(|e| *e != Expected::Name);
-    }
     let found_words = match found {
         Some(token) => format!("`{token}`"),
         None => "the end of the file".into(),

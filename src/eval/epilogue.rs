@@ -1,0 +1,152 @@
+//! The step from term values to rewards: weights, `dt`, potential differences, clipping, the total.
+
+use super::codegen::{CHUNK, Code, Col};
+use super::kernels::{Frame, Src};
+use crate::check::Form;
+use crate::ir::{Handle, Program};
+
+/// How one term turns its value column into reward.
+#[derive(Clone, Copy, Debug)]
+pub struct TermRun {
+    form: Form,
+    weight: f32,
+    value: Col,
+    /// Index among the potential terms, for their previous values.
+    potential: Option<usize>,
+    clipped: bool,
+}
+
+/// The step from term values to rewards and the total.
+pub struct Epilogue {
+    pub runs: Vec<TermRun>,
+    pub gamma_s: f32,
+    pub dt: Option<Col>,
+    pub done: Option<Col>,
+    pub only_positive: bool,
+}
+
+/// Each term's run, and the value nodes of the potential terms in order.
+pub fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Handle>) {
+    let mut potentials = Vec::new();
+    let runs = program
+        .terms()
+        .iter()
+        .zip(program.term_defs())
+        .enumerate()
+        .map(|(t, (meta, def))| {
+            let potential = (meta.form == Form::Potential).then(|| {
+                potentials.push(def.value);
+                potentials.len() - 1
+            });
+            TermRun {
+                form: meta.form,
+                weight: def.weight as f32,
+                value: code.roots[t],
+                potential,
+                clipped: def.clipped,
+            }
+        })
+        .collect();
+    (runs, potentials)
+}
+
+/// The lanes of a column as a slice (a constant is spread into `buf`).
+pub fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &'a [f32] {
+    match src {
+        Src::Slice(s) => s,
+        Src::Splat(x) => {
+            buf[..len].fill(x);
+            &buf[..len]
+        }
+    }
+}
+
+impl Epilogue {
+    /// Term rewards and the total for one chunk; updates previous potentials.
+    pub fn apply(
+        &self,
+        regs: &[f32],
+        frame: &Frame,
+        potentials: &mut [f32],
+        out_terms: &mut [f32],
+        total: &mut [f32],
+        n: usize,
+    ) {
+        let (start, len) = (frame.start, frame.len);
+        let total = &mut total[start..start + len];
+        total.fill(0.0);
+        let mut value_buf = [0.0f32; CHUNK];
+        let mut dt_buf = [0.0f32; CHUNK];
+        let mut done_buf = [0.0f32; CHUNK];
+        let dt = self
+            .dt
+            .map(|c| materialize(frame.read(c, regs), &mut dt_buf, len));
+        let done = self
+            .done
+            .map(|c| materialize(frame.read(c, regs), &mut done_buf, len));
+        // Clipped terms first, then the clip, then the terms added after it.
+        for pass_clipped in [true, false] {
+            for (t, run) in self.runs.iter().enumerate() {
+                let in_pass = if self.only_positive {
+                    run.clipped == pass_clipped
+                } else {
+                    pass_clipped
+                };
+                if !in_pass {
+                    continue;
+                }
+                let value = materialize(frame.read(run.value, regs), &mut value_buf, len);
+                let out = &mut out_terms[t * n + start..][..len];
+                match (run.form, run.potential) {
+                    (Form::Potential, Some(p)) => {
+                        let previous = &mut potentials[p * n + start..][..len];
+                        let done = done.expect("a program with potentials reads `done`");
+                        potential_rewards(out, value, previous, done, run.weight, self.gamma_s);
+                    }
+                    _ => direct_rewards(out, value, dt, run.weight),
+                }
+                for (s, &o) in total.iter_mut().zip(out.iter()) {
+                    *s += o;
+                }
+            }
+            if self.only_positive && pass_clipped {
+                for s in total.iter_mut() {
+                    *s = s.max(0.0);
+                }
+            }
+        }
+    }
+}
+
+/// `w * f(s')`, times `dt` when weights are scaled.
+fn direct_rewards(out: &mut [f32], value: &[f32], dt: Option<&[f32]>, weight: f32) {
+    match dt {
+        Some(dt) => {
+            for ((o, &v), &d) in out.iter_mut().zip(value).zip(dt) {
+                *o = weight * d * v;
+            }
+        }
+        None => {
+            for (o, &v) in out.iter_mut().zip(value) {
+                *o = weight * v;
+            }
+        }
+    }
+}
+
+/// `w * (gamma_s * Phi(s') - Phi(s))`, 0 where the step ended an episode;
+/// `Phi(s')` becomes the previous potential.
+fn potential_rewards(
+    out: &mut [f32],
+    value: &[f32],
+    previous: &mut [f32],
+    done: &[f32],
+    weight: f32,
+    gamma_s: f32,
+) {
+    for (((o, &v), p), &d) in out.iter_mut().zip(value).zip(previous.iter_mut()).zip(done) {
+        let difference = weight * (gamma_s * v - *p);
+        *o = if d != 0.0 { 0.0 } else { difference };
+        *p = v;
+    }
+}
