@@ -123,12 +123,12 @@ fn direct_rewards(out: &mut [f32], value: &[f32], dt: Option<&[f32]>, weight: f3
     match dt {
         Some(dt) => {
             for ((o, &v), &d) in out.iter_mut().zip(value).zip(dt) {
-                *o = weight * d * v;
+                *o = weight * d * v + 0.0; // `+ 0.0` turns -0 into 0
             }
         }
         None => {
             for (o, &v) in out.iter_mut().zip(value) {
-                *o = weight * v;
+                *o = weight * v + 0.0;
             }
         }
     }
@@ -145,7 +145,7 @@ fn potential_rewards(
     gamma_s: f32,
 ) {
     for (((o, &v), p), &d) in out.iter_mut().zip(value).zip(previous.iter_mut()).zip(done) {
-        let difference = weight * (gamma_s * v - *p);
+        let difference = weight * (gamma_s * v - *p) + 0.0;
         *o = if d != 0.0 { 0.0 } else { difference };
         *p = v;
     }
