@@ -278,6 +278,18 @@ impl Checker<'_> {
                 | Builtin::Norm
                 | Builtin::Prod
         );
+        let width: usize = args.iter().map(|&a| self.ty(a).width()).sum();
+        if reduces && width > u16::MAX as usize {
+            self.report(
+                Diagnostic::new(
+                    Code::ShapeMismatch,
+                    format!("`{}` of {width} components", def.name),
+                )
+                .label(span, format!("more than {} components", u16::MAX))
+                .help("a vector has at most 65535 components"),
+            );
+            return None;
+        }
         let (ty, labels) = if reduces {
             (Ty::Scalar, Labels::None)
         } else {

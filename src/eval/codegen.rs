@@ -156,12 +156,39 @@ impl Gen<'_> {
         }
     }
 
-    /// The columns of a node, generating its code on first use. Recursion
-    /// follows operands, whose depth the parser bounds.
-    fn value(&mut self, h: Handle) -> Vec<Col> {
-        if let Some(cols) = self.locs.get(&h) {
-            return cols.clone();
+    /// The columns of a node, generating its code (and its operands' code,
+    /// depth first) on first use. An explicit stack, not recursion: a chain
+    /// of `let`s can make the IR arbitrarily deep.
+    fn value(&mut self, root: Handle) -> Vec<Col> {
+        let mut stack = vec![root];
+        while let Some(&h) = stack.last() {
+            if self.locs.contains_key(&h) {
+                stack.pop();
+                continue;
+            }
+            // A `prev` reads history: its operand is needed only when the
+            // step's values are recorded (see `generate`).
+            let operands = match self.program.node(h).node {
+                Node::Prev { .. } => vec![],
+                ref node => node.operands(),
+            };
+            let pending: Vec<Handle> = operands
+                .into_iter()
+                .filter(|o| !self.locs.contains_key(o))
+                .collect();
+            if pending.is_empty() {
+                stack.pop();
+                let cols = self.generate(h);
+                self.locs.insert(h, cols);
+            } else {
+                stack.extend(pending.into_iter().rev());
+            }
         }
+        self.locs[&root].clone()
+    }
+
+    /// The code of one node whose operands have their columns.
+    fn generate(&mut self, h: Handle) -> Vec<Col> {
         let data = self.program.node(h).clone();
         let width = data.ty.width();
         let cols = match &data.node {
@@ -198,7 +225,6 @@ impl Gen<'_> {
                 self.emit(OpKind::Reduce(*op), 1, vec![x])
             }
         };
-        self.locs.insert(h, cols.clone());
         cols
     }
 

@@ -136,3 +136,19 @@ fn signals_read_lists_loads_dt_and_done() {
         .collect();
     assert_eq!(names, ["z", "v", "dt", "done"]);
 }
+
+#[test]
+fn a_long_chain_of_lets_compiles_and_runs_without_deep_recursion() {
+    // Each `let` is shallow, but together they make one deep IR chain.
+    let mut body = String::from("let x0 = z\n");
+    for i in 1..20_000 {
+        body += &format!("let x{i} = x{} * 0.5 + v.x\n", i - 1);
+    }
+    body += "reward r 1 x19999\n";
+    let p = program(&body);
+    let schema = crate::schema::humanoid();
+    let mut evaluator = crate::eval::Evaluator::new(&p, &schema, 2).unwrap();
+    let batch = crate::schema::SignalBatch::new(&schema, 2);
+    evaluator.reset_all(&batch);
+    assert_eq!(evaluator.eval(&batch).total, [0.0, 0.0]);
+}
