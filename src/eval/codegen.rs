@@ -191,7 +191,7 @@ impl Gen<'_> {
     fn generate(&mut self, h: Handle) -> Vec<Col> {
         let data = self.program.node(h).clone();
         let width = data.ty.width();
-        let cols = match &data.node {
+        match &data.node {
             Node::Const(c) => vec![Col::Const(c.0 as f32)],
             Node::ConstVec(v) => v.iter().map(|c| Col::Const(c.0 as f32)).collect(),
             Node::Load { signal, components } => components
@@ -224,8 +224,7 @@ impl Gen<'_> {
                 let x = self.value(*x);
                 self.emit(OpKind::Reduce(*op), 1, vec![x])
             }
-        };
-        cols
+        }
     }
 
     fn prev(&mut self, of: Handle, lag: u8, width: usize) -> Vec<Col> {
