@@ -20,6 +20,7 @@ pub mod env;
 pub mod eval;
 pub mod fsutil;
 pub mod ir;
+pub mod plot;
 pub mod schema;
 pub mod source;
 pub mod syntax;
