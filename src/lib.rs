@@ -22,6 +22,7 @@ pub mod eval;
 pub mod fsutil;
 pub mod ir;
 pub mod plot;
+pub mod run;
 pub mod schema;
 pub mod source;
 pub mod syntax;

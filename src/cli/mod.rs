@@ -7,6 +7,7 @@
 mod check;
 mod compile;
 mod eval;
+mod train;
 mod trajectory;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -34,6 +35,8 @@ pub enum Command {
     Compile(compile::CompileArgs),
     /// Evaluate a spec along a logged trajectory (CSV) of one env.
     Eval(eval::EvalArgs),
+    /// Train a policy on a reward spec (or continue a run with --resume).
+    Train(train::TrainArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -93,6 +96,7 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Check(args) => check::run(args, io),
         Command::Compile(args) => compile::run(args, io),
         Command::Eval(args) => eval::run(args, io),
+        Command::Train(args) => train::run(args, io),
     }
 }
 

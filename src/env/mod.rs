@@ -13,3 +13,8 @@ pub mod urdf;
 
 pub use error::EnvError;
 pub use humanoid::{HumanoidConfig, HumanoidEnv};
+
+// The humanoid with a compiled reward spec: what `pbrsc train` drives.
+pub mod spec_env;
+
+pub use spec_env::SpecEnv;

@@ -1,0 +1,158 @@
+//! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
+
+use super::{CliError, Io, ShapingArg};
+use crate::driver::{CompileOptions, compile_file};
+use crate::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
+use clap::{Args, ValueEnum};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// The reward spec to train on.
+    #[arg(required_unless_present = "resume")]
+    pub spec: Option<PathBuf>,
+    /// The form of `shape` terms, over the spec's own `shaping` setting.
+    #[arg(long, value_enum)]
+    pub shaping: Option<ShapingArg>,
+    /// Embedded defaults: `cpu` (sized for a 2-core machine) or `paper` (the study exactly).
+    #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
+    pub profile: ProfileArg,
+    /// A TOML file with settings over the profile's (any subset of a run's config.toml).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// One setting, over the profile and --config: `--set ppo.gamma=0.98`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Parallel simulated robots.
+    #[arg(long = "envs", value_name = "N")]
+    pub n_envs: Option<usize>,
+    /// PPO iterations of the whole run (with --resume: the new total).
+    #[arg(long)]
+    pub iterations: Option<u64>,
+    /// The run folder (default: runs/<spec>-<shaping>-seed<seed>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder from its newest checkpoint.
+    #[arg(long, value_name = "RUN", conflicts_with_all = ["spec", "shaping", "config", "set", "seed", "n_envs", "out"])]
+    pub resume: Option<PathBuf>,
+    /// Print a line per few iterations instead of a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ProfileArg {
+    Cpu,
+    Paper,
+}
+
+impl From<ProfileArg> for Profile {
+    fn from(arg: ProfileArg) -> Profile {
+        match arg {
+            ProfileArg::Cpu => Profile::Cpu,
+            ProfileArg::Paper => Profile::Paper,
+        }
+    }
+}
+
+/// Set by Ctrl-C; the training loop saves a checkpoint and stops when it sees it.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn watch_for_interrupt() {
+    // A second Ctrl-C stops at once, for a user who will not wait for the iteration to end.
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: saving a checkpoint after this iteration (Ctrl-C again to quit now)"
+        );
+    });
+}
+
+pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let options = match &args.resume {
+        Some(folder) => TrainOptions::Resume {
+            folder: folder.clone(),
+            iterations: args.iterations,
+        },
+        None => match new_run(args, io)? {
+            Some(options) => options,
+            None => return Ok(ExitCode::FAILURE),
+        },
+    };
+    watch_for_interrupt();
+    let progress = !args.no_progress && std::io::stderr().is_terminal();
+    match run::train(options, &INTERRUPTED, progress, io.out) {
+        Ok(TrainOutcome::Finished { folder, iterations }) => {
+            writeln!(
+                io.out,
+                "trained {iterations} iterations; the run is in {}",
+                folder.display()
+            )?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Ok(TrainOutcome::Interrupted { folder, iteration }) => {
+            writeln!(
+                io.err,
+                "interrupted after iteration {iteration}; checkpoint saved. Continue with `pbrsc train --resume {}`",
+                folder.display()
+            )?;
+            Ok(ExitCode::from(130))
+        }
+        Err(e) => Err(CliError(e.to_string())),
+    }
+}
+
+/// Resolves the settings and compiles the spec, before any work starts.
+/// `None` when the spec has errors (already printed).
+fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliError> {
+    let spec = args
+        .spec
+        .clone()
+        .expect("clap requires SPEC without --resume");
+    let overrides = Overrides {
+        config_file: args.config.clone(),
+        set: args.set.clone(),
+        seed: args.seed,
+        n_envs: args.n_envs,
+        iterations: args.iterations,
+    };
+    let config =
+        run::resolve(args.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
+    let shaping = args.shaping.map(Into::into);
+    let compiled = match compile_file(&spec, &CompileOptions { shaping }) {
+        Ok(compiled) => compiled,
+        Err(failure) => {
+            let rendered = if io.color {
+                failure.render_color()
+            } else {
+                failure.render_plain()
+            };
+            writeln!(io.err, "{rendered}")?;
+            return Ok(None);
+        }
+    };
+    if !compiled.warnings.is_empty() {
+        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
+    }
+    if compiled.program.env() != "humanoid" {
+        return Err(CliError(format!(
+            "{}: `pbrsc train` trains the humanoid; this spec is for `{}`",
+            spec.display(),
+            compiled.program.env()
+        )));
+    }
+    Ok(Some(TrainOptions::New {
+        compiled: Box::new(compiled),
+        shaping,
+        spec_path: spec,
+        config: Box::new(config),
+        out: args.out.clone(),
+    }))
+}

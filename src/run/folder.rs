@@ -1,0 +1,222 @@
+//! The layout of a run folder, its checkpoints, and its log.
+
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use super::RunError;
+
+/// A run folder on disk.
+#[derive(Clone, Debug)]
+pub struct RunFolder {
+    root: PathBuf,
+}
+
+/// `iter_000050.ckpt`: sorts by iteration as text.
+pub fn checkpoint_name(iteration: u64) -> String {
+    format!("iter_{iteration:06}.ckpt")
+}
+
+fn parse_checkpoint_name(name: &str) -> Option<u64> {
+    name.strip_prefix("iter_")?
+        .strip_suffix(".ckpt")?
+        .parse()
+        .ok()
+}
+
+impl RunFolder {
+    /// Makes a new run folder; an existing non-empty folder is an error, so a
+    /// run never overwrites another.
+    pub fn create(root: &Path) -> Result<RunFolder, RunError> {
+        if root.exists() {
+            let empty = fs::read_dir(root)
+                .map_err(|e| RunError::io(format!("cannot read {}", root.display()), e))?
+                .next()
+                .is_none();
+            if !empty {
+                return Err(RunError(format!(
+                    "the run folder {} already exists; continue it with `pbrsc train --resume {}` or choose another --out",
+                    root.display(),
+                    root.display()
+                )));
+            }
+        }
+        let folder = RunFolder {
+            root: root.to_path_buf(),
+        };
+        for dir in [
+            folder.root.clone(),
+            folder.checkpoints_dir(),
+            folder.spec_dir(),
+        ] {
+            fs::create_dir_all(&dir)
+                .map_err(|e| RunError::io(format!("cannot create {}", dir.display()), e))?;
+        }
+        Ok(folder)
+    }
+
+    /// Opens an existing run folder (one with a `config.toml`).
+    pub fn open(root: &Path) -> Result<RunFolder, RunError> {
+        let folder = RunFolder {
+            root: root.to_path_buf(),
+        };
+        if !folder.config_path().is_file() {
+            return Err(RunError(format!(
+                "{} is not a run folder (it has no config.toml)",
+                root.display()
+            )));
+        }
+        Ok(folder)
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    pub fn config_path(&self) -> PathBuf {
+        self.root.join("config.toml")
+    }
+
+    pub fn spec_dir(&self) -> PathBuf {
+        self.root.join("spec")
+    }
+
+    pub fn program_path(&self) -> PathBuf {
+        self.root.join("program.ir")
+    }
+
+    pub fn metrics_csv(&self) -> PathBuf {
+        self.root.join("metrics.csv")
+    }
+
+    pub fn metrics_jsonl(&self) -> PathBuf {
+        self.root.join("metrics.jsonl")
+    }
+
+    pub fn log_path(&self) -> PathBuf {
+        self.root.join("log.txt")
+    }
+
+    pub fn checkpoints_dir(&self) -> PathBuf {
+        self.root.join("checkpoints")
+    }
+
+    pub fn checkpoint_path(&self, iteration: u64) -> PathBuf {
+        self.checkpoints_dir().join(checkpoint_name(iteration))
+    }
+
+    /// Every checkpoint, oldest first.
+    pub fn checkpoints(&self) -> Vec<(u64, PathBuf)> {
+        let mut found: Vec<(u64, PathBuf)> = fs::read_dir(self.checkpoints_dir())
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|entry| {
+                let name = entry.file_name();
+                parse_checkpoint_name(name.to_str()?).map(|it| (it, entry.path()))
+            })
+            .collect();
+        found.sort();
+        found
+    }
+
+    pub fn latest_checkpoint(&self) -> Option<(u64, PathBuf)> {
+        self.checkpoints().pop()
+    }
+
+    /// The checkpoint of `iteration`, or the newest one at or before it.
+    pub fn checkpoint_at_or_before(&self, iteration: u64) -> Option<(u64, PathBuf)> {
+        self.checkpoints()
+            .into_iter()
+            .rev()
+            .find(|(it, _)| *it <= iteration)
+    }
+
+    /// Deletes all but the newest `keep` checkpoints (0 keeps all).
+    pub fn prune_checkpoints(&self, keep: usize) -> Result<(), RunError> {
+        if keep == 0 {
+            return Ok(());
+        }
+        let all = self.checkpoints();
+        for (_, path) in all.iter().take(all.len().saturating_sub(keep)) {
+            fs::remove_file(path)
+                .map_err(|e| RunError::io(format!("cannot remove {}", path.display()), e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends a line to `log.txt`, stamped with UTC time.
+    pub fn log(&self, line: &str) -> Result<(), RunError> {
+        let path = self.log_path();
+        let mut file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| RunError::io(format!("cannot open {}", path.display()), e))?;
+        writeln!(file, "{} {line}", utc_now())
+            .map_err(|e| RunError::io(format!("cannot write {}", path.display()), e))
+    }
+}
+
+/// `2026-12-12T14:03:09Z`.
+pub(crate) fn utc_now() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, d) = civil_from_days(days as i64);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+/// Days since 1970-01-01 to (year, month, day), proleptic Gregorian.
+fn civil_from_days(days: i64) -> (i64, u32, u32) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_dates_are_right() {
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(20_799), (2026, 12, 12));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+    }
+
+    #[test]
+    fn checkpoints_are_listed_in_order_and_pruned_oldest_first() {
+        let dir = std::env::temp_dir().join(format!("pbrsc-folder-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        let folder = RunFolder::create(&dir).unwrap();
+        for it in [100, 5, 50] {
+            fs::write(folder.checkpoint_path(it), b"x").unwrap();
+        }
+        fs::write(folder.checkpoints_dir().join("notes.txt"), b"x").unwrap();
+        let its: Vec<u64> = folder.checkpoints().into_iter().map(|c| c.0).collect();
+        assert_eq!(its, vec![5, 50, 100]);
+        assert_eq!(folder.checkpoint_at_or_before(60).unwrap().0, 50);
+        folder.prune_checkpoints(2).unwrap();
+        let its: Vec<u64> = folder.checkpoints().into_iter().map(|c| c.0).collect();
+        assert_eq!(its, vec![50, 100]);
+        // A run never writes into another run's folder.
+        fs::write(folder.config_path(), b"").unwrap();
+        assert!(RunFolder::create(&dir).unwrap_err().0.contains("--resume"));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
