@@ -7,6 +7,8 @@
 mod check;
 mod compile;
 mod eval;
+mod play;
+mod plot;
 mod train;
 mod trajectory;
 
@@ -37,6 +39,10 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Train a policy on a reward spec (or continue a run with --resume).
     Train(train::TrainArgs),
+    /// Play a trained policy: velocity tracking, falls, a tracking plot and an animation.
+    Play(play::PlayArgs),
+    /// Plot learning curves of runs, grouped by variant (PBRS, DRS, baseline).
+    Plot(plot::PlotArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -97,6 +103,8 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Compile(args) => compile::run(args, io),
         Command::Eval(args) => eval::run(args, io),
         Command::Train(args) => train::run(args, io),
+        Command::Play(args) => play::run(args, io),
+        Command::Plot(args) => plot::run(args, io),
     }
 }
 

@@ -99,8 +99,19 @@ impl SpecEnv {
         actions: &[f32],
         record: &mut dyn FnMut(&crate::schema::SignalBatch),
     ) -> Step<'_> {
+        self.step_observing(actions, &mut |env| record(env.signals()))
+    }
+
+    /// Like [`VecEnv::step`], and also shows `observe` the robots right
+    /// after the physics, before any reset: signals and poses of the step's
+    /// outcome (a robot that fell is seen fallen, not at its reset pose).
+    pub fn step_observing(
+        &mut self,
+        actions: &[f32],
+        observe: &mut dyn FnMut(&HumanoidEnv),
+    ) -> Step<'_> {
         self.env.step(actions);
-        record(self.env.signals());
+        observe(&self.env);
         self.finish_step()
     }
 

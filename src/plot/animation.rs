@@ -29,10 +29,21 @@ pub struct Solid {
     pub colour: usize,
 }
 
+/// A chain of joints drawn as bones: a line through the points with a dot
+/// at each (a leg from hip to sole), so the limbs read even where the
+/// collision primitives leave gaps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    pub points: Vec<[f32; 3]>,
+    /// Palette index.
+    pub colour: usize,
+}
+
 /// Everything drawn at one instant.
 #[derive(Clone, Debug, Default)]
 pub struct Frame {
     pub solids: Vec<Solid>,
+    pub chains: Vec<Chain>,
     /// The point the camera follows (the base).
     pub focus: [f32; 3],
     /// A caption: time, command, measured velocity.
@@ -47,6 +58,8 @@ pub struct AnimationOptions {
     pub scale: f32,
     /// Delay between frames in hundredths of a second.
     pub delay_cs: u16,
+    /// A line under the caption of every frame: what the colours mean.
+    pub legend: String,
 }
 
 impl Default for AnimationOptions {
@@ -55,6 +68,7 @@ impl Default for AnimationOptions {
             view_size: (360, 320),
             scale: 220.0,
             delay_cs: 4,
+            legend: String::new(),
         }
     }
 }
@@ -65,6 +79,19 @@ pub fn save_animation(
     path: &Path,
     options: &AnimationOptions,
 ) -> Result<PathBuf, PlotError> {
+    let bytes = encode_animation(frames, options)?;
+    crate::fsutil::write_atomic(path, &bytes).map_err(|source| PlotError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(path.to_path_buf())
+}
+
+/// Draws `frames` as the bytes of an animated GIF, one image per frame.
+pub fn encode_animation(
+    frames: &[Frame],
+    options: &AnimationOptions,
+) -> Result<Vec<u8>, PlotError> {
     let (vw, vh) = options.view_size;
     let (w, h) = (vw * 2, vh);
     let palette = Palette::new();
@@ -93,11 +120,7 @@ pub fn save_animation(
             encoder.write_frame(&gif_frame).map_err(draw_error)?;
         }
     }
-    crate::fsutil::write_atomic(path, &bytes).map_err(|source| PlotError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    Ok(path.to_path_buf())
+    Ok(bytes)
 }
 
 /// The GIF's global palette: white, greys, black, the plot palette and its tints.
@@ -173,16 +196,67 @@ fn draw_frame(
         ("sans-serif", 15).into_font().color(&BLACK),
     ))
     .map_err(draw_error)?;
+    if !options.legend.is_empty() {
+        root.draw(&Text::new(
+            options.legend.clone(),
+            (8, 26),
+            ("sans-serif", 13).into_font().color(&BLACK.mix(0.7)),
+        ))
+        .map_err(draw_error)?;
+    }
     root.present().map_err(draw_error)
 }
 
-/// A solid's outline in pixels, ready to paint.
+/// How a projected item is painted.
+#[derive(Clone, Copy, PartialEq)]
+enum Paint {
+    /// A filled, outlined polygon (boxes).
+    Fill,
+    /// A thick line (cylinders, spheres), this many pixels wide.
+    Stroke(f32),
+    /// A bone of a chain: a dark line with a dot at each end.
+    Bone,
+}
+
+/// A solid's outline, or a bone, in pixels, ready to paint.
 struct Projected {
     depth: f32,
     px: Vec<(i32, i32)>,
-    /// Stroke width in pixels; 0 for a filled polygon.
-    thickness: f32,
+    paint: Paint,
     colour: usize,
+}
+
+fn paint<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    item: Projected,
+) -> Result<(), PlotError> {
+    let fill = colour(item.colour).mix(0.85);
+    match item.paint {
+        Paint::Stroke(width) => {
+            let style = fill.stroke_width(width.max(1.0) as u32);
+            area.draw(&PathElement::new(item.px, style))
+                .map_err(draw_error)
+        }
+        Paint::Fill => {
+            area.draw(&Polygon::new(item.px.clone(), fill.filled()))
+                .map_err(draw_error)?;
+            let mut closed = item.px;
+            closed.push(closed[0]);
+            area.draw(&PathElement::new(closed, BLACK.mix(0.5)))
+                .map_err(draw_error)
+        }
+        Paint::Bone => {
+            let RGBColor(r, g, b) = colour(item.colour);
+            let dark = RGBColor(r / 2, g / 2, b / 2);
+            area.draw(&PathElement::new(item.px.clone(), dark.stroke_width(3)))
+                .map_err(draw_error)?;
+            for &p in &item.px {
+                area.draw(&Circle::new(p, 3, BLACK.filled()))
+                    .map_err(draw_error)?;
+            }
+            Ok(())
+        }
+    }
 }
 
 fn draw_view<DB: DrawingBackend>(
@@ -200,42 +274,40 @@ fn draw_view<DB: DrawingBackend>(
     };
     let to_px = |x: f32, y: f32| ((origin.0 + x * s) as i32, (origin.1 - y * s) as i32);
     draw_ground(area, view, frame.focus, vw, vh, s, origin)?;
-    let mut shapes: Vec<Projected> = frame
+    let mut items: Vec<Projected> = frame
         .solids
         .iter()
         .map(|solid| {
             let (outline, depth, thickness) = outline(solid, view, frame.focus);
-            let px = outline.iter().map(|&(x, y)| to_px(x, y)).collect();
             Projected {
                 depth,
-                px,
-                thickness: thickness * s,
+                px: outline.iter().map(|&(x, y)| to_px(x, y)).collect(),
+                paint: if thickness > 0.0 {
+                    Paint::Stroke(thickness * s)
+                } else {
+                    Paint::Fill
+                },
                 colour: solid.colour,
             }
         })
         .collect();
-    // Painter's order: far solids first.
-    shapes.sort_by(|a, b| a.depth.total_cmp(&b.depth));
-    for Projected {
-        px,
-        thickness,
-        colour: c,
-        ..
-    } in shapes
-    {
-        let fill = colour(c).mix(0.85);
-        if thickness > 0.0 {
-            let style = fill.stroke_width(thickness.max(1.0) as u32);
-            area.draw(&PathElement::new(px, style))
-                .map_err(draw_error)?;
-        } else {
-            area.draw(&Polygon::new(px.clone(), fill.filled()))
-                .map_err(draw_error)?;
-            let mut closed = px;
-            closed.push(closed[0]);
-            area.draw(&PathElement::new(closed, BLACK.mix(0.5)))
-                .map_err(draw_error)?;
+    for chain in &frame.chains {
+        for bone in chain.points.windows(2) {
+            let (x0, y0, d0) = view.project(bone[0], frame.focus);
+            let (x1, y1, d1) = view.project(bone[1], frame.focus);
+            items.push(Projected {
+                // Just in front of the solids around it.
+                depth: (d0 + d1) / 2.0 + 0.01,
+                px: vec![to_px(x0, y0), to_px(x1, y1)],
+                paint: Paint::Bone,
+                colour: chain.colour,
+            });
         }
+    }
+    // Painter's order: far items first.
+    items.sort_by(|a, b| a.depth.total_cmp(&b.depth));
+    for item in items {
+        paint(area, item)?;
     }
     let name = match view {
         View::Side => "side",
@@ -424,6 +496,10 @@ mod tests {
                         colour: 1,
                     },
                 ],
+                chains: vec![Chain {
+                    points: vec![[0.1 * i as f32, 0.08, 0.5], [0.1 * i as f32, 0.08, 0.1]],
+                    colour: 3,
+                }],
                 focus: [0.1 * i as f32, 0.0, 0.7],
                 caption: format!("t = {i}"),
             })

@@ -7,8 +7,12 @@
 
 mod animation;
 mod render;
+pub mod runs;
+pub mod tracking;
 
-pub use animation::{AnimationOptions, Frame, Solid, SolidShape, save_animation};
+pub use animation::{
+    AnimationOptions, Chain, Frame, Solid, SolidShape, encode_animation, save_animation,
+};
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -187,15 +191,36 @@ impl fmt::Display for PlotError {
 
 impl std::error::Error for PlotError {}
 
+/// A figure drawn for both backends, not yet written: callers that write
+/// several files draw everything first, so a drawing error writes nothing.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub png: Vec<u8>,
+    pub svg: String,
+}
+
+impl Rendered {
+    /// Writes `<stem>.png` and `<stem>.svg`; returns both paths.
+    pub fn save(&self, stem: &Path) -> Result<[PathBuf; 2], PlotError> {
+        let png_path = stem.with_extension("png");
+        let svg_path = stem.with_extension("svg");
+        write(&png_path, &self.png)?;
+        write(&svg_path, self.svg.as_bytes())?;
+        Ok([png_path, svg_path])
+    }
+}
+
+/// Draws `figure` as PNG bytes and SVG text.
+pub fn render(figure: &Figure) -> Result<Rendered, PlotError> {
+    Ok(Rendered {
+        png: render::to_png(figure)?,
+        svg: render::to_svg(figure)?,
+    })
+}
+
 /// Draws `figure` and writes `<stem>.png` and `<stem>.svg`; returns both paths.
 pub fn save(figure: &Figure, stem: &Path) -> Result<[PathBuf; 2], PlotError> {
-    let png_path = stem.with_extension("png");
-    let svg_path = stem.with_extension("svg");
-    let png = render::to_png(figure)?;
-    let svg = render::to_svg(figure)?;
-    write(&png_path, &png)?;
-    write(&svg_path, svg.as_bytes())?;
-    Ok([png_path, svg_path])
+    render(figure)?.save(stem)
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {

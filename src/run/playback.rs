@@ -1,17 +1,18 @@
 //! Running a trained policy and recording what the robots do: commanded and
 //! actual velocities, base height, falls, every reward term per step, and
-//! the link frames of one robot for an animation. `play` and the study
-//! reports measure policies through here.
+//! the link frames and every signal of one robot for an animation and for
+//! `pbrsc eval`. `play` and the study reports measure policies through here.
 
 use std::path::Path;
 
 use super::{RunConfig, RunError, build_env};
-use crate::env::VecEnv;
-use crate::env::urdf::Geometry;
+use crate::env::urdf::{CollisionShape, Geometry};
+use crate::env::{HumanoidEnv, VecEnv};
 use crate::ir::Program;
-use crate::plot::{Frame, Solid, SolidShape};
-use crate::schema::{SignalBatch, SignalId};
+use crate::plot::{Chain, Frame, Solid, SolidShape};
+use crate::schema::{Schema, SignalBatch, SignalId};
 use crate::train::Policy;
+use rapier3d::prelude::Pose;
 
 /// How to run a policy.
 #[derive(Clone, Debug)]
@@ -25,7 +26,8 @@ pub struct PlaySettings {
     pub observation_noise: bool,
     pub pushes: bool,
     pub seed: u64,
-    /// Record the link frames of this env at every step (for an animation).
+    /// Trace this env: its robot's solids after every step (for an
+    /// animation) and its every signal (for `pbrsc eval`).
     pub frames_of_env: Option<usize>,
 }
 
@@ -62,7 +64,37 @@ pub struct PlayRecord {
     /// The step ended the episode by a failure (the robot fell); it was reset.
     pub failed: Vec<bool>,
     pub terms: Vec<f32>,
+    /// The total reward of each step, `[step * n_envs + env]`.
+    pub reward: Vec<f32>,
+    /// The traced env ([`PlaySettings::frames_of_env`]).
+    pub traced_env: Option<usize>,
+    /// Its robot right after each step (fallen robots before their reset), one per step.
     pub frames: Vec<Frame>,
+    /// Its every signal, in order: the state each episode began in, then
+    /// each step's outcome. The rows `pbrsc eval --trajectory` reads.
+    pub trace: Vec<TraceRow>,
+}
+
+/// One row of the traced env's signals.
+#[derive(Clone, Debug)]
+pub struct TraceRow {
+    /// The step (index into the per-step arrays) whose outcome this is;
+    /// `None` for the reset state an episode began in.
+    pub step: Option<usize>,
+    /// The env's signals, as a batch of one env.
+    pub signals: SignalBatch,
+}
+
+/// Env `e`'s signals as a batch of one env.
+fn one_env(schema: &Schema, signals: &SignalBatch, e: usize) -> SignalBatch {
+    let mut row = SignalBatch::new(schema, 1);
+    for s in 0..schema.signals.len() {
+        let id = SignalId(s as u32);
+        for c in 0..schema.width(id) {
+            row.set(id, c, 0, signals.get(id, c, e));
+        }
+    }
+    row
 }
 
 /// The figures `play` reports.
@@ -119,6 +151,90 @@ impl PlayRecord {
             falls: self.failed.iter().filter(|&&f| f).count(),
             fall_rate: fell.iter().filter(|&&f| f).count() as f64 / self.n_envs.max(1) as f64,
         }
+    }
+}
+
+/// `name` for a scalar signal, `name[i]` for a component: the headers
+/// `pbrsc eval --trajectory` reads.
+fn component_headers(schema: &Schema) -> Vec<String> {
+    let mut headers = Vec::new();
+    for s in 0..schema.signals.len() {
+        let id = SignalId(s as u32);
+        let name = schema.signal(id).name;
+        match schema.width(id) {
+            1 => headers.push(name.to_string()),
+            width => headers.extend((0..width).map(|c| format!("{name}[{c}]"))),
+        }
+    }
+    headers
+}
+
+fn csv_bytes(header: &[String], rows: impl Iterator<Item = Vec<String>>) -> Vec<u8> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    // Writing into memory cannot fail: the writer only reports io errors.
+    let _ = writer.write_record(header);
+    for row in rows {
+        let _ = writer.write_record(&row);
+    }
+    writer.into_inner().unwrap_or_default()
+}
+
+impl PlayRecord {
+    /// The traced env's signals as CSV, one row per [`TraceRow`], every
+    /// component of `schema` a column: the format `pbrsc eval --trajectory`
+    /// reads. Values are written in their shortest exact form.
+    pub fn trajectory_csv(&self, schema: &Schema) -> Vec<u8> {
+        let rows = self.trace.iter().map(|row| {
+            row.signals
+                .as_slice()
+                .iter()
+                .map(|v| v.to_string())
+                .collect()
+        });
+        csv_bytes(&component_headers(schema), rows)
+    }
+
+    /// One row per step and robot: time, command, velocities, height, fall,
+    /// total reward and every term's reward.
+    pub fn tracking_csv(&self) -> Vec<u8> {
+        let mut header: Vec<String> = [
+            "step",
+            "time_s",
+            "robot",
+            "cmd_vx",
+            "cmd_vy",
+            "cmd_yaw_rate",
+            "vx",
+            "vy",
+            "vz",
+            "yaw_rate",
+            "height",
+            "failed",
+            "reward",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        header.extend(self.term_names.iter().map(|n| format!("term:{n}")));
+        let rows = (0..self.n_steps).flat_map(|step| {
+            (0..self.n_envs).map(move |env| {
+                let i = self.at(step, env);
+                let (cmd, v) = (self.command[i], self.lin_vel[i]);
+                let mut row = vec![
+                    (step + 1).to_string(),
+                    format!("{:.4}", (step + 1) as f64 * self.control_dt),
+                    env.to_string(),
+                ];
+                row.extend(cmd.iter().chain(&v).map(|x| x.to_string()));
+                row.push(self.yaw_rate[i].to_string());
+                row.push(self.height[i].to_string());
+                row.push(u8::from(self.failed[i]).to_string());
+                row.push(self.reward.get(i).map_or(String::new(), |r| r.to_string()));
+                row.extend((0..self.term_names.len()).map(|t| self.term(step, t, env).to_string()));
+                row
+            })
+        });
+        csv_bytes(&header, rows)
     }
 }
 
@@ -188,82 +304,201 @@ pub fn play(
             env.action_dim()
         )));
     }
+    let traced = settings.frames_of_env;
+    if let Some(e) = traced.filter(|&e| e >= settings.n_envs) {
+        return Err(RunError(format!(
+            "cannot trace env {e} of {} envs",
+            settings.n_envs
+        )));
+    }
     let humanoid = env.humanoid_mut();
     humanoid.set_fixed_command(settings.command);
     humanoid.set_observation_noise(settings.observation_noise);
     humanoid.set_pushes(settings.pushes);
-    let columns = Columns::resolve(env.humanoid().schema())?;
+    let schema = env.humanoid().schema().clone();
+    let columns = Columns::resolve(&schema)?;
     let mut record = PlayRecord {
-        control_dt: f64::from(env.humanoid().control_dt()),
+        control_dt: config.env.control_dt(),
         n_envs: settings.n_envs,
         term_names: env.terms().iter().map(|t| t.name.clone()).collect(),
+        traced_env: traced,
         ..PlayRecord::default()
     };
     let n_steps = (settings.seconds / record.control_dt).round() as usize;
     let mut obs = env.reset().to_vec();
+    if let Some(e) = traced {
+        record.trace.push(TraceRow {
+            step: None,
+            signals: one_env(&schema, env.humanoid().signals(), e),
+        });
+    }
     for _ in 0..n_steps {
         let actions = policy
             .act(&obs, settings.deterministic)
             .map_err(|e| RunError(format!("the policy failed: {e}")))?
             .to_vec();
-        let step = env.step_recording(&actions, &mut |signals| {
-            columns.record(signals, &mut record)
+        let step = env.step_observing(&actions, &mut |humanoid| {
+            columns.record(humanoid.signals(), &mut record);
+            if let Some(e) = traced {
+                record.trace.push(TraceRow {
+                    step: Some(record.n_steps),
+                    signals: one_env(&schema, humanoid.signals(), e),
+                });
+                let frame = frame_of(humanoid, e, &record);
+                record.frames.push(frame);
+            }
         });
         record.terms.extend_from_slice(step.terms);
+        record.reward.extend_from_slice(step.reward);
         obs.copy_from_slice(step.obs);
-        if let Some(e) = settings.frames_of_env {
-            record.frames.push(frame_of(&env, e, &record));
+        let traced_was_reset = traced.is_some_and(|e| step.failed[e] || step.timeout[e]);
+        if let (Some(e), true) = (traced, traced_was_reset) {
+            record.trace.push(TraceRow {
+                step: None,
+                signals: one_env(&schema, env.humanoid().signals(), e),
+            });
         }
         record.n_steps += 1;
     }
     Ok(record)
 }
 
-/// The robot of env `e` as solids, captioned with the latest step's figures.
-fn frame_of(env: &crate::env::SpecEnv, e: usize, record: &PlayRecord) -> Frame {
-    let humanoid = env.humanoid();
-    let solids = humanoid
-        .collision_shapes(e)
-        .into_iter()
-        .map(|(pose, collision)| {
-            let t = pose.translation;
-            let q = pose.rotation;
-            // Feet in the second colour, so the gait reads at a glance.
-            let link = &humanoid.model().links[collision.link].name;
-            let colour = usize::from(link.contains("foot"));
-            let shape = match collision.geometry {
-                Geometry::Box { size } => SolidShape::Box {
-                    half_extents: size.map(|s| s as f32 / 2.0),
-                },
-                Geometry::Cylinder { radius, length } => SolidShape::Cylinder {
-                    radius: radius as f32,
-                    half_height: length as f32 / 2.0,
-                },
-                Geometry::Capsule { radius, length } => SolidShape::Cylinder {
-                    radius: radius as f32,
-                    half_height: length as f32 / 2.0 + radius as f32,
-                },
-                Geometry::Sphere { radius } => SolidShape::Sphere {
-                    radius: radius as f32,
-                },
+/// Palette indices of the animation; [`ANIMATION_LEGEND`] says what they mean.
+const TORSO_COLOUR: usize = 7;
+const LEFT_COLOUR: usize = 0;
+const RIGHT_COLOUR: usize = 3;
+const CONTACT_COLOUR: usize = 1;
+
+/// What the colours of a played robot's frames mean.
+pub const ANIMATION_LEGEND: &str =
+    "grey: torso, arms    blue: left leg    orange: right leg    red: foot on the ground";
+
+fn side_colour(name: &str) -> usize {
+    if name.starts_with("left") {
+        LEFT_COLOUR
+    } else if name.starts_with("right") {
+        RIGHT_COLOUR
+    } else {
+        TORSO_COLOUR
+    }
+}
+
+/// Each body's colour: by side, feet on the ground in the contact colour.
+fn body_colours(humanoid: &HumanoidEnv, e: usize) -> Vec<usize> {
+    let model = humanoid.model();
+    let feet = &humanoid.config().robot.feet;
+    let contact = humanoid.schema().lookup("contact");
+    model
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(b, body)| {
+            let foot = feet.iter().position(|f| model.body_of_link(f) == Some(b));
+            let touching = match (foot, contact) {
+                (Some(k), Some(c)) => humanoid.signals().get(c, k, e) != 0.0,
+                _ => false,
             };
+            if touching {
+                CONTACT_COLOUR
+            } else {
+                side_colour(&body.name)
+            }
+        })
+        .collect()
+}
+
+/// One chain per leg: the base, then the frame of every body its joints
+/// move (hip, knee, ankle), then the centre of the last body's first shape
+/// (the sole).
+fn leg_chains(
+    humanoid: &HumanoidEnv,
+    e: usize,
+    shapes: &[(Pose, &CollisionShape)],
+    solids: &[Solid],
+) -> Vec<Chain> {
+    let model = humanoid.model();
+    let poses = humanoid.link_poses(e);
+    let body_origin = |b: usize| {
+        let link = model
+            .links
+            .iter()
+            .position(|l| l.body == b && l.name == model.bodies[b].name)?;
+        let t = poses[link].translation;
+        Some([t.x, t.y, t.z])
+    };
+    let mut chains = Vec::new();
+    for (side, colour) in [("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)] {
+        let bodies: Vec<usize> = model
+            .joints
+            .iter()
+            .filter(|j| j.name.starts_with(side))
+            .map(|j| j.child)
+            .collect();
+        let Some(&last) = bodies.last() else { continue };
+        let mut points: Vec<[f32; 3]> = std::iter::once(0)
+            .chain(bodies.iter().copied())
+            .filter_map(body_origin)
+            .collect();
+        let sole = shapes
+            .iter()
+            .position(|(_, shape)| model.links[shape.link].body == last);
+        if let Some(i) = sole {
+            points.push(solids[i].translation);
+        }
+        chains.push(Chain { points, colour });
+    }
+    chains
+}
+
+fn solid_shape(geometry: Geometry) -> SolidShape {
+    match geometry {
+        Geometry::Box { size } => SolidShape::Box {
+            half_extents: size.map(|s| s as f32 / 2.0),
+        },
+        Geometry::Cylinder { radius, length } => SolidShape::Cylinder {
+            radius: radius as f32,
+            half_height: length as f32 / 2.0,
+        },
+        Geometry::Capsule { radius, length } => SolidShape::Cylinder {
+            radius: radius as f32,
+            half_height: length as f32 / 2.0 + radius as f32,
+        },
+        Geometry::Sphere { radius } => SolidShape::Sphere {
+            radius: radius as f32,
+        },
+    }
+}
+
+/// The robot of env `e` as solids and leg chains, captioned with the latest
+/// step's figures. Called after the step's signals were recorded, before
+/// `n_steps` counts it.
+fn frame_of(humanoid: &HumanoidEnv, e: usize, record: &PlayRecord) -> Frame {
+    let colours = body_colours(humanoid, e);
+    let model = humanoid.model();
+    let shapes = humanoid.collision_shapes(e);
+    let solids: Vec<Solid> = shapes
+        .iter()
+        .map(|(pose, collision)| {
+            let (t, q) = (pose.translation, pose.rotation);
             Solid {
-                shape,
+                shape: solid_shape(collision.geometry),
                 translation: [t.x, t.y, t.z],
                 rotation: [q.x, q.y, q.z, q.w],
-                colour,
+                colour: colours[model.links[collision.link].body],
             }
         })
         .collect();
+    let chains = leg_chains(humanoid, e, &shapes, &solids);
     let base = humanoid.base_state(e);
-    // Called after the step's signals were recorded, before n_steps counts it.
     let last = record.at(record.n_steps, e);
     let (cmd, vel) = (record.command[last], record.lin_vel[last]);
+    let fell = if record.failed[last] { "   FELL" } else { "" };
     Frame {
         solids,
+        chains,
         focus: [base.position.x, base.position.y, base.position.z],
         caption: format!(
-            "t {:.2} s   command {:.2} m/s   forward {:.2} m/s   height {:.2} m",
+            "t {:.2} s   command {:.2} m/s   forward {:.2} m/s   height {:.2} m{fell}",
             (record.n_steps + 1) as f64 * record.control_dt,
             cmd[0],
             vel[0],

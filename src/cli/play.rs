@@ -1,0 +1,467 @@
+//! `pbrsc play RUN ...`: run a trained policy on a batch of robots and write
+//! what they did: a summary, per-step tracking, robot 0's trajectory (which
+//! `pbrsc eval` reads), a tracking plot and an animation.
+//!
+//! Every input is checked, and every file drawn in memory, before the output
+//! folder is made; each file is written atomically.
+
+use super::{CliError, Io};
+use crate::plot::{self, AnimationOptions, Frame, tracking};
+use crate::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
+use crate::{fsutil, schema};
+use clap::Args;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The longest playback: its records are held in memory.
+const MAX_SECONDS: f64 = 600.0;
+/// The animation aims at 25 frames per second of simulated time.
+const ANIMATION_FRAME_S: f64 = 0.04;
+
+#[derive(Args, Debug)]
+pub struct PlayArgs {
+    /// The run folder (made by `pbrsc train`).
+    pub run: PathBuf,
+    /// The iteration whose checkpoint to play (default: the newest).
+    #[arg(long, value_name = "N")]
+    pub checkpoint: Option<u64>,
+    /// The command every robot follows: forward, lateral (m/s) and yaw rate (rad/s).
+    #[arg(long, value_name = "VX,VY,WZ", default_value = "1.0,0,0",
+          value_parser = parse_command, allow_hyphen_values = true)]
+    pub command: [f32; 3],
+    /// Simulated seconds.
+    #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = parse_seconds,
+          allow_hyphen_values = true)]
+    pub seconds: f64,
+    /// Robots played at once.
+    #[arg(long = "envs", value_name = "N", default_value_t = 16, value_parser = parse_envs,
+          allow_hyphen_values = true)]
+    pub n_envs: usize,
+    /// Sample actions from the Gaussian policy instead of taking its mean.
+    #[arg(long)]
+    pub sample: bool,
+    /// Observation noise as in training (off by default).
+    #[arg(long)]
+    pub noise: bool,
+    /// Pushes as in training (off by default).
+    #[arg(long)]
+    pub pushes: bool,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The output folder (default: RUN/play/<checkpoint>-<command>[-<switches>]).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Skip the animation (robot.gif), the slowest output.
+    #[arg(long)]
+    pub no_animation: bool,
+}
+
+fn parse_command(text: &str) -> Result<[f32; 3], String> {
+    let help = "expected three numbers `vx,vy,wz` (m/s, m/s, rad/s), e.g. `1.0,0,0`";
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("{} parts; {help}", parts.len()));
+    }
+    let mut command = [0.0f32; 3];
+    for (slot, part) in command.iter_mut().zip(&parts) {
+        *slot = match part.parse::<f32>() {
+            Ok(v) if v.is_finite() => v,
+            _ => return Err(format!("`{part}` is not a finite number; {help}")),
+        };
+    }
+    Ok(command)
+}
+
+fn parse_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(s) if s > 0.0 && s <= MAX_SECONDS => Ok(s),
+        Ok(s) if s > MAX_SECONDS => Err(format!("at most {MAX_SECONDS} s")),
+        _ => Err("expected a positive number of seconds".into()),
+    }
+}
+
+fn parse_envs(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err("expected a whole number of robots, at least 1".into()),
+    }
+}
+
+fn run_error(e: run::RunError) -> CliError {
+    CliError(e.to_string())
+}
+
+/// The checkpoint of exactly `iteration`, or the newest.
+fn choose_checkpoint(
+    loaded: &LoadedRun,
+    iteration: Option<u64>,
+) -> Result<(u64, PathBuf), CliError> {
+    let all = loaded.folder.checkpoints();
+    let root = loaded.folder.root().display();
+    let Some(iteration) = iteration else {
+        return all
+            .last()
+            .cloned()
+            .ok_or_else(|| CliError(format!("{root} has no checkpoint yet; train it first")));
+    };
+    all.iter()
+        .find(|(it, _)| *it == iteration)
+        .cloned()
+        .ok_or_else(|| {
+            let have: Vec<String> = all.iter().map(|(it, _)| it.to_string()).collect();
+            let have = if have.is_empty() {
+                "none".to_string()
+            } else {
+                have.join(", ")
+            };
+            CliError(format!(
+                "{root} has no checkpoint of iteration {iteration} (it has: {have})"
+            ))
+        })
+}
+
+/// `iter_000100-vx1_vy0_wz0`, plus `-sample`, `-noise`, `-pushes`, `-seedN`
+/// for what differs from the defaults, so different modes never share a folder.
+fn default_out(run: &Path, iteration: u64, args: &PlayArgs) -> PathBuf {
+    let [vx, vy, wz] = args.command;
+    let mut name = format!("{}-vx{vx}_vy{vy}_wz{wz}", run::checkpoint_name(iteration));
+    name = name.replace(".ckpt", "");
+    for (on, tag) in [
+        (args.sample, "-sample"),
+        (args.noise, "-noise"),
+        (args.pushes, "-pushes"),
+    ] {
+        if on {
+            name.push_str(tag);
+        }
+    }
+    if args.seed != 1 {
+        name.push_str(&format!("-seed{}", args.seed));
+    }
+    run.join("play").join(name)
+}
+
+/// How the animation samples the steps.
+#[derive(Clone, Debug, Serialize)]
+struct AnimationInfo {
+    file: &'static str,
+    frames: usize,
+    /// One frame every this many control steps, plus every step robot 0 fell on.
+    every_steps: usize,
+    /// Display time of one frame: `every_steps` control steps, i.e. real time.
+    frame_seconds: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Serialize)]
+struct PlayReport {
+    run: String,
+    checkpoint: String,
+    iteration: u64,
+    variant: &'static str,
+    command: [f32; 3],
+    sampled_actions: bool,
+    observation_noise: bool,
+    pushes: bool,
+    seed: u64,
+    control_dt: f64,
+    steps: usize,
+    #[serde(flatten)]
+    summary: PlaySummary,
+    /// Mean over robots and steps.
+    mean_reward_per_step: f64,
+    mean_term_reward_per_step: BTreeMap<String, f64>,
+    animation: Option<AnimationInfo>,
+}
+
+/// Robot 0's frames at every `k`-th step and at its falls; `k` makes the
+/// GIF run in real time at about 25 frames per second.
+fn animation_frames(record: &PlayRecord) -> (Vec<Frame>, usize) {
+    let every = ((ANIMATION_FRAME_S / record.control_dt).round() as usize).max(1);
+    let traced = record.traced_env.unwrap_or(0);
+    let frames = record
+        .frames
+        .iter()
+        .enumerate()
+        .filter(|(step, _)| step % every == 0 || record.failed[record.at(*step, traced)])
+        .map(|(_, frame)| frame.clone())
+        .collect();
+    (frames, every)
+}
+
+/// Every output, drawn in memory.
+struct Outputs {
+    report: PlayReport,
+    tracking_csv: Vec<u8>,
+    trajectory_csv: Vec<u8>,
+    plot: plot::Rendered,
+    gif: Option<Vec<u8>>,
+}
+
+fn mean_rewards(record: &PlayRecord) -> (f64, BTreeMap<String, f64>) {
+    let n = (record.n_steps * record.n_envs).max(1) as f64;
+    let total = record.reward.iter().map(|&r| f64::from(r)).sum::<f64>() / n;
+    let terms = record
+        .term_names
+        .iter()
+        .enumerate()
+        .map(|(t, name)| {
+            let sum: f64 = (0..record.n_steps)
+                .flat_map(|s| (0..record.n_envs).map(move |e| (s, e)))
+                .map(|(s, e)| f64::from(record.term(s, t, e)))
+                .sum();
+            (name.clone(), sum / n)
+        })
+        .collect();
+    (total, terms)
+}
+
+fn build_outputs(
+    record: &PlayRecord,
+    loaded: &LoadedRun,
+    (iteration, checkpoint): (u64, &Path),
+    args: &PlayArgs,
+) -> Result<Outputs, CliError> {
+    let program = &loaded.compiled.program;
+    let schema = schema::by_name(program.env())
+        .ok_or_else(|| CliError(format!("no schema for `{}`", program.env())))?;
+    let mode = describe_mode(args);
+    let title = format!(
+        "{} at iteration {iteration}: {mode}",
+        loaded.folder.root().display()
+    );
+    let plot = plot::render(&tracking::tracking_figure(record, &title))
+        .map_err(|e| CliError(e.to_string()))?;
+    let (gif, animation) = if args.no_animation {
+        (None, None)
+    } else {
+        let (frames, every) = animation_frames(record);
+        let frame_seconds = every as f64 * record.control_dt;
+        let options = AnimationOptions {
+            delay_cs: (frame_seconds * 100.0).round().max(2.0) as u16,
+            legend: run::ANIMATION_LEGEND.to_string(),
+            ..AnimationOptions::default()
+        };
+        let bytes =
+            plot::encode_animation(&frames, &options).map_err(|e| CliError(e.to_string()))?;
+        let info = AnimationInfo {
+            file: "robot.gif",
+            frames: frames.len(),
+            every_steps: every,
+            frame_seconds,
+        };
+        (Some(bytes), Some(info))
+    };
+    let (mean_reward_per_step, mean_term_reward_per_step) = mean_rewards(record);
+    let report = PlayReport {
+        run: loaded.folder.root().display().to_string(),
+        checkpoint: checkpoint.display().to_string(),
+        iteration,
+        variant: plot::runs::variant_label(program),
+        command: args.command,
+        sampled_actions: args.sample,
+        observation_noise: args.noise,
+        pushes: args.pushes,
+        seed: args.seed,
+        control_dt: record.control_dt,
+        steps: record.n_steps,
+        summary: record.summary(),
+        mean_reward_per_step,
+        mean_term_reward_per_step,
+        animation,
+    };
+    Ok(Outputs {
+        report,
+        tracking_csv: record.tracking_csv(),
+        trajectory_csv: record.trajectory_csv(&schema),
+        plot,
+        gif,
+    })
+}
+
+impl Outputs {
+    /// Writes every file into `dir`; returns their names.
+    fn write(&self, dir: &Path) -> Result<Vec<&'static str>, CliError> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
+        let json = serde_json::to_string_pretty(&self.report)
+            .map_err(|e| CliError(format!("cannot format the summary: {e}")))?;
+        let mut files: Vec<(&'static str, &[u8])> = vec![
+            ("summary.json", json.as_bytes()),
+            ("tracking.csv", &self.tracking_csv),
+            ("trajectory.csv", &self.trajectory_csv),
+            ("tracking.png", &self.plot.png),
+            ("tracking.svg", self.plot.svg.as_bytes()),
+        ];
+        match &self.gif {
+            Some(gif) => files.push(("robot.gif", gif)),
+            // An animation of an earlier play in this folder would not show this one.
+            None => remove_stale(&dir.join("robot.gif"))?,
+        }
+        for (name, bytes) in &files {
+            let path = dir.join(name);
+            fsutil::write_atomic(&path, bytes)
+                .map_err(|e| CliError(format!("cannot write {}: {e}", path.display())))?;
+        }
+        Ok(files.iter().map(|(name, _)| *name).collect())
+    }
+}
+
+fn remove_stale(path: &Path) -> Result<(), CliError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CliError(format!(
+            "cannot remove the earlier {}: {e}",
+            path.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn describe_mode(args: &PlayArgs) -> String {
+    let [vx, vy, wz] = args.command;
+    format!(
+        "command vx {vx} m/s, vy {vy} m/s, yaw {wz} rad/s; {}, {}, {}",
+        if args.sample {
+            "sampled actions"
+        } else {
+            "mean action"
+        },
+        if args.noise {
+            "observation noise"
+        } else {
+            "no observation noise"
+        },
+        if args.pushes { "pushes" } else { "no pushes" },
+    )
+}
+
+/// The spec copy inside the run and the flag that compiles it as trained.
+fn eval_hint(loaded: &LoadedRun, trajectory: &Path) -> Option<String> {
+    let spec = &loaded.spec;
+    let main = spec.files.iter().find(|f| f.path == spec.main)?;
+    let path = loaded.folder.spec_dir().join(&main.copy);
+    let shaping = spec
+        .shaping
+        .as_ref()
+        .map_or(String::new(), |s| format!(" --shaping {s}"));
+    Some(format!(
+        "pbrsc eval {}{shaping} --trajectory {}",
+        path.display(),
+        trajectory.display()
+    ))
+}
+
+fn print_summary(io: &mut Io, report: &PlayReport, mode: &str) -> Result<(), CliError> {
+    let s = &report.summary;
+    let out = &mut io.out;
+    writeln!(
+        out,
+        "played {} (iteration {}): {} robots x {:.2} s; {mode}",
+        report.run, report.iteration, s.n_envs, s.seconds
+    )?;
+    writeln!(
+        out,
+        "  forward velocity  commanded {:+.3} m/s    actual {:+.3} m/s    mean |error| {:.3} m/s",
+        s.mean_command_vx, s.mean_vx, s.mean_abs_vx_error
+    )?;
+    writeln!(
+        out,
+        "  yaw rate          commanded {:+.3} rad/s  actual {:+.3} rad/s  mean |error| {:.3} rad/s",
+        s.mean_command_yaw_rate, s.mean_yaw_rate, s.mean_abs_yaw_rate_error
+    )?;
+    writeln!(out, "  base height       mean {:.3} m", s.mean_height)?;
+    let fallen = (s.fall_rate * s.n_envs as f64).round() as usize;
+    writeln!(
+        out,
+        "  falls             {} ({fallen} of {} robots fell at least once, {:.0}%)",
+        s.falls,
+        s.n_envs,
+        s.fall_rate * 100.0
+    )?;
+    writeln!(
+        out,
+        "  reward per step   {:.4}",
+        report.mean_reward_per_step
+    )?;
+    Ok(())
+}
+
+pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let loaded = run::load_run(&args.run).map_err(run_error)?;
+    let (iteration, checkpoint) = choose_checkpoint(&loaded, args.checkpoint)?;
+    if loaded.compiled.program.env() != "humanoid" {
+        return Err(CliError(format!(
+            "{}: `pbrsc play` plays the humanoid; this run's spec is for `{}`",
+            args.run.display(),
+            loaded.compiled.program.env()
+        )));
+    }
+    let control_dt = loaded.config.env.control_dt();
+    if (args.seconds / control_dt).round() < 1.0 {
+        return Err(CliError(format!(
+            "--seconds {} is shorter than one control step ({control_dt} s)",
+            args.seconds
+        )));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(&args.run, iteration, args));
+    let settings = PlaySettings {
+        n_envs: args.n_envs,
+        seconds: args.seconds,
+        command: Some(args.command),
+        deterministic: !args.sample,
+        observation_noise: args.noise,
+        pushes: args.pushes,
+        seed: args.seed,
+        frames_of_env: Some(0),
+    };
+    let record = run::play(
+        &loaded.config,
+        &loaded.compiled.program,
+        &checkpoint,
+        &settings,
+    )
+    .map_err(run_error)?;
+    let outputs = build_outputs(&record, &loaded, (iteration, &checkpoint), args)?;
+    let files = outputs.write(&out)?;
+    print_summary(io, &outputs.report, &describe_mode(args))?;
+    writeln!(io.out, "wrote {}: {}", out.display(), files.join(", "))?;
+    if let Some(hint) = eval_hint(&loaded, &out.join("trajectory.csv")) {
+        writeln!(io.out, "robot 0's rewards again: {hint}")?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_are_three_finite_numbers() {
+        assert_eq!(parse_command("1.0,0,-0.5"), Ok([1.0, 0.0, -0.5]));
+        assert_eq!(parse_command(" 0.5 , 0 , 0 "), Ok([0.5, 0.0, 0.0]));
+        assert!(parse_command("1,0").unwrap_err().starts_with("2 parts"));
+        assert!(
+            parse_command("1,x,0")
+                .unwrap_err()
+                .contains("`x` is not a finite number")
+        );
+        assert!(parse_command("1,inf,0").is_err());
+        assert!(parse_command("1,NaN,0").is_err());
+    }
+
+    #[test]
+    fn seconds_and_envs_must_be_positive() {
+        assert_eq!(parse_seconds("0.5"), Ok(0.5));
+        for bad in ["0", "-1", "nan", "x", "inf"] {
+            assert!(parse_seconds(bad).is_err(), "{bad}");
+        }
+        assert!(parse_seconds("601").unwrap_err().contains("at most"));
+        assert_eq!(parse_envs("3"), Ok(3));
+        assert!(parse_envs("0").is_err() && parse_envs("-2").is_err());
+    }
+}
