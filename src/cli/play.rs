@@ -17,6 +17,8 @@ use std::process::ExitCode;
 
 /// The longest playback: its records are held in memory.
 const MAX_SECONDS: f64 = 600.0;
+/// The most robots played at once (the study's batch): records grow with it.
+const MAX_ENVS: usize = 4096;
 /// The animation aims at 25 frames per second of simulated time.
 const ANIMATION_FRAME_S: f64 = 0.04;
 
@@ -84,7 +86,8 @@ fn parse_seconds(text: &str) -> Result<f64, String> {
 
 fn parse_envs(text: &str) -> Result<usize, String> {
     match text.trim().parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
+        Ok(n) if (1..=MAX_ENVS).contains(&n) => Ok(n),
+        Ok(n) if n > MAX_ENVS => Err(format!("at most {MAX_ENVS} robots")),
         _ => Err("expected a whole number of robots, at least 1".into()),
     }
 }
@@ -463,5 +466,6 @@ mod tests {
         assert!(parse_seconds("601").unwrap_err().contains("at most"));
         assert_eq!(parse_envs("3"), Ok(3));
         assert!(parse_envs("0").is_err() && parse_envs("-2").is_err());
+        assert!(parse_envs("4097").unwrap_err().contains("at most 4096"));
     }
 }

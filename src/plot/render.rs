@@ -180,6 +180,13 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(draw_error)?;
         }
         draw_line(&mut chart, series, &points, c)?;
+        // A line through one point draws nothing: a curve of a one-iteration
+        // run would be invisible.
+        if panel.kind == PanelKind::Lines && points.len() == 1 {
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(draw_error)?;
+        }
         if panel.kind == PanelKind::Markers {
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))

@@ -135,7 +135,7 @@ fn variant_series(
     groups(runs)
         .into_iter()
         .enumerate()
-        .filter_map(|(index, (variant, members))| {
+        .map(|(index, (variant, members))| {
             let curves: Vec<Vec<(f64, f64)>> = members
                 .iter()
                 .map(|run| {
@@ -146,18 +146,17 @@ fn variant_series(
                 })
                 .collect();
             let (mean, band) = mean_band(&curves);
-            if mean.is_empty() {
-                return None;
-            }
-            let label = match members.len() {
+            let mut label = match members.len() {
                 1 => format!("{variant} (1 run)"),
                 n => format!("{variant} ({n} runs)"),
             };
-            Some(
-                Series::new(label, mean)
-                    .with_band(band)
-                    .coloured(variant_colour(variant, index)),
-            )
+            // Kept in the legend, so a variant is never silently missing.
+            if mean.is_empty() {
+                label.push_str(": no value yet");
+            }
+            Series::new(label, mean)
+                .with_band(band)
+                .coloured(variant_colour(variant, index))
         })
         .collect()
 }
@@ -414,6 +413,18 @@ mod tests {
         assert_eq!(summary[0].final_baseline_return, Some((4.0, 1.0)));
         assert_eq!(summary[1].final_failure_rate, Some(0.5));
         assert_eq!(summary[1].iterations, 2);
+    }
+
+    #[test]
+    fn a_variant_without_values_stays_in_the_legend() {
+        let runs = [
+            run("a", "PBRS", &[Some(1.0)]),
+            run("b", "DRS", &[None, None]),
+        ];
+        let series = &learning_figure(&runs).panels[0].series;
+        assert_eq!(series[1].label, "DRS (1 run): no value yet");
+        assert!(series[1].points.is_empty());
+        assert_eq!(summarize(&runs)[1].final_baseline_return, None);
     }
 
     #[test]

@@ -61,6 +61,9 @@ impl RunFolder {
         let folder = RunFolder {
             root: root.to_path_buf(),
         };
+        if !root.is_dir() {
+            return Err(RunError(format!("{}: no such run folder", root.display())));
+        }
         if !folder.config_path().is_file() {
             return Err(RunError(format!(
                 "{} is not a run folder (it has no config.toml)",
