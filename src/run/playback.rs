@@ -7,7 +7,7 @@ use std::path::Path;
 
 use super::{RunConfig, RunError, build_env};
 use crate::env::urdf::{CollisionShape, Geometry};
-use crate::env::{HumanoidEnv, VecEnv};
+use crate::env::{HumanoidEnv, SpecEnv, VecEnv};
 use crate::ir::Program;
 use crate::plot::{Chain, Frame, Solid, SolidShape};
 use crate::schema::{Schema, SignalBatch, SignalId};
@@ -280,19 +280,9 @@ impl Columns {
     }
 }
 
-/// Runs the policy in `checkpoint` on the run's env and reward.
-pub fn play(
-    config: &RunConfig,
-    program: &Program,
-    checkpoint: &Path,
-    settings: &PlaySettings,
-) -> Result<PlayRecord, RunError> {
-    let mut config = config.clone();
-    // One episode covers the whole playback: no time-outs, no staggered starts.
-    config.env.reset.episode_s = settings.seconds + 1.0;
-    config.env.reset.randomize_initial_episode_length = false;
-    let mut env = build_env(&config, program, settings.n_envs, settings.seed)?;
-    let mut policy = Policy::from_checkpoint(checkpoint, settings.seed)
+/// The policy in `checkpoint`, checked to fit `env`.
+fn load_policy(checkpoint: &Path, env: &SpecEnv, seed: u64) -> Result<Policy, RunError> {
+    let policy = Policy::from_checkpoint(checkpoint, seed)
         .map_err(|e| RunError(format!("cannot load the policy: {e}")))?;
     if policy.obs_dim() != env.obs_dim() || policy.action_dim() != env.action_dim() {
         return Err(RunError(format!(
@@ -304,17 +294,44 @@ pub fn play(
             env.action_dim()
         )));
     }
-    let traced = settings.frames_of_env;
-    if let Some(e) = traced.filter(|&e| e >= settings.n_envs) {
+    Ok(policy)
+}
+
+/// The env of a playback: the run's, with one episode covering the whole
+/// playback and the settings' command, noise and pushes.
+fn play_env(
+    config: &RunConfig,
+    program: &Program,
+    settings: &PlaySettings,
+) -> Result<SpecEnv, RunError> {
+    if let Some(e) = settings.frames_of_env.filter(|&e| e >= settings.n_envs) {
         return Err(RunError(format!(
             "cannot trace env {e} of {} envs",
             settings.n_envs
         )));
     }
+    let mut config = config.clone();
+    // No time-outs, no staggered starts.
+    config.env.reset.episode_s = settings.seconds + 1.0;
+    config.env.reset.randomize_initial_episode_length = false;
+    let mut env = build_env(&config, program, settings.n_envs, settings.seed)?;
     let humanoid = env.humanoid_mut();
     humanoid.set_fixed_command(settings.command);
     humanoid.set_observation_noise(settings.observation_noise);
     humanoid.set_pushes(settings.pushes);
+    Ok(env)
+}
+
+/// Runs the policy in `checkpoint` on the run's env and reward.
+pub fn play(
+    config: &RunConfig,
+    program: &Program,
+    checkpoint: &Path,
+    settings: &PlaySettings,
+) -> Result<PlayRecord, RunError> {
+    let mut env = play_env(config, program, settings)?;
+    let mut policy = load_policy(checkpoint, &env, settings.seed)?;
+    let traced = settings.frames_of_env;
     let schema = env.humanoid().schema().clone();
     let columns = Columns::resolve(&schema)?;
     let mut record = PlayRecord {
@@ -326,12 +343,12 @@ pub fn play(
     };
     let n_steps = (settings.seconds / record.control_dt).round() as usize;
     let mut obs = env.reset().to_vec();
-    if let Some(e) = traced {
-        record.trace.push(TraceRow {
-            step: None,
-            signals: one_env(&schema, env.humanoid().signals(), e),
-        });
-    }
+    // The state an episode of the traced env begins in.
+    let reset_row = |env: &SpecEnv, e: usize| TraceRow {
+        step: None,
+        signals: one_env(&schema, env.humanoid().signals(), e),
+    };
+    record.trace.extend(traced.map(|e| reset_row(&env, e)));
     for _ in 0..n_steps {
         let actions = policy
             .act(&obs, settings.deterministic)
@@ -351,13 +368,8 @@ pub fn play(
         record.terms.extend_from_slice(step.terms);
         record.reward.extend_from_slice(step.reward);
         obs.copy_from_slice(step.obs);
-        let traced_was_reset = traced.is_some_and(|e| step.failed[e] || step.timeout[e]);
-        if let (Some(e), true) = (traced, traced_was_reset) {
-            record.trace.push(TraceRow {
-                step: None,
-                signals: one_env(&schema, env.humanoid().signals(), e),
-            });
-        }
+        let reset = traced.filter(|&e| step.failed[e] || step.timeout[e]);
+        record.trace.extend(reset.map(|e| reset_row(&env, e)));
         record.n_steps += 1;
     }
     Ok(record)
