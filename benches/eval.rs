@@ -398,6 +398,7 @@ fn main() {
     let schema = humanoid();
     let options = CompileOptions {
         shaping: Some(Shaping::Potential),
+        ..CompileOptions::default()
     };
     let compiled =
         compile_file(Path::new("specs/shaped.reward"), &options).unwrap_or_else(|f| panic!("{f}"));

@@ -10,6 +10,7 @@
 
 use crate::check::{self, CheckedSpec, Shaping};
 use crate::diag::{self, Code, Diagnostic};
+pub use crate::ir::WeightScale;
 use crate::ir::{self, Program};
 use crate::source::{SourceFile, SourceId, Sources};
 use crate::syntax::{self, ast};
@@ -22,16 +23,20 @@ pub const MAX_FILE_BYTES: u64 = 4 << 20;
 /// Deepest chain of includes.
 pub const MAX_INCLUDE_DEPTH: usize = 32;
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct CompileOptions {
     /// The command line's choice of form for `shape` terms, over the spec's own.
     pub shaping: Option<Shaping>,
+    /// Factors on the weights of named terms of the variant (`--weight NAME=SCALE`).
+    pub weight_scales: Vec<WeightScale>,
 }
 
 /// A compiled spec.
 #[derive(Debug)]
 pub struct Compiled {
     pub program: Program,
+    /// The options it was compiled with (a run folder records them).
+    pub options: CompileOptions,
     /// The checked spec the program was lowered from (other variants lower from it too).
     pub checked: CheckedSpec,
     pub warnings: Vec<Diagnostic>,
@@ -210,11 +215,15 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
     let (checked, check_diagnostics) = check::check(&input);
     diagnostics.extend(check_diagnostics);
     sort_by_position(&mut diagnostics);
+    if let Some(checked) = &checked {
+        diagnostics.extend(check_weight_scales(checked, options));
+    }
     match checked {
         Some(checked) if !diag::has_errors(&diagnostics) => {
-            let program = ir::lower(&checked, options.shaping);
+            let program = ir::lower_scaled(&checked, options.shaping, &options.weight_scales);
             Ok(Compiled {
                 program,
+                options: options.clone(),
                 checked,
                 warnings: diagnostics,
                 sources,
@@ -225,6 +234,62 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
             sources,
         }),
     }
+}
+
+/// Every `--weight NAME=SCALE` must name a term of the variant being
+/// compiled, once, with a positive finite factor.
+fn check_weight_scales(checked: &CheckedSpec, options: &CompileOptions) -> Vec<Diagnostic> {
+    let variant = checked.variant(options.shaping);
+    let mut diagnostics = Vec::new();
+    for (i, ws) in options.weight_scales.iter().enumerate() {
+        let flag = format!("--weight {}={}", ws.term, ws.scale);
+        if !(ws.scale.is_finite() && ws.scale > 0.0) {
+            diagnostics.push(
+                Diagnostic::new(
+                    Code::BadWeight,
+                    format!("`{flag}`: a weight scale must be a positive finite number"),
+                )
+                .help("scales multiply the spec's weight: 0.5 halves it, 2 doubles it"),
+            );
+        } else if options.weight_scales[..i].iter().any(|w| w.term == ws.term) {
+            diagnostics.push(
+                Diagnostic::new(
+                    Code::BadWeight,
+                    format!("`--weight {}` is given twice", ws.term),
+                )
+                .help("give each term one scale"),
+            );
+        } else if !checked.terms.iter().any(|t| t.name == ws.term) {
+            let names = checked.terms.iter().map(|t| t.name.as_str());
+            let help = check::did_you_mean(&ws.term, names).unwrap_or_else(|| {
+                let all: Vec<&str> = checked.terms.iter().map(|t| t.name.as_str()).collect();
+                format!("the spec's terms: {}", all.join(", "))
+            });
+            diagnostics.push(
+                Diagnostic::new(
+                    Code::UnknownTerm,
+                    format!("`{flag}`: the spec has no term `{}`", ws.term),
+                )
+                .help(help),
+            );
+        } else if !variant.terms.iter().any(|t| t.name == ws.term) {
+            diagnostics.push(
+                Diagnostic::new(
+                    Code::UnknownTerm,
+                    format!(
+                        "`{flag}`: `{}` is not part of the `{}` variant",
+                        ws.term,
+                        variant.shaping.name()
+                    ),
+                )
+                .help(
+                    "`shape` terms are left out of the baseline (`--shaping off`), and a term \
+                     whose weight in this form is 0 is left out of it",
+                ),
+            );
+        }
+    }
+    diagnostics
 }
 
 fn sort_by_position(diagnostics: &mut [Diagnostic]) {

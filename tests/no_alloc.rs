@@ -30,6 +30,7 @@ static GLOBAL: Counting = Counting;
 fn eval_and_reset_do_not_allocate() {
     let options = CompileOptions {
         shaping: Some(Shaping::Potential),
+        ..CompileOptions::default()
     };
     let compiled = compile_file(Path::new("specs/shaped.reward"), &options).unwrap();
     let schema = humanoid();

@@ -29,8 +29,14 @@ fn every_spec_compiles_without_warnings_and_its_ir_is_pinned_for_every_variant()
     assert_eq!(files.len(), 4, "{files:?}");
     for path in &files {
         for (variant, shaping) in variants {
-            let compiled =
-                compile_file(path, &CompileOptions { shaping }).unwrap_or_else(|f| panic!("{f}"));
+            let compiled = compile_file(
+                path,
+                &CompileOptions {
+                    shaping,
+                    ..CompileOptions::default()
+                },
+            )
+            .unwrap_or_else(|f| panic!("{f}"));
             assert!(
                 compiled.warnings.is_empty(),
                 "{}",
@@ -77,6 +83,7 @@ fn variants_share_the_baseline_terms_and_mark_only_shaping_as_non_baseline() {
             Path::new("specs/shaped.reward"),
             &CompileOptions {
                 shaping: Some(shaping),
+                ..CompileOptions::default()
             },
         )
         .unwrap();
@@ -116,6 +123,7 @@ fn variants_share_the_baseline_terms_and_mark_only_shaping_as_non_baseline() {
         Path::new("specs/shaped.reward"),
         &CompileOptions {
             shaping: Some(Shaping::Off),
+            ..CompileOptions::default()
         },
     )
     .unwrap();

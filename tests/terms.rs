@@ -184,6 +184,7 @@ fn evaluator(shaping: Shaping) -> Evaluator {
         Path::new("specs/shaped.reward"),
         &CompileOptions {
             shaping: Some(shaping),
+            ..CompileOptions::default()
         },
     )
     .unwrap_or_else(|f| panic!("{f}"));

@@ -23,7 +23,7 @@ mod tests;
 pub use builtins::{Builtin, FUNCTIONS, clamp, sign, sqexp};
 pub use exprs::MAX_LAG;
 pub use hir::{BinaryOp, ExprId, HExpr, HKind, Hir, LetId, Ty, UnaryOp};
-pub use names::canonical;
+pub use names::{canonical, did_you_mean};
 pub use settings::SETTINGS;
 pub use value::{Leaves, Value, evaluate};
 

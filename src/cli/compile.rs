@@ -1,7 +1,7 @@
-//! `pbrsc compile FILE [--shaping direct|potential|off]`: print the program's IR.
+//! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]...`: print the program's IR.
 
 use super::{CliError, Io, ShapingArg};
-use crate::driver::{CompileOptions, compile_file};
+use crate::driver::{CompileOptions, WeightScale, compile_file};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,11 +13,15 @@ pub struct CompileArgs {
     /// The form of `shape` terms, over the spec's own `shaping` setting.
     #[arg(long, value_enum)]
     pub shaping: Option<ShapingArg>,
+    /// Multiply one term's weight in the chosen variant: `--weight height=2`.
+    #[arg(long, value_name = "NAME=SCALE")]
+    pub weight: Vec<WeightScale>,
 }
 
 pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let options = CompileOptions {
         shaping: args.shaping.map(Into::into),
+        weight_scales: args.weight.clone(),
     };
     match compile_file(&args.file, &options) {
         Ok(compiled) => {

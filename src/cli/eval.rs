@@ -34,6 +34,7 @@ pub struct EvalArgs {
 pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let options = CompileOptions {
         shaping: args.shaping.map(Into::into),
+        ..CompileOptions::default()
     };
     let compiled = match compile_file(&args.file, &options) {
         Ok(c) => c,

@@ -1,7 +1,7 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
 use super::{CliError, Io, ShapingArg};
-use crate::driver::{CompileOptions, compile_file};
+use crate::driver::{CompileOptions, WeightScale, compile_file};
 use crate::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
 use clap::{Args, ValueEnum};
 use std::io::IsTerminal;
@@ -17,6 +17,9 @@ pub struct TrainArgs {
     /// The form of `shape` terms, over the spec's own `shaping` setting.
     #[arg(long, value_enum)]
     pub shaping: Option<ShapingArg>,
+    /// Multiply one term's weight in the form being trained: `--weight height=2`.
+    #[arg(long, value_name = "NAME=SCALE")]
+    pub weight: Vec<WeightScale>,
     /// Embedded defaults: `cpu` (sized for a 2-core machine) or `paper` (the study exactly).
     #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
     pub profile: ProfileArg,
@@ -38,7 +41,7 @@ pub struct TrainArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its newest checkpoint.
-    #[arg(long, value_name = "RUN", conflicts_with_all = ["spec", "shaping", "config", "set", "seed", "n_envs", "out"])]
+    #[arg(long, value_name = "RUN", conflicts_with_all = ["spec", "shaping", "weight", "config", "set", "seed", "n_envs", "out"])]
     pub resume: Option<PathBuf>,
     /// Print a line per few iterations instead of a progress bar.
     #[arg(long)]
@@ -126,7 +129,11 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
     let config =
         run::resolve(args.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
     let shaping = args.shaping.map(Into::into);
-    let compiled = match compile_file(&spec, &CompileOptions { shaping }) {
+    let options = CompileOptions {
+        shaping,
+        weight_scales: args.weight.clone(),
+    };
+    let compiled = match compile_file(&spec, &options) {
         Ok(compiled) => compiled,
         Err(failure) => {
             let rendered = if io.color {

@@ -59,7 +59,10 @@ fn compare_with_reference(
     n_envs: usize,
     steps: usize,
 ) {
-    let options = CompileOptions { shaping };
+    let options = CompileOptions {
+        shaping,
+        ..CompileOptions::default()
+    };
     let compiled =
         compile_source("specs/shaped.reward", text, &options).unwrap_or_else(|f| panic!("{f}"));
     let schema = humanoid();
@@ -154,6 +157,7 @@ fn bad_states_are_errors_and_change_nothing() {
         SHAPED,
         &CompileOptions {
             shaping: Some(crate::Shaping::Direct),
+            ..CompileOptions::default()
         },
     )
     .unwrap();

@@ -4,7 +4,7 @@
 //! their own, so the dump reads like the formulas it came from.
 
 use super::node::{Handle, Node, NodeData};
-use super::{Program, ShapingOrigin};
+use super::{Program, ShapingOrigin, TermDef};
 use crate::check::{Form, Ty};
 use std::fmt::Write;
 
@@ -135,6 +135,15 @@ fn header(program: &Program, out: &mut String) {
     let _ = writeln!(out, "only_positive {}", program.only_positive);
 }
 
+/// A scaled weight says so: the program differs from the spec's.
+fn weight_text(def: &TermDef) -> String {
+    if def.scale == 1.0 {
+        number(def.weight)
+    } else {
+        format!("{} (scaled x{})", number(def.weight), number(def.scale))
+    }
+}
+
 pub fn dump(program: &Program) -> String {
     let mut out = String::new();
     header(program, &mut out);
@@ -152,7 +161,9 @@ pub fn dump(program: &Program) -> String {
         .map(|t| t.name.len())
         .max()
         .unwrap_or(0);
-    for (meta, def) in program.terms.iter().zip(&program.defs) {
+    let weights: Vec<String> = program.defs.iter().map(weight_text).collect();
+    let weight_width = weights.iter().map(String::len).max().unwrap_or(0).max(8);
+    for ((meta, def), weight) in program.terms.iter().zip(&program.defs).zip(&weights) {
         let form = match meta.form {
             Form::Reward => "reward",
             Form::Potential => "potential",
@@ -165,9 +176,8 @@ pub fn dump(program: &Program) -> String {
         };
         let _ = writeln!(
             out,
-            "term {:<name_width$}  {form:<9}  weight {:<8}  value {:<6}  {role}{clip}",
+            "term {:<name_width$}  {form:<9}  weight {weight:<weight_width$}  value {:<6}  {role}{clip}",
             meta.name,
-            number(def.weight),
             names.operand(def.value),
         );
     }

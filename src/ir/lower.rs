@@ -2,7 +2,7 @@
 
 use super::builder::Builder;
 use super::node::{BinOp, Handle, NodeData, ReduceOp, UnOp};
-use super::{Program, SignalInfo, TermDef, TermMeta};
+use super::{Program, SignalInfo, TermDef, TermMeta, WeightScale};
 use crate::check::{BinaryOp, Builtin, CheckedSpec, ExprId, Form, HKind, Shaping, Ty, UnaryOp};
 use crate::schema::Layout;
 use std::collections::HashMap;
@@ -142,6 +142,23 @@ impl Lowerer<'_> {
 
 /// Lowers the variant of `spec` chosen by `shaping` (or by the spec) to a program.
 pub fn lower(spec: &CheckedSpec, shaping: Option<Shaping>) -> Program {
+    lower_scaled(spec, shaping, &[])
+}
+
+/// Like [`lower`], with the weights of the terms `scales` names multiplied
+/// by their factors (names the variant lacks are the driver's to reject).
+pub fn lower_scaled(
+    spec: &CheckedSpec,
+    shaping: Option<Shaping>,
+    scales: &[WeightScale],
+) -> Program {
+    let scale_of = |name: &str| {
+        scales
+            .iter()
+            .filter(|s| s.term == name)
+            .map(|s| s.scale)
+            .product::<f64>()
+    };
     let variant = spec.variant(shaping);
     let mut l = Lowerer {
         spec,
@@ -171,7 +188,8 @@ pub fn lower(spec: &CheckedSpec, shaping: Option<Shaping>) -> Program {
         .iter()
         .zip(values)
         .map(|(t, value)| TermDef {
-            weight: t.weight,
+            weight: t.weight * scale_of(&t.name),
+            scale: scale_of(&t.name),
             value,
             clipped: t.clipped,
         })

@@ -12,7 +12,7 @@ mod lower;
 mod node;
 
 pub use crate::check::{Form, Shaping, ShapingOrigin, Ty};
-pub use lower::lower;
+pub use lower::{lower, lower_scaled};
 pub use node::{BinOp, Handle, Node, NodeData, Number, ReduceOp, UnOp};
 
 use crate::schema::SignalId;
@@ -31,11 +31,51 @@ pub struct TermMeta {
 /// How a term's value becomes its reward.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TermDef {
+    /// The weight the evaluator multiplies by: the spec's, times `scale`.
     pub weight: f64,
+    /// The factor a [`WeightScale`] put on the spec's weight (1 when none did).
+    pub scale: f64,
     /// The node holding `f(s')` (a reward) or `Phi(s')` (a potential).
     pub value: Handle,
     /// Clipped with the total under `only_positive`.
     pub clipped: bool,
+}
+
+/// A factor on one term's weight in the variant being compiled, applied
+/// where weights are lowered: `pbrsc train --weight height=2` and the
+/// weight sweeps. Written `NAME=SCALE`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WeightScale {
+    pub term: String,
+    pub scale: f64,
+}
+
+impl std::str::FromStr for WeightScale {
+    type Err = String;
+
+    /// `height=2`, `orientation=0.5`.
+    fn from_str(text: &str) -> Result<WeightScale, String> {
+        let (term, scale) = text
+            .split_once('=')
+            .ok_or_else(|| format!("`{text}`: expected NAME=SCALE, e.g. height=2"))?;
+        let term = term.trim();
+        if term.is_empty() {
+            return Err(format!("`{text}`: the term name is missing"));
+        }
+        let scale: f64 = scale
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{text}`: `{}` is not a number", scale.trim()))?;
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(format!(
+                "`{text}`: a scale must be a positive finite number"
+            ));
+        }
+        Ok(WeightScale {
+            term: term.to_string(),
+            scale,
+        })
+    }
 }
 
 /// A signal of the schema the program was compiled against.

@@ -9,9 +9,16 @@ fn program(body: &str) -> Program {
 
 fn program_with(body: &str, shaping: Option<Shaping>) -> Program {
     let text = format!("env humanoid\n{body}");
-    compile_source("test.reward", &text, &CompileOptions { shaping })
-        .unwrap_or_else(|f| panic!("{f}"))
-        .program
+    compile_source(
+        "test.reward",
+        &text,
+        &CompileOptions {
+            shaping,
+            ..CompileOptions::default()
+        },
+    )
+    .unwrap_or_else(|f| panic!("{f}"))
+    .program
 }
 
 /// The node lines of the dump (without header and terms).

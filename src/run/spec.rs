@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Component, Path, PathBuf};
 
 use super::RunError;
-use crate::driver::{CompileOptions, Compiled, MemoryLoader, compile_with};
+use crate::driver::{CompileOptions, Compiled, MemoryLoader, WeightScale, compile_with};
 use crate::{Shaping, fsutil};
 
 /// `spec/manifest.json`.
@@ -19,6 +19,9 @@ pub struct SpecRecord {
     pub shaping: Option<String>,
     /// `Program::fingerprint` of the compiled variant.
     pub fingerprint: String,
+    /// The `--weight NAME=SCALE` factors the run was compiled with.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub weight_scales: Vec<WeightScale>,
     pub files: Vec<SpecFile>,
 }
 
@@ -84,6 +87,7 @@ pub fn save_spec(
         main: main.ok_or_else(|| RunError("the compiled spec has no source file".into()))?,
         shaping: shaping.map(|s| shaping_name(s).to_string()),
         fingerprint: compiled.program.fingerprint(),
+        weight_scales: compiled.options.weight_scales.clone(),
         files,
     };
     let json = serde_json::to_string_pretty(&record).expect("a manifest serialises");
@@ -117,13 +121,20 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
             RunError(format!("{}: unknown shaping `{name}`", manifest.display()))
         })?),
     };
-    let compiled =
-        compile_with(&loader, &record.main, &CompileOptions { shaping }).map_err(|failure| {
-            RunError(format!(
-                "the run's spec no longer compiles:\n{}",
-                failure.render_plain()
-            ))
-        })?;
+    let compiled = compile_with(
+        &loader,
+        &record.main,
+        &CompileOptions {
+            shaping,
+            weight_scales: record.weight_scales.clone(),
+        },
+    )
+    .map_err(|failure| {
+        RunError(format!(
+            "the run's spec no longer compiles:\n{}",
+            failure.render_plain()
+        ))
+    })?;
     let fingerprint = compiled.program.fingerprint();
     if fingerprint != record.fingerprint {
         return Err(RunError(format!(
