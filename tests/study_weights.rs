@@ -122,7 +122,8 @@ fn a_scaled_term_pays_scale_times_its_reward_in_either_form() {
 
 #[test]
 fn bad_weight_scales_are_errors_that_say_why() {
-    let cases: [(Shaping, Vec<(&str, f64)>, &str); 5] = [
+    type Case<'a> = (Shaping, Vec<(&'a str, f64)>, &'a str);
+    let cases: [Case; 5] = [
         (
             Shaping::Direct,
             vec![("hieght", 2.0)],
