@@ -25,6 +25,7 @@ pub mod plot;
 pub mod run;
 pub mod schema;
 pub mod source;
+pub mod study;
 pub mod syntax;
 pub mod train;
 

@@ -4,9 +4,11 @@
 //! to the [`Io`] it is given, so tests can run it in-process. Adding one is
 //! adding a file and a line to [`Command`] and [`run`].
 
+mod bench;
 mod check;
 mod compile;
 mod eval;
+mod sweep;
 mod train;
 mod trajectory;
 
@@ -37,6 +39,13 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Train a policy on a reward spec (or continue a run with --resume).
     Train(train::TrainArgs),
+    /// Train a spec's baseline, DRS and PBRS variants over seeds and report them.
+    Bench(bench::BenchArgs),
+    /// Train one term's weight times each scale over seeds and report the sensitivity.
+    Sweep(sweep::SweepArgs),
+    /// One run of a bench or sweep, as its backend runs it.
+    #[command(hide = true)]
+    StudyJob(bench::StudyJobArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -97,6 +106,9 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Compile(args) => compile::run(args, io),
         Command::Eval(args) => eval::run(args, io),
         Command::Train(args) => train::run(args, io),
+        Command::Bench(args) => bench::run(args, io),
+        Command::Sweep(args) => sweep::run(args, io),
+        Command::StudyJob(args) => bench::run_job(args, io),
     }
 }
 

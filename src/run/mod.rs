@@ -22,6 +22,7 @@ mod spec;
 mod train;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
+pub(crate) use folder::utc_now;
 pub use folder::{RunFolder, checkpoint_name};
 pub use metrics::{MetricsRow, read_metrics};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, play};

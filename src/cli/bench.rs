@@ -1,0 +1,271 @@
+//! `pbrsc bench SPEC --seeds N ...`: the spec's baseline, DRS and PBRS
+//! variants over seeds, locally or on Slurm, then the report. Also the flags
+//! `pbrsc sweep` shares, and the hidden `pbrsc study-job` a backend runs per run.
+
+use super::train::ProfileArg;
+use super::{CliError, Io};
+use crate::study::{
+    self, Backend, JobSpec, ReportOptions, SlurmOptions, Study, StudyKind, StudyOptions,
+    StudyOutcome, TrainSettings,
+};
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// What `bench` and `sweep` share: the runs' settings, the backend, the report.
+#[derive(Args, Debug)]
+pub struct StudyArgs {
+    /// The reward spec.
+    pub spec: PathBuf,
+    /// Seeds per variant (or per scale): FIRST..FIRST+N-1.
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
+    /// Embedded defaults of every run: `cpu` or `paper`.
+    #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
+    pub profile: ProfileArg,
+    /// A TOML file with settings for every run.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// A setting for every run: `--set ppo.gamma=0.98`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Parallel simulated robots per run.
+    #[arg(long = "envs", value_name = "N")]
+    pub n_envs: Option<usize>,
+    /// PPO iterations per run (raising it continues finished runs).
+    #[arg(long)]
+    pub iterations: Option<u64>,
+    /// The study folder (runs/, logs/, report/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Where the runs run.
+    #[arg(long, value_enum, default_value_t = BackendArg::Local)]
+    pub backend: BackendArg,
+    /// Local: runs at a time (default: one per core, at most one per run).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Local: threads per run (default: the cores left over, shared out).
+    #[arg(long)]
+    pub threads_per_job: Option<usize>,
+    /// Slurm: the partition (default: the cluster's).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm: the time limit of each task (`HH:MM:SS`); runs save a checkpoint 2 minutes before it.
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Slurm: CPUs per task, also each run's thread count.
+    #[arg(long, default_value_t = 1)]
+    pub cpus_per_task: usize,
+    /// Slurm: at most this many tasks at once.
+    #[arg(long)]
+    pub max_parallel: Option<usize>,
+    /// Slurm: one more sbatch option, verbatim (`--sbatch-arg=--qos=long`).
+    #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+    pub sbatch_args: Vec<String>,
+    /// Slurm: seconds between looks at the queue.
+    #[arg(long, default_value_t = 10.0)]
+    pub poll: f64,
+    /// Run the jobs under `nice -n N`.
+    #[arg(long, value_name = "N")]
+    pub nice: Option<i32>,
+    /// Build the report from the runs as they are (partial ones as far as they got); train nothing.
+    #[arg(long, conflicts_with = "no_report")]
+    pub report_only: bool,
+    /// Train, but make no report (for running a study in parts).
+    #[arg(long)]
+    pub no_report: bool,
+    /// Report: robots each policy is played on.
+    #[arg(long, default_value_t = 16)]
+    pub probe_envs: usize,
+    /// Report: seconds each policy is played for.
+    #[arg(long, default_value_t = 5.0)]
+    pub probe_seconds: f64,
+    /// Report: the iteration whose policies the shaping distributions show (default: the last).
+    #[arg(long, value_name = "ITERATION")]
+    pub shaping_iteration: Option<u64>,
+    /// Report: iterations a run's final baseline return is averaged over (default: the last 5 %).
+    #[arg(long, value_name = "N")]
+    pub final_window: Option<u64>,
+    /// Report: iterations each learning curve is smoothed over (default: 2 % of the run).
+    #[arg(long, value_name = "N")]
+    pub smooth: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    Local,
+    Slurm,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub study: StudyArgs,
+    /// The variants to train (comma-separated; for running a study in parts).
+    #[arg(long, value_delimiter = ',', default_value = "baseline,drs,pbrs", value_parser = parse_variant)]
+    pub variants: Vec<crate::Shaping>,
+}
+
+fn parse_variant(text: &str) -> Result<crate::Shaping, String> {
+    study::parse_variant(text)
+        .ok_or_else(|| format!("`{text}` is not a variant: baseline, drs or pbrs"))
+}
+
+pub fn run(args: &BenchArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let kind = StudyKind::Bench {
+        variants: dedup(&args.variants),
+    };
+    let stem = file_stem(&args.study.spec);
+    run_study(&args.study, kind, &format!("{stem}-bench"), io)
+}
+
+fn dedup(variants: &[crate::Shaping]) -> Vec<crate::Shaping> {
+    let mut out = Vec::new();
+    for &v in variants {
+        if !out.contains(&v) {
+            out.push(v);
+        }
+    }
+    out
+}
+
+pub(super) fn file_stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or_else(|| "study".into(), |s| s.to_string_lossy().into_owned())
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Ctrl-C reaches the jobs too (one process group): they save checkpoints;
+/// this process stops starting new ones and waits for them.
+fn watch_for_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        if !INTERRUPTED.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "\ninterrupt: the runs save a checkpoint and stop; run the same command to continue"
+            );
+        }
+    });
+}
+
+/// Builds the study from the flags and runs it.
+pub(super) fn run_study(
+    args: &StudyArgs,
+    kind: StudyKind,
+    default_out: &str,
+    io: &mut Io,
+) -> Result<ExitCode, CliError> {
+    let (study, options) = study_from(args, kind, default_out)?;
+    watch_for_interrupt();
+    match study::run_study(&study, &options, &INTERRUPTED, io.out) {
+        Ok(StudyOutcome::Done { .. }) => Ok(ExitCode::SUCCESS),
+        Ok(StudyOutcome::Interrupted) => Ok(ExitCode::from(130)),
+        Err(e) => Err(CliError(e.to_string())),
+    }
+}
+
+fn study_from(
+    args: &StudyArgs,
+    kind: StudyKind,
+    default_out: &str,
+) -> Result<(Study, StudyOptions), CliError> {
+    if args.seeds == 0 {
+        return Err(CliError("--seeds must be at least 1".into()));
+    }
+    if !(args.poll.is_finite() && args.poll > 0.0) {
+        return Err(CliError(
+            "--poll must be a positive number of seconds".into(),
+        ));
+    }
+    if !(args.probe_seconds.is_finite() && args.probe_seconds > 0.0) || args.probe_envs == 0 {
+        return Err(CliError(
+            "--probe-envs and --probe-seconds must be positive".into(),
+        ));
+    }
+    let study = Study {
+        kind,
+        train: TrainSettings {
+            spec: args.spec.clone(),
+            profile: args.profile.into(),
+            config: args.config.clone(),
+            set: args.set.clone(),
+            n_envs: args.n_envs,
+            iterations: args.iterations,
+        },
+        seeds: (args.first_seed..args.first_seed + args.seeds).collect(),
+        out: args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("studies").join(default_out)),
+    };
+    let backend = match args.backend {
+        BackendArg::Local => Backend::Local {
+            jobs: args.jobs,
+            threads_per_job: args.threads_per_job,
+        },
+        BackendArg::Slurm => Backend::Slurm(SlurmOptions {
+            partition: args.partition.clone(),
+            time: args.time.clone(),
+            cpus_per_task: args.cpus_per_task.max(1),
+            max_parallel: args.max_parallel,
+            sbatch_args: args.sbatch_args.clone(),
+            poll: Duration::from_secs_f64(args.poll),
+            job_name: format!("pbrsc-{default_out}"),
+        }),
+    };
+    let options = StudyOptions {
+        backend,
+        nice: args.nice,
+        train: !args.report_only,
+        report: !args.no_report,
+        report_options: ReportOptions {
+            probe_envs: args.probe_envs,
+            probe_seconds: args.probe_seconds,
+            probe_seed: 1,
+            shaping_iteration: args.shaping_iteration,
+            final_window: args.final_window,
+            smooth: args.smooth,
+        },
+        exe: None,
+    };
+    Ok((study, options))
+}
+
+/// `pbrsc study-job`: what a backend runs for one run (not for users).
+#[derive(Args, Debug)]
+pub struct StudyJobArgs {
+    /// The run folder.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// The run's iteration count.
+    #[arg(long)]
+    pub iterations: u64,
+    /// The status file to write.
+    #[arg(long)]
+    pub status: PathBuf,
+    /// `train ...`: the command that starts the run afresh.
+    #[arg(last = true, required = true)]
+    pub train: Vec<String>,
+}
+
+pub fn run_job(args: &StudyJobArgs, _io: &mut Io) -> Result<ExitCode, CliError> {
+    if args.train.first().map(String::as_str) != Some("train") {
+        return Err(CliError("study-job runs `train ...` after `--`".into()));
+    }
+    // Stay alive on Ctrl-C: the train process saves its checkpoint, and this waits for it.
+    let _ = ctrlc::set_handler(|| {});
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError(format!("cannot find the pbrsc binary: {e}")))?;
+    let spec = JobSpec {
+        run: args.run.clone(),
+        iterations: args.iterations,
+        status: args.status.clone(),
+        train_args: args.train.clone(),
+    };
+    let code = study::run_job(&spec, &exe).map_err(|e| CliError(e.to_string()))?;
+    Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
+}

@@ -1,0 +1,62 @@
+//! `pbrsc sweep SPEC --term NAME --form direct|potential --scales ... --seeds N`:
+//! one term's weight times each scale, over seeds, then the sensitivity report.
+
+use super::bench::{StudyArgs, file_stem, run_study};
+use super::{CliError, Io};
+use crate::study::StudyKind;
+use clap::{Args, ValueEnum};
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub study: StudyArgs,
+    /// The term whose weight is scaled.
+    #[arg(long)]
+    pub term: String,
+    /// The form the term is trained in (the variant of every run).
+    #[arg(long, value_enum)]
+    pub form: FormArg,
+    /// Factors on the term's weight in that form (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.5,1,2,5,10")]
+    pub scales: Vec<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FormArg {
+    /// Added directly (DRS).
+    Direct,
+    /// As a potential difference (PBRS).
+    Potential,
+}
+
+pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let mut scales = Vec::new();
+    for &scale in &args.scales {
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(CliError(format!(
+                "--scales: `{scale}` is not a positive finite number"
+            )));
+        }
+        if scales.contains(&scale) {
+            return Err(CliError(format!("--scales: `{scale}` is given twice")));
+        }
+        scales.push(scale);
+    }
+    let form = match args.form {
+        FormArg::Direct => crate::Shaping::Direct,
+        FormArg::Potential => crate::Shaping::Potential,
+    };
+    let default_out = format!(
+        "{}-sweep-{}-{}",
+        file_stem(&args.study.spec),
+        args.term,
+        form.name()
+    );
+    let kind = StudyKind::Sweep {
+        term: args.term.clone(),
+        form,
+        scales,
+    };
+    run_study(&args.study, kind, &default_out, io)
+}

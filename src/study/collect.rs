@@ -1,0 +1,169 @@
+//! What a report is computed from, read from each run's folder: its metrics,
+//! and its policies played back (base height, velocity tracking, falls, and
+//! the per-step values of every shaping function).
+//!
+//! The shaping functions are measured with a probe program: the run's own
+//! spec compiled with every `shape` term direct. A direct term's per-step
+//! reward is `w * dt * R(s')`, so dividing by `w * dt` gives `R(s')`, for
+//! any variant's policy, the baseline's included (its own program has no
+//! shaping terms).
+
+use std::path::{Path, PathBuf};
+
+use super::StudyError;
+use super::plan::PlannedRun;
+use super::stats::final_mean;
+use crate::check::Shaping;
+use crate::run::{LoadedRun, MetricsRow, PlaySettings, PlaySummary, load_run, play, read_metrics};
+use crate::syntax::ast::TermKind;
+
+/// How policies are played back for the report.
+#[derive(Clone, Debug)]
+pub struct ProbeSettings {
+    pub n_envs: usize,
+    pub seconds: f64,
+    /// The same seed for every policy: the same commands and initial states.
+    pub seed: u64,
+    /// The iteration whose policy the shaping distributions show (`None`: the last).
+    pub shaping_iteration: Option<u64>,
+    /// Iterations at the end of a run its final baseline return is averaged over.
+    pub final_window: u64,
+}
+
+/// The per-step values of one shaping function.
+#[derive(Clone, Debug)]
+pub struct ShapingValues {
+    pub term: String,
+    pub values: Vec<f32>,
+}
+
+/// One run, as the report sees it.
+#[derive(Clone, Debug)]
+pub struct RunData {
+    pub name: String,
+    pub group: String,
+    pub seed: u64,
+    pub folder: PathBuf,
+    /// Metrics up to the study's iteration count.
+    pub rows: Vec<MetricsRow>,
+    pub final_baseline: Option<f64>,
+    /// The iteration of the policy `policy` measures.
+    pub policy_iteration: u64,
+    pub policy: PlaySummary,
+    pub shaping_iteration: u64,
+    pub shaping: Vec<ShapingValues>,
+    /// Each term's weight in the program the run trained on (scales applied).
+    pub weights: Vec<(String, f64)>,
+}
+
+/// Reads every run and plays its policies. `target` is the study's
+/// iteration count: a longer run is read up to it.
+pub fn collect(
+    runs: &[PlannedRun],
+    target: u64,
+    settings: &ProbeSettings,
+) -> Result<Vec<RunData>, StudyError> {
+    runs.iter()
+        .map(|run| collect_run(run, target, settings))
+        .collect()
+}
+
+fn collect_run(
+    run: &PlannedRun,
+    target: u64,
+    settings: &ProbeSettings,
+) -> Result<RunData, StudyError> {
+    let fail = |e: crate::run::RunError| StudyError(format!("{}: {e}", run.name));
+    let loaded = load_run(&run.folder).map_err(fail)?;
+    let rows: Vec<MetricsRow> = read_metrics(&loaded.folder)
+        .map_err(fail)?
+        .into_iter()
+        .filter(|r| r.iteration <= target)
+        .collect();
+    let (policy_iteration, final_checkpoint) = checkpoint(&loaded, target)?;
+    let shaping_at = settings.shaping_iteration.unwrap_or(target).min(target);
+    let (shaping_iteration, shaping_checkpoint) = checkpoint(&loaded, shaping_at)?;
+    let (policy, final_shaping) = probe(&loaded, &final_checkpoint, settings)?;
+    let shaping = if shaping_checkpoint == final_checkpoint {
+        final_shaping
+    } else {
+        probe(&loaded, &shaping_checkpoint, settings)?.1
+    };
+    Ok(RunData {
+        name: run.name.clone(),
+        group: run.group.clone(),
+        seed: run.seed,
+        folder: run.folder.clone(),
+        final_baseline: final_mean(&rows, settings.final_window, |r| r.baseline_return),
+        rows,
+        policy_iteration,
+        policy,
+        shaping_iteration,
+        shaping,
+        weights: loaded
+            .compiled
+            .program
+            .terms()
+            .iter()
+            .zip(loaded.compiled.program.term_defs())
+            .map(|(meta, def)| (meta.name.clone(), def.weight))
+            .collect(),
+    })
+}
+
+/// The newest checkpoint at or before `iteration`.
+fn checkpoint(loaded: &LoadedRun, iteration: u64) -> Result<(u64, PathBuf), StudyError> {
+    loaded.checkpoint(Some(iteration)).map_err(|e| {
+        StudyError(format!(
+            "{e} (a run keeps its newest `keep_checkpoints`; pass `--set keep_checkpoints=0` \
+             to keep them all)"
+        ))
+    })
+}
+
+/// Plays the policy in `checkpoint` on the probe program.
+fn probe(
+    loaded: &LoadedRun,
+    checkpoint: &Path,
+    settings: &ProbeSettings,
+) -> Result<(PlaySummary, Vec<ShapingValues>), StudyError> {
+    let checked = &loaded.compiled.checked;
+    let program = crate::ir::lower(checked, Some(Shaping::Direct));
+    let play_settings = PlaySettings {
+        n_envs: settings.n_envs,
+        seconds: settings.seconds,
+        command: None,
+        deterministic: true,
+        observation_noise: false,
+        pushes: false,
+        seed: settings.seed,
+        frames_of_env: None,
+    };
+    let record = play(&loaded.config, &program, checkpoint, &play_settings)
+        .map_err(|e| StudyError(format!("cannot play {}: {e}", checkpoint.display())))?;
+    let dt = if program.dt_signal().is_some() {
+        record.control_dt
+    } else {
+        1.0
+    };
+    let mut shaping = Vec::new();
+    for (t, (meta, def)) in program.terms().iter().zip(program.term_defs()).enumerate() {
+        let is_shape = checked
+            .terms
+            .iter()
+            .any(|c| c.name == meta.name && c.kind == TermKind::Shape);
+        if !is_shape {
+            continue;
+        }
+        let scale = (def.weight * dt) as f32;
+        let values = (0..record.n_steps)
+            .flat_map(|s| (0..record.n_envs).map(move |e| (s, e)))
+            .map(|(s, e)| record.term(s, t, e) / scale)
+            .collect();
+        shaping.push(ShapingValues {
+            term: meta.name.clone(),
+            values,
+        });
+    }
+    Ok((record.summary(), shaping))
+}

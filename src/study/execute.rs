@@ -1,0 +1,310 @@
+//! A study from start to report: plan the runs, check the ones already on
+//! disk, run what is left on a backend, then build the report.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use super::StudyError;
+use super::backend::{JobCommand, JobOutcome, JobResult, local_sizing};
+use super::collect::{ProbeSettings, collect};
+use super::local::run_local;
+use super::plan::{PlannedRun, Study, absolute, utf8};
+use super::report::{ReportInput, write_report};
+use super::slurm::{SlurmOptions, active_job, follow, submit};
+use super::state::{RunState, StudyLock, check_consistent};
+
+/// Where the runs run.
+#[derive(Clone, Debug)]
+pub enum Backend {
+    /// Child processes on this machine; `None` sizes them to its cores.
+    Local {
+        jobs: Option<usize>,
+        threads_per_job: Option<usize>,
+    },
+    Slurm(SlurmOptions),
+}
+
+/// How the study's report is made.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    pub probe_envs: usize,
+    pub probe_seconds: f64,
+    pub probe_seed: u64,
+    pub shaping_iteration: Option<u64>,
+    /// Iterations a final value is averaged over (default: 5 % of the run).
+    pub final_window: Option<u64>,
+    /// Iterations a learning curve is smoothed over (default: 2 % of the run).
+    pub smooth: Option<usize>,
+}
+
+/// Everything but the study itself.
+#[derive(Clone, Debug)]
+pub struct StudyOptions {
+    pub backend: Backend,
+    /// Run the jobs under `nice -n N`.
+    pub nice: Option<i32>,
+    /// Train what is not finished (else report the runs as they are).
+    pub train: bool,
+    pub report: bool,
+    pub report_options: ReportOptions,
+    /// The `pbrsc` binary the jobs run (default: this one).
+    pub exe: Option<PathBuf>,
+}
+
+/// How a study invocation ended.
+#[derive(Debug, PartialEq)]
+pub enum StudyOutcome {
+    /// Every run finished; the report's path when one was made.
+    Done { report: Option<PathBuf> },
+    /// Stopped by Ctrl-C; the same command continues.
+    Interrupted,
+}
+
+/// Runs `study`: what is not finished is trained on the backend, then the
+/// report is built from the runs' files.
+pub fn run_study(
+    study: &Study,
+    options: &StudyOptions,
+    interrupt: &AtomicBool,
+    out: &mut dyn Write,
+) -> Result<StudyOutcome, StudyError> {
+    let study = with_absolute_paths(study)?;
+    let planned = study.plan(1)?;
+    let target = planned.first().map_or(0, |r| r.config.iterations);
+    if !options.train {
+        return report_only(&study, &planned, target, options, out);
+    }
+    let _lock = StudyLock::acquire(&study.out)?;
+    for run in &planned {
+        check_consistent(run)?;
+    }
+    let todo: Vec<&PlannedRun> = planned
+        .iter()
+        .filter(|r| !matches!(RunState::of(&r.folder, target), RunState::Finished { .. }))
+        .collect();
+    for run in &planned {
+        let _ = writeln!(
+            out,
+            "{}: {}",
+            run.name,
+            RunState::of(&run.folder, target).describe()
+        );
+    }
+    let outcomes = train(&study, &todo, options, interrupt, out)?;
+    if outcomes.iter().any(|o| o.result == JobResult::Interrupted)
+        || outcomes.iter().any(|o| o.result == JobResult::NotStarted)
+    {
+        let _ = writeln!(
+            out,
+            "interrupted: run the same command again to continue where the runs stopped"
+        );
+        return Ok(StudyOutcome::Interrupted);
+    }
+    failures(&study, &outcomes)?;
+    if !options.report {
+        return Ok(StudyOutcome::Done { report: None });
+    }
+    let report = report(&study, &planned, target, &options.report_options, out)?;
+    Ok(StudyOutcome::Done {
+        report: Some(report),
+    })
+}
+
+fn with_absolute_paths(study: &Study) -> Result<Study, StudyError> {
+    let mut study = study.clone();
+    study.out = absolute(&study.out)?;
+    study.train.spec = absolute(&study.train.spec)?;
+    if let Some(config) = &study.train.config {
+        study.train.config = Some(absolute(config)?);
+    }
+    Ok(study)
+}
+
+/// Runs `todo` on the backend (or follows a Slurm job already working on them).
+fn train(
+    study: &Study,
+    todo: &[&PlannedRun],
+    options: &StudyOptions,
+    interrupt: &AtomicBool,
+    out: &mut dyn Write,
+) -> Result<Vec<JobOutcome>, StudyError> {
+    let slurm_dir = study.out.join("slurm");
+    let exe = match &options.exe {
+        Some(exe) => exe.clone(),
+        None => std::env::current_exe()
+            .map_err(|e| StudyError(format!("cannot find the pbrsc binary: {e}")))?,
+    };
+    match &options.backend {
+        Backend::Local {
+            jobs,
+            threads_per_job,
+        } => {
+            if let Some(job) = active_job(&slurm_dir)? {
+                return Err(StudyError(format!(
+                    "Slurm job {} is still working on {}; follow it with --backend slurm, \
+                     or stop it with `scancel {}`",
+                    job.job_id,
+                    study.out.display(),
+                    job.job_id
+                )));
+            }
+            if todo.is_empty() {
+                return Ok(Vec::new());
+            }
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let (parallel, threads) = local_sizing(cores, todo.len(), *jobs, *threads_per_job);
+            let _ = writeln!(
+                out,
+                "training {} runs, {parallel} at a time with {threads} thread(s) each",
+                todo.len()
+            );
+            let commands = commands(study, todo, threads, &exe, options.nice)?;
+            run_local(&commands, parallel, interrupt, out)
+        }
+        Backend::Slurm(slurm) => {
+            if let Some(job) = active_job(&slurm_dir)? {
+                let _ = writeln!(out, "following Slurm job {} (submitted before)", job.job_id);
+                return follow(&job, slurm.poll, interrupt, out);
+            }
+            if todo.is_empty() {
+                return Ok(Vec::new());
+            }
+            let commands = commands(study, todo, slurm.cpus_per_task, &exe, options.nice)?;
+            let job = submit(&commands, slurm, &slurm_dir, &study.out)?;
+            let _ = writeln!(
+                out,
+                "submitted Slurm job {} ({} tasks, script {}); following it",
+                job.job_id,
+                commands.len(),
+                job.script.display()
+            );
+            follow(&job, slurm.poll, interrupt, out)
+        }
+    }
+}
+
+/// The job of each run: `[nice -n N] pbrsc study-job ... -- train ...`.
+fn commands(
+    study: &Study,
+    runs: &[&PlannedRun],
+    threads: usize,
+    exe: &Path,
+    nice: Option<i32>,
+) -> Result<Vec<JobCommand>, StudyError> {
+    runs.iter()
+        .map(|run| {
+            let status = study.out.join("status").join(format!("{}.json", run.name));
+            let mut argv = Vec::new();
+            if let Some(n) = nice {
+                argv.extend(["nice".to_string(), "-n".into(), n.to_string()]);
+            }
+            argv.extend([
+                utf8(exe)?,
+                "study-job".into(),
+                "--run".into(),
+                utf8(&run.folder)?,
+                "--iterations".into(),
+                run.config.iterations.to_string(),
+                "--status".into(),
+                utf8(&status)?,
+                "--".into(),
+            ]);
+            argv.extend(study.train_args(run, threads)?);
+            Ok(JobCommand {
+                name: run.name.clone(),
+                argv,
+                env: vec![("RAYON_NUM_THREADS".into(), threads.to_string())],
+                log: study.out.join("logs").join(format!("{}.log", run.name)),
+                status,
+            })
+        })
+        .collect()
+}
+
+/// An error naming every failed run and the logs to read.
+fn failures(study: &Study, outcomes: &[JobOutcome]) -> Result<(), StudyError> {
+    let failed: Vec<String> = outcomes
+        .iter()
+        .filter_map(|o| match &o.result {
+            JobResult::Failed { why } => Some(format!(
+                "  {}: {why}; job log {}, run log {}",
+                o.name,
+                o.log.display(),
+                study.runs_dir().join(&o.name).join("log.txt").display()
+            )),
+            _ => None,
+        })
+        .collect();
+    if failed.is_empty() {
+        return Ok(());
+    }
+    Err(StudyError(format!(
+        "{} of {} runs failed:\n{}\nthe runs that finished are kept; fix the cause and run the \
+         same command again",
+        failed.len(),
+        outcomes.len(),
+        failed.join("\n")
+    )))
+}
+
+fn report(
+    study: &Study,
+    planned: &[PlannedRun],
+    target: u64,
+    options: &ReportOptions,
+    out: &mut dyn Write,
+) -> Result<PathBuf, StudyError> {
+    let probe = ProbeSettings {
+        n_envs: options.probe_envs,
+        seconds: options.probe_seconds,
+        seed: options.probe_seed,
+        shaping_iteration: options.shaping_iteration,
+        final_window: options.final_window.unwrap_or((target / 20).max(1)),
+    };
+    let _ = writeln!(out, "playing {} policies for the report", planned.len());
+    let runs = collect(planned, target, &probe)?;
+    let path = write_report(&ReportInput {
+        study,
+        planned,
+        runs: &runs,
+        target,
+        probe: &probe,
+        smooth: options.smooth.unwrap_or((target as usize / 50).max(1)),
+    })?;
+    let _ = writeln!(out, "report: {}", path.display());
+    Ok(path)
+}
+
+/// `--report-only`: the report of the runs that have a checkpoint, as far as they got.
+fn report_only(
+    study: &Study,
+    planned: &[PlannedRun],
+    target: u64,
+    options: &StudyOptions,
+    out: &mut dyn Write,
+) -> Result<StudyOutcome, StudyError> {
+    let started: Vec<PlannedRun> = planned
+        .iter()
+        .filter(|r| {
+            matches!(
+                RunState::of(&r.folder, target),
+                RunState::Partial { .. } | RunState::Finished { .. }
+            )
+        })
+        .cloned()
+        .collect();
+    if started.is_empty() {
+        return Err(StudyError(format!(
+            "no run in {} has a checkpoint yet; nothing to report",
+            study.runs_dir().display()
+        )));
+    }
+    for run in &started {
+        check_consistent(run)?;
+    }
+    let report = report(study, &started, target, &options.report_options, out)?;
+    Ok(StudyOutcome::Done {
+        report: Some(report),
+    })
+}

@@ -1,0 +1,123 @@
+//! The local backend: a pool of `pbrsc study-job` processes, as many at a
+//! time as the machine has room for, each writing to its own log.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::Write;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use super::StudyError;
+use super::backend::{JobCommand, JobOutcome, JobResult};
+use super::job::exit_code;
+
+struct Running {
+    index: usize,
+    child: Child,
+    started: Instant,
+}
+
+/// Runs `jobs`, `parallel` at a time; returns one outcome per job, in order.
+/// After an interrupt no new job starts; running ones are waited for (they
+/// saw the Ctrl-C too and save a checkpoint).
+pub fn run_local(
+    jobs: &[JobCommand],
+    parallel: usize,
+    interrupt: &AtomicBool,
+    out: &mut dyn Write,
+) -> Result<Vec<JobOutcome>, StudyError> {
+    let mut outcomes: Vec<JobOutcome> = jobs
+        .iter()
+        .map(|j| JobOutcome::new(&j.name, JobResult::NotStarted, &j.log))
+        .collect();
+    let mut pending: VecDeque<usize> = (0..jobs.len()).collect();
+    let mut running: Vec<Running> = Vec::new();
+    let mut done = 0;
+    loop {
+        while running.len() < parallel.max(1) && !interrupt.load(Ordering::SeqCst) {
+            let Some(index) = pending.pop_front() else {
+                break;
+            };
+            let child = spawn(&jobs[index])?;
+            let _ = writeln!(
+                out,
+                "started  {} (log {})",
+                jobs[index].name,
+                jobs[index].log.display()
+            );
+            running.push(Running {
+                index,
+                child,
+                started: Instant::now(),
+            });
+        }
+        if running.is_empty() {
+            break;
+        }
+        let mut still = Vec::with_capacity(running.len());
+        for mut job in running {
+            match job.child.try_wait() {
+                Ok(Some(status)) => {
+                    done += 1;
+                    let result = JobResult::from_exit(exit_code(status));
+                    let seconds = job.started.elapsed().as_secs_f64();
+                    let name = &jobs[job.index].name;
+                    let _ = writeln!(
+                        out,
+                        "[{done}/{}] {name}: {} after {seconds:.0} s",
+                        jobs.len(),
+                        result.describe()
+                    );
+                    outcomes[job.index].result = result;
+                }
+                Ok(None) => still.push(job),
+                Err(e) => {
+                    return Err(StudyError(format!(
+                        "cannot wait for the job of {}: {e}",
+                        jobs[job.index].name
+                    )));
+                }
+            }
+        }
+        running = still;
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Ok(outcomes)
+}
+
+fn spawn(job: &JobCommand) -> Result<Child, StudyError> {
+    if let Some(dir) = job.log.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| StudyError(format!("cannot create {}: {e}", dir.display())))?;
+    }
+    let log = open_log(&job.log)?;
+    let log_err = log
+        .try_clone()
+        .map_err(|e| StudyError(format!("cannot open {}: {e}", job.log.display())))?;
+    let (program, args) = job
+        .argv
+        .split_first()
+        .ok_or_else(|| StudyError(format!("the job of {} has no command", job.name)))?;
+    Command::new(program)
+        .args(args)
+        .envs(job.env.iter().map(|(k, v)| (k, v)))
+        .stdin(Stdio::null())
+        .stdout(log)
+        .stderr(log_err)
+        .spawn()
+        .map_err(|e| StudyError(format!("cannot start the job of {}: {e}", job.name)))
+}
+
+/// Appends: a log keeps every attempt of its run, each under a header line.
+fn open_log(path: &Path) -> Result<File, StudyError> {
+    let mut file = File::options()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| StudyError(format!("cannot open {}: {e}", path.display())))?;
+    writeln!(file, "==== {} job started", crate::run::utc_now())
+        .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))?;
+    Ok(file)
+}

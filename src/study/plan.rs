@@ -1,0 +1,320 @@
+//! A study's runs: which variants, seeds and weight scales it trains, the
+//! settings and program each run must have, and the `pbrsc train` command
+//! that starts it.
+
+use std::path::{Path, PathBuf};
+
+use super::StudyError;
+use crate::check::Shaping;
+use crate::driver::{CompileOptions, Compiled, WeightScale, compile_file};
+use crate::run::{Overrides, Profile, RunConfig, resolve};
+use crate::syntax::ast::TermKind;
+
+/// The `pbrsc train` flags every run of a study shares.
+#[derive(Clone, Debug)]
+pub struct TrainSettings {
+    pub spec: PathBuf,
+    pub profile: Profile,
+    pub config: Option<PathBuf>,
+    pub set: Vec<String>,
+    pub n_envs: Option<usize>,
+    pub iterations: Option<u64>,
+}
+
+/// What a study compares.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StudyKind {
+    /// The spec's shaping variants (baseline, DRS, PBRS).
+    Bench { variants: Vec<Shaping> },
+    /// One term's weight in one form, times each scale.
+    Sweep {
+        term: String,
+        form: Shaping,
+        scales: Vec<f64>,
+    },
+}
+
+/// A study: what to train, with which seeds, where.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub kind: StudyKind,
+    pub train: TrainSettings,
+    pub seeds: Vec<u64>,
+    /// The study folder: `runs/`, `logs/`, `status/`, `report/`, `slurm/`.
+    pub out: PathBuf,
+}
+
+/// One run of a study, with what it must turn out to be.
+#[derive(Clone, Debug)]
+pub struct PlannedRun {
+    /// `pbrs-seed1`, `potential-height-x0.5-seed2`: its folder's name.
+    pub name: String,
+    /// What the report groups over seeds: `pbrs`, `x0.5`.
+    pub group: String,
+    pub shaping: Shaping,
+    pub seed: u64,
+    pub weight: Option<WeightScale>,
+    pub folder: PathBuf,
+    /// The resolved settings it trains with.
+    pub config: RunConfig,
+    /// `Program::fingerprint` of the program it trains on.
+    pub fingerprint: String,
+}
+
+/// The study's name for a variant.
+pub fn variant_name(shaping: Shaping) -> &'static str {
+    match shaping {
+        Shaping::Off => "baseline",
+        Shaping::Direct => "drs",
+        Shaping::Potential => "pbrs",
+    }
+}
+
+/// `baseline`, `drs`, `pbrs` (also `off`, `direct`, `potential`).
+pub fn parse_variant(name: &str) -> Option<Shaping> {
+    match name {
+        "baseline" | "off" => Some(Shaping::Off),
+        "drs" | "direct" => Some(Shaping::Direct),
+        "pbrs" | "potential" => Some(Shaping::Potential),
+        _ => None,
+    }
+}
+
+/// `x0.5`, `x10`: a sweep's group label.
+pub fn scale_label(scale: f64) -> String {
+    format!("x{scale}")
+}
+
+impl Study {
+    pub fn runs_dir(&self) -> PathBuf {
+        self.out.join("runs")
+    }
+
+    pub fn report_dir(&self) -> PathBuf {
+        self.out.join("report")
+    }
+
+    /// Every run, in report order (groups, then seeds). Compiles each
+    /// variant and resolves each run's settings, so that a bad spec, flag or
+    /// setting is reported before anything starts.
+    pub fn plan(&self, threads_per_job: usize) -> Result<Vec<PlannedRun>, StudyError> {
+        let mut runs = Vec::new();
+        for (group, shaping, weight) in self.groups() {
+            let options = CompileOptions {
+                shaping: Some(shaping),
+                weight_scales: weight.iter().cloned().collect(),
+            };
+            let compiled = compile(&self.train.spec, &options)?;
+            if matches!(self.kind, StudyKind::Bench { .. }) {
+                require_shape_terms(&self.train.spec, &compiled)?;
+            }
+            for &seed in &self.seeds {
+                let name = match &weight {
+                    None => format!("{group}-seed{seed}"),
+                    Some(w) => format!("{}-{}-{group}-seed{seed}", shaping.name(), w.term),
+                };
+                runs.push(PlannedRun {
+                    folder: self.runs_dir().join(&name),
+                    name,
+                    group: group.clone(),
+                    shaping,
+                    seed,
+                    weight: weight.clone(),
+                    config: self.resolve(seed, threads_per_job)?,
+                    fingerprint: compiled.program.fingerprint(),
+                });
+            }
+        }
+        Ok(runs)
+    }
+
+    fn groups(&self) -> Vec<(String, Shaping, Option<WeightScale>)> {
+        match &self.kind {
+            StudyKind::Bench { variants } => variants
+                .iter()
+                .map(|&v| (variant_name(v).to_string(), v, None))
+                .collect(),
+            StudyKind::Sweep { term, form, scales } => scales
+                .iter()
+                .map(|&scale| {
+                    let weight = WeightScale {
+                        term: term.clone(),
+                        scale,
+                    };
+                    (scale_label(scale), *form, Some(weight))
+                })
+                .collect(),
+        }
+    }
+
+    /// The settings `pbrsc train` will resolve for this seed.
+    fn resolve(&self, seed: u64, threads: usize) -> Result<RunConfig, StudyError> {
+        let overrides = Overrides {
+            config_file: self.train.config.clone(),
+            set: self.set_pairs(threads),
+            seed: Some(seed),
+            n_envs: self.train.n_envs,
+            iterations: self.train.iterations,
+        };
+        resolve(self.train.profile, &overrides).map_err(|e| StudyError(e.to_string()))
+    }
+
+    /// The user's `--set` pairs, then the thread count of a job.
+    fn set_pairs(&self, threads: usize) -> Vec<String> {
+        let mut set = self.train.set.clone();
+        set.push(format!("env.threads={threads}"));
+        set
+    }
+
+    /// `pbrsc train ...` (without the program name) that starts `run` afresh.
+    pub fn train_args(&self, run: &PlannedRun, threads: usize) -> Result<Vec<String>, StudyError> {
+        let mut args = vec![
+            "train".to_string(),
+            utf8(&self.train.spec)?,
+            "--shaping".into(),
+            run.shaping.name().into(),
+            "--profile".into(),
+            self.train.profile.name().into(),
+        ];
+        if let Some(config) = &self.train.config {
+            args.extend(["--config".into(), utf8(config)?]);
+        }
+        for pair in self.set_pairs(threads) {
+            args.extend(["--set".into(), pair]);
+        }
+        args.extend(["--seed".into(), run.seed.to_string()]);
+        if let Some(n) = self.train.n_envs {
+            args.extend(["--envs".into(), n.to_string()]);
+        }
+        if let Some(n) = self.train.iterations {
+            args.extend(["--iterations".into(), n.to_string()]);
+        }
+        if let Some(w) = &run.weight {
+            args.extend(["--weight".into(), format!("{}={}", w.term, w.scale)]);
+        }
+        args.extend(["--out".into(), utf8(&run.folder)?, "--no-progress".into()]);
+        Ok(args)
+    }
+}
+
+fn compile(spec: &Path, options: &CompileOptions) -> Result<Compiled, StudyError> {
+    compile_file(spec, options).map_err(|failure| StudyError(failure.render_plain()))
+}
+
+fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyError> {
+    if compiled
+        .checked
+        .terms
+        .iter()
+        .any(|t| t.kind == TermKind::Shape)
+    {
+        return Ok(());
+    }
+    Err(StudyError(format!(
+        "{} has no `shape` terms, so its variants are all the same; a bench compares \
+         `shape NAME (direct W, potential W) EXPR` terms added directly, as potentials, and left out",
+        spec.display()
+    )))
+}
+
+/// Paths go into command lines and job scripts as text.
+pub fn utf8(path: &Path) -> Result<String, StudyError> {
+    path.to_str()
+        .map(str::to_string)
+        .ok_or_else(|| StudyError(format!("{} is not a UTF-8 path", path.display())))
+}
+
+/// `path` made absolute against the working directory (jobs run elsewhere).
+pub fn absolute(path: &Path) -> Result<PathBuf, StudyError> {
+    std::path::absolute(path)
+        .map(|p| crate::driver::normalize(&p))
+        .map_err(|e| StudyError(format!("cannot resolve {}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study(kind: StudyKind) -> Study {
+        Study {
+            kind,
+            train: TrainSettings {
+                spec: PathBuf::from("specs/shaped.reward"),
+                profile: Profile::Cpu,
+                config: None,
+                set: vec!["ppo.num_mini_batches=2".into()],
+                n_envs: Some(4),
+                iterations: Some(3),
+            },
+            seeds: vec![1, 2],
+            out: PathBuf::from("/tmp/study"),
+        }
+    }
+
+    #[test]
+    fn a_bench_plans_each_variant_for_each_seed() {
+        let s = study(StudyKind::Bench {
+            variants: vec![Shaping::Off, Shaping::Potential],
+        });
+        let runs = s.plan(1).unwrap();
+        let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "baseline-seed1",
+                "baseline-seed2",
+                "pbrs-seed1",
+                "pbrs-seed2"
+            ]
+        );
+        assert_eq!(runs[1].config.seed, 2);
+        assert_eq!(runs[1].config.n_envs, 4);
+        assert_eq!(runs[1].config.env.threads, 1);
+        assert_ne!(runs[0].fingerprint, runs[2].fingerprint);
+        assert_eq!(runs[0].fingerprint, runs[1].fingerprint);
+        let args = s.train_args(&runs[3], 1).unwrap().join(" ");
+        assert_eq!(
+            args,
+            "train specs/shaped.reward --shaping potential --profile cpu \
+             --set ppo.num_mini_batches=2 --set env.threads=1 --seed 2 --envs 4 \
+             --iterations 3 --out /tmp/study/runs/pbrs-seed2 --no-progress"
+        );
+    }
+
+    #[test]
+    fn a_sweep_plans_each_scale_and_names_the_term() {
+        let s = study(StudyKind::Sweep {
+            term: "height".into(),
+            form: Shaping::Direct,
+            scales: vec![0.5, 10.0],
+        });
+        let runs = s.plan(2).unwrap();
+        assert_eq!(runs[0].name, "direct-height-x0.5-seed1");
+        assert_eq!(runs[3].group, "x10");
+        let args = s.train_args(&runs[0], 2).unwrap();
+        let at = args.iter().position(|a| a == "--weight").unwrap();
+        assert_eq!(args[at + 1], "height=0.5");
+        // A term the variant lacks is the compiler's error, with its help.
+        let bad = study(StudyKind::Sweep {
+            term: "hieght".into(),
+            form: Shaping::Direct,
+            scales: vec![2.0],
+        });
+        let err = bad.plan(1).unwrap_err().0;
+        assert!(err.contains("did you mean `height`?"), "{err}");
+    }
+
+    #[test]
+    fn a_bench_needs_shape_terms_and_valid_settings() {
+        let mut s = study(StudyKind::Bench {
+            variants: vec![Shaping::Off],
+        });
+        s.train.spec = PathBuf::from("specs/baseline.reward");
+        assert!(s.plan(1).unwrap_err().0.contains("no `shape` terms"));
+        let mut s = study(StudyKind::Bench {
+            variants: vec![Shaping::Off],
+        });
+        s.train.set.push("ppo.gama=0.9".into());
+        assert!(s.plan(1).unwrap_err().0.contains("gama"));
+    }
+}
