@@ -119,11 +119,20 @@ fn diff_tables(prefix: &str, asked: &toml::Table, found: &toml::Table, out: &mut
                 diff_tables(&format!("{path}."), a, f, out)
             }
             (a, f) if a != f => {
-                let show = |v: Option<&toml::Value>| v.map_or("nothing".into(), |v| v.to_string());
+                let show = |v: Option<&toml::Value>| v.map_or("nothing".into(), show_value);
                 out.push(format!("{path}: {} asked, {} found", show(a), show(f)));
             }
             _ => {}
         }
+    }
+}
+
+/// A setting as the user wrote it: an `f32` setting widened to a TOML float
+/// reads `0.99`, not `0.9900000095367432`.
+fn show_value(value: &toml::Value) -> String {
+    match value {
+        toml::Value::Float(f) if f64::from(*f as f32) == *f => (*f as f32).to_string(),
+        other => other.to_string(),
     }
 }
 
@@ -262,7 +271,6 @@ mod tests {
         found.n_envs = 3;
         let diffs = config_differences(&asked, &found);
         assert_eq!(diffs.len(), 2, "{diffs:?}");
-        eprintln!("{diffs:?}");
         assert!(
             diffs
                 .iter()
