@@ -168,6 +168,9 @@ pub(super) fn run_study(
     }
 }
 
+/// A study plans (and compiles a program for) every run up front.
+const MAX_SEEDS: u64 = 1000;
+
 fn study_from(
     args: &StudyArgs,
     kind: StudyKind,
@@ -175,6 +178,26 @@ fn study_from(
 ) -> Result<(Study, StudyOptions), CliError> {
     if args.seeds == 0 {
         return Err(CliError("--seeds must be at least 1".into()));
+    }
+    let seeds_end = args
+        .first_seed
+        .checked_add(args.seeds)
+        .filter(|_| args.seeds <= MAX_SEEDS)
+        .ok_or_else(|| {
+            CliError(format!(
+                "--seeds {} from --first-seed {}: at most {MAX_SEEDS} seeds, below 2^64",
+                args.seeds, args.first_seed
+            ))
+        })?;
+    for (flag, value) in [
+        ("--jobs", args.jobs),
+        ("--threads-per-job", args.threads_per_job),
+        ("--cpus-per-task", Some(args.cpus_per_task)),
+        ("--max-parallel", args.max_parallel),
+    ] {
+        if value == Some(0) {
+            return Err(CliError(format!("{flag} must be at least 1")));
+        }
     }
     if !(args.poll.is_finite() && args.poll > 0.0) {
         return Err(CliError(
@@ -196,7 +219,7 @@ fn study_from(
             n_envs: args.n_envs,
             iterations: args.iterations,
         },
-        seeds: (args.first_seed..args.first_seed + args.seeds).collect(),
+        seeds: (args.first_seed..seeds_end).collect(),
         out: args
             .out
             .clone()
@@ -210,7 +233,7 @@ fn study_from(
         BackendArg::Slurm => Backend::Slurm(SlurmOptions {
             partition: args.partition.clone(),
             time: args.time.clone(),
-            cpus_per_task: args.cpus_per_task.max(1),
+            cpus_per_task: args.cpus_per_task,
             max_parallel: args.max_parallel,
             sbatch_args: args.sbatch_args.clone(),
             poll: Duration::from_secs_f64(args.poll),

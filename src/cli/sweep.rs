@@ -18,7 +18,12 @@ pub struct SweepArgs {
     #[arg(long, value_enum)]
     pub form: FormArg,
     /// Factors on the term's weight in that form (comma-separated).
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.5,1,2,5,10")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.1,0.5,1,2,5,10",
+        allow_negative_numbers = true
+    )]
     pub scales: Vec<f64>,
 }
 

@@ -156,6 +156,10 @@ fn probe(
             continue;
         }
         let scale = (def.weight * dt) as f32;
+        // A weight of 0 carries no trace of R(s) to divide back out.
+        if scale == 0.0 || !scale.is_finite() {
+            continue;
+        }
         let values = (0..record.n_steps)
             .flat_map(|s| (0..record.n_envs).map(move |e| (s, e)))
             .map(|(s, e)| record.term(s, t, e) / scale)

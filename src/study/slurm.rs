@@ -240,6 +240,19 @@ pub fn active_job(slurm_dir: &Path) -> Result<Option<SlurmJob>, StudyError> {
     Ok((!queued_tasks(&job.job_id)?.is_empty()).then_some(job))
 }
 
+/// Slurm's client tools must be on PATH before a study submits anything.
+pub fn require_tools() -> Result<(), StudyError> {
+    for tool in ["sbatch", "squeue", "scontrol"] {
+        if !tool_exists(tool) {
+            return Err(StudyError(format!(
+                "`{tool}` is not on PATH: --backend slurm needs Slurm's client tools \
+                 (sbatch, squeue, scontrol) on the machine that runs pbrsc"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn tool_exists(program: &str) -> bool {
     Command::new(program).arg("--version").output().is_ok()
 }
@@ -296,8 +309,36 @@ fn expand_tasks(spec: &str) -> Vec<usize> {
     out
 }
 
-/// `JobState=TIMEOUT Reason=TimeLimit ...` of a task the queue no longer shows.
+/// The end state of a task the queue no longer shows: from `sacct` when the
+/// cluster keeps accounting, else from `scontrol` (which remembers a job for
+/// `MinJobAge` seconds).
 fn final_state(task_id: &str) -> String {
+    accounted_state(task_id).unwrap_or_else(|| controller_state(task_id))
+}
+
+/// `FAILED (exit 1:0)` from `sacct -P -o State,ExitCode`, if accounting is on.
+fn accounted_state(task_id: &str) -> Option<String> {
+    let output = run_tool(
+        "sacct",
+        &["-n", "-P", "-X", "-j", task_id, "-o", "State,ExitCode"],
+    )
+    .ok()?;
+    if !output.status.success() {
+        return None;
+    }
+    parse_sacct(&String::from_utf8_lossy(&output.stdout))
+}
+
+/// The first `STATE|EXIT` line; `None` for no line or a notice such as
+/// "Slurm accounting storage is disabled".
+fn parse_sacct(text: &str) -> Option<String> {
+    let line = text.lines().map(str::trim).find(|l| !l.is_empty())?;
+    let (state, exit) = line.split_once('|')?;
+    Some(format!("{} (exit {})", state.trim(), exit.trim()))
+}
+
+/// `TIMEOUT, TimeLimit` from `scontrol show job`.
+fn controller_state(task_id: &str) -> String {
     let Ok(output) = run_tool("scontrol", &["show", "job", task_id]) else {
         return "unknown".into();
     };
@@ -496,5 +537,10 @@ mod tests {
         assert_eq!(expand_tasks("[1,3-4]"), [1, 3, 4]);
         assert_eq!(parse_parsable("1234;cluster\n").as_deref(), Some("1234"));
         assert_eq!(parse_parsable("error"), None);
+        assert_eq!(
+            parse_sacct("FAILED|1:0\n").as_deref(),
+            Some("FAILED (exit 1:0)")
+        );
+        assert_eq!(parse_sacct("Slurm accounting storage is disabled\n"), None);
     }
 }

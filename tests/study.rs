@@ -1,0 +1,430 @@
+//! `pbrsc bench` and `pbrsc sweep` through the binary: tiny studies on the
+//! local backend (and on Slurm when `PBRSC_TEST_SLURM=1`), whose reports must
+//! carry the numbers of the runs' own metrics and policies; resuming; errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use pbrsc::Shaping;
+use pbrsc::run::{PlaySettings, load_run, play, read_metrics};
+use serde_json::Value;
+
+/// Runs `pbrsc` with `args`; `path` replaces PATH when given.
+fn pbrsc_with(args: &[&str], path: Option<&str>) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_pbrsc"));
+    command.args(args);
+    if let Some(path) = path {
+        command.env("PATH", path);
+    }
+    command.output().expect("the binary runs")
+}
+
+fn pbrsc(args: &[&str]) -> Output {
+    pbrsc_with(args, None)
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn succeeded(output: &Output) -> String {
+    let stdout = text(&output.stdout);
+    assert!(
+        output.status.success(),
+        "exit {:?}\nstdout:\n{stdout}\nstderr:\n{}",
+        output.status.code(),
+        text(&output.stderr)
+    );
+    stdout
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pbrsc-study-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs small enough for a debug build: 4 robots, 2 iterations of 8 steps,
+/// 0.1 s episodes (so that episodes end and have returns), small networks,
+/// and policies played on 2 robots for 0.5 s.
+const TINY: [&str; 22] = [
+    "--iterations",
+    "2",
+    "--envs",
+    "4",
+    "--set",
+    "ppo.num_steps_per_env=8",
+    "--set",
+    "ppo.num_mini_batches=2",
+    "--set",
+    "ppo.actor_hidden_dims=[32,32]",
+    "--set",
+    "ppo.critic_hidden_dims=[32,32]",
+    "--set",
+    "env.reset.episode_s=0.1",
+    "--set",
+    "checkpoint_every=1",
+    "--probe-envs",
+    "2",
+    "--probe-seconds",
+    "0.5",
+    "--poll",
+    "0.5",
+];
+
+fn study_args<'a>(
+    command: &'a str,
+    spec: &'a str,
+    out: &'a Path,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![command, spec, "--out", out.to_str().unwrap()];
+    args.extend(TINY);
+    args.extend(extra);
+    args
+}
+
+fn summary(out: &Path) -> Value {
+    let text = std::fs::read_to_string(out.join("report/summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// A run's final baseline return as the report defines it for a 2-iteration
+/// run (the last iteration's), read from its metrics.
+fn final_baseline_from_metrics(run: &Path) -> f64 {
+    let folder = pbrsc::run::RunFolder::open(run).unwrap();
+    let rows = read_metrics(&folder).unwrap();
+    assert_eq!(rows.len(), 2, "{}", run.display());
+    rows[1]
+        .baseline_return
+        .expect("episodes ended in iteration 2")
+}
+
+fn mean_and_variance(values: &[f64]) -> (f64, f64) {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64;
+    (mean, var)
+}
+
+/// `1.234`, as the report writes a number (without a negative zero).
+fn three(v: f64) -> String {
+    let s = format!("{v:.3}");
+    if s == "-0.000" { "0.000".into() } else { s }
+}
+
+/// Every run's final return in summary.json equals its metrics'; each
+/// group's row in report.md has the mean and variance of its seeds'.
+fn check_final_returns(out: &Path, groups: &[&str], seeds: &[u64]) {
+    let summary = summary(out);
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    let runs = summary["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), groups.len() * seeds.len());
+    for group in groups {
+        let mut values = Vec::new();
+        for run in runs.iter().filter(|r| r["group"] == *group) {
+            let name = run["name"].as_str().unwrap();
+            let from_metrics = final_baseline_from_metrics(&out.join("runs").join(name));
+            assert_eq!(
+                run["final_baseline_return"].as_f64(),
+                Some(from_metrics),
+                "{name}"
+            );
+            values.push(from_metrics);
+        }
+        assert_eq!(values.len(), seeds.len(), "{group}");
+        let (mean, var) = mean_and_variance(&values);
+        let row = format!(
+            "| {group} | {} | {} | {} |",
+            seeds.len(),
+            three(mean),
+            three(var)
+        );
+        assert!(report.contains(&row), "missing `{row}` in\n{report}");
+    }
+}
+
+/// The report's base height and velocity error of `run` are those of its
+/// final policy played again here, on the probe program, as the report says.
+fn check_policy_numbers(out: &Path, run_name: &str) {
+    let loaded = load_run(&out.join("runs").join(run_name)).unwrap();
+    let (iteration, checkpoint) = loaded.checkpoint(None).unwrap();
+    assert_eq!(iteration, 2);
+    let probe = pbrsc::ir::lower(&loaded.compiled.checked, Some(Shaping::Direct));
+    let settings = PlaySettings {
+        n_envs: 2,
+        seconds: 0.5,
+        command: None,
+        deterministic: true,
+        observation_noise: false,
+        pushes: false,
+        seed: 1,
+        frames_of_env: None,
+    };
+    let played = play(&loaded.config, &probe, &checkpoint, &settings)
+        .unwrap()
+        .summary();
+    let summary = summary(out);
+    let run = summary["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == run_name)
+        .unwrap();
+    assert_eq!(
+        run["policy"]["mean_height"].as_f64(),
+        Some(played.mean_height)
+    );
+    assert_eq!(
+        run["policy"]["mean_abs_vx_error"].as_f64(),
+        Some(played.mean_abs_vx_error)
+    );
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    let row_start = format!("| [{run_name}](../runs/{run_name}/) | ");
+    let row = report.lines().find(|l| l.starts_with(&row_start)).unwrap();
+    assert!(
+        row.contains(&format!(" {} |", three(played.mean_height))),
+        "{row}"
+    );
+}
+
+fn check_figures(out: &Path, stems: &[&str]) {
+    for stem in stems {
+        for ext in ["png", "svg"] {
+            let path = out.join("report").join(format!("{stem}.{ext}"));
+            let size = std::fs::metadata(&path).map_or(0, |m| m.len());
+            assert!(size > 1000, "{} is missing or empty", path.display());
+        }
+    }
+}
+
+/// The tiny bench on a backend, checked against its runs; returns its folder.
+fn tiny_bench(backend: &str, tag: &str) -> PathBuf {
+    let out = scratch(tag);
+    let args = study_args(
+        "bench",
+        "specs/shaped.reward",
+        &out,
+        &["--seeds", "2", "--backend", backend],
+    );
+    let stdout = succeeded(&pbrsc(&args));
+    assert!(stdout.contains("report: "), "{stdout}");
+    check_final_returns(&out, &["baseline", "drs", "pbrs"], &[1, 2]);
+    check_policy_numbers(&out, "pbrs-seed2");
+    check_figures(&out, &["learning_curves", "shaping_terms"]);
+    // Fig. 4: every shaping function, measured at every step of every robot
+    // of both seeds (0.5 s at 100 Hz on 2 robots), under every variant.
+    let summary = summary(&out);
+    for group in summary["groups"].as_array().unwrap() {
+        for term in ["orientation", "height", "joint_reg"] {
+            let values = &group["shaping"][term];
+            assert_eq!(values["n"].as_u64(), Some(2 * 2 * 50), "{group}");
+            let mean = values["mean"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&mean), "{term}: {mean}");
+        }
+    }
+    out
+}
+
+#[test]
+fn a_tiny_bench_reports_the_numbers_of_its_runs() {
+    let out = tiny_bench("local", "bench");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
+    if std::env::var("PBRSC_TEST_SLURM").as_deref() != Ok("1") {
+        println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
+        return;
+    }
+    let out = tiny_bench("slurm", "slurm");
+    // A task that fails is named, with its Slurm log; the rest are kept.
+    let run = out.join("runs/drs-seed1/checkpoints");
+    std::fs::remove_file(run.join("iter_000002.ckpt")).unwrap();
+    std::fs::write(run.join("iter_000001.ckpt"), b"not a checkpoint").unwrap();
+    let args = study_args(
+        "bench",
+        "specs/shaped.reward",
+        &out,
+        &["--seeds", "2", "--backend", "slurm"],
+    );
+    let failed = pbrsc(&args);
+    let stderr = text(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("1 of 1 runs failed"), "{stderr}");
+    assert!(
+        stderr.contains("drs-seed1: exit code 1; job log"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("/slurm/logs/"), "{stderr}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_tiny_sweep_reports_each_scale_with_its_weight() {
+    let out = scratch("sweep");
+    let args = study_args(
+        "sweep",
+        "specs/shaped.reward",
+        &out,
+        &[
+            "--term", "height", "--form", "direct", "--scales", "0.5,4", "--seeds", "2",
+        ],
+    );
+    succeeded(&pbrsc(&args));
+    check_final_returns(&out, &["x0.5", "x4"], &[1, 2]);
+    check_figures(&out, &["sweep", "learning_curves"]);
+    // The spec's direct weight of `height` is 2.0.
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    assert!(report.contains("| x0.5 | 1.0000 |"), "{report}");
+    assert!(report.contains("| x4 | 8.0000 |"), "{report}");
+    let run = out.join("runs/direct-height-x4-seed1");
+    let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
+    assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The status file's `started` stamp: a job that ran again changes it.
+fn started(out: &Path, run: &str) -> String {
+    let text = std::fs::read_to_string(out.join("status").join(format!("{run}.json"))).unwrap();
+    let status: Value = serde_json::from_str(&text).unwrap();
+    status["started"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
+    let out = scratch("resume");
+    let args = study_args(
+        "bench",
+        "specs/shaped.reward",
+        &out,
+        &["--seeds", "1", "--variants", "baseline,pbrs", "--no-report"],
+    );
+    succeeded(&pbrsc(&args));
+    let metrics =
+        |run: &str| std::fs::read(out.join("runs").join(run).join("metrics.jsonl")).unwrap();
+    let before = (metrics("baseline-seed1"), metrics("pbrs-seed1"));
+    let stamp = started(&out, "baseline-seed1");
+    // Again: nothing to train, nothing touched.
+    let again = succeeded(&pbrsc(&args));
+    assert!(
+        again.contains("baseline-seed1: finished at iteration 2, kept"),
+        "{again}"
+    );
+    assert!(!again.contains("started "), "{again}");
+    assert_eq!((metrics("baseline-seed1"), metrics("pbrs-seed1")), before);
+    assert_eq!(started(&out, "baseline-seed1"), stamp);
+    // A run killed after its first checkpoint continues from it.
+    let pbrs = out.join("runs/pbrs-seed1");
+    std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
+    let resumed = succeeded(&pbrsc(&args));
+    assert!(
+        resumed.contains("pbrs-seed1: resumed from iteration 1"),
+        "{resumed}"
+    );
+    assert!(resumed.contains("baseline-seed1: finished at iteration 2, kept"));
+    assert!(pbrs.join("checkpoints/iter_000002.ckpt").is_file());
+    let rows = read_metrics(&pbrsc::run::RunFolder::open(&pbrs).unwrap()).unwrap();
+    let iterations: Vec<u64> = rows.iter().map(|r| r.iteration).collect();
+    assert_eq!(iterations, [1, 2]);
+    assert_eq!(started(&out, "baseline-seed1"), stamp);
+    // A run that cannot continue fails clearly; the others are kept.
+    std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
+    std::fs::write(
+        pbrs.join("checkpoints/iter_000001.ckpt"),
+        b"not a checkpoint",
+    )
+    .unwrap();
+    let failed = pbrsc(&args);
+    assert_eq!(failed.status.code(), Some(1));
+    let stderr = text(&failed.stderr);
+    assert!(stderr.contains("1 of 1 runs failed"), "{stderr}");
+    assert!(
+        stderr.contains("pbrs-seed1: exit code 1; job log"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let log = std::fs::read_to_string(out.join("logs/pbrs-seed1.log")).unwrap();
+    assert!(log.contains("resumed from iteration 1"), "{log}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Bad input: exit code, a message naming the problem, no panic, no folder.
+fn refused(args: &[&str], path: Option<&str>, message: &str) {
+    let out = std::env::temp_dir().join(format!("pbrsc-study-refused-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut all = args.to_vec();
+    all.extend(["--out", out.to_str().unwrap()]);
+    let output = pbrsc_with(&all, path);
+    let stderr = text(&output.stderr);
+    assert!(
+        matches!(output.status.code(), Some(1 | 2)),
+        "{args:?}: exit {:?}, {stderr}",
+        output.status.code()
+    );
+    assert!(
+        stderr.contains(message),
+        "{args:?}: `{message}` not in\n{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.exists(), "{args:?} created {}", out.display());
+}
+
+#[test]
+fn bad_input_is_refused_before_any_work() {
+    let sweep = ["sweep", "specs/shaped.reward", "--form", "potential"];
+    let with = |extra: &[&'static str]| [&sweep[..], extra].concat();
+    refused(&with(&["--term", "hieght"]), None, "did you mean `height`?");
+    refused(
+        &with(&["--term", "height", "--scales", "0,1"]),
+        None,
+        "`0` is not a positive",
+    );
+    refused(
+        &with(&["--term", "height", "--scales", "-1"]),
+        None,
+        "`-1` is not a positive",
+    );
+    refused(
+        &with(&["--term", "height", "--scales", "2,2"]),
+        None,
+        "`2` is given twice",
+    );
+    refused(
+        &with(&["--term", "height", "--scales", "x"]),
+        None,
+        "invalid float",
+    );
+    refused(
+        &["bench", "specs/baseline.reward"],
+        None,
+        "has no `shape` terms",
+    );
+    refused(
+        &["bench", "specs/shaped.reward", "--seeds", "0"],
+        None,
+        "--seeds must be at least 1",
+    );
+    refused(
+        &["bench", "specs/shaped.reward", "--jobs", "0"],
+        None,
+        "--jobs must be at least 1",
+    );
+    refused(
+        &["bench", "specs/shaped.reward", "--variants", "pbrs,drz"],
+        None,
+        "`drz` is not a variant",
+    );
+    refused(
+        &["bench", "specs/shaped.reward", "--set", "ppo.gama=0.9"],
+        None,
+        "gama",
+    );
+    refused(
+        &["bench", "specs/shaped.reward", "--backend", "slurm"],
+        Some("/nonexistent"),
+        "`sbatch` is not on PATH",
+    );
+}
