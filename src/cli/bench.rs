@@ -176,6 +176,43 @@ fn study_from(
     kind: StudyKind,
     default_out: &str,
 ) -> Result<(Study, StudyOptions), CliError> {
+    let seeds_end = check_flags(args)?;
+    let study = Study {
+        kind,
+        train: TrainSettings {
+            spec: args.spec.clone(),
+            profile: args.profile.into(),
+            config: args.config.clone(),
+            set: args.set.clone(),
+            n_envs: args.n_envs,
+            iterations: args.iterations,
+        },
+        seeds: (args.first_seed..seeds_end).collect(),
+        out: args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("studies").join(default_out)),
+    };
+    let options = StudyOptions {
+        backend: backend_from(args, default_out),
+        nice: args.nice,
+        train: !args.report_only,
+        report: !args.no_report,
+        report_options: ReportOptions {
+            probe_envs: args.probe_envs,
+            probe_seconds: args.probe_seconds,
+            probe_seed: 1,
+            shaping_iteration: args.shaping_iteration,
+            final_window: args.final_window,
+            smooth: args.smooth,
+        },
+        exe: None,
+    };
+    Ok((study, options))
+}
+
+/// The counts and durations clap cannot check; returns the end of the seed range.
+fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
     if args.seeds == 0 {
         return Err(CliError("--seeds must be at least 1".into()));
     }
@@ -209,23 +246,11 @@ fn study_from(
             "--probe-envs and --probe-seconds must be positive".into(),
         ));
     }
-    let study = Study {
-        kind,
-        train: TrainSettings {
-            spec: args.spec.clone(),
-            profile: args.profile.into(),
-            config: args.config.clone(),
-            set: args.set.clone(),
-            n_envs: args.n_envs,
-            iterations: args.iterations,
-        },
-        seeds: (args.first_seed..seeds_end).collect(),
-        out: args
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("studies").join(default_out)),
-    };
-    let backend = match args.backend {
+    Ok(seeds_end)
+}
+
+fn backend_from(args: &StudyArgs, default_out: &str) -> Backend {
+    match args.backend {
         BackendArg::Local => Backend::Local {
             jobs: args.jobs,
             threads_per_job: args.threads_per_job,
@@ -239,23 +264,7 @@ fn study_from(
             poll: Duration::from_secs_f64(args.poll),
             job_name: format!("pbrsc-{default_out}"),
         }),
-    };
-    let options = StudyOptions {
-        backend,
-        nice: args.nice,
-        train: !args.report_only,
-        report: !args.no_report,
-        report_options: ReportOptions {
-            probe_envs: args.probe_envs,
-            probe_seconds: args.probe_seconds,
-            probe_seed: 1,
-            shaping_iteration: args.shaping_iteration,
-            final_window: args.final_window,
-            smooth: args.smooth,
-        },
-        exe: None,
-    };
-    Ok((study, options))
+    }
 }
 
 /// `pbrsc study-job`: what a backend runs for one run (not for users).

@@ -11,7 +11,7 @@ use super::collect::{ProbeSettings, collect};
 use super::local::run_local;
 use super::plan::{PlannedRun, Study, absolute, utf8};
 use super::report::{ReportInput, write_report};
-use super::slurm::{SlurmOptions, active_job, follow, require_tools, submit};
+use super::slurm::{SlurmOptions, active_job, follow, preflight, submit};
 use super::state::{RunState, StudyLock, check_consistent};
 
 /// Where the runs run.
@@ -70,8 +70,8 @@ pub fn run_study(
     out: &mut dyn Write,
 ) -> Result<StudyOutcome, StudyError> {
     let study = with_absolute_paths(study)?;
-    if options.train && matches!(options.backend, Backend::Slurm(_)) {
-        require_tools()?;
+    if let (true, Backend::Slurm(slurm)) = (options.train, &options.backend) {
+        preflight(slurm)?;
     }
     let planned = study.plan(1)?;
     let target = planned.first().map_or(0, |r| r.config.iterations);

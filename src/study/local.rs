@@ -56,35 +56,46 @@ pub fn run_local(
         if running.is_empty() {
             break;
         }
-        let mut still = Vec::with_capacity(running.len());
-        for mut job in running {
-            match job.child.try_wait() {
-                Ok(Some(status)) => {
-                    done += 1;
-                    let result = JobResult::from_exit(exit_code(status));
-                    let seconds = job.started.elapsed().as_secs_f64();
-                    let name = &jobs[job.index].name;
-                    let _ = writeln!(
-                        out,
-                        "[{done}/{}] {name}: {} after {seconds:.0} s",
-                        jobs.len(),
-                        result.describe()
-                    );
-                    outcomes[job.index].result = result;
-                }
-                Ok(None) => still.push(job),
-                Err(e) => {
-                    return Err(StudyError(format!(
-                        "cannot wait for the job of {}: {e}",
-                        jobs[job.index].name
-                    )));
-                }
-            }
-        }
-        running = still;
+        running = reap(running, jobs, &mut outcomes, &mut done, out)?;
         std::thread::sleep(Duration::from_millis(100));
     }
     Ok(outcomes)
+}
+
+/// Records the jobs that have ended; returns those still running.
+fn reap(
+    running: Vec<Running>,
+    jobs: &[JobCommand],
+    outcomes: &mut [JobOutcome],
+    done: &mut usize,
+    out: &mut dyn Write,
+) -> Result<Vec<Running>, StudyError> {
+    let mut still = Vec::with_capacity(running.len());
+    for mut job in running {
+        match job.child.try_wait() {
+            Ok(Some(status)) => {
+                *done += 1;
+                let result = JobResult::from_exit(exit_code(status));
+                let seconds = job.started.elapsed().as_secs_f64();
+                let name = &jobs[job.index].name;
+                let _ = writeln!(
+                    out,
+                    "[{done}/{}] {name}: {} after {seconds:.0} s",
+                    jobs.len(),
+                    result.describe()
+                );
+                outcomes[job.index].result = result;
+            }
+            Ok(None) => still.push(job),
+            Err(e) => {
+                return Err(StudyError(format!(
+                    "cannot wait for the job of {}: {e}",
+                    jobs[job.index].name
+                )));
+            }
+        }
+    }
+    Ok(still)
 }
 
 fn spawn(job: &JobCommand) -> Result<Child, StudyError> {

@@ -83,6 +83,27 @@ fn check_option(name: &str, value: &str) -> Result<(), StudyError> {
     Ok(())
 }
 
+impl SlurmOptions {
+    /// Each option is one word of the script (no way to smuggle in a line).
+    pub fn validate(&self) -> Result<(), StudyError> {
+        if let Some(p) = &self.partition {
+            check_option("--partition", p)?;
+        }
+        if let Some(t) = &self.time {
+            check_option("--time", t)?;
+        }
+        for extra in &self.sbatch_args {
+            check_option("--sbatch-arg", extra)?;
+            if !extra.starts_with('-') {
+                return Err(StudyError(format!(
+                    "--sbatch-arg `{extra}`: expected an sbatch option such as --qos=long"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The sbatch script of a job array that runs `jobs`, logs in `logs`.
 pub fn script_text(
     jobs: &[JobCommand],
@@ -102,25 +123,16 @@ pub fn script_text(
         format!("--output={}/%A_%a.out", super::plan::utf8(logs)?),
         format!("--chdir={}", super::plan::utf8(chdir)?),
     ];
+    options.validate()?;
     if let Some(p) = &options.partition {
-        check_option("--partition", p)?;
         sbatch.push(format!("--partition={p}"));
     }
     if let Some(t) = &options.time {
-        check_option("--time", t)?;
         sbatch.push(format!("--time={t}"));
         // Two minutes before the limit the run is told to save a checkpoint.
         sbatch.push("--signal=B:INT@120".into());
     }
-    for extra in &options.sbatch_args {
-        check_option("--sbatch-arg", extra)?;
-        if !extra.starts_with('-') {
-            return Err(StudyError(format!(
-                "--sbatch-arg `{extra}`: expected an sbatch option such as --qos=long"
-            )));
-        }
-        sbatch.push(extra.clone());
-    }
+    sbatch.extend(options.sbatch_args.iter().cloned());
     for line in &sbatch {
         s.push_str(&format!("#SBATCH {line}\n"));
     }
@@ -240,8 +252,10 @@ pub fn active_job(slurm_dir: &Path) -> Result<Option<SlurmJob>, StudyError> {
     Ok((!queued_tasks(&job.job_id)?.is_empty()).then_some(job))
 }
 
-/// Slurm's client tools must be on PATH before a study submits anything.
-pub fn require_tools() -> Result<(), StudyError> {
+/// What must hold before a study submits anything: valid options, and
+/// Slurm's client tools on PATH.
+pub fn preflight(options: &SlurmOptions) -> Result<(), StudyError> {
+    options.validate()?;
     for tool in ["sbatch", "squeue", "scontrol"] {
         if !tool_exists(tool) {
             return Err(StudyError(format!(
@@ -399,32 +413,7 @@ pub fn follow(
             }
             Err(e) => return Err(e),
         };
-        for task in 0..n {
-            match queued.get(&task) {
-                Some(state) if seen[task].as_ref() != Some(state) => {
-                    let _ = writeln!(
-                        out,
-                        "task {} ({}): {state}",
-                        job.task_id(task),
-                        job.tasks[task].name
-                    );
-                    seen[task] = Some(state.clone());
-                }
-                Some(_) => {}
-                None if results[task].is_none() => {
-                    let result = task_result(job, task);
-                    let done = results.iter().flatten().count() + 1;
-                    let _ = writeln!(
-                        out,
-                        "[{done}/{n}] {}: {}",
-                        job.tasks[task].name,
-                        result.describe()
-                    );
-                    results[task] = Some(result);
-                }
-                None => {}
-            }
-        }
+        note_changes(job, &queued, &mut seen, &mut results, out);
         if queued.is_empty() {
             break;
         }
@@ -443,6 +432,44 @@ pub fn follow(
             JobOutcome::new(&job.tasks[t].name, result, &job.log_of(t))
         })
         .collect())
+}
+
+/// Prints each task whose queue state changed, and the result of each task
+/// that has left the queue since the last look.
+fn note_changes(
+    job: &SlurmJob,
+    queued: &BTreeMap<usize, String>,
+    seen: &mut [Option<String>],
+    results: &mut [Option<JobResult>],
+    out: &mut dyn Write,
+) {
+    let n = job.tasks.len();
+    for task in 0..n {
+        match queued.get(&task) {
+            Some(state) if seen[task].as_ref() != Some(state) => {
+                let _ = writeln!(
+                    out,
+                    "task {} ({}): {state}",
+                    job.task_id(task),
+                    job.tasks[task].name
+                );
+                seen[task] = Some(state.clone());
+            }
+            Some(_) => {}
+            None if results[task].is_none() => {
+                let result = task_result(job, task);
+                let done = results.iter().flatten().count() + 1;
+                let _ = writeln!(
+                    out,
+                    "[{done}/{n}] {}: {}",
+                    job.tasks[task].name,
+                    result.describe()
+                );
+                results[task] = Some(result);
+            }
+            None => {}
+        }
+    }
 }
 
 /// Sleeps `total`, waking early on an interrupt.
