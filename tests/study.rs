@@ -376,6 +376,7 @@ fn refused(args: &[&str], path: Option<&str>, message: &str) {
 fn bad_input_is_refused_before_any_work() {
     let sweep = ["sweep", "specs/shaped.reward", "--form", "potential"];
     let with = |extra: &[&'static str]| [&sweep[..], extra].concat();
+    refused(&with(&["--term", "hieght"]), None, "--term `hieght`: ");
     refused(&with(&["--term", "hieght"]), None, "did you mean `height`?");
     refused(
         &with(&["--term", "height", "--scales", "0,1"]),

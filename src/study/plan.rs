@@ -98,6 +98,9 @@ impl Study {
     /// variant and resolves each run's settings, so that a bad spec, flag or
     /// setting is reported before anything starts.
     pub fn plan(&self, threads_per_job: usize) -> Result<Vec<PlannedRun>, StudyError> {
+        if let StudyKind::Sweep { term, form, .. } = &self.kind {
+            require_term(&self.train.spec, term, *form)?;
+        }
         let mut runs = Vec::new();
         for (group, shaping, weight) in self.groups() {
             let options = CompileOptions {
@@ -199,6 +202,26 @@ impl Study {
 
 fn compile(spec: &Path, options: &CompileOptions) -> Result<Compiled, StudyError> {
     compile_file(spec, options).map_err(|failure| StudyError(failure.render_plain()))
+}
+
+/// The swept term must be one of the spec's terms in the form swept (said in
+/// the sweep's words, before the compiler speaks of `--weight`).
+fn require_term(spec: &Path, term: &str, form: Shaping) -> Result<(), StudyError> {
+    let options = CompileOptions {
+        shaping: Some(form),
+        weight_scales: Vec::new(),
+    };
+    let compiled = compile(spec, &options)?;
+    let names = compiled.checked.terms.iter().map(|t| t.name.as_str());
+    if compiled.checked.terms.iter().any(|t| t.name == term) {
+        return Ok(());
+    }
+    let help = crate::check::did_you_mean(term, names.clone())
+        .unwrap_or_else(|| format!("the spec's terms: {}", names.collect::<Vec<_>>().join(", ")));
+    Err(StudyError(format!(
+        "--term `{term}`: {} has no term `{term}`\n    help: {help}",
+        spec.display()
+    )))
 }
 
 fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyError> {
