@@ -156,14 +156,15 @@ pub fn script_text(
 }
 
 /// Runs the task's command in the background so that the shell can pass
-/// Slurm's signals on (the run saves a checkpoint on SIGINT), and exits
-/// with the command's code.
+/// Slurm's signals on, and exits with the command's code. The signal goes to
+/// the job's children (`pbrsc train`, which saves a checkpoint on SIGINT);
+/// `pbrsc study-job` itself waits for it and records the interruption.
 const SCRIPT_TAIL: &str = r#"  *) echo "pbrsc: no run for array task $SLURM_ARRAY_TASK_ID" >&2; exit 2 ;;
 esac
 echo "pbrsc: task $SLURM_ARRAY_TASK_ID of job $SLURM_ARRAY_JOB_ID on $(hostname): ${run[*]}"
 "${run[@]}" &
 child=$!
-trap 'kill -INT "$child" 2>/dev/null' INT TERM
+trap 'pkill -INT -P "$child" 2>/dev/null' INT TERM
 while :; do
   wait "$child"
   code=$?
