@@ -46,12 +46,10 @@ fn scratch(tag: &str) -> PathBuf {
     dir
 }
 
-/// Runs small enough for a debug build: 4 robots, 2 iterations of 8 steps,
+/// Runs small enough for a debug build: 4 robots, (2) iterations of 8 steps,
 /// 0.1 s episodes (so that episodes end and have returns), small networks,
 /// and policies played on 2 robots for 0.5 s.
-const TINY: [&str; 22] = [
-    "--iterations",
-    "2",
+const TINY: [&str; 20] = [
     "--envs",
     "4",
     "--set",
@@ -83,6 +81,9 @@ fn study_args<'a>(
     let mut args = vec![command, spec, "--out", out.to_str().unwrap()];
     args.extend(TINY);
     args.extend(extra);
+    if !extra.contains(&"--iterations") {
+        args.extend(["--iterations", "2"]);
+    }
     args
 }
 
@@ -259,6 +260,74 @@ fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
         "{stderr}"
     );
     assert!(stderr.contains("/slurm/logs/"), "{stderr}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
+    if std::env::var("PBRSC_TEST_SLURM").as_deref() != Ok("1") {
+        println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
+        return;
+    }
+    let out = scratch("slurm-signal");
+    let longer = [
+        "--seeds",
+        "1",
+        "--variants",
+        "pbrs",
+        "--backend",
+        "slurm",
+        "--iterations",
+        "150",
+        "--set",
+        "checkpoint_every=5",
+    ];
+    let args = study_args("bench", "specs/shaped.reward", &out, &longer);
+    let mut bench = Command::new(env!("CARGO_BIN_EXE_pbrsc"))
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let checkpoints = out.join("runs/pbrs-seed1/checkpoints");
+    let has_checkpoint = || std::fs::read_dir(&checkpoints).is_ok_and(|mut d| d.next().is_some());
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !has_checkpoint() {
+        if let Some(early) = bench.try_wait().unwrap() {
+            panic!("the bench ended before its first checkpoint: {early}");
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no checkpoint after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    let job: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("slurm/job.json")).unwrap())
+            .unwrap();
+    let task = format!("{}_0", job["job_id"].as_str().unwrap());
+    // What Slurm does two minutes before a task's time limit (--signal=B:INT@120).
+    let signalled = Command::new("scancel")
+        .args(["--batch", "--signal=INT", &task])
+        .status()
+        .unwrap();
+    assert!(signalled.success());
+    assert_eq!(bench.wait().unwrap().code(), Some(130));
+    let status = std::fs::read_to_string(out.join("status/pbrs-seed1.json")).unwrap();
+    assert!(status.contains("\"state\": \"interrupted\""), "{status}");
+    let stopped_at = pbrsc::run::RunFolder::open(&out.join("runs/pbrs-seed1"))
+        .unwrap()
+        .latest_checkpoint()
+        .unwrap()
+        .0;
+    assert!(stopped_at < 150, "the run finished before the signal");
+    succeeded(&pbrsc(&args));
+    let status = std::fs::read_to_string(out.join("status/pbrs-seed1.json")).unwrap();
+    let resumed = format!("resumed from iteration {stopped_at}");
+    assert!(status.contains(&resumed), "{status}");
+    let rows =
+        read_metrics(&pbrsc::run::RunFolder::open(&out.join("runs/pbrs-seed1")).unwrap()).unwrap();
+    assert_eq!(rows.len(), 150);
     std::fs::remove_dir_all(&out).unwrap();
 }
 
