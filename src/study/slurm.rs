@@ -1,7 +1,8 @@
 //! The Slurm backend: the runs as one job array (a task per run) written as
 //! an sbatch script, submitted with `sbatch --parsable`, and followed with
 //! `squeue` and the status file each task's job writes; a task that leaves
-//! the queue without one is looked up with `scontrol` (accounting may be off).
+//! the queue without one is looked up with `sacct`, or `scontrol` where
+//! accounting is off.
 //!
 //! ```text
 //!  OUT/slurm/
