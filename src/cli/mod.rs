@@ -4,11 +4,13 @@
 //! to the [`Io`] it is given, so tests can run it in-process. Adding one is
 //! adding a file and a line to [`Command`] and [`run`].
 
+mod bench;
 mod check;
 mod compile;
 mod eval;
 mod play;
 mod plot;
+mod sweep;
 mod train;
 mod trajectory;
 
@@ -43,6 +45,13 @@ pub enum Command {
     Play(play::PlayArgs),
     /// Plot learning curves of runs, grouped by variant (PBRS, DRS, baseline).
     Plot(plot::PlotArgs),
+    /// Train a spec's baseline, DRS and PBRS variants over seeds and report them.
+    Bench(bench::BenchArgs),
+    /// Train one term's weight times each scale over seeds and report the sensitivity.
+    Sweep(sweep::SweepArgs),
+    /// One run of a bench or sweep, as its backend runs it.
+    #[command(hide = true)]
+    StudyJob(bench::StudyJobArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -105,6 +114,9 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Train(args) => train::run(args, io),
         Command::Play(args) => play::run(args, io),
         Command::Plot(args) => plot::run(args, io),
+        Command::Bench(args) => bench::run(args, io),
+        Command::Sweep(args) => sweep::run(args, io),
+        Command::StudyJob(args) => bench::run_job(args, io),
     }
 }
 
