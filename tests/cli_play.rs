@@ -199,7 +199,7 @@ fn switches_reach_the_summary_and_pick_their_own_folder() {
     assert!(!out.join("robot.gif").exists());
     // Sampled actions are not the mean: the same start, other motion.
     let mean_out = run.join("play/mean");
-    pbrsc_ok(&[
+    let mean_args = [
         "play",
         str_of(&run),
         "--checkpoint",
@@ -213,25 +213,12 @@ fn switches_reach_the_summary_and_pick_their_own_folder() {
         "3",
         "--out",
         str_of(&mean_out),
-    ]);
+    ];
+    pbrsc_ok(&mean_args);
     let mean_summary = read_json(&mean_out.join("summary.json"));
     assert_ne!(mean_summary["mean_vx"], summary["mean_vx"]);
     // The same settings give the same figures.
-    pbrsc_ok(&[
-        "play",
-        str_of(&run),
-        "--checkpoint",
-        "1",
-        "--seconds",
-        "0.3",
-        "--envs",
-        "2",
-        "--no-animation",
-        "--seed",
-        "3",
-        "--out",
-        str_of(&mean_out),
-    ]);
+    pbrsc_ok(&mean_args);
     assert_eq!(read_json(&mean_out.join("summary.json")), mean_summary);
 }
 

@@ -183,31 +183,20 @@ fn longest(runs: &[RunCurves]) -> usize {
 pub fn learning_figure(runs: &[RunCurves]) -> Figure {
     let window = smoothing_window(longest(runs));
     let baseline = |r: &MetricsRow| r.baseline_return;
+    let baseline_over = |axis| {
+        panel(
+            runs,
+            window,
+            "baseline return",
+            "return per episode",
+            axis,
+            &baseline,
+        )
+    };
     let panels = [
-        panel(
-            runs,
-            window,
-            "baseline return",
-            "return per episode",
-            Axis::Iteration,
-            &baseline,
-        ),
-        panel(
-            runs,
-            window,
-            "baseline return",
-            "return per episode",
-            Axis::EnvSteps,
-            &baseline,
-        ),
-        panel(
-            runs,
-            window,
-            "baseline return",
-            "return per episode",
-            Axis::WallMinutes,
-            &baseline,
-        ),
+        baseline_over(Axis::Iteration),
+        baseline_over(Axis::EnvSteps),
+        baseline_over(Axis::WallMinutes),
         panel(
             runs,
             window,

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// Runs the real binary from the crate root (so `specs/` resolves).
@@ -32,27 +32,9 @@ pub fn pbrsc_ok(args: &[&str]) -> String {
     text(&out.stdout)
 }
 
-/// A fresh directory under the system temp dir, removed on drop.
-pub struct Scratch(pub PathBuf);
-
-impl Scratch {
-    pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("pbrsc-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        Scratch(dir)
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+#[path = "../scratch/mod.rs"]
+mod scratch;
+pub use scratch::Scratch;
 
 pub fn str_of(path: &Path) -> &str {
     path.to_str().expect("a UTF-8 temp path")

@@ -2,8 +2,6 @@
 
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use pbrsc::env::cart_pole::CartPole;
 use pbrsc::env::{EnvStateError, Step, TermInfo, VecEnv};
 use pbrsc::train::PpoConfig;
@@ -17,27 +15,9 @@ pub fn small_config() -> PpoConfig {
     }
 }
 
-/// A fresh directory under the system temp dir, removed on drop.
-pub struct Scratch(pub PathBuf);
-
-impl Scratch {
-    pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("pbrsc-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        Scratch(dir)
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+#[path = "../scratch/mod.rs"]
+mod scratch;
+pub use scratch::Scratch;
 
 /// What a [`Faulty`] env breaks, and when.
 #[derive(Clone, Copy, Debug)]
