@@ -61,14 +61,14 @@ impl CompileFailure {
         self.diagnostics.iter().filter(|d| d.is_error())
     }
 
-    /// Colourless, for tests and logs.
-    pub fn render_plain(&self) -> String {
-        diag::render_all(&self.diagnostics, &self.sources, false)
+    /// Every diagnostic, with ANSI colours when `color` (for a terminal).
+    pub fn render(&self, color: bool) -> String {
+        diag::render_all(&self.diagnostics, &self.sources, color)
     }
 
-    /// With ANSI colours, for a terminal.
-    pub fn render_color(&self) -> String {
-        diag::render_all(&self.diagnostics, &self.sources, true)
+    /// Colourless, for tests and logs.
+    pub fn render_plain(&self) -> String {
+        self.render(false)
     }
 }
 

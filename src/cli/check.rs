@@ -35,12 +35,7 @@ pub fn run(args: &CheckArgs, io: &mut Io) -> Result<ExitCode, CliError> {
             }
             Err(failure) => {
                 failed = true;
-                let rendered = if io.color {
-                    failure.render_color()
-                } else {
-                    failure.render_plain()
-                };
-                writeln!(io.err, "{rendered}")?;
+                writeln!(io.err, "{}", failure.render(io.color))?;
                 let errors = failure.errors().count();
                 let warnings = failure.diagnostics.len() - errors;
                 let mut summary = format!("{name}: {}", count(errors, "error"));

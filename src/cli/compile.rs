@@ -33,12 +33,7 @@ pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
         Err(failure) => {
-            let rendered = if io.color {
-                failure.render_color()
-            } else {
-                failure.render_plain()
-            };
-            writeln!(io.err, "{rendered}")?;
+            writeln!(io.err, "{}", failure.render(io.color))?;
             Ok(ExitCode::FAILURE)
         }
     }

@@ -39,12 +39,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let compiled = match compile_file(&args.file, &options) {
         Ok(c) => c,
         Err(failure) => {
-            let rendered = if io.color {
-                failure.render_color()
-            } else {
-                failure.render_plain()
-            };
-            writeln!(io.err, "{rendered}")?;
+            writeln!(io.err, "{}", failure.render(io.color))?;
             return Ok(ExitCode::FAILURE);
         }
     };

@@ -136,12 +136,7 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
     let compiled = match compile_file(&spec, &options) {
         Ok(compiled) => compiled,
         Err(failure) => {
-            let rendered = if io.color {
-                failure.render_color()
-            } else {
-                failure.render_plain()
-            };
-            writeln!(io.err, "{rendered}")?;
+            writeln!(io.err, "{}", failure.render(io.color))?;
             return Ok(None);
         }
     };
