@@ -1,14 +1,25 @@
 //! The simulation on its own: gravity, PD tracking with the base pinned,
 //! contact forces, and the faster physics setting tracking the reference one.
+//! Every test runs with both joint models (multibody and impulse joints).
 
 use nalgebra::{Isometry3, Translation3};
 use pbrsc::env::humanoid::MIT_HUMANOID_URDF;
-use pbrsc::env::sim::{BaseState, PdGains, RobotState, RobotWorld, SimSettings};
+use pbrsc::env::sim::{BaseState, JointModel, PdGains, RobotState, RobotWorld, SimSettings};
 use pbrsc::env::urdf::{RobotModel, parse_urdf};
 use rapier3d::prelude::{Rotation, Vector};
 
 fn model() -> RobotModel {
     parse_urdf(MIT_HUMANOID_URDF).unwrap()
+}
+
+const JOINT_MODELS: [JointModel; 2] = [JointModel::Multibody, JointModel::Impulse];
+
+/// The default physics with `joints`.
+fn with(joints: JointModel) -> SimSettings {
+    SimSettings {
+        joints,
+        ..SimSettings::default()
+    }
 }
 
 fn base_at(z: f64) -> Isometry3<f64> {
@@ -26,8 +37,14 @@ fn gains(kp: f32, kd: f32, model: &RobotModel) -> PdGains {
 
 #[test]
 fn a_free_falling_robot_follows_gravity() {
+    for joints in JOINT_MODELS {
+        free_fall(joints);
+    }
+}
+
+fn free_fall(joints: JointModel) {
     let model = model();
-    let mut world = RobotWorld::new(&model, &[base_at(5.0)], &SimSettings::default());
+    let mut world = RobotWorld::new(&model, &[base_at(5.0)], &with(joints));
     let limp = gains(0.0, 0.0, &model);
     let mut torques = vec![0.0; 10];
     let steps = 500;
@@ -39,14 +56,14 @@ fn a_free_falling_robot_follows_gravity() {
     // The whole robot falls together: the base's centre of mass has v = -g t.
     assert!(
         (base.linvel.z + 9.81 * t).abs() < 0.02,
-        "vz {} after {t} s",
+        "{joints:?}: vz {} after {t} s",
         base.linvel.z
     );
     assert!(base.linvel.x.abs() < 1e-3 && base.linvel.y.abs() < 1e-3);
     let drop = 5.0 - base.position.z;
     assert!(
         (drop - 0.5 * 9.81 * t * t).abs() < 0.02,
-        "dropped {drop} m in {t} s"
+        "{joints:?}: dropped {drop} m in {t} s"
     );
     assert!(torques.iter().all(|&tau| tau == 0.0));
 }
@@ -77,16 +94,22 @@ const TARGETS: [f32; 10] = [0.2, -0.15, -0.5, 0.9, 0.3, -0.2, 0.15, -0.3, 0.6, -
 
 #[test]
 fn with_the_base_pinned_pd_drives_each_joint_to_its_target() {
+    for joints in JOINT_MODELS {
+        pinned_tracking(joints);
+    }
+}
+
+fn pinned_tracking(joints: JointModel) {
     let settings = SimSettings {
         gravity: 0.0,
-        ..SimSettings::default()
+        ..with(joints)
     };
     let trajectory = pinned_response(&settings, &TARGETS, 2.0);
     let last = trajectory.last().unwrap();
     for j in 0..10 {
         assert!(
             (last[j] - TARGETS[j]).abs() < 0.01,
-            "joint {j}: {} vs {}",
+            "{joints:?} joint {j}: {} vs {}",
             last[j],
             TARGETS[j]
         );
@@ -99,23 +122,25 @@ fn with_the_base_pinned_pd_drives_each_joint_to_its_target() {
             .fold(f32::MIN, f32::max);
         assert!(
             peak < 1.3,
-            "joint {j} overshoots to {peak:.2} of its target"
+            "{joints:?} joint {j} overshoots to {peak:.2} of its target"
         );
     }
 }
 
 #[test]
 fn under_gravity_pd_holds_the_legs_near_their_targets() {
-    let trajectory = pinned_response(&SimSettings::default(), &TARGETS, 1.5);
-    let last = trajectory.last().unwrap();
-    for j in 0..10 {
-        // Kp = 30 against the weight of the leg below the joint: a small sag.
-        assert!(
-            (last[j] - TARGETS[j]).abs() < 0.15,
-            "joint {j}: {} vs {}",
-            last[j],
-            TARGETS[j]
-        );
+    for joints in JOINT_MODELS {
+        let trajectory = pinned_response(&with(joints), &TARGETS, 1.5);
+        let last = trajectory.last().unwrap();
+        for j in 0..10 {
+            // Kp = 30 against the weight of the leg below the joint: a small sag.
+            assert!(
+                (last[j] - TARGETS[j]).abs() < 0.15,
+                "{joints:?} joint {j}: {} vs {}",
+                last[j],
+                TARGETS[j]
+            );
+        }
     }
 }
 
@@ -140,13 +165,7 @@ fn the_fast_and_accurate_settings_track_the_reference_step_response() {
         ),
     ];
     for (name, settings) in settings {
-        let trajectory = pinned_response(&settings, &TARGETS, 0.5);
-        assert_eq!(trajectory.len(), reference.len(), "{name}");
-        let worst = trajectory
-            .iter()
-            .zip(&reference)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
-            .fold(0.0f32, f32::max);
+        let worst = worst_deviation(&pinned_response(&settings, &TARGETS, 0.5), &reference);
         assert!(
             worst < 0.02,
             "{name}: worst joint deviation {worst:.4} rad from the 4-iteration reference"
@@ -154,10 +173,40 @@ fn the_fast_and_accurate_settings_track_the_reference_step_response() {
     }
 }
 
+/// The largest joint-angle difference (rad) between two sampled trajectories.
+fn worst_deviation(trajectory: &[Vec<f32>], reference: &[Vec<f32>]) -> f32 {
+    assert_eq!(trajectory.len(), reference.len());
+    trajectory
+        .iter()
+        .zip(reference)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f32, f32::max)
+}
+
+#[test]
+fn impulse_joints_track_the_multibody_step_response() {
+    let reference = pinned_response(&SimSettings::default(), &TARGETS, 0.5);
+    let impulse = pinned_response(&with(JointModel::Impulse), &TARGETS, 0.5);
+    let worst = worst_deviation(&impulse, &reference);
+    eprintln!("impulse vs multibody: worst {worst:.4} rad");
+    // Without the rotor inertia the joints respond sooner; the gap closes as
+    // both settle on their targets.
+    assert!(worst < 0.08, "worst joint deviation {worst:.4} rad");
+    let settled = worst_deviation(&impulse[40..], &reference[40..]);
+    eprintln!("impulse vs multibody after 0.4 s: {settled:.4} rad");
+    assert!(settled < 0.025, "after 0.4 s: {settled:.4} rad");
+}
+
 #[test]
 fn a_robot_lying_still_on_the_ground_is_held_up_by_its_contacts() {
+    for joints in JOINT_MODELS {
+        held_up_by_contacts(joints);
+    }
+}
+
+fn held_up_by_contacts(joints: JointModel) {
     let model = model();
-    let mut world = RobotWorld::new(&model, &[base_at(0.75)], &SimSettings::default());
+    let mut world = RobotWorld::new(&model, &[base_at(0.75)], &with(joints));
     let stiff = gains(30.0, 5.0, &model);
     let mut torques = vec![0.0; 10];
     // Let it fall and settle with the legs held in the default pose.
@@ -168,7 +217,7 @@ fn a_robot_lying_still_on_the_ground_is_held_up_by_its_contacts() {
     let base = world.base_state(0);
     assert!(
         base.linvel.length() < 0.05,
-        "still moving at {:?}",
+        "{joints:?}: still moving at {:?}",
         base.linvel
     );
     let mut forces = vec![Vector::ZERO; model.bodies.len()];
@@ -177,20 +226,27 @@ fn a_robot_lying_still_on_the_ground_is_held_up_by_its_contacts() {
     let weight = model.total_mass() as f32 * 9.81;
     assert!(
         (total.z - weight).abs() < 0.05 * weight,
-        "contacts carry {} N of {weight} N",
+        "{joints:?}: contacts carry {} N of {weight} N",
         total.z
     );
     assert!(total.z > 0.0, "contact forces push the robot up");
+    let gap = world.largest_joint_gap(0);
+    match joints {
+        JointModel::Multibody => assert_eq!(gap, 0.0, "multibody joints are exact"),
+        JointModel::Impulse => assert!(gap < 0.005, "a joint opened by {gap} m"),
+    }
 }
 
 #[test]
 fn set_state_puts_the_robot_in_the_given_state() {
+    for joints in JOINT_MODELS {
+        set_state_round_trip(joints);
+    }
+}
+
+fn set_state_round_trip(joints: JointModel) {
     let model = model();
-    let mut world = RobotWorld::new(
-        &model,
-        &[base_at(1.0), base_at(1.0)],
-        &SimSettings::default(),
-    );
+    let mut world = RobotWorld::new(&model, &[base_at(1.0), base_at(1.0)], &with(joints));
     let rotation = Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, 0.3, -0.1, 0.2);
     let state = RobotState {
         base: BaseState {
@@ -212,8 +268,12 @@ fn set_state_puts_the_robot_in_the_given_state() {
     world.joint_state(1, &mut q, &mut qd);
     for j in 0..10 {
         assert!(
-            (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-6,
-            "joint {j}"
+            (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-5,
+            "{joints:?} joint {j}: q {} vs {}, qd {} vs {}",
+            q[j],
+            state.q[j],
+            qd[j],
+            state.qd[j]
         );
     }
     // The other robot in the world is untouched.
@@ -222,10 +282,16 @@ fn set_state_puts_the_robot_in_the_given_state() {
 
 #[test]
 fn joint_angles_follow_the_urdf_convention() {
+    for joints in JOINT_MODELS {
+        urdf_convention(joints);
+    }
+}
+
+fn urdf_convention(joints: JointModel) {
     // Forward kinematics computed here from the model alone: the child frame is
     // the joint origin turned by q about the joint axis (URDF), right-handed.
     let model = model();
-    let mut world = RobotWorld::new(&model, &[base_at(1.0)], &SimSettings::default());
+    let mut world = RobotWorld::new(&model, &[base_at(1.0)], &with(joints));
     let q: Vec<f32> = TARGETS.to_vec();
     let base = Isometry3::from_parts(
         Translation3::new(0.1, -0.2, 1.1),
@@ -259,11 +325,11 @@ fn joint_angles_follow_the_urdf_convention() {
         let want = pbrsc_pose(&expected[b]);
         assert!(
             (pose.translation - want.translation).length() < 1e-5,
-            "body {b} position"
+            "{joints:?} body {b} position"
         );
         assert!(
             pose.rotation.angle_between(want.rotation) < 1e-4,
-            "body {b} orientation"
+            "{joints:?} body {b} orientation"
         );
     }
     // A positive knee angle bends the knee backwards: in the thigh's frame the

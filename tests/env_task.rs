@@ -1,10 +1,11 @@
 //! The humanoid task: resets, terminations, observations, signals, batching,
-//! determinism across threads, exact resumes, and its config file.
+//! determinism across threads, exact resumes, and its config file. What
+//! depends on the joint model runs with both.
 
 // Configs read best as edits of the study's defaults.
 #![allow(clippy::field_reassign_with_default)]
 
-use pbrsc::env::sim::{BaseState, RobotState};
+use pbrsc::env::sim::{BaseState, JointModel, RobotState};
 use pbrsc::env::{EnvError, HumanoidConfig, HumanoidEnv};
 use pbrsc::schema::SignalId;
 use rand::{Rng, SeedableRng};
@@ -23,6 +24,15 @@ fn quiet() -> HumanoidConfig {
     config.reset.max_joint_vel = 0.0;
     config.sim.robots_per_world = 4;
     config.threads = 1;
+    config
+}
+
+const JOINT_MODELS: [JointModel; 2] = [JointModel::Multibody, JointModel::Impulse];
+
+/// The study's defaults with `joints`.
+fn defaults_with(joints: JointModel) -> HumanoidConfig {
+    let mut config = HumanoidConfig::default();
+    config.sim.joints = joints;
     config
 }
 
@@ -295,7 +305,13 @@ fn exact_row(env: &HumanoidEnv, e: usize) -> Vec<f32> {
 
 #[test]
 fn signals_match_an_independent_reading_of_the_physics_state() {
-    let mut env = HumanoidEnv::new(&HumanoidConfig::default(), 6, 21).unwrap();
+    for joints in JOINT_MODELS {
+        signals_match(joints);
+    }
+}
+
+fn signals_match(joints: JointModel) {
+    let mut env = HumanoidEnv::new(&defaults_with(joints), 6, 21).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for _ in 0..15 {
         let actions: Vec<f32> = (0..60).map(|_| rng.random_range(-12.0..12.0)).collect();
@@ -313,7 +329,7 @@ fn signals_match_an_independent_reading_of_the_physics_state() {
                 let got = value(&env, name, k, e);
                 assert!(
                     (got - expected).abs() < 1e-5,
-                    "{name}[{k}] env {e}: {got} vs {expected}"
+                    "{joints:?} {name}[{k}] env {e}: {got} vs {expected}"
                 );
             };
             near("z", 0, base.position.z);
@@ -356,7 +372,14 @@ fn signals_match_an_independent_reading_of_the_physics_state() {
 
 #[test]
 fn the_applied_torque_is_the_clipped_pd_law_of_the_last_substep() {
+    for joints in JOINT_MODELS {
+        torque_law(joints);
+    }
+}
+
+fn torque_law(joints: JointModel) {
     let mut config = quiet();
+    config.sim.joints = joints;
     config.control.decimation = 1;
     let mut env = HumanoidEnv::new(&config, 1, 0).unwrap();
     let q0: Vec<f32> = (0..10).map(|j| value(&env, "q", j, 0)).collect();
@@ -371,7 +394,7 @@ fn the_applied_torque_is_the_clipped_pd_law_of_the_last_substep() {
         let tau = value(&env, "tau", j, 0);
         assert!(
             (tau - expected).abs() < 1e-3,
-            "joint {j}: {tau} vs {expected}"
+            "{joints:?} joint {j}: {tau} vs {expected}"
         );
     }
 }
@@ -383,6 +406,17 @@ fn no_nan_over_twenty_thousand_random_control_steps_with_resets() {
     let mut config = HumanoidConfig::default();
     config.sim.dt = 0.002;
     config.control.decimation = 5;
+    no_nan(config);
+}
+
+#[test]
+fn no_nan_with_impulse_joints_at_the_study_physics() {
+    // Impulse joints at 1 kHz cost less than the multibody at 500 Hz.
+    no_nan(defaults_with(JointModel::Impulse));
+}
+
+/// 400 envs x 50 control steps of extreme random actions under `config`.
+fn no_nan(mut config: HumanoidConfig) {
     config.sim.robots_per_world = 100;
     config.pushes.interval_s = 0.1;
     let mut env = HumanoidEnv::new(&config, 400, 17).unwrap();
@@ -410,8 +444,8 @@ fn no_nan_over_twenty_thousand_random_control_steps_with_resets() {
 }
 
 /// A fingerprint of a run: every signal and observation after each step.
-fn run(threads: usize, steps: usize, per_world: usize) -> Vec<f32> {
-    let mut config = HumanoidConfig::default();
+fn run(joints: JointModel, threads: usize, steps: usize, per_world: usize) -> Vec<f32> {
+    let mut config = defaults_with(joints);
     config.threads = threads;
     config.sim.robots_per_world = per_world;
     config.pushes.interval_s = 0.05;
@@ -430,14 +464,22 @@ fn run(threads: usize, steps: usize, per_world: usize) -> Vec<f32> {
 
 #[test]
 fn the_same_seed_gives_identical_trajectories_on_one_and_two_threads() {
-    let one = run(1, 30, 3);
-    let two = run(2, 30, 3);
-    assert!(one == two, "1 and 2 threads differ");
+    for joints in JOINT_MODELS {
+        let one = run(joints, 1, 30, 3);
+        let two = run(joints, 2, 30, 3);
+        assert!(one == two, "{joints:?}: 1 and 2 threads differ");
+    }
 }
 
 #[test]
 fn a_resumed_run_equals_a_straight_one() {
-    let mut config = HumanoidConfig::default();
+    for joints in JOINT_MODELS {
+        resumed_equals_straight(joints);
+    }
+}
+
+fn resumed_equals_straight(joints: JointModel) {
+    let mut config = defaults_with(joints);
     config.sim.robots_per_world = 3;
     config.pushes.interval_s = 0.05;
     let make = || HumanoidEnv::new(&config, 6, 5).unwrap();
@@ -460,8 +502,16 @@ fn a_resumed_run_equals_a_straight_one() {
         resumed.step(&actions(step));
         resumed.reset_done();
     }
-    assert_eq!(resumed.signals().as_slice(), straight.signals().as_slice());
-    assert_eq!(resumed.observations(), straight.observations());
+    assert_eq!(
+        resumed.signals().as_slice(),
+        straight.signals().as_slice(),
+        "{joints:?}"
+    );
+    assert_eq!(
+        resumed.observations(),
+        straight.observations(),
+        "{joints:?}"
+    );
     // A state from a differently built env is refused, and the env is unchanged.
     let mut other = HumanoidEnv::new(&config, 3, 5).unwrap();
     let before = other.observations().to_vec();
@@ -503,12 +553,15 @@ fn fixed_commands_and_switches_for_play() {
 
 #[test]
 fn config_files_reject_unknown_keys_and_out_of_range_values() {
-    let ok = HumanoidConfig::from_toml_str("[control]\nkp = 40.0\n[sim]\nsolver_iterations = 2\n")
-        .unwrap();
+    let ok = HumanoidConfig::from_toml_str(
+        "[control]\nkp = 40.0\n[sim]\nsolver_iterations = 2\njoints = \"impulse\"\n",
+    )
+    .unwrap();
     assert_eq!(
         (ok.control.kp, ok.sim.solver_iterations, ok.control.kd),
         (40.0, 2, 5.0)
     );
+    assert_eq!(ok.sim.joints, JointModel::Impulse);
     let cases = [
         ("[control]\nkpp = 3.0\n", "kpp"),
         ("[sim]\ndt = -0.001\n", "sim.dt"),
@@ -523,6 +576,7 @@ fn config_files_reject_unknown_keys_and_out_of_range_values() {
         ),
         ("threads = 1000\n", "threads"),
         ("[sim]\nsolver_iterations = 0\n", "sim.solver_iterations"),
+        ("[sim]\njoints = \"maximal\"\n", "`maximal`"),
     ];
     let missing = HumanoidConfig::load(std::path::Path::new("tests/data/no_such_env.toml"));
     assert!(

@@ -1,14 +1,15 @@
 //! Building a rapier world of robots from a [`RobotModel`].
 //!
 //! Each robot is one multibody with a floating base (reduced coordinates, so
-//! joints never drift apart). Robot shapes collide with the ground only:
+//! joints never drift apart) or, with [`JointModel::Impulse`], free rigid
+//! bodies held by impulse joints. Robot shapes collide with the ground only:
 //! robot-robot and self contacts are filtered by collision groups, so many
 //! robots can share a world without meeting.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
-use super::SimSettings;
+use super::{JointModel, SimSettings};
 use crate::env::urdf::{Geometry, JointKind, RobotModel};
 
 /// Collision group of robot shapes; they collide with [`GROUND`] only.
@@ -22,9 +23,19 @@ pub(crate) struct RobotHandles {
     pub bodies: Vec<RigidBodyHandle>,
     /// Every collider with the index of its model body.
     pub colliders: Vec<(ColliderHandle, usize)>,
-    pub multibody: MultibodyIndex,
-    /// Multibody link id of each model body.
-    pub body_links: Vec<usize>,
+    pub joints: Articulation,
+}
+
+/// What holds a robot's bodies together.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub(crate) enum Articulation {
+    Multibody {
+        multibody: MultibodyIndex,
+        /// Multibody link id of each model body.
+        body_links: Vec<usize>,
+    },
+    /// One impulse joint per model joint, in model order.
+    Impulse(Vec<ImpulseJointHandle>),
 }
 
 pub(crate) fn to_pose(iso: &Isometry3<f64>) -> Pose {
@@ -83,20 +94,33 @@ pub(crate) fn zero_pose_bodies(model: &RobotModel, base: Isometry3<f64>) -> Vec<
     poses
 }
 
-fn generic_joint(model: &RobotModel, j: usize) -> GenericJoint {
+/// The joint's two frames, on its parent and on its child body, whose x
+/// axes are the joint axis: rapier's joints turn and slide along x.
+pub(crate) fn joint_frames(model: &RobotModel, j: usize) -> (Pose, Pose) {
     let joint = &model.joints[j];
     let align = x_onto(&joint.axis);
+    (to_pose(&(joint.origin * align)), to_pose(&align))
+}
+
+/// The free axis of a rapier joint of this kind (see [`joint_frames`]).
+fn joint_axis(kind: JointKind) -> JointAxis {
+    match kind {
+        JointKind::Revolute => JointAxis::AngX,
+        JointKind::Prismatic => JointAxis::LinX,
+    }
+}
+
+fn generic_joint(model: &RobotModel, j: usize) -> GenericJoint {
+    let joint = &model.joints[j];
+    let (frame1, frame2) = joint_frames(model, j);
     let mask = match joint.kind {
         JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
         JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
     };
-    let axis = match joint.kind {
-        JointKind::Revolute => JointAxis::AngX,
-        JointKind::Prismatic => JointAxis::LinX,
-    };
+    let axis = joint_axis(joint.kind);
     let mut builder = GenericJointBuilder::new(mask)
-        .local_frame1(to_pose(&(joint.origin * align)))
-        .local_frame2(to_pose(&align))
+        .local_frame1(frame1)
+        .local_frame2(frame2)
         .contacts_enabled(false);
     if joint.lower.is_finite() && joint.upper.is_finite() {
         builder = builder.limits(axis, [joint.lower as f32, joint.upper as f32]);
@@ -111,31 +135,67 @@ pub(crate) fn add_robot(
     base: Isometry3<f64>,
     settings: &SimSettings,
 ) -> RobotHandles {
+    let (bodies, colliders) = add_bodies(world, model, base, settings);
+    let joints = match settings.joints {
+        JointModel::Multibody => add_multibody(world, model, &bodies),
+        JointModel::Impulse => Articulation::Impulse(
+            (0..model.joints.len())
+                .map(|j| {
+                    let joint = &model.joints[j];
+                    world.impulse_joints.insert(
+                        bodies[joint.parent],
+                        bodies[joint.child],
+                        generic_joint(model, j),
+                        true,
+                    )
+                })
+                .collect(),
+        ),
+    };
+    RobotHandles {
+        bodies,
+        colliders,
+        joints,
+    }
+}
+
+fn mass_properties(model: &RobotModel, b: usize) -> MassProperties {
+    let body = &model.bodies[b];
+    let eigen = body.inertia.symmetric_eigen();
+    let mut frame = nalgebra::Rotation3::from_matrix_unchecked(eigen.eigenvectors);
+    let mut principal = eigen.eigenvalues;
+    if frame.matrix().determinant() < 0.0 {
+        // Keep a proper rotation: swap two principal axes.
+        let mut m = *frame.matrix();
+        m.swap_columns(1, 2);
+        principal.swap_rows(1, 2);
+        frame = nalgebra::Rotation3::from_matrix_unchecked(m);
+    }
+    let q = UnitQuaternion::from_rotation_matrix(&frame);
+    MassProperties::with_principal_inertia_frame(
+        to_vector(&body.com),
+        body.mass as f32,
+        to_vector(&principal.map(|v| v.max(0.0))),
+        to_pose(&Isometry3::from_parts(Default::default(), q)).rotation,
+    )
+}
+
+/// The robot's rigid bodies and colliders, every joint at zero.
+#[allow(clippy::type_complexity)]
+fn add_bodies(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    base: Isometry3<f64>,
+    settings: &SimSettings,
+) -> (Vec<RigidBodyHandle>, Vec<(ColliderHandle, usize)>) {
     let groups = InteractionGroups::new(ROBOT, GROUND, InteractionTestMode::And);
     let poses = zero_pose_bodies(model, base);
     let mut bodies = Vec::with_capacity(model.bodies.len());
     let mut colliders = Vec::new();
     for (b, body) in model.bodies.iter().enumerate() {
-        let eigen = body.inertia.symmetric_eigen();
-        let mut frame = nalgebra::Rotation3::from_matrix_unchecked(eigen.eigenvectors);
-        let mut principal = eigen.eigenvalues;
-        if frame.matrix().determinant() < 0.0 {
-            // Keep a proper rotation: swap two principal axes.
-            let mut m = *frame.matrix();
-            m.swap_columns(1, 2);
-            principal.swap_rows(1, 2);
-            frame = nalgebra::Rotation3::from_matrix_unchecked(m);
-        }
-        let q = UnitQuaternion::from_rotation_matrix(&frame);
-        let mass_properties = MassProperties::with_principal_inertia_frame(
-            to_vector(&body.com),
-            body.mass as f32,
-            to_vector(&principal.map(|v| v.max(0.0))),
-            to_pose(&Isometry3::from_parts(Default::default(), q)).rotation,
-        );
         let rigid_body = RigidBodyBuilder::dynamic()
             .pose(to_pose(&poses[b]))
-            .additional_mass_properties(mass_properties)
+            .additional_mass_properties(mass_properties(model, b))
             .linear_damping(0.0)
             .angular_damping(0.0)
             .can_sleep(false)
@@ -158,6 +218,15 @@ pub(crate) fn add_robot(
         }
         bodies.push(handle);
     }
+    (bodies, colliders)
+}
+
+/// Joins the robot's bodies into one multibody with armature and damping set.
+fn add_multibody(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> Articulation {
     for body in model.bodies.iter().skip(1) {
         let j = body.parent_joint.expect("non-root bodies have a joint");
         let joint = &model.joints[j];
@@ -206,9 +275,7 @@ pub(crate) fn add_robot(
         multibody.damping_mut()[joint_dofs[j]] = joint.damping as f32;
         multibody.armature_mut()[joint_dofs[j]] = joint.armature as f32;
     }
-    RobotHandles {
-        bodies,
-        colliders,
+    Articulation::Multibody {
         multibody: root.multibody,
         body_links,
     }

@@ -33,6 +33,27 @@ pub struct SimSettings {
     pub robots_per_world: usize,
     /// Spacing (m) of the grid on which the robots of one world start.
     pub spacing: f64,
+    /// How a robot's joints are simulated; see [`JointModel`].
+    pub joints: JointModel,
+}
+
+/// How the joints of a robot are simulated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointModel {
+    /// One rapier multibody per robot: reduced coordinates, joints exact,
+    /// each joint's rotor inertia as armature on its DoF (PhysX's
+    /// articulations, which the study used, work the same way).
+    #[default]
+    Multibody,
+    /// One rapier rigid body per link held together by impulse joints:
+    /// maximal coordinates, solved with the contacts, so a joint can open by
+    /// a millimetre or two at one solver iteration. ~2.9x faster. A joint
+    /// here carries no rotor inertia: rapier's impulse joints have no
+    /// armature, and the two stand-ins measured (the rotor inertia added to
+    /// the child body; an implicit velocity motor) were either wrong physics
+    /// or as slow as the multibody (ARCHITECTURE.md, "Environment").
+    Impulse,
 }
 
 impl Default for SimSettings {
@@ -47,6 +68,7 @@ impl Default for SimSettings {
             friction: 1.0,
             robots_per_world: 32,
             spacing: 3.0,
+            joints: JointModel::default(),
         }
     }
 }
