@@ -6,11 +6,14 @@
 //!   iteration) with one rapier world per robot, the naive layout;
 //! - `study`: the same physics with the default layout (many robots per world);
 //! - `fast`: 500 Hz physics with decimation 5 (same 100 Hz control), the
-//!   faster documented setting (ARCHITECTURE.md, "Environment").
+//!   faster documented setting (ARCHITECTURE.md, "Environment");
+//! - `impulse`: the study's physics with impulse joints instead of one
+//!   multibody per robot (`sim.joints = "impulse"`).
 //!
 //! Ratios are against `baseline` at the same size and thread count. A last
-//! table compares what the robot does under `reference` (4 solver
-//! iterations), `study` and `fast`.
+//! table compares what the robot does under `reference` (multibody, 4
+//! solver iterations), `study`, `fast`, `impulse` and `impulse2` (impulse
+//! joints at 2 solver iterations).
 //! Run: `cargo bench --bench env` (`-- --quick` for a short run,
 //! `-- --fidelity` for the behaviour table alone).
 
@@ -22,6 +25,7 @@ mod timing;
 
 use std::time::Duration;
 
+use pbrsc::env::sim::JointModel;
 use pbrsc::env::{HumanoidConfig, HumanoidEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -32,6 +36,13 @@ fn config(setting: &str, threads: usize) -> HumanoidConfig {
     match setting {
         "baseline" => config.sim.robots_per_world = 1,
         "study" => {}
+        // The study's physics with impulse joints (maximal coordinates).
+        "impulse" => config.sim.joints = JointModel::Impulse,
+        // Impulse joints at two solver iterations.
+        "impulse2" => {
+            config.sim.joints = JointModel::Impulse;
+            config.sim.solver_iterations = 2;
+        }
         // The accuracy reference: four solver substeps per physics step.
         "reference" => config.sim.solver_iterations = 4,
         "fast" => {
@@ -95,10 +106,10 @@ fn fixed_run(args: &[String]) {
 fn fidelity() {
     println!("\nbehaviour under one random-action sequence (64 envs, 2 s, pushes on, no noise):");
     println!(
-        "{:<10} {:>9} {:>16} {:>13} {:>11}",
-        "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|"
+        "{:<10} {:>9} {:>16} {:>13} {:>11} {:>17}",
+        "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|", "max joint gap (mm)"
     );
-    for setting in ["reference", "study", "fast"] {
+    for setting in ["reference", "study", "fast", "impulse", "impulse2"] {
         let mut config = config(setting, 1);
         config.observations.noise = false;
         config.reset.randomize_initial_episode_length = false;
@@ -108,6 +119,7 @@ fn fidelity() {
         let [z, tau, failed] =
             ["z", "tau", "failed"].map(|name| env.schema().lookup(name).expect("schema signal"));
         let (mut failures, mut z_sum, mut tau_sum, mut samples) = (0usize, 0.0f64, 0.0f64, 0usize);
+        let mut gap = 0.0f32;
         let steps = 200;
         for _ in 0..steps {
             let actions: Vec<f32> = (0..n_envs * 10)
@@ -121,16 +133,21 @@ fn fidelity() {
                 failures += (s.get(failed, 0, e) == 1.0) as usize;
                 samples += 1;
             }
+            for e in 0..n_envs {
+                let (world, slot) = env.world_mut(e);
+                gap = gap.max(world.largest_joint_gap(slot));
+            }
             env.reset_done();
         }
         let episode = (steps * n_envs) as f64 * 0.01 / (failures.max(1)) as f64;
         println!(
-            "{:<10} {:>9} {:>16.2} {:>13.3} {:>11.2}",
+            "{:<10} {:>9} {:>16.2} {:>13.3} {:>11.2} {:>17.2}",
             setting,
             failures,
             episode,
             z_sum / samples as f64,
-            tau_sum / samples as f64
+            tau_sum / samples as f64,
+            gap * 1000.0
         );
     }
 }
@@ -154,7 +171,7 @@ fn main() {
     for &threads in &[1usize, 2] {
         for &n_envs in sizes {
             let (base_control, _) = measure("baseline", n_envs, threads, min_sample);
-            for setting in ["baseline", "study", "fast"] {
+            for setting in ["baseline", "study", "fast", "impulse"] {
                 let (control, physics) = if setting == "baseline" {
                     (base_control, base_control * 10.0)
                 } else {
