@@ -352,3 +352,78 @@ fn pbrsc_pose(iso: &Isometry3<f64>) -> rapier3d::prelude::Pose {
         Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
     )
 }
+
+/// A pinned base with a slider (prismatic along x) carrying an arm (revolute
+/// about y): the joint kinds the humanoid lacks.
+const SLIDER_ARM_URDF: &str = r#"<robot name="slider_arm">
+  <link name="base">
+    <inertial><origin xyz="0 0 0"/><mass value="5"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision>
+  </link>
+  <link name="carriage">
+    <inertial><origin xyz="0 0 0"/><mass value="1"/><inertia ixx="0.02" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="arm">
+    <inertial><origin xyz="0 0 -0.2"/><mass value="0.5"/><inertia ixx="0.03" iyy="0.03" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="slide" type="prismatic">
+    <parent link="base"/><child link="carriage"/>
+    <origin xyz="0 0 -0.1"/><axis xyz="1 0 0"/>
+    <limit lower="-0.5" upper="0.5" effort="200" velocity="5"/>
+  </joint>
+  <joint name="swing" type="revolute">
+    <parent link="carriage"/><child link="arm"/>
+    <origin xyz="0 0 -0.05"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="50" velocity="10"/>
+  </joint>
+</robot>"#;
+
+#[test]
+fn prismatic_and_revolute_joints_track_pd_targets_and_take_states() {
+    let model = parse_urdf(SLIDER_ARM_URDF).unwrap();
+    let targets = [0.2f32, 0.5];
+    for joints in JOINT_MODELS {
+        let settings = SimSettings {
+            gravity: 0.0,
+            ..with(joints)
+        };
+        let mut world = RobotWorld::new(&model, &[base_at(2.0)], &settings);
+        world.set_base_fixed(0, true);
+        let pd = gains(30.0, 5.0, &model);
+        let mut torques = vec![0.0; 2];
+        // The slider is underdamped (zeta ~0.37): 5 s settles it.
+        for _ in 0..5000 {
+            world.step_pd(&targets, &pd, &mut torques);
+        }
+        let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+        world.joint_state(0, &mut q, &mut qd);
+        for j in 0..2 {
+            assert!(
+                (q[j] - targets[j]).abs() < 0.01 && qd[j].abs() < 0.01,
+                "{joints:?} joint {j}: q {} qd {} (target {})",
+                q[j],
+                qd[j],
+                targets[j]
+            );
+        }
+        // The slider moved the arm along x; the arm turned about y.
+        let mut poses = Vec::new();
+        world.body_poses(0, &mut poses);
+        assert!((poses[1].translation.x - 0.2).abs() < 0.01, "{joints:?}");
+        let state = RobotState {
+            base: world.base_state(0),
+            q: vec![-0.3, 1.2],
+            qd: vec![0.4, -0.7],
+        };
+        world.set_state(0, &state);
+        world.joint_state(0, &mut q, &mut qd);
+        for j in 0..2 {
+            assert!(
+                (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-5,
+                "{joints:?} joint {j} after set_state: q {} qd {}",
+                q[j],
+                qd[j]
+            );
+        }
+    }
+}
