@@ -48,7 +48,7 @@ pub enum JointModel {
     Multibody,
     /// One rapier rigid body per link held together by impulse joints:
     /// maximal coordinates, solved with the contacts, so a joint can open by
-    /// a millimetre or two at one solver iteration. ~2.9x faster. A joint
+    /// up to ~5 mm at one solver iteration. ~3.5x faster. A joint
     /// here carries no rotor inertia: rapier's impulse joints have no
     /// armature, and the two stand-ins measured (the rotor inertia added to
     /// the child body; an implicit velocity motor) were either wrong physics
