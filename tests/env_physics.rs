@@ -92,6 +92,18 @@ fn pinned_response(settings: &SimSettings, targets: &[f32], seconds: f32) -> Vec
 
 const TARGETS: [f32; 10] = [0.2, -0.15, -0.5, 0.9, 0.3, -0.2, 0.15, -0.3, 0.6, -0.4];
 
+/// Every joint angle in `q` is within `tolerance` (rad) of [`TARGETS`].
+fn assert_near_targets(q: &[f32], tolerance: f32, joints: JointModel) {
+    for j in 0..10 {
+        assert!(
+            (q[j] - TARGETS[j]).abs() < tolerance,
+            "{joints:?} joint {j}: {} vs {}",
+            q[j],
+            TARGETS[j]
+        );
+    }
+}
+
 #[test]
 fn with_the_base_pinned_pd_drives_each_joint_to_its_target() {
     for joints in JOINT_MODELS {
@@ -105,15 +117,7 @@ fn pinned_tracking(joints: JointModel) {
         ..with(joints)
     };
     let trajectory = pinned_response(&settings, &TARGETS, 2.0);
-    let last = trajectory.last().unwrap();
-    for j in 0..10 {
-        assert!(
-            (last[j] - TARGETS[j]).abs() < 0.01,
-            "{joints:?} joint {j}: {} vs {}",
-            last[j],
-            TARGETS[j]
-        );
-    }
+    assert_near_targets(trajectory.last().unwrap(), 0.01, joints);
     // The response is damped: no joint overshoots its target by more than 30 %.
     for j in 0..10 {
         let peak = trajectory
@@ -131,16 +135,8 @@ fn pinned_tracking(joints: JointModel) {
 fn under_gravity_pd_holds_the_legs_near_their_targets() {
     for joints in JOINT_MODELS {
         let trajectory = pinned_response(&with(joints), &TARGETS, 1.5);
-        let last = trajectory.last().unwrap();
-        for j in 0..10 {
-            // Kp = 30 against the weight of the leg below the joint: a small sag.
-            assert!(
-                (last[j] - TARGETS[j]).abs() < 0.15,
-                "{joints:?} joint {j}: {} vs {}",
-                last[j],
-                TARGETS[j]
-            );
-        }
+        // Kp = 30 against the weight of the leg below the joint: a small sag.
+        assert_near_targets(trajectory.last().unwrap(), 0.15, joints);
     }
 }
 

@@ -114,6 +114,9 @@ pub struct RobotWorld {
     /// Scratch: wrench per body of the robot being driven.
     #[serde(skip)]
     wrenches: Vec<(Vector, Vector)>,
+    /// Scratch: world pose per body of the robot being driven.
+    #[serde(skip)]
+    poses: Vec<Pose>,
 }
 
 impl RobotWorld {
@@ -132,6 +135,7 @@ impl RobotWorld {
             robots,
             kinematics: Kinematics::new(model),
             wrenches: Vec::new(),
+            poses: Vec::new(),
         }
     }
 
@@ -229,18 +233,17 @@ impl RobotWorld {
         }
     }
 
-    /// World pose of one body of a robot.
-    fn body_pose(&self, robot: usize, body: usize) -> Pose {
-        match self.multibody(robot) {
-            Some((mb, body_links)) => *mb.link(body_links[body]).expect("link").local_to_world(),
-            None => *self.world.bodies[self.robots[robot].bodies[body]].position(),
-        }
-    }
-
     /// World poses of every body of one robot, in model order.
     pub fn body_poses(&self, robot: usize, out: &mut Vec<Pose>) {
         out.clear();
-        out.extend((0..self.kinematics.coms.len()).map(|b| self.body_pose(robot, b)));
+        match self.multibody(robot) {
+            Some((mb, body_links)) => out.extend(
+                (body_links.iter()).map(|&link| *mb.link(link).expect("link").local_to_world()),
+            ),
+            None => out.extend(
+                (self.robots[robot].bodies.iter()).map(|&body| *self.world.bodies[body].position()),
+            ),
+        }
     }
 
     /// Puts a robot in `state`: base pose and velocity, joint positions and velocities.
@@ -403,10 +406,12 @@ impl RobotWorld {
         let mut wrenches = std::mem::take(&mut self.wrenches);
         wrenches.clear();
         wrenches.resize(self.kinematics.coms.len(), (Vector::ZERO, Vector::ZERO));
+        let mut poses = std::mem::take(&mut self.poses);
+        self.body_poses(robot, &mut poses);
         let bodies = &self.robots[robot].bodies;
         for (joint, &tau) in self.kinematics.joints.iter().zip(torques) {
             let (parent, child) = (joint.parent, joint.child);
-            let axis = self.body_pose(robot, child).rotation * joint.axis;
+            let axis = poses[child].rotation * joint.axis;
             match joint.kind {
                 JointKind::Revolute => {
                     wrenches[child].1 += axis * tau;
@@ -432,6 +437,7 @@ impl RobotWorld {
             rb.add_torque(*torque, false);
         }
         self.wrenches = wrenches;
+        self.poses = poses;
     }
 
     /// Net contact force (N, world frame) on each body of a robot during the last
