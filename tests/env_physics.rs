@@ -233,6 +233,23 @@ fn held_up_by_contacts(joints: JointModel) {
     }
 }
 
+/// A robot's joint positions and velocities are those of `state`.
+fn assert_joints_in(world: &RobotWorld, robot: usize, state: &RobotState, joints: JointModel) {
+    let n = state.q.len();
+    let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+    world.joint_state(robot, &mut q, &mut qd);
+    for j in 0..n {
+        assert!(
+            (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-5,
+            "{joints:?} joint {j}: q {} vs {}, qd {} vs {}",
+            q[j],
+            state.q[j],
+            qd[j],
+            state.qd[j]
+        );
+    }
+}
+
 #[test]
 fn set_state_puts_the_robot_in_the_given_state() {
     for joints in JOINT_MODELS {
@@ -260,18 +277,7 @@ fn set_state_round_trip(joints: JointModel) {
     assert!(base.rotation.angle_between(rotation) < 1e-5);
     assert!((base.linvel - state.base.linvel).length() < 1e-5);
     assert!((base.angvel - state.base.angvel).length() < 1e-5);
-    let (mut q, mut qd) = (vec![0.0; 10], vec![0.0; 10]);
-    world.joint_state(1, &mut q, &mut qd);
-    for j in 0..10 {
-        assert!(
-            (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-5,
-            "{joints:?} joint {j}: q {} vs {}, qd {} vs {}",
-            q[j],
-            state.q[j],
-            qd[j],
-            state.qd[j]
-        );
-    }
+    assert_joints_in(&world, 1, &state, joints);
     // The other robot in the world is untouched.
     assert!((world.base_state(0).position.z - 1.0).abs() < 1e-6);
 }
@@ -412,14 +418,6 @@ fn prismatic_and_revolute_joints_track_pd_targets_and_take_states() {
             qd: vec![0.4, -0.7],
         };
         world.set_state(0, &state);
-        world.joint_state(0, &mut q, &mut qd);
-        for j in 0..2 {
-            assert!(
-                (q[j] - state.q[j]).abs() < 1e-5 && (qd[j] - state.qd[j]).abs() < 1e-5,
-                "{joints:?} joint {j} after set_state: q {} qd {}",
-                q[j],
-                qd[j]
-            );
-        }
+        assert_joints_in(&world, 0, &state, joints);
     }
 }
