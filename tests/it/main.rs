@@ -1,0 +1,24 @@
+//! The integration tests, as one crate (one link of rapier and candle): a
+//! module per subject, and `support` for what several of them share.
+
+mod support;
+
+mod cli;
+mod cli_e2e;
+mod cli_play;
+mod diagnostics;
+mod env_model;
+mod env_physics;
+mod env_task;
+mod no_alloc;
+mod props;
+mod spec_env;
+mod specs;
+mod study;
+mod study_weights;
+mod terms;
+mod train_checkpoint;
+mod train_config;
+mod train_gradients;
+mod train_learning;
+mod train_nonfinite;

@@ -1,0 +1,118 @@
+//! Shared helpers of the run tests (train, play, plot through the binary):
+//! running `pbrsc`, scratch folders, tiny runs, reading the files they make.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// Runs the real binary from the crate root (so `specs/` resolves).
+pub fn pbrsc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pbrsc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Runs `pbrsc args` and insists it succeeded; returns its standard output.
+pub fn pbrsc_ok(args: &[&str]) -> String {
+    let out = pbrsc(args);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "pbrsc {args:?} failed:\n{}\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    text(&out.stdout)
+}
+
+pub use super::scratch::Scratch;
+
+pub fn str_of(path: &Path) -> &str {
+    path.to_str().expect("a UTF-8 temp path")
+}
+
+/// Trains a tiny run (4 robots, 2 iterations, a checkpoint after each) in `out`.
+pub fn train_tiny(out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "train",
+        "specs/pbrs.reward",
+        "--envs",
+        "4",
+        "--iterations",
+        "2",
+        "--set",
+        "checkpoint_every=1",
+        "--no-progress",
+        "--out",
+        str_of(out),
+    ];
+    args.extend_from_slice(extra);
+    pbrsc_ok(&args);
+}
+
+/// A CSV file as its header and rows of cells.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut reader = csv::Reader::from_path(path).expect("a readable CSV");
+    let header = reader
+        .headers()
+        .expect("a header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let rows = reader
+        .records()
+        .map(|r| {
+            r.expect("a well-formed row")
+                .iter()
+                .map(String::from)
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// The column named `name` of a CSV, parsed.
+pub fn column<T: std::str::FromStr>(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<T>
+where
+    T::Err: std::fmt::Debug,
+{
+    let at = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column `{name}` in {header:?}"));
+    rows.iter()
+        .map(|r| r[at].parse().expect("a number"))
+        .collect()
+}
+
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).expect("a readable JSON file");
+    serde_json::from_str(&text).expect("valid JSON")
+}
+
+pub fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
+}
+
+/// The number of images in a GIF (which must start with the GIF magic).
+pub fn gif_frames(path: &Path) -> usize {
+    let bytes = std::fs::read(path).expect("a readable GIF");
+    assert!(bytes.starts_with(b"GIF89a") || bytes.starts_with(b"GIF87a"));
+    let mut decoder = gif::DecodeOptions::new()
+        .read_info(bytes.as_slice())
+        .expect("a decodable GIF");
+    let mut n = 0;
+    while decoder
+        .read_next_frame()
+        .expect("a decodable frame")
+        .is_some()
+    {
+        n += 1;
+    }
+    n
+}

@@ -1,0 +1,118 @@
+//! Shared helpers of the trainer tests: a small config, a scratch directory, an env that misbehaves.
+
+use pbrsc::env::cart_pole::CartPole;
+use pbrsc::env::{EnvStateError, Step, TermInfo, VecEnv};
+use pbrsc::train::PpoConfig;
+
+/// The study's PPO with networks small enough for debug-build tests.
+pub fn small_config() -> PpoConfig {
+    PpoConfig {
+        actor_hidden_dims: vec![32, 32],
+        critic_hidden_dims: vec![32, 32],
+        ..PpoConfig::default()
+    }
+}
+
+pub use super::scratch::Scratch;
+
+/// What a [`Faulty`] env breaks, and when.
+#[derive(Clone, Copy, Debug)]
+pub enum Fault {
+    /// Term `term` of env `env` becomes NaN (and so does the total).
+    TermNan { term: usize, env: usize },
+    /// The total reward of env `env` becomes NaN while every term stays finite.
+    TotalNan { env: usize },
+    /// Env `env` gets a finite but enormous reward (term 0 and total): the
+    /// returns overflow only inside the update.
+    HugeReward { env: usize },
+    /// Observation `component` of env `env` becomes +inf.
+    ObsInf { env: usize, component: usize },
+}
+
+/// A cart-pole that injects `fault` on its `at_step`-th step (counting from 0
+/// over the env's life), and behaves otherwise.
+pub struct Faulty {
+    pub inner: CartPole,
+    pub fault: Fault,
+    pub at_step: u64,
+    steps: u64,
+    obs: Vec<f32>,
+    reward: Vec<f32>,
+    failed: Vec<bool>,
+    timeout: Vec<bool>,
+    terms: Vec<f32>,
+}
+
+impl Faulty {
+    pub fn new(inner: CartPole, fault: Fault, at_step: u64) -> Self {
+        Faulty {
+            inner,
+            fault,
+            at_step,
+            steps: 0,
+            obs: vec![],
+            reward: vec![],
+            failed: vec![],
+            timeout: vec![],
+            terms: vec![],
+        }
+    }
+}
+
+impl VecEnv for Faulty {
+    fn n_envs(&self) -> usize {
+        self.inner.n_envs()
+    }
+    fn obs_dim(&self) -> usize {
+        self.inner.obs_dim()
+    }
+    fn action_dim(&self) -> usize {
+        self.inner.action_dim()
+    }
+    fn terms(&self) -> &[TermInfo] {
+        self.inner.terms()
+    }
+    fn reset(&mut self) -> &[f32] {
+        self.inner.reset()
+    }
+    fn step(&mut self, actions: &[f32]) -> Step<'_> {
+        let n = self.inner.n_envs();
+        let obs_dim = self.inner.obs_dim();
+        let out = self.inner.step(actions);
+        self.obs = out.obs.to_vec();
+        self.reward = out.reward.to_vec();
+        self.failed = out.failed.to_vec();
+        self.timeout = out.timeout.to_vec();
+        self.terms = out.terms.to_vec();
+        if self.steps == self.at_step {
+            match self.fault {
+                Fault::TermNan { term, env } => {
+                    self.terms[term * n + env] = f32::NAN;
+                    self.reward[env] = f32::NAN;
+                }
+                Fault::TotalNan { env } => self.reward[env] = f32::NAN,
+                Fault::HugeReward { env } => {
+                    self.terms[env] = f32::MAX;
+                    self.reward[env] = f32::MAX;
+                }
+                Fault::ObsInf { env, component } => {
+                    self.obs[env * obs_dim + component] = f32::INFINITY
+                }
+            }
+        }
+        self.steps += 1;
+        Step {
+            obs: &self.obs,
+            reward: &self.reward,
+            failed: &self.failed,
+            timeout: &self.timeout,
+            terms: &self.terms,
+        }
+    }
+    fn save_state(&self) -> Result<Vec<u8>, EnvStateError> {
+        self.inner.save_state()
+    }
+    fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
+        self.inner.load_state(state)
+    }
+}
