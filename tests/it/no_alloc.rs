@@ -8,8 +8,8 @@ use pbrsc::eval::Evaluator;
 use pbrsc::schema::{SignalBatch, humanoid};
 use pbrsc::{CompileOptions, Shaping, compile_file};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::Path;
 use std::cell::Cell;
+use std::path::Path;
 
 struct Counting;
 

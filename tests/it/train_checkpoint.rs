@@ -1,10 +1,9 @@
 //! Checkpoints: a resumed run continues bit for bit, and bad or foreign checkpoints are clear errors.
 
-
+use crate::support::trainer::{Scratch, small_config};
 use pbrsc::env::VecEnv;
 use pbrsc::env::cart_pole::CartPole;
 use pbrsc::train::{CheckpointError, IterationStats, Policy, TrainError, Trainer};
-use crate::support::trainer::{Scratch, small_config};
 
 const N_ENVS: usize = 16;
 const SPEC: &str = "spec-hash-1";

@@ -1,10 +1,9 @@
 //! A NaN or infinity stops training with an error naming where it came from, after a rollback.
 
-
+use crate::support::trainer::{Fault, Faulty, Scratch, small_config};
 use pbrsc::env::VecEnv;
 use pbrsc::env::cart_pole::CartPole;
 use pbrsc::train::{NonFinite, Site, TrainError, Trainer};
-use crate::support::trainer::{Fault, Faulty, Scratch, small_config};
 
 const N_ENVS: usize = 8;
 /// Steps per iteration: a fault at env step 18 lands in the second iteration, at its step 6.
