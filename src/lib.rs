@@ -14,7 +14,6 @@
 //! See ARCHITECTURE.md for the code map and the invariants.
 
 pub mod check;
-pub mod cli;
 pub mod diag;
 pub mod driver;
 pub mod env;

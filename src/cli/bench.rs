@@ -4,7 +4,7 @@
 
 use super::train::ProfileArg;
 use super::{CliError, Io};
-use crate::study::{
+use pbrsc::study::{
     self, Backend, JobSpec, ReportOptions, SlurmOptions, Study, StudyKind, StudyOptions,
     StudyOutcome, TrainSettings,
 };
@@ -107,10 +107,10 @@ pub struct BenchArgs {
     pub study: StudyArgs,
     /// The variants to train (comma-separated; for running a study in parts).
     #[arg(long, value_delimiter = ',', default_value = "baseline,drs,pbrs", value_parser = parse_variant)]
-    pub variants: Vec<crate::Shaping>,
+    pub variants: Vec<pbrsc::Shaping>,
 }
 
-fn parse_variant(text: &str) -> Result<crate::Shaping, String> {
+fn parse_variant(text: &str) -> Result<pbrsc::Shaping, String> {
     study::parse_variant(text)
         .ok_or_else(|| format!("`{text}` is not a variant: baseline, drs or pbrs"))
 }
@@ -123,7 +123,7 @@ pub fn run(args: &BenchArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     run_study(&args.study, kind, &format!("{stem}-bench"), io)
 }
 
-fn dedup(variants: &[crate::Shaping]) -> Vec<crate::Shaping> {
+fn dedup(variants: &[pbrsc::Shaping]) -> Vec<pbrsc::Shaping> {
     let mut out = Vec::new();
     for &v in variants {
         if !out.contains(&v) {

@@ -1,7 +1,7 @@
 //! `pbrsc check FILE...`: every diagnostic of every spec; exit 0 when none has an error.
 
 use super::{CliError, Io};
-use crate::driver::{CompileOptions, compile_file};
+use pbrsc::driver::{CompileOptions, compile_file};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,7 +1,7 @@
 //! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]...`: print the program's IR.
 
 use super::{CliError, Io, ShapingArg};
-use crate::driver::{CompileOptions, WeightScale, compile_file};
+use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;

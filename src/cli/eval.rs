@@ -6,12 +6,11 @@
 //! crosses an episode boundary and the history starts at zero. Output:
 //! `step,total,<term>...`, one row per input row; nothing is written on error.
 
-use super::trajectory::read_trajectory;
 use super::{CliError, Io, ShapingArg};
-use crate::driver::{CompileOptions, compile_file};
-use crate::eval::Evaluator;
-use crate::fsutil;
-use crate::schema::{self, SignalBatch};
+use pbrsc::driver::{CompileOptions, compile_file};
+use pbrsc::eval::{Evaluator, read_trajectory, rewards_along};
+use pbrsc::fsutil;
+use pbrsc::schema;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -65,28 +64,6 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         None => io.out.write_all(&csv)?,
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `[total, term...]` for each row, with episodes starting at the first row
-/// and after every row whose `done` is set.
-pub fn rewards_along(
-    evaluator: &mut Evaluator,
-    rows: &[SignalBatch],
-    done: Option<schema::SignalId>,
-) -> Vec<Vec<f32>> {
-    let mut out = Vec::with_capacity(rows.len());
-    let mut starts_episode = true;
-    for row in rows {
-        if starts_episode {
-            evaluator.reset(&[0], row);
-        }
-        let rewards = evaluator.eval(row);
-        let mut values = vec![rewards.total[0]];
-        values.extend_from_slice(rewards.terms);
-        out.push(values);
-        starts_episode = done.is_some_and(|d| row.get(d, 0, 0) != 0.0);
-    }
-    out
 }
 
 fn to_csv<'a>(

@@ -12,13 +12,10 @@ mod play;
 mod plot;
 mod sweep;
 mod train;
-mod trajectory;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{self, IsTerminal, Write};
 use std::process::ExitCode;
-
-pub use trajectory::{Trajectory, TrajectoryError, read_trajectory};
 
 /// Reward specs compiled to batched evaluators, a humanoid env and a PPO trainer.
 #[derive(Parser, Debug)]
@@ -72,12 +69,12 @@ pub enum ShapingArg {
     Off,
 }
 
-impl From<ShapingArg> for crate::Shaping {
+impl From<ShapingArg> for pbrsc::Shaping {
     fn from(arg: ShapingArg) -> Self {
         match arg {
-            ShapingArg::Direct => crate::Shaping::Direct,
-            ShapingArg::Potential => crate::Shaping::Potential,
-            ShapingArg::Off => crate::Shaping::Off,
+            ShapingArg::Direct => pbrsc::Shaping::Direct,
+            ShapingArg::Potential => pbrsc::Shaping::Potential,
+            ShapingArg::Off => pbrsc::Shaping::Off,
         }
     }
 }

@@ -6,9 +6,9 @@
 //! folder is made; each file is written atomically.
 
 use super::{CliError, Io};
-use crate::plot::{self, AnimationOptions, Frame, tracking};
-use crate::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
-use crate::{fsutil, schema};
+use pbrsc::plot::{self, AnimationOptions, Frame, tracking};
+use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
+use pbrsc::{fsutil, schema};
 use clap::Args;
 use serde::Serialize;
 use std::collections::BTreeMap;

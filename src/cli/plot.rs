@@ -4,8 +4,8 @@
 //! Every run is read and both figures drawn before anything is written.
 
 use super::{CliError, Io};
-use crate::plot::{self, runs};
-use crate::run::{self, RunError};
+use pbrsc::plot::{self, runs};
+use pbrsc::run::{self, RunError};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

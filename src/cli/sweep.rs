@@ -3,7 +3,7 @@
 
 use super::bench::{StudyArgs, file_stem, run_study};
 use super::{CliError, Io};
-use crate::study::StudyKind;
+use pbrsc::study::StudyKind;
 use clap::{Args, ValueEnum};
 use std::process::ExitCode;
 
@@ -49,8 +49,8 @@ pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         scales.push(scale);
     }
     let form = match args.form {
-        FormArg::Direct => crate::Shaping::Direct,
-        FormArg::Potential => crate::Shaping::Potential,
+        FormArg::Direct => pbrsc::Shaping::Direct,
+        FormArg::Potential => pbrsc::Shaping::Potential,
     };
     let default_out = format!(
         "{}-sweep-{}-{}",

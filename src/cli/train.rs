@@ -1,8 +1,8 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
 use super::{CliError, Io, ShapingArg};
-use crate::driver::{CompileOptions, WeightScale, compile_file};
-use crate::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
+use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
+use pbrsc::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
 use clap::{Args, ValueEnum};
 use std::io::IsTerminal;
 use std::path::PathBuf;

@@ -21,12 +21,16 @@ mod fastmath;
 mod kernels;
 pub mod reference;
 mod state;
+mod trajectory;
 
 #[cfg(test)]
 mod tests;
 
 pub use codegen::CHUNK;
 pub use fastmath::exp as fast_exp;
+pub use trajectory::{
+    Trajectory, TrajectoryError, read_trajectory, rewards_along, write_trajectory,
+};
 
 use crate::ir::{Program, TermMeta};
 use crate::schema::{Schema, SignalBatch, SignalId};

@@ -154,21 +154,6 @@ impl PlayRecord {
     }
 }
 
-/// `name` for a scalar signal, `name[i]` for a component: the headers
-/// `pbrsc eval --trajectory` reads.
-fn component_headers(schema: &Schema) -> Vec<String> {
-    let mut headers = Vec::new();
-    for s in 0..schema.signals.len() {
-        let id = SignalId(s as u32);
-        let name = schema.signal(id).name;
-        match schema.width(id) {
-            1 => headers.push(name.to_string()),
-            width => headers.extend((0..width).map(|c| format!("{name}[{c}]"))),
-        }
-    }
-    headers
-}
-
 fn csv_bytes(header: &[String], rows: impl Iterator<Item = Vec<String>>) -> Vec<u8> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     // Writing into memory cannot fail: the writer only reports io errors.
@@ -184,14 +169,7 @@ impl PlayRecord {
     /// component of `schema` a column: the format `pbrsc eval --trajectory`
     /// reads. Values are written in their shortest exact form.
     pub fn trajectory_csv(&self, schema: &Schema) -> Vec<u8> {
-        let rows = self.trace.iter().map(|row| {
-            row.signals
-                .as_slice()
-                .iter()
-                .map(|v| v.to_string())
-                .collect()
-        });
-        csv_bytes(&component_headers(schema), rows)
+        crate::eval::write_trajectory(schema, self.trace.iter().map(|row| &row.signals))
     }
 
     /// One row per step and robot: time, command, velocities, height, fall,

@@ -1,11 +1,16 @@
-//! Reading a logged trajectory of one env: CSV, one row per control step, one column per signal component.
+//! Logged trajectories of one env (`pbrsc eval --trajectory`, `play`'s
+//! `trajectory.csv`): the CSV format, written and read here only, and the
+//! rewards along one.
 //!
-//! Headers name scalars by their signal name (`z`, `dt`, `done`) and vector
+//! CSV, one row per control step, one column per signal component. Headers
+//! name scalars by their signal name (`z`, `dt`, `done`) and vector
 //! components as `name[i]`, 0-based (`v[0]`, `q[9]`, `tau[3]`); ASCII and
-//! Greek spellings (`omega[2]`, `ω[2]`) are both accepted. Columns for the
+//! Greek spellings (`omega[2]`, `ω[2]`) are both read. Columns for the
 //! signals the program reads (and `done`) are required; others may be left
-//! out and read as 0.
+//! out and read as 0. Values are written in their shortest round-trip form,
+//! so reading a written file back is exact.
 
+use super::Evaluator;
 use crate::check::canonical;
 use crate::schema::{Schema, SignalBatch, SignalId};
 use std::collections::HashMap;
@@ -81,6 +86,25 @@ fn component_name(schema: &Schema, signal: SignalId, component: usize) -> String
     }
 }
 
+/// One-env signal batches as trajectory CSV, every component of `schema` a
+/// column, in the schema's order.
+pub fn write_trajectory<'a>(
+    schema: &Schema,
+    rows: impl IntoIterator<Item = &'a SignalBatch>,
+) -> Vec<u8> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    let header = (0..schema.signals.len()).flat_map(|s| {
+        let signal = SignalId(s as u32);
+        (0..schema.width(signal)).map(move |c| component_name(schema, signal, c))
+    });
+    // Writing into memory cannot fail: the writer only reports io errors.
+    let _ = writer.write_record(header);
+    for row in rows {
+        let _ = writer.write_record(row.as_slice().iter().map(|v| v.to_string()));
+    }
+    writer.into_inner().unwrap_or_default()
+}
+
 /// Reads a trajectory from CSV text; every component of `required` signals
 /// must have a column.
 pub fn read_trajectory(
@@ -138,6 +162,30 @@ pub fn read_trajectory(
         rows.push(row);
     }
     Ok(Trajectory { rows })
+}
+
+/// `[total, term...]` for each row, with episodes starting at the first row
+/// and after every row whose `done` is set: the evaluator is reset with a
+/// row that starts an episode and then evaluates it, so no potential
+/// difference crosses an episode boundary and history starts at zero.
+pub fn rewards_along(
+    evaluator: &mut Evaluator,
+    rows: &[SignalBatch],
+    done: Option<SignalId>,
+) -> Vec<Vec<f32>> {
+    let mut out = Vec::with_capacity(rows.len());
+    let mut starts_episode = true;
+    for row in rows {
+        if starts_episode {
+            evaluator.reset(&[0], row);
+        }
+        let rewards = evaluator.eval(row);
+        let mut values = vec![rewards.total[0]];
+        values.extend_from_slice(rewards.terms);
+        out.push(values);
+        starts_episode = done.is_some_and(|d| row.get(d, 0, 0) != 0.0);
+    }
+    out
 }
 
 #[cfg(test)]
