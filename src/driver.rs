@@ -19,9 +19,9 @@ use std::io;
 use std::path::{Component, Path, PathBuf};
 
 /// Largest spec file pbrsc reads.
-pub const MAX_FILE_BYTES: u64 = 4 << 20;
+pub(crate) const MAX_FILE_BYTES: u64 = 4 << 20;
 /// Deepest chain of includes.
-pub const MAX_INCLUDE_DEPTH: usize = 32;
+pub(crate) const MAX_INCLUDE_DEPTH: usize = 32;
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CompileOptions {
@@ -40,7 +40,7 @@ pub struct Compiled {
     /// The checked spec the program was lowered from (other variants lower from it too).
     pub checked: CheckedSpec,
     pub warnings: Vec<Diagnostic>,
-    pub sources: Sources,
+    pub(crate) sources: Sources,
 }
 
 impl Compiled {
@@ -53,7 +53,7 @@ impl Compiled {
 #[derive(Debug)]
 pub struct CompileFailure {
     pub diagnostics: Vec<Diagnostic>,
-    pub sources: Sources,
+    pub(crate) sources: Sources,
 }
 
 impl CompileFailure {
@@ -81,7 +81,7 @@ impl std::fmt::Display for CompileFailure {
 impl std::error::Error for CompileFailure {}
 
 /// Where spec files come from: the file system, or memory (for tests).
-pub trait SourceLoader {
+pub(crate) trait SourceLoader {
     fn load(&self, path: &Path) -> io::Result<String>;
     /// A key that is equal for two paths to the same file.
     fn identity(&self, path: &Path) -> PathBuf {
@@ -90,7 +90,7 @@ pub trait SourceLoader {
 }
 
 /// Reads spec files from disk.
-pub struct FsLoader;
+pub(crate) struct FsLoader;
 
 impl SourceLoader for FsLoader {
     fn load(&self, path: &Path) -> io::Result<String> {
@@ -115,7 +115,7 @@ impl SourceLoader for FsLoader {
 
 /// Spec files held in memory, by path.
 #[derive(Default)]
-pub struct MemoryLoader {
+pub(crate) struct MemoryLoader {
     pub files: HashMap<PathBuf, String>,
 }
 
@@ -136,7 +136,7 @@ impl SourceLoader for MemoryLoader {
 }
 
 /// `a/./b/../c` -> `a/c`, without touching the file system.
-pub fn normalize(path: &Path) -> PathBuf {
+pub(crate) fn normalize(path: &Path) -> PathBuf {
     let mut out = PathBuf::new();
     for part in path.components() {
         match part {
@@ -168,7 +168,7 @@ pub fn compile_source(
 }
 
 /// Compiles the spec at `path` through `loader`.
-pub fn compile_with(
+pub(crate) fn compile_with(
     loader: &dyn SourceLoader,
     path: &Path,
     options: &CompileOptions,

@@ -15,7 +15,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// Writes to `path` atomically through `fill`. If `fill` fails, `path` is
 /// left as it was and the temporary file is removed.
-pub fn write_atomic_with<F>(path: &Path, fill: F) -> io::Result<()>
+pub(crate) fn write_atomic_with<F>(path: &Path, fill: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {

@@ -1,34 +1,40 @@
 //! pbrsc: reward specs compiled to batched evaluators, a humanoid locomotion
 //! environment that runs them, and a PPO trainer that learns from them.
 //!
-//! The pipeline, one stage per module, dependencies flowing down only:
+//! The modules, in pipeline order; dependencies flow down this list only:
 //!
 //! ```text
-//!  .reward text ─ syntax::parse ─▶ AST ─ check::check ─▶ typed AST ─ ir::lower ─▶ Program
-//!                                          ▲ schema                                 │
-//!                                          │                          eval::Evaluator
-//!  env (URDF ─▶ rapier multibody ─▶ HumanoidEnv) ─ SignalBatch ──────────▶ rewards
-//!        └────────── VecEnv ◀── train (PPO on candle) ◀── cli (pbrsc ...)
+//!  language   source ─ diag ─ syntax ─ schema ─ check ─ ir ─ eval ─ driver
+//!               .reward text ─ parse ─▶ AST ─ check ─▶ CheckedSpec ─ lower ─▶ Program ─▶ Evaluator
+//!  RL         env (URDF ─▶ physics ─▶ HumanoidEnv; SpecEnv = env + Evaluator, a VecEnv)
+//!             train (PPO on any VecEnv) ─ run (run folders: train, resume, play)
+//!  outputs    plot (figures from runs and playbacks) ─ study (bench, sweep, reports)
 //! ```
 //!
-//! See ARCHITECTURE.md for the code map and the invariants.
+//! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
+//! calls into these. See ARCHITECTURE.md for the code map and the invariants.
 
-pub mod check;
+// Language: from `.reward` text to a batched evaluator.
+mod check;
 pub mod diag;
 pub mod driver;
-pub mod env;
 pub mod eval;
-pub mod fsutil;
 pub mod ir;
-pub mod plot;
-pub mod run;
 pub mod schema;
-pub mod source;
-pub mod study;
-pub mod syntax;
+mod source;
+mod syntax;
+
+// RL: the environment, the trainer, run folders.
+pub mod env;
+pub mod run;
 pub mod train;
 
-pub use check::Shaping;
-pub use driver::{
-    CompileFailure, CompileOptions, Compiled, compile_file, compile_source, compile_with,
-};
+// Outputs: figures and studies.
+pub mod plot;
+pub mod study;
+
+// Shared by all layers.
+pub mod fsutil;
+
+pub use check::{CheckedSpec, Shaping};
+pub use driver::{CompileFailure, CompileOptions, Compiled, compile_file, compile_source};

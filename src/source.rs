@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 /// Index of a file in a [`Sources`] table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct SourceId(pub u32);
+pub(crate) struct SourceId(pub u32);
 
 /// A byte range in one source file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Span {
+pub(crate) struct Span {
     pub source: SourceId,
     pub start: u32,
     pub end: u32,
@@ -45,43 +45,22 @@ impl Span {
 
 /// One loaded file.
 #[derive(Clone, Debug)]
-pub struct SourceFile {
+pub(crate) struct SourceFile {
     /// The name shown in diagnostics: the path as the user wrote it, or as an
     /// include resolved it relative to the including file.
     pub name: String,
     /// Where includes of this file are resolved from (its directory).
     pub path: PathBuf,
     pub text: String,
-    /// Byte offset of the start of every line.
-    line_starts: Vec<usize>,
 }
 
 impl SourceFile {
     pub fn new(name: impl Into<String>, path: impl Into<PathBuf>, text: impl Into<String>) -> Self {
-        let text = text.into();
-        let line_starts = std::iter::once(0)
-            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
-            .collect();
         SourceFile {
             name: name.into(),
             path: path.into(),
-            text,
-            line_starts,
+            text: text.into(),
         }
-    }
-
-    /// 1-based line and column (in characters) of a byte offset.
-    pub fn line_col(&self, offset: usize) -> (usize, usize) {
-        let offset = offset.min(self.text.len());
-        let line = match self.line_starts.binary_search(&offset) {
-            Ok(i) => i,
-            Err(i) => i - 1,
-        };
-        let start = self.line_starts[line];
-        let col = self.text[start..floor_char_boundary(&self.text, offset)]
-            .chars()
-            .count();
-        (line + 1, col + 1)
     }
 
     /// The directory that includes written in this file are relative to.
@@ -90,16 +69,9 @@ impl SourceFile {
     }
 }
 
-fn floor_char_boundary(text: &str, mut offset: usize) -> usize {
-    while offset > 0 && !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    offset
-}
-
 /// Every file a compilation read, so that diagnostics can show any of them.
 #[derive(Clone, Debug, Default)]
-pub struct Sources {
+pub(crate) struct Sources {
     files: Vec<SourceFile>,
 }
 
@@ -108,7 +80,7 @@ impl Sources {
         Sources::default()
     }
 
-    pub fn add(&mut self, file: SourceFile) -> SourceId {
+    pub(crate) fn add(&mut self, file: SourceFile) -> SourceId {
         self.files.push(file);
         SourceId(self.files.len() as u32 - 1)
     }
@@ -126,50 +98,5 @@ impl Sources {
 
     pub fn len(&self) -> usize {
         self.files.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.files.is_empty()
-    }
-
-    /// The text a span covers.
-    pub fn snippet(&self, span: Span) -> &str {
-        let text = &self.get(span.source).text;
-        text.get(span.range()).unwrap_or("")
-    }
-
-    /// `file:line:col` of the start of a span.
-    pub fn location(&self, span: Span) -> String {
-        let file = self.get(span.source);
-        let (line, col) = file.line_col(span.start as usize);
-        format!("{}:{line}:{col}", file.name)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn line_and_column_count_characters_from_one() {
-        let file = SourceFile::new("a.reward", "a.reward", "env x\nlet σ = 1\n");
-        assert_eq!(file.line_col(0), (1, 1));
-        assert_eq!(file.line_col(6), (2, 1));
-        // `=` follows the two-byte `σ` and a space.
-        let eq = file.text.find('=').unwrap();
-        assert_eq!(file.line_col(eq), (2, 7));
-        assert_eq!(file.line_col(10_000), (3, 1));
-    }
-
-    #[test]
-    fn location_names_the_file() {
-        let mut sources = Sources::new();
-        let id = sources.add(SourceFile::new(
-            "specs/a.reward",
-            "specs/a.reward",
-            "ab\ncd",
-        ));
-        assert_eq!(sources.location(Span::new(id, 4, 5)), "specs/a.reward:2:2");
-        assert_eq!(sources.snippet(Span::new(id, 3, 5)), "cd");
     }
 }

@@ -42,7 +42,7 @@ pub enum Builtin {
 
 /// How a function is called.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Signature {
+pub(crate) enum Signature {
     /// One argument of any shape; the result has its shape.
     Map,
     /// Exactly this many arguments of compatible shapes (scalars broadcast).
@@ -57,7 +57,7 @@ pub enum Signature {
 
 /// A function name as the language knows it (before `min`/`max` are told apart by arity).
 #[derive(Clone, Copy, Debug)]
-pub struct FunctionDef {
+pub(crate) struct FunctionDef {
     pub name: &'static str,
     pub signature: Signature,
     /// Argument names for arity messages.
@@ -122,31 +122,6 @@ impl FunctionDef {
 }
 
 impl Builtin {
-    /// The name as written in specs and in the IR dump.
-    pub fn name(self) -> &'static str {
-        match self {
-            Builtin::Exp => "exp",
-            Builtin::Log => "log",
-            Builtin::Sqrt => "sqrt",
-            Builtin::Abs => "abs",
-            Builtin::Sign => "sign",
-            Builtin::Sin => "sin",
-            Builtin::Cos => "cos",
-            Builtin::Tan => "tan",
-            Builtin::Tanh => "tanh",
-            Builtin::Floor => "floor",
-            Builtin::Sqexp => "sqexp",
-            Builtin::Clamp => "clamp",
-            Builtin::Select => "select",
-            Builtin::MinOf | Builtin::Min => "min",
-            Builtin::MaxOf | Builtin::Max => "max",
-            Builtin::Sum => "sum",
-            Builtin::Mean => "mean",
-            Builtin::Norm => "norm",
-            Builtin::Prod => "prod",
-        }
-    }
-
     /// The one-argument elementwise function, if this is one.
     pub fn map(self, x: f64) -> Option<f64> {
         Some(match self {
@@ -176,7 +151,7 @@ pub fn sign(x: f64) -> f64 {
     }
 }
 
-pub fn truth(x: f64) -> bool {
+pub(crate) fn truth(x: f64) -> bool {
     x != 0.0
 }
 
@@ -184,7 +159,7 @@ fn flag(b: bool) -> f64 {
     if b { 1.0 } else { 0.0 }
 }
 
-pub fn unary(op: UnaryOp, x: f64) -> f64 {
+pub(crate) fn unary(op: UnaryOp, x: f64) -> f64 {
     match op {
         UnaryOp::Neg => -x,
         UnaryOp::Not => flag(!truth(x)),

@@ -9,7 +9,7 @@ use std::collections::{HashMap, HashSet};
 
 /// How a vector's components may be named in `.x` and `[L.knee]`.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Labels {
+pub(crate) enum Labels {
     /// Numbers only.
     None,
     /// One component per joint of the robot.
@@ -20,7 +20,7 @@ pub enum Labels {
 
 /// A read of the action or the episode flags, which a potential may not make.
 #[derive(Clone, Debug)]
-pub struct Forbidden {
+pub(crate) struct Forbidden {
     pub signal: SignalId,
     pub span: Span,
     /// The `let` (name and definition span) the read came through, if any.
@@ -29,7 +29,7 @@ pub struct Forbidden {
 
 /// What the checker knows about a node beyond its type.
 #[derive(Clone, Debug)]
-pub struct Facts {
+pub(crate) struct Facts {
     pub labels: Labels,
     /// The value, when the node is a constant.
     pub value: Option<Value>,
@@ -40,21 +40,21 @@ pub struct Facts {
     pub max_lag: u32,
 }
 
-pub struct LetInfo {
+pub(crate) struct LetInfo {
     pub name: String,
     pub name_span: Span,
     pub expr: ExprId,
     pub used: bool,
 }
 
-pub enum Binding {
+pub(crate) enum Binding {
     Let(LetId),
     Constant(f64),
     /// A `let` whose definition had errors: uses of it report nothing more.
     Poisoned,
 }
 
-pub struct Checker<'s> {
+pub(crate) struct Checker<'s> {
     pub schema: &'s Schema,
     pub hir: Hir,
     pub facts: Vec<Facts>,
@@ -71,7 +71,7 @@ pub struct Checker<'s> {
 }
 
 /// Built-in constants, by canonical name.
-pub const CONSTANTS: &[(&str, f64)] = &[("pi", std::f64::consts::PI)];
+pub(crate) const CONSTANTS: &[(&str, f64)] = &[("pi", std::f64::consts::PI)];
 
 impl<'s> Checker<'s> {
     pub fn new(schema: &'s Schema) -> Self {
@@ -96,15 +96,15 @@ impl<'s> Checker<'s> {
         self.diagnostics.push(diagnostic);
     }
 
-    pub fn ty(&self, id: ExprId) -> Ty {
+    pub(crate) fn ty(&self, id: ExprId) -> Ty {
         self.hir.get(id).ty
     }
 
-    pub fn span(&self, id: ExprId) -> Span {
+    pub(crate) fn span(&self, id: ExprId) -> Span {
         self.hir.get(id).span
     }
 
-    pub fn facts(&self, id: ExprId) -> &Facts {
+    pub(crate) fn facts(&self, id: ExprId) -> &Facts {
         &self.facts[id.0 as usize]
     }
 
@@ -114,7 +114,7 @@ impl<'s> Checker<'s> {
 
     /// Adds a node, working out its facts from its operands. Constants are
     /// folded here; one that is not finite is reported where it first appears.
-    pub fn add(&mut self, kind: HKind, ty: Ty, span: Span, labels: Labels) -> ExprId {
+    pub(crate) fn add(&mut self, kind: HKind, ty: Ty, span: Span, labels: Labels) -> ExprId {
         let facts = self.derive_facts(&kind, ty, span, labels);
         let newly_infinite = facts.value.as_ref().is_some_and(|v| !v.is_finite())
             && !matches!(kind, HKind::Let(_))
@@ -204,7 +204,7 @@ impl<'s> Checker<'s> {
 }
 
 /// A constant for a message: `inf`, `NaN`, `[1, inf]`.
-pub fn show_value(value: &Value) -> String {
+pub(crate) fn show_value(value: &Value) -> String {
     match value {
         Value::Scalar(x) => format!("{x}"),
         Value::Vector(v) => {

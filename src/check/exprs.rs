@@ -23,10 +23,10 @@ fn arity_ok(signature: Signature, n_args: usize) -> bool {
 }
 
 /// Deepest `prev` history a spec may ask for.
-pub const MAX_LAG: u32 = 8;
+pub(crate) const MAX_LAG: u32 = 8;
 
 impl Checker<'_> {
-    pub fn expr(&mut self, e: &ast::Expr) -> Option<ExprId> {
+    pub(crate) fn expr(&mut self, e: &ast::Expr) -> Option<ExprId> {
         match &e.kind {
             ExprKind::Number(v) => {
                 Some(self.add(HKind::Const(*v), Ty::Scalar, e.span, Labels::None))
@@ -70,14 +70,14 @@ impl Checker<'_> {
     }
 
     /// The signal with this name (ASCII, alias, or Greek spelling).
-    pub fn lookup_signal(&self, name: &str) -> Option<SignalId> {
+    pub(crate) fn lookup_signal(&self, name: &str) -> Option<SignalId> {
         self.schema
             .lookup(name)
             .or_else(|| self.schema.lookup(&canonical(name)))
     }
 
     /// A signal read, with its type and component labels.
-    pub fn signal_node(&mut self, signal: SignalId, span: Span) -> ExprId {
+    pub(crate) fn signal_node(&mut self, signal: SignalId, span: Span) -> ExprId {
         let width = self.schema.width(signal);
         let (ty, labels) = match &self.schema.signal(signal).layout {
             Layout::Scalar => (Ty::Scalar, Labels::None),
@@ -174,7 +174,7 @@ impl Checker<'_> {
     }
 
     /// The common shape of operands that combine elementwise (scalars broadcast).
-    pub fn broadcast(&mut self, operands: &[ExprId]) -> Option<(Ty, Labels)> {
+    pub(crate) fn broadcast(&mut self, operands: &[ExprId]) -> Option<(Ty, Labels)> {
         let mut first_vector: Option<ExprId> = None;
         for &op in operands {
             let Ty::Vector(n) = self.ty(op) else { continue };

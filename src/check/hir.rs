@@ -9,10 +9,10 @@ use crate::schema::SignalId;
 use crate::source::Span;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct ExprId(pub u32);
+pub(crate) struct ExprId(pub u32);
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct LetId(pub u32);
+pub(crate) struct LetId(pub u32);
 
 /// The shape of a value: a scalar or a fixed-length vector.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -31,7 +31,7 @@ impl Ty {
     }
 
     /// `scalar`, `2-vector`, for messages.
-    pub fn describe(self) -> String {
+    pub(crate) fn describe(self) -> String {
         match self {
             Ty::Scalar => "a scalar".into(),
             Ty::Vector(n) => format!("a {n}-vector"),
@@ -40,15 +40,15 @@ impl Ty {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum UnaryOp {
+pub(crate) enum UnaryOp {
     Neg,
     Not,
 }
 
-pub use crate::syntax::ast::BinaryOp;
+pub(crate) use crate::syntax::ast::BinaryOp;
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum HKind {
+pub(crate) enum HKind {
     Const(f64),
     /// Components of a signal (all of them, or a selection); a scalar signal
     /// has the single component 0.
@@ -73,7 +73,7 @@ pub enum HKind {
 }
 
 #[derive(Clone, Debug)]
-pub struct HExpr {
+pub(crate) struct HExpr {
     pub kind: HKind,
     pub ty: Ty,
     pub span: Span,
@@ -81,7 +81,7 @@ pub struct HExpr {
 
 /// The arena of checked expressions.
 #[derive(Clone, Debug, Default)]
-pub struct Hir {
+pub(crate) struct Hir {
     exprs: Vec<HExpr>,
 }
 
@@ -97,10 +97,6 @@ impl Hir {
 
     pub fn len(&self) -> usize {
         self.exprs.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.exprs.is_empty()
     }
 
     /// Every node, in creation order (children before parents).

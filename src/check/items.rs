@@ -12,7 +12,7 @@ use crate::syntax::ast::{self, Ident, Item, TermKind, Weight};
 use std::collections::HashMap;
 
 /// The schema named by the spec's `env` lines, or the diagnostics that say why there is none.
-pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
+pub(crate) fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
     if input.broken.iter().any(|b| b.keyword == "env") {
         // The `env` line did not parse; its error is reported, and nothing
         // can be checked without knowing the environment.
@@ -78,7 +78,7 @@ fn unknown_env(name: &Ident) -> Diagnostic {
 }
 
 impl Checker<'_> {
-    pub fn check_let(&mut self, l: &ast::Let) {
+    pub(crate) fn check_let(&mut self, l: &ast::Let) {
         let key = canonical(&l.name.name).into_owned();
         self.later_lets.remove(&key);
         // A use before the definition was reported; the `let` is not unused.
@@ -235,7 +235,7 @@ impl Checker<'_> {
         }
     }
 
-    pub fn check_term(
+    pub(crate) fn check_term(
         &mut self,
         term: &ast::Term,
         names: &mut HashMap<String, Span>,
@@ -373,7 +373,10 @@ impl Checker<'_> {
 }
 
 /// Checks every item (in include order) against `schema`.
-pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
+pub(crate) fn check_items(
+    input: &Input,
+    schema: &Schema,
+) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
     let mut checker = Checker::new(schema);
     let items = &input.items;
     for b in &input.broken {
@@ -422,13 +425,10 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
 }
 
 /// `let`s as the checked spec keeps them.
-pub fn let_defs(checker: &Checker) -> Vec<LetDef> {
+pub(crate) fn let_defs(checker: &Checker) -> Vec<LetDef> {
     checker
         .lets
         .iter()
-        .map(|l| LetDef {
-            name: l.name.clone(),
-            expr: l.expr,
-        })
+        .map(|l| LetDef { expr: l.expr })
         .collect()
 }

@@ -6,10 +6,10 @@
 //! never panics. [`CheckedSpec::variant`] picks the terms of one variant
 //! (baseline, DRS or PBRS), which both the IR and the reference interpreter use.
 
-pub mod builtins;
+pub(crate) mod builtins;
 mod context;
 mod exprs;
-pub mod hir;
+pub(crate) mod hir;
 mod items;
 mod names;
 mod select;
@@ -20,12 +20,11 @@ mod whole;
 #[cfg(test)]
 mod tests;
 
-pub use builtins::{Builtin, FUNCTIONS, clamp, sign, sqexp};
-pub use exprs::MAX_LAG;
-pub use hir::{BinaryOp, ExprId, HExpr, HKind, Hir, LetId, Ty, UnaryOp};
-pub use names::{canonical, did_you_mean};
-pub use settings::SETTINGS;
-pub use value::{Leaves, Value, evaluate};
+pub(crate) use builtins::Builtin;
+pub(crate) use exprs::MAX_LAG;
+pub(crate) use hir::{BinaryOp, ExprId, HKind, Hir, LetId, Ty, UnaryOp};
+pub(crate) use names::{canonical, did_you_mean};
+pub(crate) use value::{Leaves, Value, evaluate};
 
 use crate::diag::Diagnostic;
 use crate::schema::{Schema, SignalId};
@@ -48,7 +47,7 @@ impl Shaping {
     /// The form used when neither the spec nor the command line chooses.
     pub const DEFAULT: Shaping = Shaping::Potential;
 
-    pub fn from_name(name: &str) -> Option<Shaping> {
+    pub(crate) fn from_name(name: &str) -> Option<Shaping> {
         match name {
             "direct" => Some(Shaping::Direct),
             "potential" => Some(Shaping::Potential),
@@ -94,7 +93,7 @@ impl Form {
 
 /// Per-spec settings, with the reference code's choices as defaults.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Settings {
+pub(crate) struct Settings {
     /// The spec's own choice of form for `shape` terms, and where it says so.
     pub shaping: Option<(Shaping, Span)>,
     /// Discount of the potential difference (default 1: the study found 0.99 unstable).
@@ -119,20 +118,29 @@ impl Default for Settings {
     }
 }
 
+/// Checks against a given schema, ignoring what the `env` line says (test
+/// schemas are not registered in `schema::by_name`).
+#[cfg(test)]
+pub(crate) fn check_against(
+    input: &Input,
+    schema: &Schema,
+) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
+    items::check_items(input, schema)
+}
+
 #[derive(Clone, Debug)]
-pub struct LetDef {
-    pub name: String,
+pub(crate) struct LetDef {
     pub expr: ExprId,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TermWeights {
+pub(crate) enum TermWeights {
     One(f64),
     PerForm { direct: f64, potential: f64 },
 }
 
 #[derive(Clone, Debug)]
-pub struct CheckedTerm {
+pub(crate) struct CheckedTerm {
     pub name: String,
     pub kind: TermKind,
     pub weights: TermWeights,
@@ -146,20 +154,20 @@ pub struct CheckedTerm {
 /// A spec that passed every check.
 #[derive(Clone, Debug)]
 pub struct CheckedSpec {
-    pub schema: Schema,
-    pub hir: Hir,
-    pub lets: Vec<LetDef>,
-    pub terms: Vec<CheckedTerm>,
-    pub settings: Settings,
+    pub(crate) schema: Schema,
+    pub(crate) hir: Hir,
+    pub(crate) lets: Vec<LetDef>,
+    pub(crate) terms: Vec<CheckedTerm>,
+    pub(crate) settings: Settings,
     /// The control time step, when the schema has one.
-    pub dt_signal: Option<SignalId>,
+    pub(crate) dt_signal: Option<SignalId>,
     /// The episode-end flag, when the schema has one.
-    pub done_signal: Option<SignalId>,
+    pub(crate) done_signal: Option<SignalId>,
 }
 
 /// One term of one variant.
 #[derive(Clone, Debug, PartialEq)]
-pub struct VariantTerm {
+pub(crate) struct VariantTerm {
     pub name: String,
     pub form: Form,
     pub weight: f64,
@@ -171,17 +179,22 @@ pub struct VariantTerm {
 }
 
 #[derive(Clone, Debug)]
-pub struct Variant {
+pub(crate) struct Variant {
     pub shaping: Shaping,
     pub origin: ShapingOrigin,
     pub terms: Vec<VariantTerm>,
 }
 
 impl CheckedSpec {
+    /// How many terms the spec defines (every kind, before variants drop any).
+    pub fn n_terms(&self) -> usize {
+        self.terms.len()
+    }
+
     /// The terms of the variant chosen by `shaping` (the command line's
     /// override), else by the spec, else [`Shaping::DEFAULT`]. Terms whose
     /// weight in their form is 0 are left out.
-    pub fn variant(&self, shaping: Option<Shaping>) -> Variant {
+    pub(crate) fn variant(&self, shaping: Option<Shaping>) -> Variant {
         let (shaping, origin) = match (shaping, self.settings.shaping) {
             (Some(s), _) => (s, ShapingOrigin::Override),
             (None, Some((s, _))) => (s, ShapingOrigin::Spec),
@@ -237,7 +250,7 @@ fn potential_weight(w: TermWeights) -> f64 {
 }
 
 /// What the checker reads: a spec's items with its includes inlined in order.
-pub struct Input<'a> {
+pub(crate) struct Input<'a> {
     pub items: Vec<&'a Item>,
     /// Items that did not parse (already reported).
     pub broken: Vec<&'a Broken>,
@@ -251,10 +264,4 @@ pub fn check(input: &Input) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
         Ok(schema) => items::check_items(input, &schema),
         Err(diagnostics) => (None, diagnostics),
     }
-}
-
-/// Checks against a given schema, ignoring what the `env` line says (for
-/// schemas that are not registered in `schema::by_name`, such as test ones).
-pub fn check_against(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
-    items::check_items(input, schema)
 }

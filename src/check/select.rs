@@ -34,7 +34,7 @@ struct Selection {
 }
 
 impl Checker<'_> {
-    pub fn member(&mut self, base: ExprId, member: &Ident, span: Span) -> Option<ExprId> {
+    pub(crate) fn member(&mut self, base: ExprId, member: &Ident, span: Span) -> Option<ExprId> {
         let names = self.component_names(base, member)?;
         let Some(components) = swizzle(&names, &member.name) else {
             let help = did_you_mean(&member.name, names.iter().copied())

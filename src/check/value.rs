@@ -38,7 +38,7 @@ impl Value {
         }
     }
 
-    pub fn as_scalar(&self) -> Option<f64> {
+    pub(crate) fn as_scalar(&self) -> Option<f64> {
         match self {
             Value::Scalar(x) => Some(*x),
             Value::Vector(_) => None,
@@ -78,7 +78,7 @@ pub fn evaluate(hir: &Hir, id: ExprId, leaves: &mut dyn Leaves) -> Value {
 }
 
 /// The operands of a node, in the order [`apply`] takes their values.
-pub fn children(kind: &HKind) -> Vec<ExprId> {
+pub(crate) fn children(kind: &HKind) -> Vec<ExprId> {
     match kind {
         HKind::Const(_) | HKind::Signal { .. } | HKind::Let(_) => vec![],
         HKind::Pick { base, .. } => vec![*base],
@@ -98,7 +98,7 @@ fn elementwise(ty: Ty, f: impl Fn(usize) -> f64) -> Value {
 
 /// The value of one node whose operands have the values `args`. Leaves
 /// (`Signal`, `Let`, `Prev`) are not handled here.
-pub fn apply(kind: &HKind, ty: Ty, args: &[Value]) -> Value {
+pub(crate) fn apply(kind: &HKind, ty: Ty, args: &[Value]) -> Value {
     match kind {
         HKind::Const(c) => Value::Scalar(*c),
         HKind::Pick { components, .. } => pick(&args[0], components, ty),

@@ -10,7 +10,7 @@ use crate::source::Span;
 use crate::syntax::ast::{Ident, TermKind};
 use std::collections::HashMap;
 
-pub fn finish(
+pub(crate) fn finish(
     mut checker: Checker,
     terms: Vec<CheckedTerm>,
     mut settings: Settings,

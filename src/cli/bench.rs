@@ -4,11 +4,11 @@
 
 use super::train::ProfileArg;
 use super::{CliError, Io};
+use clap::{Args, ValueEnum};
 use pbrsc::study::{
     self, Backend, JobSpec, ReportOptions, SlurmOptions, Study, StudyKind, StudyOptions,
     StudyOutcome, TrainSettings,
 };
-use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,8 +1,8 @@
 //! `pbrsc check FILE...`: every diagnostic of every spec; exit 0 when none has an error.
 
 use super::{CliError, Io};
-use pbrsc::driver::{CompileOptions, compile_file};
 use clap::Args;
+use pbrsc::driver::{CompileOptions, compile_file};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,7 +26,7 @@ pub fn run(args: &CheckArgs, io: &mut Io) -> Result<ExitCode, CliError> {
                 if !compiled.warnings.is_empty() {
                     writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
                 }
-                let terms = compiled.checked.terms.len();
+                let terms = compiled.checked.n_terms();
                 let mut summary = format!("{name}: ok, {}", count(terms, "term"));
                 if !compiled.warnings.is_empty() {
                     summary += &format!(", {}", count(compiled.warnings.len(), "warning"));

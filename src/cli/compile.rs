@@ -1,8 +1,8 @@
 //! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]...`: print the program's IR.
 
 use super::{CliError, Io, ShapingArg};
-use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
 use clap::Args;
+use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -7,11 +7,11 @@
 //! `step,total,<term>...`, one row per input row; nothing is written on error.
 
 use super::{CliError, Io, ShapingArg};
+use clap::Args;
 use pbrsc::driver::{CompileOptions, compile_file};
 use pbrsc::eval::{Evaluator, read_trajectory, rewards_along};
 use pbrsc::fsutil;
 use pbrsc::schema;
-use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -6,10 +6,10 @@
 //! folder is made; each file is written atomically.
 
 use super::{CliError, Io};
+use clap::Args;
 use pbrsc::plot::{self, AnimationOptions, Frame, tracking};
 use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
 use pbrsc::{fsutil, schema};
-use clap::Args;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -4,9 +4,9 @@
 //! Every run is read and both figures drawn before anything is written.
 
 use super::{CliError, Io};
+use clap::Args;
 use pbrsc::plot::{self, runs};
 use pbrsc::run::{self, RunError};
-use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

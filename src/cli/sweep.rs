@@ -3,8 +3,8 @@
 
 use super::bench::{StudyArgs, file_stem, run_study};
 use super::{CliError, Io};
-use pbrsc::study::StudyKind;
 use clap::{Args, ValueEnum};
+use pbrsc::study::StudyKind;
 use std::process::ExitCode;
 
 #[derive(Args, Debug)]

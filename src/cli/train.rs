@@ -1,9 +1,9 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
 use super::{CliError, Io, ShapingArg};
+use clap::{Args, ValueEnum};
 use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
 use pbrsc::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
-use clap::{Args, ValueEnum};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;

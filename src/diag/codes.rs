@@ -21,7 +21,7 @@ macro_rules! codes {
                 match self { $(Code::$variant => $id,)* }
             }
 
-            pub fn severity(self) -> Severity {
+            pub(crate) fn severity(self) -> Severity {
                 match self { $(Code::$variant => Severity::$severity,)* }
             }
 

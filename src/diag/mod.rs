@@ -8,19 +8,19 @@ mod codes;
 mod render;
 
 pub use codes::Code;
-pub use render::{render, render_all};
+pub(crate) use render::render_all;
 
 use crate::source::Span;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Severity {
+pub(crate) enum Severity {
     Error,
     Warning,
 }
 
 /// A span with a message; the first label of a diagnostic is the primary one.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Label {
+pub(crate) struct Label {
     pub span: Span,
     pub message: String,
 }
@@ -29,7 +29,7 @@ pub struct Label {
 pub struct Diagnostic {
     pub code: Code,
     pub message: String,
-    pub labels: Vec<Label>,
+    pub(crate) labels: Vec<Label>,
     pub help: Option<String>,
     pub notes: Vec<String>,
 }
@@ -46,15 +46,15 @@ impl Diagnostic {
         }
     }
 
-    pub fn severity(&self) -> Severity {
+    pub(crate) fn severity(&self) -> Severity {
         self.code.severity()
     }
 
-    pub fn is_error(&self) -> bool {
+    pub(crate) fn is_error(&self) -> bool {
         self.severity() == Severity::Error
     }
 
-    pub fn label(mut self, span: Span, message: impl Into<String>) -> Self {
+    pub(crate) fn label(mut self, span: Span, message: impl Into<String>) -> Self {
         self.labels.push(Label {
             span,
             message: message.into(),
@@ -67,25 +67,25 @@ impl Diagnostic {
         self
     }
 
-    pub fn maybe_help(mut self, help: Option<String>) -> Self {
+    pub(crate) fn maybe_help(mut self, help: Option<String>) -> Self {
         if help.is_some() {
             self.help = help;
         }
         self
     }
 
-    pub fn note(mut self, note: impl Into<String>) -> Self {
+    pub(crate) fn note(mut self, note: impl Into<String>) -> Self {
         self.notes.push(note.into());
         self
     }
 
     /// The primary span, if the diagnostic points at source text.
-    pub fn span(&self) -> Option<Span> {
+    pub(crate) fn span(&self) -> Option<Span> {
         self.labels.first().map(|l| l.span)
     }
 }
 
 /// Did any of these diagnostics report an error?
-pub fn has_errors(diagnostics: &[Diagnostic]) -> bool {
+pub(crate) fn has_errors(diagnostics: &[Diagnostic]) -> bool {
     diagnostics.iter().any(Diagnostic::is_error)
 }

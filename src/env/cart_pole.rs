@@ -112,10 +112,6 @@ impl CartPole {
         Ok(self)
     }
 
-    pub fn max_episode_steps(&self) -> u32 {
-        self.max_episode_steps
-    }
-
     fn reset_env(&mut self, env: usize) {
         let mut draw = || self.rng.random_range(-RESET_RANGE..RESET_RANGE);
         self.x[env] = draw();

@@ -1,7 +1,7 @@
 //! Environments: the batched-env interface the trainer drives, and the tasks behind it.
 
 pub mod cart_pole;
-pub mod vec_env;
+pub(crate) mod vec_env;
 
 pub use vec_env::{EnvStateError, Step, TermInfo, VecEnv};
 

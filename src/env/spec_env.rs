@@ -69,7 +69,7 @@ impl SpecEnv {
         &self.env
     }
 
-    pub fn humanoid_mut(&mut self) -> &mut HumanoidEnv {
+    pub(crate) fn humanoid_mut(&mut self) -> &mut HumanoidEnv {
         &mut self.env
     }
 
@@ -105,7 +105,7 @@ impl SpecEnv {
     /// Like [`VecEnv::step`], and also shows `observe` the robots right
     /// after the physics, before any reset: signals and poses of the step's
     /// outcome (a robot that fell is seen fallen, not at its reset pose).
-    pub fn step_observing(
+    pub(crate) fn step_observing(
         &mut self,
         actions: &[f32],
         observe: &mut dyn FnMut(&HumanoidEnv),

@@ -16,7 +16,7 @@ pub const CHUNK: usize = 128;
 
 /// Where one component of a value lives.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Col {
+pub(crate) enum Col {
     /// A register column.
     Reg(u32),
     /// Column `k` of the signal layout (signal `s`, component `c` is column
@@ -32,7 +32,7 @@ pub enum Col {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum OpKind {
+pub(crate) enum OpKind {
     Unary(UnOp),
     Binary(BinOp),
     Select,
@@ -41,7 +41,7 @@ pub enum OpKind {
 
 /// One operation over every component of its output.
 #[derive(Clone, Debug)]
-pub struct Instr {
+pub(crate) struct Instr {
     pub op: OpKind,
     /// Output register columns, one per component.
     pub out: Vec<u32>,
@@ -53,7 +53,7 @@ pub struct Instr {
 
 /// A history buffer: the last `depth` values of a `width`-wide node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Slot {
+pub(crate) struct Slot {
     pub width: usize,
     pub depth: usize,
 }
@@ -72,7 +72,7 @@ pub struct Code {
 
 /// Compiles the nodes that `roots` need. With `zero_history`, every `prev`
 /// reads 0 (the state right after a reset) and nothing is recorded.
-pub fn generate(program: &Program, roots: &[Handle], zero_history: bool) -> Code {
+pub(crate) fn generate(program: &Program, roots: &[Handle], zero_history: bool) -> Code {
     let column_of = signal_columns(program);
     let mut generator = Gen {
         program,

@@ -7,7 +7,7 @@ use crate::ir::{Handle, Program};
 
 /// How one term turns its value column into reward.
 #[derive(Clone, Copy, Debug)]
-pub struct TermRun {
+pub(crate) struct TermRun {
     form: Form,
     weight: f32,
     value: Col,
@@ -17,7 +17,7 @@ pub struct TermRun {
 }
 
 /// The step from term values to rewards and the total.
-pub struct Epilogue {
+pub(crate) struct Epilogue {
     pub runs: Vec<TermRun>,
     pub gamma_s: f32,
     pub dt: Option<Col>,
@@ -26,7 +26,7 @@ pub struct Epilogue {
 }
 
 /// Each term's run, and the value nodes of the potential terms in order.
-pub fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Handle>) {
+pub(crate) fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Handle>) {
     let mut potentials = Vec::new();
     let runs = program
         .terms()
@@ -51,7 +51,7 @@ pub fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Handle>) 
 }
 
 /// The lanes of a column as a slice (a constant is spread into `buf`).
-pub fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &'a [f32] {
+pub(crate) fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &'a [f32] {
     match src {
         Src::Slice(s) => s,
         Src::Splat(x) => {
@@ -63,7 +63,7 @@ pub fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &
 
 impl Epilogue {
     /// Term rewards and the total for one chunk; updates previous potentials.
-    pub fn apply(
+    pub(crate) fn apply(
         &self,
         regs: &[f32],
         frame: &Frame,

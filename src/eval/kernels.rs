@@ -19,7 +19,7 @@ pub struct Frame<'a> {
 
 /// One operand column over the chunk.
 #[derive(Clone, Copy)]
-pub enum Src<'a> {
+pub(crate) enum Src<'a> {
     Slice(&'a [f32]),
     Splat(f32),
 }

@@ -88,10 +88,6 @@ impl<'s> TreeWalker<'s> {
         }
     }
 
-    pub fn terms(&self) -> &[VariantTerm] {
-        &self.terms
-    }
-
     fn leaves<'w>(&'w self, signals: &'w SignalBatch, env: usize) -> EnvLeaves<'w> {
         let mut leaves = EnvLeaves {
             signals,
@@ -111,6 +107,12 @@ impl<'s> TreeWalker<'s> {
         evaluate(&self.spec.hir, id, leaves)
             .as_scalar()
             .expect("terms are scalars")
+    }
+
+    /// The variant's terms, in evaluation order.
+    #[cfg(test)]
+    pub(crate) fn terms(&self) -> &[VariantTerm] {
+        &self.terms
     }
 
     pub fn eval(&mut self, signals: &SignalBatch) -> WalkRewards {

@@ -8,7 +8,7 @@
 use super::codegen::Slot;
 
 #[derive(Clone, Debug)]
-pub struct History {
+pub(crate) struct History {
     slots: Vec<Slot>,
     /// Start of each slot in `data`.
     bases: Vec<usize>,
@@ -43,7 +43,7 @@ impl History {
 
     /// Where every env's value of component `comp` of slot `slot`, `lag`
     /// steps back, starts in the data.
-    pub fn column_start(&self, slot: usize, comp: usize, lag: usize) -> usize {
+    pub(crate) fn column_start(&self, slot: usize, comp: usize, lag: usize) -> usize {
         let depth = self.slots[slot].depth as u64;
         let position = ((self.count + depth - lag as u64) % depth) as usize;
         self.start(slot, position, comp)
@@ -57,17 +57,17 @@ impl History {
 
     /// Where the next push of `slot` goes (the oldest value, read no more
     /// once this step's chunk has been evaluated).
-    pub fn next_column_start(&self, slot: usize, comp: usize) -> usize {
+    pub(crate) fn next_column_start(&self, slot: usize, comp: usize) -> usize {
         let depth = self.slots[slot].depth as u64;
         self.start(slot, (self.count % depth) as usize, comp)
     }
 
-    pub fn data_mut(&mut self) -> &mut [f32] {
+    pub(crate) fn data_mut(&mut self) -> &mut [f32] {
         &mut self.data
     }
 
     /// Marks the pushes of one step as done.
-    pub fn advance(&mut self) {
+    pub(crate) fn advance(&mut self) {
         self.count += 1;
     }
 
@@ -102,7 +102,7 @@ impl History {
     }
 
     /// Number of values [`History::save`] writes.
-    pub fn saved_len(&self) -> usize {
+    pub(crate) fn saved_len(&self) -> usize {
         self.data.len()
     }
 
@@ -139,7 +139,7 @@ impl Writer {
         self.0.extend_from_slice(b);
     }
 
-    pub fn floats(&mut self, values: &[f32]) {
+    pub(crate) fn floats(&mut self, values: &[f32]) {
         self.u64(values.len() as u64);
         for v in values {
             self.0.extend_from_slice(&v.to_le_bytes());
@@ -173,7 +173,7 @@ impl<'b> Reader<'b> {
         self.take(n)
     }
 
-    pub fn floats(&mut self, expected: usize) -> Result<Vec<f32>, String> {
+    pub(crate) fn floats(&mut self, expected: usize) -> Result<Vec<f32>, String> {
         let n = self.u64()?;
         if n != expected as u64 {
             return Err(format!(

@@ -12,7 +12,7 @@ use crate::schema::SignalId;
 use std::collections::HashMap;
 
 #[derive(Default)]
-pub struct Builder {
+pub(crate) struct Builder {
     pub nodes: Vec<NodeData>,
     memo: HashMap<(Node, Ty), Handle>,
 }
@@ -25,11 +25,11 @@ fn broadcast(a: Ty, b: Ty) -> Ty {
 }
 
 impl Builder {
-    pub fn ty(&self, h: Handle) -> Ty {
+    pub(crate) fn ty(&self, h: Handle) -> Ty {
         self.nodes[h.index()].ty
     }
 
-    pub fn node(&self, h: Handle) -> &Node {
+    pub(crate) fn node(&self, h: Handle) -> &Node {
         &self.nodes[h.index()].node
     }
 
@@ -47,7 +47,7 @@ impl Builder {
     }
 
     /// The components of a constant node (one for a scalar).
-    pub fn constant_of(&self, h: Handle) -> Option<Vec<f64>> {
+    pub(crate) fn constant_of(&self, h: Handle) -> Option<Vec<f64>> {
         match self.node(h) {
             Node::Const(c) => Some(vec![c.0]),
             Node::ConstVec(v) => Some(v.iter().map(|c| c.0).collect()),
@@ -62,7 +62,7 @@ impl Builder {
         }
     }
 
-    pub fn constant(&mut self, c: f64) -> Handle {
+    pub(crate) fn constant(&mut self, c: f64) -> Handle {
         self.intern(Node::Const(Number(c)), Ty::Scalar)
     }
 
@@ -88,7 +88,7 @@ impl Builder {
         self.intern(Node::Load { signal, components }, ty)
     }
 
-    pub fn pick(&mut self, src: Handle, components: Vec<u16>, ty: Ty) -> Handle {
+    pub(crate) fn pick(&mut self, src: Handle, components: Vec<u16>, ty: Ty) -> Handle {
         let src_width = self.ty(src).width();
         let identity = components.len() == src_width
             && components.iter().enumerate().all(|(i, &c)| c as usize == i)
@@ -145,7 +145,7 @@ impl Builder {
     }
 
     /// Parts laid end to end; nested packs are flattened, constant packs folded.
-    pub fn pack(&mut self, parts: Vec<Handle>) -> Handle {
+    pub(crate) fn pack(&mut self, parts: Vec<Handle>) -> Handle {
         let mut flat = Vec::new();
         for p in parts {
             match self.node(p) {
@@ -165,7 +165,7 @@ impl Builder {
         self.intern(Node::Pack(flat), ty)
     }
 
-    pub fn unary(&mut self, op: UnOp, x: Handle) -> Handle {
+    pub(crate) fn unary(&mut self, op: UnOp, x: Handle) -> Handle {
         let ty = self.ty(x);
         if let Some(values) = self.constant_of(x) {
             let folded = values.into_iter().map(|v| op.apply(v)).collect();
@@ -322,7 +322,7 @@ impl Builder {
         self.intern(Node::Select(cond, a, b), ty)
     }
 
-    pub fn reduce(&mut self, op: ReduceOp, x: Handle) -> Handle {
+    pub(crate) fn reduce(&mut self, op: ReduceOp, x: Handle) -> Handle {
         if self.ty(x) == Ty::Scalar {
             return x;
         }

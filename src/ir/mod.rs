@@ -11,9 +11,9 @@ mod dump;
 mod lower;
 mod node;
 
-pub use crate::check::{Form, Shaping, ShapingOrigin, Ty};
+pub use crate::check::{Form, Shaping, ShapingOrigin};
 pub use lower::{lower, lower_scaled};
-pub use node::{BinOp, Handle, Node, NodeData, Number, ReduceOp, UnOp};
+pub(crate) use node::{BinOp, Handle, Node, NodeData, ReduceOp, UnOp};
 
 use crate::schema::SignalId;
 
@@ -36,7 +36,7 @@ pub struct TermDef {
     /// The factor a [`WeightScale`] put on the spec's weight (1 when none did).
     pub scale: f64,
     /// The node holding `f(s')` (a reward) or `Phi(s')` (a potential).
-    pub value: Handle,
+    pub(crate) value: Handle,
     /// Clipped with the total under `only_positive`.
     pub clipped: bool,
 }
@@ -119,11 +119,7 @@ impl Program {
         &self.defs
     }
 
-    pub fn nodes(&self) -> &[NodeData] {
-        &self.nodes
-    }
-
-    pub fn node(&self, h: Handle) -> &NodeData {
+    pub(crate) fn node(&self, h: Handle) -> &NodeData {
         &self.nodes[h.index()]
     }
 
@@ -136,21 +132,17 @@ impl Program {
         self.shaping
     }
 
-    pub fn shaping_origin(&self) -> ShapingOrigin {
-        self.shaping_origin
-    }
-
     pub fn gamma_s(&self) -> f64 {
         self.gamma_s
     }
 
     /// The signal that reward-form weights are multiplied by (`dt`), if they are scaled.
-    pub fn dt_signal(&self) -> Option<SignalId> {
+    pub(crate) fn dt_signal(&self) -> Option<SignalId> {
         self.dt
     }
 
     /// The episode-end flag that zeroes potentials, if the program has any.
-    pub fn done_signal(&self) -> Option<SignalId> {
+    pub(crate) fn done_signal(&self) -> Option<SignalId> {
         self.done
     }
 

@@ -6,7 +6,7 @@ use crate::schema::SignalId;
 
 /// A node of the program's arena. Operands always come before their users.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Handle(pub u32);
+pub(crate) struct Handle(pub u32);
 
 impl Handle {
     pub fn index(self) -> usize {
@@ -16,7 +16,7 @@ impl Handle {
 
 /// An `f64` compared and hashed by its bits, so that constants can be keys.
 #[derive(Clone, Copy, Debug)]
-pub struct Number(pub f64);
+pub(crate) struct Number(pub f64);
 
 impl PartialEq for Number {
     fn eq(&self, other: &Self) -> bool {
@@ -31,7 +31,7 @@ impl std::hash::Hash for Number {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum UnOp {
+pub(crate) enum UnOp {
     Neg,
     /// 1 where the operand is 0, else 0.
     Not,
@@ -49,7 +49,7 @@ pub enum UnOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum BinOp {
+pub(crate) enum BinOp {
     Add,
     Sub,
     Mul,
@@ -67,7 +67,7 @@ pub enum BinOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ReduceOp {
+pub(crate) enum ReduceOp {
     Sum,
     Prod,
     Min,
@@ -75,7 +75,7 @@ pub enum ReduceOp {
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub enum Node {
+pub(crate) enum Node {
     Const(Number),
     ConstVec(Vec<Number>),
     /// Components of a signal, in this order.
@@ -118,7 +118,7 @@ impl Node {
     }
 
     /// The same node with its operands renumbered.
-    pub fn map_operands(&self, f: impl Fn(Handle) -> Handle) -> Node {
+    pub(crate) fn map_operands(&self, f: impl Fn(Handle) -> Handle) -> Node {
         match self {
             Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } => self.clone(),
             Node::Pick { src, components } => Node::Pick {
@@ -140,7 +140,7 @@ impl Node {
 
 /// A node with its type.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NodeData {
+pub(crate) struct NodeData {
     pub node: Node,
     pub ty: Ty,
 }
@@ -164,7 +164,7 @@ impl UnOp {
         }
     }
 
-    pub fn from_builtin(b: Builtin) -> Option<UnOp> {
+    pub(crate) fn from_builtin(b: Builtin) -> Option<UnOp> {
         Some(match b {
             Builtin::Exp => UnOp::Exp,
             Builtin::Log => UnOp::Log,
@@ -181,7 +181,7 @@ impl UnOp {
     }
 
     /// The language's meaning of the operation (see `check::builtins`).
-    pub fn apply(self, x: f64) -> f64 {
+    pub(crate) fn apply(self, x: f64) -> f64 {
         match self {
             UnOp::Neg => builtins::unary(HirUnary::Neg, x),
             UnOp::Not => builtins::unary(HirUnary::Not, x),
@@ -219,7 +219,7 @@ impl BinOp {
         }
     }
 
-    pub fn is_commutative(self) -> bool {
+    pub(crate) fn is_commutative(self) -> bool {
         matches!(
             self,
             BinOp::Add
@@ -233,7 +233,7 @@ impl BinOp {
         )
     }
 
-    pub fn apply(self, a: f64, b: f64) -> f64 {
+    pub(crate) fn apply(self, a: f64, b: f64) -> f64 {
         let hir = |op| builtins::binary(op, a, b);
         match self {
             BinOp::Add => hir(HirBinary::Add),
@@ -263,7 +263,7 @@ impl ReduceOp {
         }
     }
 
-    pub fn apply(self, values: &[f64]) -> f64 {
+    pub(crate) fn apply(self, values: &[f64]) -> f64 {
         match self {
             ReduceOp::Sum => values.iter().sum(),
             ReduceOp::Prod => values.iter().product(),

@@ -38,7 +38,7 @@ impl Figure {
         }
     }
 
-    pub fn with_panel(mut self, panel: Panel) -> Self {
+    pub(crate) fn with_panel(mut self, panel: Panel) -> Self {
         self.panels.push(panel);
         self
     }
@@ -84,7 +84,7 @@ impl Panel {
         }
     }
 
-    pub fn with_series(mut self, series: Series) -> Self {
+    pub(crate) fn with_series(mut self, series: Series) -> Self {
         self.series.push(series);
         self
     }
@@ -120,7 +120,7 @@ impl Series {
         }
     }
 
-    pub fn with_band(mut self, band: Vec<(f64, f64, f64)>) -> Self {
+    pub(crate) fn with_band(mut self, band: Vec<(f64, f64, f64)>) -> Self {
         self.band = band;
         self
     }
@@ -130,18 +130,18 @@ impl Series {
         self
     }
 
-    pub fn dashed(mut self) -> Self {
+    pub(crate) fn dashed(mut self) -> Self {
         self.stroke = Stroke::Dashed;
         self
     }
 }
 
 /// `(x, lower, upper)` per point.
-pub type Band = Vec<(f64, f64, f64)>;
+pub(crate) type Band = Vec<(f64, f64, f64)>;
 
 /// Mean and a band of one standard deviation across several runs' curves,
 /// at the x values all of them share (the shortest run bounds the curve).
-pub fn mean_band(runs: &[Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Band) {
+pub(crate) fn mean_band(runs: &[Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Band) {
     let len = runs.iter().map(Vec::len).min().unwrap_or(0);
     let mut mean = Vec::with_capacity(len);
     let mut band = Vec::with_capacity(len);

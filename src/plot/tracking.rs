@@ -15,7 +15,10 @@ const ACTUAL_COLOUR: usize = 0;
 /// Mean and mean +- one standard deviation over robots of `value(index)`
 /// at every step (`index = step * n_envs + env`); x is the time at the end
 /// of the step.
-pub fn over_robots(record: &PlayRecord, value: impl Fn(usize) -> f64) -> (Vec<(f64, f64)>, Band) {
+pub(crate) fn over_robots(
+    record: &PlayRecord,
+    value: impl Fn(usize) -> f64,
+) -> (Vec<(f64, f64)>, Band) {
     let n = record.n_envs.max(1) as f64;
     let mut mean = Vec::with_capacity(record.n_steps);
     let mut band = Vec::with_capacity(record.n_steps);

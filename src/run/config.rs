@@ -68,7 +68,7 @@ impl Default for RunConfig {
 
 impl RunConfig {
     /// The embedded defaults of a profile.
-    pub fn for_profile(profile: Profile) -> RunConfig {
+    pub(crate) fn for_profile(profile: Profile) -> RunConfig {
         match profile {
             Profile::Paper => RunConfig {
                 profile,
@@ -113,12 +113,12 @@ impl RunConfig {
     }
 
     /// The run's settings as TOML, as written to the run folder.
-    pub fn to_toml(&self) -> String {
+    pub(crate) fn to_toml(&self) -> String {
         toml::to_string(self).expect("a run config is always representable in TOML")
     }
 
     /// Reads a resolved config back (a run folder's `config.toml`).
-    pub fn from_toml(text: &str, origin: &str) -> Result<RunConfig, RunError> {
+    pub(crate) fn from_toml(text: &str, origin: &str) -> Result<RunConfig, RunError> {
         let config: RunConfig = toml::from_str(text)
             .map_err(|e| RunError(format!("{origin}: {}", e.to_string().trim())))?;
         config.validate()?;

@@ -77,7 +77,7 @@ impl RunFolder {
         &self.root
     }
 
-    pub fn config_path(&self) -> PathBuf {
+    pub(crate) fn config_path(&self) -> PathBuf {
         self.root.join("config.toml")
     }
 
@@ -85,27 +85,27 @@ impl RunFolder {
         self.root.join("spec")
     }
 
-    pub fn program_path(&self) -> PathBuf {
+    pub(crate) fn program_path(&self) -> PathBuf {
         self.root.join("program.ir")
     }
 
-    pub fn metrics_csv(&self) -> PathBuf {
+    pub(crate) fn metrics_csv(&self) -> PathBuf {
         self.root.join("metrics.csv")
     }
 
-    pub fn metrics_jsonl(&self) -> PathBuf {
+    pub(crate) fn metrics_jsonl(&self) -> PathBuf {
         self.root.join("metrics.jsonl")
     }
 
-    pub fn log_path(&self) -> PathBuf {
+    pub(crate) fn log_path(&self) -> PathBuf {
         self.root.join("log.txt")
     }
 
-    pub fn checkpoints_dir(&self) -> PathBuf {
+    pub(crate) fn checkpoints_dir(&self) -> PathBuf {
         self.root.join("checkpoints")
     }
 
-    pub fn checkpoint_path(&self, iteration: u64) -> PathBuf {
+    pub(crate) fn checkpoint_path(&self, iteration: u64) -> PathBuf {
         self.checkpoints_dir().join(checkpoint_name(iteration))
     }
 
@@ -129,7 +129,7 @@ impl RunFolder {
     }
 
     /// The checkpoint of `iteration`, or the newest one at or before it.
-    pub fn checkpoint_at_or_before(&self, iteration: u64) -> Option<(u64, PathBuf)> {
+    pub(crate) fn checkpoint_at_or_before(&self, iteration: u64) -> Option<(u64, PathBuf)> {
         self.checkpoints()
             .into_iter()
             .rev()
@@ -137,7 +137,7 @@ impl RunFolder {
     }
 
     /// Deletes all but the newest `keep` checkpoints (0 keeps all).
-    pub fn prune_checkpoints(&self, keep: usize) -> Result<(), RunError> {
+    pub(crate) fn prune_checkpoints(&self, keep: usize) -> Result<(), RunError> {
         if keep == 0 {
             return Ok(());
         }

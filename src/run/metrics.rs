@@ -178,7 +178,7 @@ pub fn read_metrics(folder: &RunFolder) -> Result<Vec<MetricsRow>, RunError> {
 }
 
 /// Appends rows to a run's metrics files.
-pub struct MetricsWriter {
+pub(crate) struct MetricsWriter {
     csv: std::path::PathBuf,
     jsonl: std::path::PathBuf,
     term_names: Vec<String>,
@@ -222,7 +222,7 @@ impl MetricsWriter {
         write(&self.jsonl, jsonl.as_bytes())
     }
 
-    pub fn append(&self, row: &MetricsRow) -> Result<(), RunError> {
+    pub(crate) fn append(&self, row: &MetricsRow) -> Result<(), RunError> {
         append(&self.csv, &row.csv_line())?;
         append(
             &self.jsonl,

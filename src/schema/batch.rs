@@ -42,7 +42,7 @@ impl SignalBatch {
         self.n_envs
     }
 
-    pub fn n_signals(&self) -> usize {
+    pub(crate) fn n_signals(&self) -> usize {
         self.widths.len()
     }
 
@@ -57,21 +57,10 @@ impl SignalBatch {
         &self.data[start..start + self.n_envs]
     }
 
-    pub fn column_mut(&mut self, signal: SignalId, component: usize) -> &mut [f32] {
-        let start = self.column_start(signal, component);
-        &mut self.data[start..start + self.n_envs]
-    }
-
     /// All components of a signal, component-major (`width * n_envs` values).
     pub fn signal(&self, signal: SignalId) -> &[f32] {
         let start = self.offsets[signal.index()];
         &self.data[start..start + self.widths[signal.index()] * self.n_envs]
-    }
-
-    pub fn signal_mut(&mut self, signal: SignalId) -> &mut [f32] {
-        let start = self.offsets[signal.index()];
-        let len = self.widths[signal.index()] * self.n_envs;
-        &mut self.data[start..start + len]
     }
 
     /// Reads component `component` of `signal` for env `env_idx`.

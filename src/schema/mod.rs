@@ -111,7 +111,7 @@ impl Schema {
     }
 
     /// Every spelling a spec may use for a signal, for "did you mean" suggestions.
-    pub fn all_names(&self) -> impl Iterator<Item = &'static str> + '_ {
+    pub(crate) fn all_names(&self) -> impl Iterator<Item = &'static str> + '_ {
         self.signals
             .iter()
             .flat_map(|s| std::iter::once(s.name).chain(s.aliases.iter().copied()))
@@ -119,7 +119,7 @@ impl Schema {
 
     /// Index of the joint with this full name (`left_knee`) or side-qualified
     /// name (`L.knee`).
-    pub fn joint_index(&self, side: Option<&str>, name: &str) -> Option<usize> {
+    pub(crate) fn joint_index(&self, side: Option<&str>, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| match side {
             Some(side) => j.side == Some(side) && j.base == name,
             None => j.full == name,
@@ -128,7 +128,7 @@ impl Schema {
 
     /// Indices of every joint whose side-less name is `base` (`knee` -> both knees),
     /// in joint order.
-    pub fn joints_named(&self, base: &str) -> Vec<usize> {
+    pub(crate) fn joints_named(&self, base: &str) -> Vec<usize> {
         (0..self.joints.len())
             .filter(|&i| self.joints[i].base == base)
             .collect()
@@ -144,7 +144,7 @@ pub fn by_name(env: &str) -> Option<Schema> {
 }
 
 /// Names accepted by [`by_name`], for suggestions.
-pub const ENV_NAMES: &[&str] = &["humanoid"];
+pub(crate) const ENV_NAMES: &[&str] = &["humanoid"];
 
 #[cfg(test)]
 mod tests {

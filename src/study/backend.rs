@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 /// One run's job as a command line, for any backend.
 #[derive(Clone, Debug)]
-pub struct JobCommand {
+pub(crate) struct JobCommand {
     /// The run's name.
     pub name: String,
     /// The program and its arguments (`[nice -n N] pbrsc study-job ...`).
@@ -32,7 +32,7 @@ pub enum JobResult {
 }
 
 impl JobResult {
-    pub fn from_exit(code: i32) -> JobResult {
+    pub(crate) fn from_exit(code: i32) -> JobResult {
         match code {
             0 => JobResult::Finished,
             130 => JobResult::Interrupted,
@@ -45,7 +45,7 @@ impl JobResult {
         }
     }
 
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         match self {
             JobResult::Finished => "finished".into(),
             JobResult::Interrupted => "interrupted (checkpoint saved)".into(),
@@ -57,7 +57,7 @@ impl JobResult {
 
 /// A job's end, with the log to read when it failed.
 #[derive(Clone, Debug)]
-pub struct JobOutcome {
+pub(crate) struct JobOutcome {
     pub name: String,
     pub result: JobResult,
     pub log: PathBuf,

@@ -8,7 +8,7 @@ use crate::plot::{Figure, Panel, PanelKind, Series, mean_band};
 use crate::run::MetricsRow;
 
 /// The runs of one group (a variant, or a scale), in seed order.
-pub struct Group<'a> {
+pub(crate) struct Group<'a> {
     pub label: String,
     pub runs: Vec<&'a RunData>,
 }
@@ -51,7 +51,7 @@ pub fn learning_curves(title: &str, groups: &[Group], smooth: usize) -> Figure {
 
 /// One histogram per shaping function of the per-step values `R(s)` under
 /// each group's policies (all seeds pooled).
-pub fn shaping_distributions(title: &str, groups: &[Group]) -> Figure {
+pub(crate) fn shaping_distributions(title: &str, groups: &[Group]) -> Figure {
     let mut terms: Vec<&str> = Vec::new();
     for run in groups.iter().flat_map(|g| &g.runs) {
         for values in &run.shaping {
@@ -79,7 +79,7 @@ pub fn shaping_distributions(title: &str, groups: &[Group]) -> Figure {
 }
 
 /// Every seed's values of `term`, laid end to end.
-pub fn pooled(group: &Group, term: &str) -> Vec<f32> {
+pub(crate) fn pooled(group: &Group, term: &str) -> Vec<f32> {
     group
         .runs
         .iter()
@@ -89,14 +89,14 @@ pub fn pooled(group: &Group, term: &str) -> Vec<f32> {
 }
 
 /// A value per scale with its spread over seeds, for one sweep panel.
-pub struct SweepPoint {
+pub(crate) struct SweepPoint {
     pub scale: f64,
     pub spread: Option<Spread>,
 }
 
 /// Markers at each scale (log axis) with error bars of one standard
 /// deviation over seeds: final baseline return, base height, fall rate.
-pub fn sweep_figure(title: &str, panels: &[(&str, &str, Vec<SweepPoint>)]) -> Figure {
+pub(crate) fn sweep_figure(title: &str, panels: &[(&str, &str, Vec<SweepPoint>)]) -> Figure {
     let mut figure = Figure::new(title, panels.len().clamp(1, 3));
     for (name, y_label, points) in panels {
         let mut series = Series::new(*name, Vec::new());

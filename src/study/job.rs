@@ -144,7 +144,7 @@ fn wait_for(command: &mut Command) -> Result<i32, StudyError> {
     Ok(exit_code(status))
 }
 
-pub fn exit_code(status: std::process::ExitStatus) -> i32 {
+pub(crate) fn exit_code(status: std::process::ExitStatus) -> i32 {
     use std::os::unix::process::ExitStatusExt;
     status
         .code()

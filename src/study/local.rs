@@ -22,7 +22,7 @@ struct Running {
 /// Runs `jobs`, `parallel` at a time; returns one outcome per job, in order.
 /// After an interrupt no new job starts; running ones are waited for (they
 /// saw the Ctrl-C too and save a checkpoint).
-pub fn run_local(
+pub(crate) fn run_local(
     jobs: &[JobCommand],
     parallel: usize,
     interrupt: &AtomicBool,

@@ -86,18 +86,18 @@ pub fn scale_label(scale: f64) -> String {
 }
 
 impl Study {
-    pub fn runs_dir(&self) -> PathBuf {
+    pub(crate) fn runs_dir(&self) -> PathBuf {
         self.out.join("runs")
     }
 
-    pub fn report_dir(&self) -> PathBuf {
+    pub(crate) fn report_dir(&self) -> PathBuf {
         self.out.join("report")
     }
 
     /// Every run, in report order (groups, then seeds). Compiles each
     /// variant and resolves each run's settings, so that a bad spec, flag or
     /// setting is reported before anything starts.
-    pub fn plan(&self, threads_per_job: usize) -> Result<Vec<PlannedRun>, StudyError> {
+    pub(crate) fn plan(&self, threads_per_job: usize) -> Result<Vec<PlannedRun>, StudyError> {
         if let StudyKind::Sweep { term, form, .. } = &self.kind {
             require_term(&self.train.spec, term, *form)?;
         }
@@ -241,7 +241,7 @@ fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyErro
 }
 
 /// Paths go into command lines and job scripts as text.
-pub fn utf8(path: &Path) -> Result<String, StudyError> {
+pub(crate) fn utf8(path: &Path) -> Result<String, StudyError> {
     path.to_str()
         .map(str::to_string)
         .ok_or_else(|| StudyError(format!("{} is not a UTF-8 path", path.display())))

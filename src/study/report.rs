@@ -23,7 +23,7 @@ use super::stats::{Spread, fixed};
 use crate::plot;
 
 /// What a report is made from.
-pub struct ReportInput<'a> {
+pub(crate) struct ReportInput<'a> {
     pub study: &'a Study,
     pub planned: &'a [PlannedRun],
     pub runs: &'a [RunData],
@@ -35,7 +35,7 @@ pub struct ReportInput<'a> {
 }
 
 /// Writes the report folder; returns the path of `report.md`.
-pub fn write_report(input: &ReportInput) -> Result<PathBuf, StudyError> {
+pub(crate) fn write_report(input: &ReportInput) -> Result<PathBuf, StudyError> {
     let dir = input.study.report_dir();
     std::fs::create_dir_all(&dir)
         .map_err(|e| StudyError(format!("cannot create {}: {e}", dir.display())))?;

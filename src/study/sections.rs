@@ -13,7 +13,7 @@ use super::stats::fixed;
 use crate::check::Shaping;
 
 /// Final returns, the policies, learning curves (Fig. 3), shaping functions (Fig. 4).
-pub fn bench_body(
+pub(crate) fn bench_body(
     input: &ReportInput,
     groups: &[Group],
     dir: &Path,
@@ -35,7 +35,7 @@ pub fn bench_body(
 }
 
 /// The sensitivity table and plot (Fig. 6), then the policies and curves per scale.
-pub fn sweep_body(
+pub(crate) fn sweep_body(
     input: &ReportInput,
     groups: &[Group],
     term: &str,

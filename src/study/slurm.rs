@@ -61,7 +61,7 @@ pub struct SlurmTask {
 }
 
 impl SlurmJob {
-    pub fn log_of(&self, task: usize) -> PathBuf {
+    pub(crate) fn log_of(&self, task: usize) -> PathBuf {
         self.logs.join(format!("{}_{task}.out", self.job_id))
     }
 
@@ -71,7 +71,7 @@ impl SlurmJob {
 }
 
 /// `'it'\''s'`: one word for bash, whatever it holds.
-pub fn sh_quote(word: &str) -> String {
+pub(crate) fn sh_quote(word: &str) -> String {
     format!("'{}'", word.replace('\'', r"'\''"))
 }
 
@@ -106,7 +106,7 @@ impl SlurmOptions {
 }
 
 /// The sbatch script of a job array that runs `jobs`, logs in `logs`.
-pub fn script_text(
+pub(crate) fn script_text(
     jobs: &[JobCommand],
     options: &SlurmOptions,
     logs: &Path,
@@ -187,7 +187,7 @@ fn job_file(slurm_dir: &Path) -> PathBuf {
 }
 
 /// Writes the script, submits it, and records the job in `job.json`.
-pub fn submit(
+pub(crate) fn submit(
     jobs: &[JobCommand],
     options: &SlurmOptions,
     slurm_dir: &Path,
@@ -241,7 +241,7 @@ fn parse_parsable(stdout: &str) -> Option<String> {
 }
 
 /// The job recorded in `slurm_dir`, if any of its tasks is still queued or running.
-pub fn active_job(slurm_dir: &Path) -> Result<Option<SlurmJob>, StudyError> {
+pub(crate) fn active_job(slurm_dir: &Path) -> Result<Option<SlurmJob>, StudyError> {
     let Ok(text) = std::fs::read_to_string(job_file(slurm_dir)) else {
         return Ok(None);
     };
@@ -256,7 +256,7 @@ pub fn active_job(slurm_dir: &Path) -> Result<Option<SlurmJob>, StudyError> {
 
 /// What must hold before a study submits anything: valid options, and
 /// Slurm's client tools on PATH.
-pub fn preflight(options: &SlurmOptions) -> Result<(), StudyError> {
+pub(crate) fn preflight(options: &SlurmOptions) -> Result<(), StudyError> {
     options.validate()?;
     for tool in ["sbatch", "squeue", "scontrol"] {
         if !tool_exists(tool) {
@@ -390,7 +390,7 @@ fn task_result(job: &SlurmJob, task: usize) -> JobResult {
 
 /// Follows the array until no task is queued or running. `Err` on an
 /// interrupt: the job goes on, and the same command follows it again.
-pub fn follow(
+pub(crate) fn follow(
     job: &SlurmJob,
     poll: Duration,
     interrupt: &AtomicBool,

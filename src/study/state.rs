@@ -37,7 +37,7 @@ impl RunState {
         }
     }
 
-    pub fn describe(self) -> String {
+    pub(crate) fn describe(self) -> String {
         match self {
             RunState::New => "new".into(),
             RunState::Unstarted => "started again (no checkpoint yet)".into(),
@@ -50,7 +50,7 @@ impl RunState {
 /// An existing run must be the run the study asks for: the same program and
 /// the same settings, except the iteration count (which may be raised) and
 /// the thread count (which never changes a result).
-pub fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
+pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     let config_path = run.folder.join("config.toml");
     if !config_path.exists() {
         if run.folder.exists() && fs::read_dir(&run.folder).is_ok_and(|mut d| d.next().is_some()) {
@@ -147,7 +147,7 @@ const RUN_FILES: [&str; 5] = [
 
 /// Empties a run folder that has no checkpoint, so the run can start again.
 /// Only what `pbrsc train` writes is removed; anything else is an error.
-pub fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
+pub(crate) fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
     if RunState::of(folder, u64::MAX) != RunState::Unstarted {
         return Err(StudyError(format!(
             "{} is not a run folder without checkpoints; it is left as it is",
@@ -181,12 +181,12 @@ pub fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
 
 /// One bench or sweep at a time per study folder: `OUT/.lock` holds the pid.
 #[derive(Debug)]
-pub struct StudyLock {
+pub(crate) struct StudyLock {
     path: PathBuf,
 }
 
 impl StudyLock {
-    pub fn acquire(out: &Path) -> Result<StudyLock, StudyError> {
+    pub(crate) fn acquire(out: &Path) -> Result<StudyLock, StudyError> {
         fs::create_dir_all(out)
             .map_err(|e| StudyError(format!("cannot create {}: {e}", out.display())))?;
         let path = out.join(".lock");

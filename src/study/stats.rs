@@ -41,7 +41,7 @@ impl Spread {
 
 /// The mean of `value` over the rows of the last `window` iterations that
 /// have one (an iteration in which no episode ended has none).
-pub fn final_mean(
+pub(crate) fn final_mean(
     rows: &[MetricsRow],
     window: u64,
     value: impl Fn(&MetricsRow) -> Option<f64>,

@@ -7,14 +7,14 @@ use crate::source::Span;
 
 /// A name as written, with where it was written.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Ident {
+pub(crate) struct Ident {
     pub name: String,
     pub span: Span,
 }
 
 /// One parsed file.
 #[derive(Clone, Debug, Default)]
-pub struct File {
+pub(crate) struct File {
     pub items: Vec<Item>,
     /// Items that did not parse (their errors are reported), so that the
     /// checker does not report what follows from their absence.
@@ -24,7 +24,7 @@ pub struct File {
 /// What is known of an item that did not parse: its keyword, and for a
 /// `let` the name it was defining.
 #[derive(Clone, Debug)]
-pub struct Broken {
+pub(crate) struct Broken {
     pub keyword: String,
     pub name: Option<Ident>,
 }
@@ -39,7 +39,7 @@ pub enum Item {
 }
 
 #[derive(Clone, Debug)]
-pub struct Include {
+pub(crate) struct Include {
     /// The path as written between the quotes.
     pub path: String,
     /// Span of the quoted path.
@@ -54,21 +54,22 @@ pub struct Let {
 
 /// `name = value [except a, b]`.
 #[derive(Clone, Debug)]
-pub struct Setting {
+pub(crate) struct Setting {
     pub name: Ident,
     pub value: SettingValue,
     pub except: Vec<Ident>,
+    #[allow(dead_code)] // see `Term::kind_span`
     pub span: Span,
 }
 
 #[derive(Clone, Debug)]
-pub enum SettingValue {
+pub(crate) enum SettingValue {
     Number(f64, Span),
     Word(Ident),
 }
 
 impl SettingValue {
-    pub fn span(&self) -> Span {
+    pub(crate) fn span(&self) -> Span {
         match self {
             SettingValue::Number(_, span) => *span,
             SettingValue::Word(ident) => ident.span,
@@ -77,14 +78,14 @@ impl SettingValue {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TermKind {
+pub(crate) enum TermKind {
     Reward,
     Potential,
     Shape,
 }
 
 impl TermKind {
-    pub fn keyword(self) -> &'static str {
+    pub(crate) fn keyword(self) -> &'static str {
         match self {
             TermKind::Reward => "reward",
             TermKind::Potential => "potential",
@@ -96,6 +97,9 @@ impl TermKind {
 #[derive(Clone, Debug)]
 pub struct Term {
     pub kind: TermKind,
+    // Every node carries its span (the AST's contract), whether or not a
+    // diagnostic points at it yet.
+    #[allow(dead_code)]
     pub kind_span: Span,
     pub name: Ident,
     pub weight: Weight,
@@ -113,19 +117,19 @@ pub enum Weight {
 }
 
 #[derive(Clone, Debug)]
-pub struct Expr {
+pub(crate) struct Expr {
     pub kind: ExprKind,
     pub span: Span,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum UnaryOp {
+pub(crate) enum UnaryOp {
     Neg,
     Not,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum BinaryOp {
+pub(crate) enum BinaryOp {
     Add,
     Sub,
     Mul,
@@ -142,7 +146,9 @@ pub enum BinaryOp {
 }
 
 impl BinaryOp {
-    pub fn symbol(self) -> &'static str {
+    /// The operator as written (the parser tests print trees with it).
+    #[cfg(test)]
+    pub(crate) fn symbol(self) -> &'static str {
         match self {
             BinaryOp::Add => "+",
             BinaryOp::Sub => "-",
@@ -162,7 +168,7 @@ impl BinaryOp {
 }
 
 #[derive(Clone, Debug)]
-pub enum ExprKind {
+pub(crate) enum ExprKind {
     Number(f64),
     Name(String),
     Unary(UnaryOp, Box<Expr>),
@@ -193,7 +199,7 @@ pub enum ExprKind {
 }
 
 #[derive(Clone, Debug)]
-pub enum IndexItem {
+pub(crate) enum IndexItem {
     /// `3`
     Int(u64, Span),
     /// `0..5`, end exclusive
@@ -205,7 +211,7 @@ pub enum IndexItem {
 }
 
 impl IndexItem {
-    pub fn span(&self) -> Span {
+    pub(crate) fn span(&self) -> Span {
         match self {
             IndexItem::Int(_, span) | IndexItem::Range(_, _, span) => *span,
             IndexItem::Qualified { side, name } => side.span.to(name.span),

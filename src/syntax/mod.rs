@@ -5,7 +5,7 @@
 //! with an item keyword or `setting =`) and each piece is parsed on its own,
 //! so one broken term does not hide the errors of the next.
 
-pub mod ast;
+pub(crate) mod ast;
 mod errors;
 mod parser;
 
@@ -15,9 +15,9 @@ use parser::{Builder, RewardParser, Rule};
 use pest::Parser;
 
 /// Deepest nesting of `(` and `[` the parser accepts.
-pub const MAX_BRACKET_DEPTH: usize = 64;
+pub(crate) const MAX_BRACKET_DEPTH: usize = 64;
 /// Deepest expression tree the parser builds (operations inside operations).
-pub const MAX_EXPR_DEPTH: u32 = 256;
+pub(crate) const MAX_EXPR_DEPTH: u32 = 256;
 
 /// Where parse diagnostics collect.
 pub(crate) type Sink = Vec<Diagnostic>;

@@ -35,7 +35,7 @@ impl Builder<'_> {
         }
     }
 
-    pub fn items(&mut self, chunk: Pair<Rule>, out: &mut Vec<Item>) {
+    pub(crate) fn items(&mut self, chunk: Pair<Rule>, out: &mut Vec<Item>) {
         for pair in chunk.into_inner() {
             let item = match pair.as_rule() {
                 Rule::env_decl => Item::Env(self.ident(first_inner(pair, Rule::name))),
@@ -178,7 +178,7 @@ impl Builder<'_> {
     }
 
     /// An `expr` pair: operands and operators, built with an operator stack.
-    pub fn expr(&mut self, pair: Pair<Rule>) -> Expr {
+    pub(crate) fn expr(&mut self, pair: Pair<Rule>) -> Expr {
         self.expr_with_depth(pair).0
     }
 

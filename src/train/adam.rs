@@ -10,9 +10,9 @@ use rayon::prelude::*;
 /// Elements per parallel chunk of an optimizer pass (fixed, for determinism).
 const CHUNK: usize = 16_384;
 
-pub const BETA1: f64 = 0.9;
-pub const BETA2: f64 = 0.999;
-pub const EPS: f64 = 1e-8;
+pub(crate) const BETA1: f64 = 0.9;
+pub(crate) const BETA2: f64 = 0.999;
+pub(crate) const EPS: f64 = 1e-8;
 
 /// Adam's moment estimates and step count.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,7 +31,7 @@ impl Adam {
         }
     }
 
-    pub fn steps_taken(&self) -> u64 {
+    pub(crate) fn steps_taken(&self) -> u64 {
         self.step
     }
 
@@ -72,7 +72,7 @@ impl Adam {
 
 /// Scales `grads` so their global 2-norm is at most `max_norm`; returns the
 /// norm before clipping. The sum of squares runs over fixed chunks.
-pub fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f64 {
+pub(crate) fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f64 {
     let partials: Vec<f64> = grads
         .par_chunks(CHUNK)
         .map(|chunk| {

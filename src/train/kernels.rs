@@ -19,7 +19,7 @@ const GATHER_ROWS: usize = 256;
 
 /// A row-major matrix operand, possibly read transposed.
 #[derive(Clone, Copy)]
-pub struct Operand<'a> {
+pub(crate) struct Operand<'a> {
     pub data: &'a [f32],
     pub rows: usize,
     pub cols: usize,
@@ -71,7 +71,7 @@ impl<'a> Operand<'a> {
 
 /// `dst = lhs * rhs` (or `dst += lhs * rhs` when `accumulate`), `dst`
 /// row-major `m x n`.
-pub fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: bool) {
+pub(crate) fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: bool) {
     let (m, k) = lhs.shape();
     let (k2, n) = rhs.shape();
     assert_eq!(k, k2, "matmul inner dimensions differ");
@@ -120,7 +120,7 @@ pub fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: b
 /// vectorizes (no calls, no branches): `x = n ln2 + r`, then
 /// `expm1(x) = 2^n expm1(r) + (2^n - 1)` with a degree-7 series for `expm1(r)`.
 #[inline(always)]
-pub fn expm1_non_positive(x: f32) -> f32 {
+pub(crate) fn expm1_non_positive(x: f32) -> f32 {
     const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
     let x = x.clamp(-87.0, 0.0);
     let shifted = x * std::f32::consts::LOG2_E + ROUND;
@@ -146,7 +146,7 @@ fn elu(z: f32) -> f32 {
 }
 
 /// `values[r, c] = elu(values[r, c] + bias[c])` in place, over rows of `bias.len()`.
-pub fn bias_elu(values: &mut [f32], bias: &[f32]) {
+pub(crate) fn bias_elu(values: &mut [f32], bias: &[f32]) {
     pulp::Arch::new().dispatch(|| {
         for row in values.chunks_exact_mut(bias.len()) {
             for (v, &b) in row.iter_mut().zip(bias) {
@@ -157,7 +157,7 @@ pub fn bias_elu(values: &mut [f32], bias: &[f32]) {
 }
 
 /// `values[r, c] += bias[c]` in place.
-pub fn add_bias(values: &mut [f32], bias: &[f32]) {
+pub(crate) fn add_bias(values: &mut [f32], bias: &[f32]) {
     pulp::Arch::new().dispatch(|| {
         for row in values.chunks_exact_mut(bias.len()) {
             for (v, &b) in row.iter_mut().zip(bias) {
@@ -171,7 +171,7 @@ pub fn add_bias(values: &mut [f32], bias: &[f32]) {
 /// derivative read from the output (`1` where `act > 0`, `act + 1` else),
 /// fused with the bias gradient: `bias_grad[c] (+)= sum_r grad[r, c]`
 /// (added to what is there when `accumulate`).
-pub fn elu_backward_bias_grad(
+pub(crate) fn elu_backward_bias_grad(
     grad: &mut [f32],
     act: &[f32],
     bias_grad: &mut [f32],
@@ -198,7 +198,7 @@ pub fn elu_backward_bias_grad(
 }
 
 /// `sums[c] (+)= sum_r values[r, c]` (added to what is there when `accumulate`).
-pub fn column_sums(values: &[f32], sums: &mut [f32], accumulate: bool) {
+pub(crate) fn column_sums(values: &[f32], sums: &mut [f32], accumulate: bool) {
     if !accumulate {
         sums.fill(0.0);
     }
@@ -213,7 +213,7 @@ pub fn column_sums(values: &[f32], sums: &mut [f32], accumulate: bool) {
 }
 
 /// Copies rows `indices` of `src` (rows of `cols`) into consecutive rows of `dst`.
-pub fn gather_rows(src: &[f32], cols: usize, indices: &[u32], dst: &mut [f32]) {
+pub(crate) fn gather_rows(src: &[f32], cols: usize, indices: &[u32], dst: &mut [f32]) {
     dst[..indices.len() * cols]
         .par_chunks_mut(GATHER_ROWS * cols)
         .zip(indices.par_chunks(GATHER_ROWS))

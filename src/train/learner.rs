@@ -271,7 +271,7 @@ impl Learner {
 }
 
 /// rsl_rl's adaptive-KL rule for one minibatch.
-pub fn adapted_learning_rate(config: &PpoConfig, lr: f64, kl: f64) -> f64 {
+pub(crate) fn adapted_learning_rate(config: &PpoConfig, lr: f64, kl: f64) -> f64 {
     if kl > config.desired_kl * 2.0 {
         (lr / 1.5).max(config.min_learning_rate)
     } else if kl < config.desired_kl / 2.0 && kl > 0.0 {

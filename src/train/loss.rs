@@ -46,7 +46,7 @@ pub struct LossTerms {
 }
 
 /// The action std from its parameter.
-pub fn std_from_param(std_type: NoiseStdType, param: &[f32]) -> Vec<f32> {
+pub(crate) fn std_from_param(std_type: NoiseStdType, param: &[f32]) -> Vec<f32> {
     match std_type {
         NoiseStdType::Scalar => param.to_vec(),
         NoiseStdType::Log => param.iter().map(|s| s.exp()).collect(),
@@ -55,7 +55,7 @@ pub fn std_from_param(std_type: NoiseStdType, param: &[f32]) -> Vec<f32> {
 
 /// `log N(actions; mean, std)` summed over actions, per row, as
 /// `torch.distributions.Normal.log_prob(..).sum(-1)`.
-pub fn log_prob_rows(actions: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]) {
+pub(crate) fn log_prob_rows(actions: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]) {
     let dim = std.len();
     let ln_std: f64 = std.iter().map(|s| f64::from(s.ln())).sum();
     for ((a_row, m_row), o) in actions
@@ -74,7 +74,7 @@ pub fn log_prob_rows(actions: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]
 
 /// rsl_rl's KL estimate: per row
 /// `sum_j ln(s_j / s_old_j + 1e-5) + (s_old_j^2 + (m_old - m)^2) / (2 s_j^2) - 1/2`, averaged.
-pub fn kl_mean(mean: &[f32], std: &[f32], old_mean: &[f32], old_std: &[f32]) -> f64 {
+pub(crate) fn kl_mean(mean: &[f32], std: &[f32], old_mean: &[f32], old_std: &[f32]) -> f64 {
     let dim = std.len();
     let rows = mean.len() / dim;
     let constant: f64 = std
@@ -113,7 +113,7 @@ fn max_grad(a: f64, b: f64) -> (f64, f64) {
 /// Sums over a group of rows of everything the loss averages, and of the
 /// std gradient, combined across groups in a fixed order.
 #[derive(Clone, Debug, Default)]
-pub struct HeadSums {
+pub(crate) struct HeadSums {
     pub surrogate: f64,
     pub value: f64,
     /// `sum_j (old_mean - mean)^2 / (2 std^2)` summed over rows (the KL's row-dependent part).
@@ -134,7 +134,7 @@ impl HeadSums {
 
 /// The policy side of the loss (clipped surrogate, entropy, KL) for one
 /// minibatch: constants computed once, then rows added block by block.
-pub struct PolicyHead {
+pub(crate) struct PolicyHead {
     std_type: NoiseStdType,
     std: Vec<f32>,
     inv_var: Vec<f64>,
@@ -166,7 +166,7 @@ impl PolicyHead {
 
     /// Adds batch rows `rows`, whose policy mean is `mean` (block-relative),
     /// to `sums`, and writes the surrogate's gradient w.r.t. their mean.
-    pub fn add_rows(
+    pub(crate) fn add_rows(
         &self,
         mean: &[f32],
         batch: &Minibatch,
@@ -215,7 +215,7 @@ impl PolicyHead {
 
     /// The gradient w.r.t. the std parameter from the summed surrogate part
     /// `d_std` plus the entropy bonus (the loss subtracts `entropy_coef` times it).
-    pub fn std_param_grad(&self, d_std: &[f64], out: &mut [f32]) {
+    pub(crate) fn std_param_grad(&self, d_std: &[f64], out: &mut [f32]) {
         for (j, o) in out.iter_mut().enumerate() {
             let s = f64::from(self.std[j]);
             let d_s = d_std[j] - self.entropy_coef / s;
@@ -244,7 +244,7 @@ impl PolicyHead {
 /// Adds the (clipped) value loss of batch rows `rows` (their values in
 /// `values`, block-relative) to `sums`, and writes its gradient, weighted by
 /// `value_loss_coef` and averaged over `total_rows`, into `d_values`.
-pub fn add_value_rows(
+pub(crate) fn add_value_rows(
     config: &PpoConfig,
     values: &[f32],
     batch: &Minibatch,
@@ -283,7 +283,7 @@ pub fn add_value_rows(
 
 /// Normalizes `values` to zero mean and unit (Bessel-corrected) std, plus
 /// 1e-8 in the denominator, as rsl_rl normalizes advantages.
-pub fn normalize(values: &mut [f32]) {
+pub(crate) fn normalize(values: &mut [f32]) {
     let n = values.len();
     if n == 0 {
         return;

@@ -20,13 +20,13 @@ use rayon::prelude::*;
 use super::kernels::{self, Operand};
 
 /// Rows of one block of a pass.
-pub const BLOCK_ROWS: usize = 256;
+pub(crate) const BLOCK_ROWS: usize = 256;
 
 /// Row groups a batch is split into; fixed so that sums never depend on the thread count.
-pub const ROW_GROUPS: usize = 8;
+pub(crate) const ROW_GROUPS: usize = 8;
 
 /// Contiguous ranges of whole blocks covering `0..rows`, at most [`ROW_GROUPS`] of them.
-pub fn row_groups(rows: usize) -> Vec<Range<usize>> {
+pub(crate) fn row_groups(rows: usize) -> Vec<Range<usize>> {
     let blocks = rows.div_ceil(BLOCK_ROWS);
     let per_group = blocks.div_ceil(ROW_GROUPS).max(1) * BLOCK_ROWS;
     (0..rows)
@@ -36,7 +36,7 @@ pub fn row_groups(rows: usize) -> Vec<Range<usize>> {
 }
 
 /// The blocks of a row range.
-pub fn blocks(range: Range<usize>) -> impl Iterator<Item = Range<usize>> {
+pub(crate) fn blocks(range: Range<usize>) -> impl Iterator<Item = Range<usize>> {
     range
         .clone()
         .step_by(BLOCK_ROWS)
@@ -45,13 +45,13 @@ pub fn blocks(range: Range<usize>) -> impl Iterator<Item = Range<usize>> {
 
 /// The widths of an MLP: input, hidden layers (ELU after each), output (linear).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Mlp {
+pub(crate) struct Mlp {
     dims: Vec<usize>,
 }
 
 /// Buffers of one block's forward and backward pass, grown on demand and reused.
 #[derive(Clone, Debug, Default)]
-pub struct Workspace {
+pub(crate) struct Workspace {
     /// Post-ELU activation of every hidden layer.
     hidden: Vec<Vec<f32>>,
     output: Vec<f32>,
@@ -62,7 +62,7 @@ pub struct Workspace {
 
 /// One workspace per row group, for the parallel passes.
 #[derive(Clone, Debug, Default)]
-pub struct WorkspacePool {
+pub(crate) struct WorkspacePool {
     workspaces: Vec<Workspace>,
 }
 
@@ -81,25 +81,25 @@ impl Mlp {
         Mlp { dims }
     }
 
-    pub fn input_dim(&self) -> usize {
+    pub(crate) fn input_dim(&self) -> usize {
         self.dims[0]
     }
 
-    pub fn output_dim(&self) -> usize {
+    pub(crate) fn output_dim(&self) -> usize {
         *self.dims.last().expect("an MLP has an output layer")
     }
 
     /// Number of linear layers.
-    pub fn n_layers(&self) -> usize {
+    pub(crate) fn n_layers(&self) -> usize {
         self.dims.len() - 1
     }
 
     /// `(fan_in, fan_out)` of layer `layer`.
-    pub fn layer_dims(&self, layer: usize) -> (usize, usize) {
+    pub(crate) fn layer_dims(&self, layer: usize) -> (usize, usize) {
         (self.dims[layer], self.dims[layer + 1])
     }
 
-    pub fn n_params(&self) -> usize {
+    pub(crate) fn n_params(&self) -> usize {
         (0..self.n_layers())
             .map(|l| self.bias_range(l).end - self.weight_range(l).start)
             .sum()
@@ -115,21 +115,21 @@ impl Mlp {
     }
 
     /// Where layer `layer`'s weight lies in the flat parameter slice.
-    pub fn weight_range(&self, layer: usize) -> Range<usize> {
+    pub(crate) fn weight_range(&self, layer: usize) -> Range<usize> {
         let (fan_in, fan_out) = self.layer_dims(layer);
         let start = self.layer_start(layer);
         start..start + fan_in * fan_out
     }
 
     /// Where layer `layer`'s bias lies in the flat parameter slice.
-    pub fn bias_range(&self, layer: usize) -> Range<usize> {
+    pub(crate) fn bias_range(&self, layer: usize) -> Range<usize> {
         let end = self.weight_range(layer).end;
         end..end + self.layer_dims(layer).1
     }
 
     /// PyTorch's default `nn.Linear` init (rsl_rl leaves it in place): weight
     /// and bias uniform in `+-1/sqrt(fan_in)`, drawn layer by layer.
-    pub fn init(&self, params: &mut [f32], rng: &mut impl Rng) {
+    pub(crate) fn init(&self, params: &mut [f32], rng: &mut impl Rng) {
         for layer in 0..self.n_layers() {
             let bound = 1.0 / (self.layer_dims(layer).0 as f32).sqrt();
             for p in &mut params[self.weight_range(layer)] {
@@ -144,7 +144,7 @@ impl Mlp {
     /// Runs one block of `rows` rows of `input` through the network on this
     /// thread; the output (`rows x output_dim`) stays in the workspace, with
     /// the hidden activations that [`Mlp::backward_block`] needs.
-    pub fn forward_block<'w>(
+    pub(crate) fn forward_block<'w>(
         &self,
         params: &[f32],
         input: &[f32],
@@ -184,7 +184,7 @@ impl Mlp {
 
     /// Runs `rows` rows of `input` through the network, spread over
     /// threads by row group, into `output` (`rows x output_dim`).
-    pub fn forward_batch(
+    pub(crate) fn forward_batch(
         &self,
         params: &[f32],
         input: &[f32],
@@ -226,7 +226,7 @@ impl Mlp {
     /// Backward pass of the last [`Mlp::forward_block`] (same `params`,
     /// `input`): given `d loss / d output`, writes `d loss / d params` into
     /// `grads`, or adds to what is there when `accumulate`.
-    pub fn backward_block(
+    pub(crate) fn backward_block(
         &self,
         params: &[f32],
         input: &[f32],

@@ -36,7 +36,6 @@ pub use config::{ConfigError, NoiseStdType, PpoConfig, Schedule};
 pub use error::{CheckpointError, NonFinite, Site, TrainError};
 pub use learner::{Learner, StepFault, StepStats};
 pub use loss::{LossTerms, Minibatch};
-pub use mlp::Mlp;
 pub use model::{ActorCritic, ParamTensor};
 pub use policy::{Policy, PolicyError};
 pub use stats::{EpisodeStats, IterationStats};

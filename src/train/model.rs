@@ -70,19 +70,19 @@ impl ActorCritic {
         self.actor.output_dim()
     }
 
-    pub fn actor(&self) -> &Mlp {
+    pub(crate) fn actor(&self) -> &Mlp {
         &self.actor
     }
 
-    pub fn critic(&self) -> &Mlp {
+    pub(crate) fn critic(&self) -> &Mlp {
         &self.critic
     }
 
-    pub fn std_type(&self) -> NoiseStdType {
+    pub(crate) fn std_type(&self) -> NoiseStdType {
         self.std_type
     }
 
-    pub fn n_params(&self) -> usize {
+    pub(crate) fn n_params(&self) -> usize {
         self.params.len()
     }
 
@@ -90,30 +90,26 @@ impl ActorCritic {
         &self.params
     }
 
-    pub fn params_mut(&mut self) -> &mut [f32] {
-        &mut self.params
-    }
-
-    pub fn actor_range(&self) -> Range<usize> {
+    pub(crate) fn actor_range(&self) -> Range<usize> {
         0..self.actor.n_params()
     }
 
     /// The std parameter (the std itself, or its log).
-    pub fn std_range(&self) -> Range<usize> {
+    pub(crate) fn std_range(&self) -> Range<usize> {
         let start = self.actor.n_params();
         start..start + self.action_dim()
     }
 
-    pub fn critic_range(&self) -> Range<usize> {
+    pub(crate) fn critic_range(&self) -> Range<usize> {
         let start = self.std_range().end;
         start..start + self.critic.n_params()
     }
 
-    pub fn actor_params(&self) -> &[f32] {
+    pub(crate) fn actor_params(&self) -> &[f32] {
         &self.params[self.actor_range()]
     }
 
-    pub fn critic_params(&self) -> &[f32] {
+    pub(crate) fn critic_params(&self) -> &[f32] {
         &self.params[self.critic_range()]
     }
 

@@ -12,7 +12,7 @@ use super::loss::{self, Minibatch};
 
 /// The transitions of one rollout.
 #[derive(Debug)]
-pub struct Rollout {
+pub(crate) struct Rollout {
     pub(crate) n_envs: usize,
     pub(crate) n_steps: usize,
     pub(crate) obs_dim: usize,
@@ -66,7 +66,13 @@ impl Rollout {
     /// GAE(gamma, lambda) backwards through the rollout, cut at every done,
     /// bootstrapped with `last_values` after the last step; then the
     /// advantages, normalized over the whole rollout when `normalize`.
-    pub fn compute_returns(&mut self, last_values: &[f32], gamma: f32, lam: f32, normalize: bool) {
+    pub(crate) fn compute_returns(
+        &mut self,
+        last_values: &[f32],
+        gamma: f32,
+        lam: f32,
+        normalize: bool,
+    ) {
         let n = self.n_envs;
         let mut advantage = vec![0.0f32; n];
         for step in (0..self.n_steps).rev() {
@@ -98,7 +104,7 @@ impl Rollout {
 
     /// rsl_rl's minibatch split: one permutation of the first
     /// `mini_batches * rows_per_batch` rows (the remainder is never drawn).
-    pub fn permutation(&self, mini_batches: usize, rng: &mut impl Rng) -> Vec<u32> {
+    pub(crate) fn permutation(&self, mini_batches: usize, rng: &mut impl Rng) -> Vec<u32> {
         let used = self.rows() / mini_batches * mini_batches;
         let mut order: Vec<u32> = (0..used as u32).collect();
         order.shuffle(rng);
@@ -106,7 +112,7 @@ impl Rollout {
     }
 
     /// Copies rows `indices` into `batch`, reusing its buffers.
-    pub fn gather(&self, indices: &[u32], batch: &mut Minibatch) {
+    pub(crate) fn gather(&self, indices: &[u32], batch: &mut Minibatch) {
         let rows = indices.len();
         batch.rows = rows;
         gather_column(&self.obs, self.obs_dim, indices, &mut batch.obs);

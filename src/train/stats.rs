@@ -54,7 +54,7 @@ pub struct IterationStats {
 /// Running sums of every env's current episode, and the totals of the
 /// episodes finished in the current iteration.
 #[derive(Clone, Debug, PartialEq)]
-pub struct EpisodeTracker {
+pub(crate) struct EpisodeTracker {
     pub(crate) n_envs: usize,
     pub(crate) baseline: Vec<bool>,
     /// Current episode's return per env.
@@ -114,7 +114,7 @@ impl EpisodeTracker {
     }
 
     /// The means of the episodes finished since the last call, which starts a new period.
-    pub fn take_period(&mut self) -> Option<EpisodeStats> {
+    pub(crate) fn take_period(&mut self) -> Option<EpisodeStats> {
         let finished = std::mem::take(&mut self.finished);
         let failures = std::mem::take(&mut self.failures);
         let sum_return = std::mem::take(&mut self.sum_return);

@@ -238,10 +238,6 @@ impl<E: VecEnv> Trainer<E> {
         &self.env
     }
 
-    pub fn into_env(self) -> E {
-        self.env
-    }
-
     /// The reward terms of `IterationStats::episodes.mean_term_returns`, in order.
     pub fn terms(&self) -> &[TermInfo] {
         &self.terms

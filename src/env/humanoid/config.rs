@@ -323,7 +323,7 @@ impl HumanoidConfig {
     }
 
     /// Control steps in one episode.
-    pub fn episode_steps(&self) -> usize {
+    pub(crate) fn episode_steps(&self) -> usize {
         (self.reset.episode_s / self.control_dt()).round().max(1.0) as usize
     }
 

@@ -28,7 +28,7 @@ pub(crate) struct RobotSpec {
 }
 
 impl RobotSpec {
-    pub fn n_joints(&self) -> usize {
+    pub(crate) fn n_joints(&self) -> usize {
         self.model.joints.len()
     }
 }

@@ -143,7 +143,7 @@ impl RobotWorld {
         self.robots.len()
     }
 
-    pub fn n_joints(&self) -> usize {
+    pub(crate) fn n_joints(&self) -> usize {
         self.kinematics.joints.len()
     }
 
@@ -326,7 +326,7 @@ impl RobotWorld {
 
     /// Sets the base's world velocity (centre of mass, angular), keeping joint
     /// velocities. A fixed base stays still.
-    pub fn set_base_velocity(&mut self, robot: usize, linvel: Vector, angvel: Vector) {
+    pub(crate) fn set_base_velocity(&mut self, robot: usize, linvel: Vector, angvel: Vector) {
         let bodies = &self.robots[robot].bodies;
         let Some((mb, _)) = self.multibody(robot) else {
             if self.world.bodies[bodies[0]].is_dynamic() {

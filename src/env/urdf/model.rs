@@ -112,11 +112,6 @@ impl RobotModel {
         self.bodies.iter().map(|b| b.mass).sum()
     }
 
-    /// Index of the joint with this name.
-    pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
-    }
-
     /// Index of the body that carries the link with this name.
     pub fn body_of_link(&self, name: &str) -> Option<usize> {
         self.links.iter().find(|l| l.name == name).map(|l| l.body)
