@@ -279,7 +279,7 @@ fn check_weight_scales(checked: &CheckedSpec, options: &CompileOptions) -> Vec<D
                     format!(
                         "`{flag}`: `{}` is not part of the `{}` variant",
                         ws.term,
-                        variant.shaping.name()
+                        variant.shaping.keyword()
                     ),
                 )
                 .help(

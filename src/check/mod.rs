@@ -32,7 +32,9 @@ use crate::source::{SourceId, Span};
 
 use crate::syntax::ast::{Broken, Item, TermKind};
 
-/// How `shape` terms are compiled: the study's three variants.
+/// How `shape` terms are compiled: the study's three variants. The one home
+/// of their names: the spec keyword (`potential`), the folder tag (`pbrs`)
+/// and the label of plots and reports (`PBRS`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Shaping {
     /// As rewards, `w * R(s')` (DRS).
@@ -47,20 +49,46 @@ impl Shaping {
     /// The form used when neither the spec nor the command line chooses.
     pub const DEFAULT: Shaping = Shaping::Potential;
 
-    pub(crate) fn from_name(name: &str) -> Option<Shaping> {
-        match name {
-            "direct" => Some(Shaping::Direct),
-            "potential" => Some(Shaping::Potential),
-            "off" => Some(Shaping::Off),
-            _ => None,
-        }
+    /// Every variant, in report order: baseline, DRS, PBRS.
+    pub const ALL: [Shaping; 3] = [Shaping::Off, Shaping::Direct, Shaping::Potential];
+
+    /// The variant a spec keyword names (`shaping = direct|potential|off`).
+    pub(crate) fn from_keyword(name: &str) -> Option<Shaping> {
+        Shaping::ALL.into_iter().find(|s| s.keyword() == name)
     }
 
-    pub fn name(self) -> &'static str {
+    /// The variant named by its keyword or its tag (`potential` or `pbrs`),
+    /// as the command line takes it.
+    pub fn parse(name: &str) -> Option<Shaping> {
+        Shaping::ALL
+            .into_iter()
+            .find(|s| s.keyword() == name || s.tag() == name)
+    }
+
+    /// As the spec writes it: `direct`, `potential`, `off`.
+    pub fn keyword(self) -> &'static str {
         match self {
             Shaping::Direct => "direct",
             Shaping::Potential => "potential",
             Shaping::Off => "off",
+        }
+    }
+
+    /// In folder names: `drs`, `pbrs`, `baseline`.
+    pub fn tag(self) -> &'static str {
+        match self {
+            Shaping::Direct => "drs",
+            Shaping::Potential => "pbrs",
+            Shaping::Off => "baseline",
+        }
+    }
+
+    /// In plots and reports: `DRS`, `PBRS`, `baseline`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Shaping::Direct => "DRS",
+            Shaping::Potential => "PBRS",
+            Shaping::Off => "baseline",
         }
     }
 }

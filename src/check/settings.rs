@@ -110,13 +110,13 @@ impl Checker<'_> {
 
     fn shaping_value(&mut self, value: &SettingValue, accepts: &str) -> Option<(Shaping, Span)> {
         if let SettingValue::Word(w) = value
-            && let Some(shaping) = Shaping::from_name(&w.name)
+            && let Some(shaping) = Shaping::from_keyword(&w.name)
         {
             return Some((shaping, w.span));
         }
         let problem = match value {
             SettingValue::Word(w) => {
-                let names = ["direct", "potential", "off"];
+                let names = Shaping::ALL.map(Shaping::keyword);
                 match did_you_mean(&w.name, names) {
                     Some(s) => format!("not a shaping form; {s}"),
                     None => "not a shaping form".to_string(),

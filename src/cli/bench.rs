@@ -3,7 +3,7 @@
 //! `pbrsc sweep` shares, and the hidden `pbrsc study-job` a backend runs per run.
 
 use super::train::ProfileArg;
-use super::{CliError, Io};
+use super::{CliError, Io, VariantArg};
 use clap::{Args, ValueEnum};
 use pbrsc::study::{
     self, Backend, JobSpec, ReportOptions, SlurmOptions, Study, StudyKind, StudyOptions,
@@ -106,18 +106,18 @@ pub struct BenchArgs {
     #[command(flatten)]
     pub study: StudyArgs,
     /// The variants to train (comma-separated; for running a study in parts).
-    #[arg(long, value_delimiter = ',', default_value = "baseline,drs,pbrs", value_parser = parse_variant)]
-    pub variants: Vec<pbrsc::Shaping>,
-}
-
-fn parse_variant(text: &str) -> Result<pbrsc::Shaping, String> {
-    study::parse_variant(text)
-        .ok_or_else(|| format!("`{text}` is not a variant: baseline, drs or pbrs"))
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "baseline,drs,pbrs",
+        value_enum
+    )]
+    pub variants: Vec<VariantArg>,
 }
 
 pub fn run(args: &BenchArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let kind = StudyKind::Bench {
-        variants: dedup(&args.variants),
+        variants: dedup(&args.variants.iter().map(|v| v.0).collect::<Vec<_>>()),
     };
     let stem = file_stem(&args.study.spec);
     run_study(&args.study, kind, &format!("{stem}-bench"), io)

@@ -20,7 +20,7 @@ pub struct CompileArgs {
 
 pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let options = CompileOptions {
-        shaping: args.shaping.map(Into::into),
+        shaping: args.shaping.map(|s| s.0),
         weight_scales: args.weight.clone(),
     };
     match compile_file(&args.file, &options) {

@@ -32,7 +32,7 @@ pub struct EvalArgs {
 
 pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let options = CompileOptions {
-        shaping: args.shaping.map(Into::into),
+        shaping: args.shaping.map(|s| s.0),
         ..CompileOptions::default()
     };
     let compiled = match compile_file(&args.file, &options) {

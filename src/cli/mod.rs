@@ -58,24 +58,55 @@ pub enum ColorChoice {
     Never,
 }
 
-/// `--shaping`: the form of `shape` terms, over the spec's own choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ShapingArg {
-    /// Shaping terms added directly (DRS).
-    Direct,
-    /// Shaping terms as potential differences (PBRS).
-    Potential,
-    /// Shaping terms left out (the baseline).
-    Off,
+/// `--shaping`, `--form`: a study variant by its spec keyword (`potential`),
+/// or by its folder tag (`pbrs`) as an alias.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShapingArg(pub pbrsc::Shaping);
+
+/// `--variants`: a study variant by its folder tag (`pbrs`), or by its spec
+/// keyword as an alias.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VariantArg(pub pbrsc::Shaping);
+
+const VARIANTS: [pbrsc::Shaping; 3] = pbrsc::Shaping::ALL;
+
+fn variant_help(shaping: pbrsc::Shaping) -> &'static str {
+    match shaping {
+        pbrsc::Shaping::Direct => "shaping terms added directly (DRS)",
+        pbrsc::Shaping::Potential => "shaping terms as potential differences (PBRS)",
+        pbrsc::Shaping::Off => "shaping terms left out (the baseline)",
+    }
 }
 
-impl From<ShapingArg> for pbrsc::Shaping {
-    fn from(arg: ShapingArg) -> Self {
-        match arg {
-            ShapingArg::Direct => pbrsc::Shaping::Direct,
-            ShapingArg::Potential => pbrsc::Shaping::Potential,
-            ShapingArg::Off => pbrsc::Shaping::Off,
-        }
+impl ValueEnum for ShapingArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        const ALL: [ShapingArg; 3] = [
+            ShapingArg(VARIANTS[0]),
+            ShapingArg(VARIANTS[1]),
+            ShapingArg(VARIANTS[2]),
+        ];
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let value = clap::builder::PossibleValue::new(self.0.keyword());
+        Some(value.alias(self.0.tag()).help(variant_help(self.0)))
+    }
+}
+
+impl ValueEnum for VariantArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        const ALL: [VariantArg; 3] = [
+            VariantArg(VARIANTS[0]),
+            VariantArg(VARIANTS[1]),
+            VariantArg(VARIANTS[2]),
+        ];
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let value = clap::builder::PossibleValue::new(self.0.tag());
+        Some(value.alias(self.0.keyword()).help(variant_help(self.0)))
     }
 }
 

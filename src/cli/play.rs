@@ -262,7 +262,7 @@ fn build_outputs(
         run: loaded.folder.root().display().to_string(),
         checkpoint: checkpoint.display().to_string(),
         iteration,
-        variant: plot::runs::variant_label(program),
+        variant: program.variant().label(),
         command: args.command,
         sampled_actions: args.sample,
         observation_noise: args.noise,

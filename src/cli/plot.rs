@@ -33,7 +33,7 @@ fn read_run(path: &Path) -> Result<runs::RunCurves, RunError> {
     let program = &loaded.compiled.program;
     Ok(runs::RunCurves {
         name: path.display().to_string(),
-        variant: runs::variant_label(program).to_string(),
+        variant: program.variant().label().to_string(),
         rows,
         terms: program
             .terms()

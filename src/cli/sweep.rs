@@ -2,8 +2,8 @@
 //! one term's weight times each scale, over seeds, then the sensitivity report.
 
 use super::bench::{StudyArgs, file_stem, run_study};
-use super::{CliError, Io};
-use clap::{Args, ValueEnum};
+use super::{CliError, Io, ShapingArg};
+use clap::Args;
 use pbrsc::study::StudyKind;
 use std::process::ExitCode;
 
@@ -16,7 +16,7 @@ pub struct SweepArgs {
     pub term: String,
     /// The form the term is trained in (the variant of every run).
     #[arg(long, value_enum)]
-    pub form: FormArg,
+    pub form: ShapingArg,
     /// Factors on the term's weight in that form (comma-separated).
     #[arg(
         long,
@@ -25,14 +25,6 @@ pub struct SweepArgs {
         allow_negative_numbers = true
     )]
     pub scales: Vec<f64>,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum FormArg {
-    /// Added directly (DRS).
-    Direct,
-    /// As a potential difference (PBRS).
-    Potential,
 }
 
 pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
@@ -48,15 +40,17 @@ pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         }
         scales.push(scale);
     }
-    let form = match args.form {
-        FormArg::Direct => pbrsc::Shaping::Direct,
-        FormArg::Potential => pbrsc::Shaping::Potential,
-    };
+    let form = args.form.0;
+    if form == pbrsc::Shaping::Off {
+        return Err(CliError(
+            "--form off: a sweep scales a shaping term, so its form is direct or potential".into(),
+        ));
+    }
     let default_out = format!(
         "{}-sweep-{}-{}",
         file_stem(&args.study.spec),
         args.term,
-        form.name()
+        form.tag()
     );
     let kind = StudyKind::Sweep {
         term: args.term.clone(),

@@ -37,7 +37,7 @@ pub struct TrainArgs {
     /// PPO iterations of the whole run (with --resume: the new total).
     #[arg(long)]
     pub iterations: Option<u64>,
-    /// The run folder (default: runs/<spec>-<shaping>-seed<seed>).
+    /// The run folder (default: runs/<spec>-<variant>-seed<seed>, e.g. runs/shaped-drs-seed1).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its newest checkpoint.
@@ -128,7 +128,7 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
     };
     let config =
         run::resolve(args.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
-    let shaping = args.shaping.map(Into::into);
+    let shaping = args.shaping.map(|s| s.0);
     let options = CompileOptions {
         shaping,
         weight_scales: args.weight.clone(),

@@ -117,7 +117,7 @@ fn header(program: &Program, out: &mut String) {
         ShapingOrigin::Override => "set on the command line",
     };
     let _ = writeln!(out, "env {}", program.env);
-    let _ = writeln!(out, "shaping {} ({origin})", program.shaping.name());
+    let _ = writeln!(out, "shaping {} ({origin})", program.shaping.keyword());
     let _ = writeln!(out, "gamma_s {}", number(program.gamma_s));
     match program.dt {
         Some(dt) => {

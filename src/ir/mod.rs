@@ -132,6 +132,16 @@ impl Program {
         self.shaping
     }
 
+    /// The study variant this program is: its shaping form, or the baseline
+    /// when it has no shaping terms at all, whatever its setting says.
+    pub fn variant(&self) -> Shaping {
+        if self.terms.iter().all(|t| t.baseline) {
+            Shaping::Off
+        } else {
+            self.shaping
+        }
+    }
+
     pub fn gamma_s(&self) -> f64 {
         self.gamma_s
     }

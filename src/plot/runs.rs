@@ -12,7 +12,6 @@
 
 use super::{Figure, Panel, Series, mean_band};
 use crate::Shaping;
-use crate::ir::Program;
 use crate::run::MetricsRow;
 
 /// One run's metrics, with the variant it is grouped under.
@@ -27,27 +26,12 @@ pub struct RunCurves {
     pub terms: Vec<(String, bool)>,
 }
 
-/// The study's name of a program's variant: `PBRS` (shaping as potentials),
-/// `DRS` (shaping added directly) or `baseline` (no shaping, or a spec that
-/// has no shaping terms at all, whatever its setting).
-pub fn variant_label(program: &Program) -> &'static str {
-    if program.terms().iter().all(|t| t.baseline) {
-        return "baseline";
-    }
-    match program.shaping() {
-        Shaping::Potential => "PBRS",
-        Shaping::Direct => "DRS",
-        Shaping::Off => "baseline",
-    }
-}
-
 /// The same colour for a variant in every figure, whatever the order of the runs.
 fn variant_colour(variant: &str, index: usize) -> usize {
-    match variant {
-        "PBRS" => 0,
-        "DRS" => 1,
-        "baseline" => 2,
-        _ => 3 + index,
+    match Shaping::ALL.iter().position(|s| s.label() == variant) {
+        // PBRS, DRS, baseline: the palette's first three colours.
+        Some(at) => 2 - at,
+        None => 3 + index,
     }
 }
 

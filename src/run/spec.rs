@@ -33,14 +33,6 @@ pub struct SpecFile {
     pub copy: PathBuf,
 }
 
-pub(crate) fn shaping_name(shaping: Shaping) -> &'static str {
-    match shaping {
-        Shaping::Direct => "direct",
-        Shaping::Potential => "potential",
-        Shaping::Off => "off",
-    }
-}
-
 /// Where a source file's copy goes: its path relative to the main spec's
 /// directory when it lies below it, else a numbered name.
 fn copy_name(main_dir: &Path, path: &Path, index: usize) -> PathBuf {
@@ -85,7 +77,7 @@ pub fn save_spec(
     }
     let record = SpecRecord {
         main: main.ok_or_else(|| RunError("the compiled spec has no source file".into()))?,
-        shaping: shaping.map(|s| shaping_name(s).to_string()),
+        shaping: shaping.map(|s| s.keyword().to_string()),
         fingerprint: compiled.program.fingerprint(),
         weight_scales: compiled.options.weight_scales.clone(),
         files,
@@ -117,7 +109,7 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
     }
     let shaping = match record.shaping.as_deref() {
         None => None,
-        Some(name) => Some(Shaping::from_name(name).ok_or_else(|| {
+        Some(name) => Some(Shaping::from_keyword(name).ok_or_else(|| {
             RunError(format!("{}: unknown shaping `{name}`", manifest.display()))
         })?),
     };

@@ -9,7 +9,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::metrics::MetricsWriter;
-use super::spec::{save_spec, shaping_name};
+use super::spec::save_spec;
 use super::{MetricsRow, RunConfig, RunError, RunFolder, read_metrics};
 use crate::driver::Compiled;
 use crate::env::{HumanoidEnv, SpecEnv};
@@ -59,12 +59,19 @@ fn env_seed(seed: u64) -> u64 {
     seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1)
 }
 
-/// `runs/pbrs-potential-seed1` for `specs/pbrs.reward`.
-fn default_folder(spec_path: &Path, shaping: &str, seed: u64) -> PathBuf {
+/// `runs/<spec>-<variant tag>-seed<seed>`, with the tag left out when the
+/// spec is named after it: `runs/shaped-drs-seed1` for `specs/shaped.reward
+/// --shaping direct`, `runs/pbrs-seed1` for `specs/pbrs.reward`.
+fn default_folder(spec_path: &Path, variant: Shaping, seed: u64) -> PathBuf {
     let stem = spec_path
         .file_stem()
         .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
-    PathBuf::from("runs").join(format!("{stem}-{shaping}-seed{seed}"))
+    let name = if stem == variant.tag() {
+        format!("{stem}-seed{seed}")
+    } else {
+        format!("{stem}-{}-seed{seed}", variant.tag())
+    };
+    PathBuf::from("runs").join(name)
 }
 
 struct Session {
@@ -85,8 +92,7 @@ fn start_new(
     out: Option<PathBuf>,
 ) -> Result<Session, RunError> {
     let program = &compiled.program;
-    let variant = shaping_name(shaping.unwrap_or(program.shaping()));
-    let root = out.unwrap_or_else(|| default_folder(spec_path, variant, config.seed));
+    let root = out.unwrap_or_else(|| default_folder(spec_path, program.variant(), config.seed));
     let folder = RunFolder::create(&root)?;
     write(&folder.config_path(), config.to_toml().as_bytes())?;
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
@@ -98,8 +104,9 @@ fn start_new(
     let term_names: Vec<String> = trainer.terms().iter().map(|t| t.name.clone()).collect();
     let metrics = MetricsWriter::open(&folder, &term_names, None)?;
     folder.log(&format!(
-        "start: spec {} ({variant}, program {}), profile {}, {} envs, {} iterations, seed {}",
+        "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
         spec_path.display(),
+        program.variant().label(),
         record.fingerprint,
         config.profile,
         config.n_envs,

@@ -37,9 +37,7 @@ pub use backend::{JobResult, local_sizing};
 pub use collect::{ProbeSettings, RunData, ShapingValues};
 pub use execute::{Backend, ReportOptions, StudyOptions, StudyOutcome, run_study};
 pub use job::{JobSpec, JobState, JobStatus, run_job};
-pub use plan::{
-    PlannedRun, Study, StudyKind, TrainSettings, parse_variant, scale_label, variant_name,
-};
+pub use plan::{PlannedRun, Study, StudyKind, TrainSettings, scale_label};
 pub use slurm::{SlurmJob, SlurmOptions};
 pub use state::RunState;
 pub use stats::Spread;

@@ -47,7 +47,7 @@ pub struct Study {
 /// One run of a study, with what it must turn out to be.
 #[derive(Clone, Debug)]
 pub struct PlannedRun {
-    /// `pbrs-seed1`, `potential-height-x0.5-seed2`: its folder's name.
+    /// `pbrs-seed1`, `pbrs-height-x0.5-seed2`: its folder's name.
     pub name: String,
     /// What the report groups over seeds: `pbrs`, `x0.5`.
     pub group: String,
@@ -59,25 +59,6 @@ pub struct PlannedRun {
     pub config: RunConfig,
     /// `Program::fingerprint` of the program it trains on.
     pub fingerprint: String,
-}
-
-/// The study's name for a variant.
-pub fn variant_name(shaping: Shaping) -> &'static str {
-    match shaping {
-        Shaping::Off => "baseline",
-        Shaping::Direct => "drs",
-        Shaping::Potential => "pbrs",
-    }
-}
-
-/// `baseline`, `drs`, `pbrs` (also `off`, `direct`, `potential`).
-pub fn parse_variant(name: &str) -> Option<Shaping> {
-    match name {
-        "baseline" | "off" => Some(Shaping::Off),
-        "drs" | "direct" => Some(Shaping::Direct),
-        "pbrs" | "potential" => Some(Shaping::Potential),
-        _ => None,
-    }
 }
 
 /// `x0.5`, `x10`: a sweep's group label.
@@ -114,7 +95,7 @@ impl Study {
             for &seed in &self.seeds {
                 let name = match &weight {
                     None => format!("{group}-seed{seed}"),
-                    Some(w) => format!("{}-{}-{group}-seed{seed}", shaping.name(), w.term),
+                    Some(w) => format!("{}-{}-{group}-seed{seed}", shaping.tag(), w.term),
                 };
                 runs.push(PlannedRun {
                     folder: self.runs_dir().join(&name),
@@ -135,7 +116,7 @@ impl Study {
         match &self.kind {
             StudyKind::Bench { variants } => variants
                 .iter()
-                .map(|&v| (variant_name(v).to_string(), v, None))
+                .map(|&v| (v.tag().to_string(), v, None))
                 .collect(),
             StudyKind::Sweep { term, form, scales } => scales
                 .iter()
@@ -175,7 +156,7 @@ impl Study {
             "train".to_string(),
             utf8(&self.train.spec)?,
             "--shaping".into(),
-            run.shaping.name().into(),
+            run.shaping.keyword().into(),
             "--profile".into(),
             self.train.profile.name().into(),
         ];
@@ -312,7 +293,7 @@ mod tests {
             scales: vec![0.5, 10.0],
         });
         let runs = s.plan(2).unwrap();
-        assert_eq!(runs[0].name, "direct-height-x0.5-seed1");
+        assert_eq!(runs[0].name, "drs-height-x0.5-seed1");
         assert_eq!(runs[3].group, "x10");
         let args = s.train_args(&runs[0], 2).unwrap();
         let at = args.iter().position(|a| a == "--weight").unwrap();

@@ -101,7 +101,7 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
     let config = &input.planned[0].config;
     let title = match &study.kind {
         StudyKind::Bench { .. } => "Bench".to_string(),
-        StudyKind::Sweep { term, form, .. } => format!("Sweep of `{term}` ({})", form.name()),
+        StudyKind::Sweep { term, form, .. } => format!("Sweep of `{term}` ({})", form.keyword()),
     };
     let mut md = format!("# {title}: `{}`\n\n", study.train.spec.display());
     let noun = match study.kind {

@@ -53,7 +53,7 @@ pub(crate) fn sweep_body(
         md,
         "The weight of `{term}` in its {} form times each scale; everything else as the \
          spec has it. The weight column is the weight the runs trained with.\n",
-        form.name()
+        form.keyword()
     );
     let _ = writeln!(md, "## Sensitivity (Fig. 6)\n");
     final_return_table(input, groups, "scale", md);
@@ -84,7 +84,7 @@ pub(crate) fn sweep_body(
             point(|r| Some(r.policy.fall_rate)),
         ),
     ];
-    let title = format!("Sweep of {term} ({})", form.name());
+    let title = format!("Sweep of {term} ({})", form.keyword());
     save(&sweep_figure(&title, &panels), dir, "sweep")?;
     let _ = writeln!(
         md,

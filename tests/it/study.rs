@@ -349,7 +349,7 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
     assert!(report.contains("| x0.5 | 1.0000 |"), "{report}");
     assert!(report.contains("| x4 | 8.0000 |"), "{report}");
-    let run = out.join("runs/direct-height-x4-seed1");
+    let run = out.join("runs/drs-height-x4-seed1");
     let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
     assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
     std::fs::remove_dir_all(&out).unwrap();
@@ -485,7 +485,7 @@ fn bad_input_is_refused_before_any_work() {
     refused(
         &["bench", "specs/shaped.reward", "--variants", "pbrs,drz"],
         None,
-        "`drz` is not a variant",
+        "invalid value 'drz' for '--variants <VARIANTS>'\n  [possible values: baseline, drs, pbrs]",
     );
     refused(
         &["bench", "specs/shaped.reward", "--set", "ppo.gama=0.9"],
