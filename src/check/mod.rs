@@ -219,6 +219,21 @@ impl CheckedSpec {
         self.terms.len()
     }
 
+    /// The names of every term the spec defines, in its order.
+    pub fn term_names(&self) -> impl Iterator<Item = &str> + Clone {
+        self.terms.iter().map(|t| t.name.as_str())
+    }
+
+    /// Whether `name` is a `shape` term: one whose form the variant chooses.
+    pub fn is_shape_term(&self, name: &str) -> bool {
+        (self.terms.iter()).any(|t| t.name == name && t.kind == TermKind::Shape)
+    }
+
+    /// Whether the spec has any `shape` term, so that its variants differ.
+    pub fn has_shape_terms(&self) -> bool {
+        self.terms.iter().any(|t| t.kind == TermKind::Shape)
+    }
+
     /// The terms of the variant chosen by `shaping` (the command line's
     /// override), else by the spec, else [`Shaping::DEFAULT`]. Terms whose
     /// weight in their form is 0 are left out.

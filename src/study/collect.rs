@@ -15,7 +15,6 @@ use super::plan::PlannedRun;
 use super::stats::final_mean;
 use crate::check::Shaping;
 use crate::run::{LoadedRun, MetricsRow, PlaySettings, PlaySummary, load_run, play, read_metrics};
-use crate::syntax::ast::TermKind;
 
 /// How policies are played back for the report.
 #[derive(Clone, Debug)]
@@ -148,11 +147,7 @@ fn probe(
     };
     let mut shaping = Vec::new();
     for (t, (meta, def)) in program.terms().iter().zip(program.term_defs()).enumerate() {
-        let is_shape = checked
-            .terms
-            .iter()
-            .any(|c| c.name == meta.name && c.kind == TermKind::Shape);
-        if !is_shape {
+        if !checked.is_shape_term(&meta.name) {
             continue;
         }
         let scale = (def.weight * dt) as f32;

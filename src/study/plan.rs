@@ -8,7 +8,6 @@ use super::StudyError;
 use crate::check::Shaping;
 use crate::driver::{CompileOptions, Compiled, WeightScale, compile_file};
 use crate::run::{Overrides, Profile, RunConfig, resolve};
-use crate::syntax::ast::TermKind;
 
 /// The `pbrsc train` flags every run of a study shares.
 #[derive(Clone, Debug)]
@@ -193,8 +192,8 @@ fn require_term(spec: &Path, term: &str, form: Shaping) -> Result<(), StudyError
         weight_scales: Vec::new(),
     };
     let compiled = compile(spec, &options)?;
-    let names = compiled.checked.terms.iter().map(|t| t.name.as_str());
-    if compiled.checked.terms.iter().any(|t| t.name == term) {
+    let names = compiled.checked.term_names();
+    if names.clone().any(|name| name == term) {
         return Ok(());
     }
     let help = crate::check::did_you_mean(term, names.clone())
@@ -206,12 +205,7 @@ fn require_term(spec: &Path, term: &str, form: Shaping) -> Result<(), StudyError
 }
 
 fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyError> {
-    if compiled
-        .checked
-        .terms
-        .iter()
-        .any(|t| t.kind == TermKind::Shape)
-    {
+    if compiled.checked.has_shape_terms() {
         return Ok(());
     }
     Err(StudyError(format!(
