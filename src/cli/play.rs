@@ -184,12 +184,11 @@ struct PlayReport {
 fn animation_frames(record: &PlayRecord) -> (Vec<Frame>, usize) {
     let every = ((ANIMATION_FRAME_S / record.control_dt).round() as usize).max(1);
     let traced = record.traced_env.unwrap_or(0);
-    let frames = record
-        .frames
-        .iter()
+    let frames = plot::robot_frames(record)
+        .into_iter()
         .enumerate()
         .filter(|(step, _)| step % every == 0 || record.failed[record.at(*step, traced)])
-        .map(|(_, frame)| frame.clone())
+        .map(|(_, frame)| frame)
         .collect();
     (frames, every)
 }
@@ -244,7 +243,7 @@ fn build_outputs(
         let frame_seconds = every as f64 * record.control_dt;
         let options = AnimationOptions {
             delay_cs: (frame_seconds * 100.0).round().max(2.0) as u16,
-            legend: run::ANIMATION_LEGEND.to_string(),
+            legend: plot::ANIMATION_LEGEND.to_string(),
             ..AnimationOptions::default()
         };
         let bytes =

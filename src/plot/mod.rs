@@ -7,12 +7,14 @@
 
 mod animation;
 mod render;
+mod robot;
 pub mod runs;
 pub mod tracking;
 
 pub use animation::{
     AnimationOptions, Chain, Frame, Solid, SolidShape, encode_animation, save_animation,
 };
+pub use robot::{ANIMATION_LEGEND, robot_frames};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

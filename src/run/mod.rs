@@ -25,7 +25,7 @@ pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
 pub(crate) use folder::utc_now;
 pub use folder::{RunFolder, checkpoint_name};
 pub use metrics::{MetricsRow, read_metrics};
-pub use playback::{ANIMATION_LEGEND, PlayRecord, PlaySettings, PlaySummary, TraceRow, play};
+pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};
 pub use train::{TrainOptions, TrainOutcome, build_env, train};
 

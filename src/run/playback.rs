@@ -1,15 +1,15 @@
 //! Running a trained policy and recording what the robots do: commanded and
 //! actual velocities, base height, falls, every reward term per step, and
-//! the link frames and every signal of one robot for an animation and for
-//! `pbrsc eval`. `play` and the study reports measure policies through here.
+//! the body poses and every signal of one robot (for an animation, which
+//! `plot` draws, and for `pbrsc eval`). `play` and the study reports measure
+//! policies through here.
 
 use std::path::Path;
 
 use super::{RunConfig, RunError, build_env};
-use crate::env::urdf::{CollisionShape, Geometry};
+use crate::env::urdf::RobotModel;
 use crate::env::{HumanoidEnv, SpecEnv, VecEnv};
 use crate::ir::Program;
-use crate::plot::{Chain, Frame, Solid, SolidShape};
 use crate::schema::{Schema, SignalBatch, SignalId};
 use crate::train::Policy;
 use rapier3d::prelude::Pose;
@@ -69,10 +69,23 @@ pub struct PlayRecord {
     /// The traced env ([`PlaySettings::frames_of_env`]).
     pub traced_env: Option<usize>,
     /// Its robot right after each step (fallen robots before their reset), one per step.
-    pub frames: Vec<Frame>,
+    pub poses: Vec<RobotPose>,
+    /// The robot those poses are of (with the traced env only).
+    pub robot: Option<RobotModel>,
+    /// The bodies of its left and right foot.
+    pub feet: [usize; 2],
     /// Its every signal, in order: the state each episode began in, then
     /// each step's outcome. The rows `pbrsc eval --trajectory` reads.
     pub trace: Vec<TraceRow>,
+}
+
+/// The traced robot at one instant.
+#[derive(Clone, Debug)]
+pub struct RobotPose {
+    /// Every body's world pose, in [`RobotModel::bodies`] order.
+    pub bodies: Vec<Pose>,
+    /// Whether the left and the right foot touch the ground (`contact`).
+    pub feet_on_ground: [bool; 2],
 }
 
 /// One row of the traced env's signals.
@@ -317,6 +330,8 @@ pub fn play(
         n_envs: settings.n_envs,
         term_names: env.terms().iter().map(|t| t.name.clone()).collect(),
         traced_env: traced,
+        robot: traced.map(|_| env.humanoid().model().clone()),
+        feet: env.humanoid().feet(),
         ..PlayRecord::default()
     };
     let n_steps = (settings.seconds / record.control_dt).round() as usize;
@@ -339,8 +354,7 @@ pub fn play(
                     step: Some(record.n_steps),
                     signals: one_env(&schema, humanoid.signals(), e),
                 });
-                let frame = frame_of(humanoid, e, &record);
-                record.frames.push(frame);
+                record.poses.push(robot_pose(humanoid, e));
             }
         });
         record.terms.extend_from_slice(step.terms);
@@ -353,146 +367,12 @@ pub fn play(
     Ok(record)
 }
 
-/// Palette indices of the animation; [`ANIMATION_LEGEND`] says what they mean.
-const TORSO_COLOUR: usize = 7;
-const LEFT_COLOUR: usize = 0;
-const RIGHT_COLOUR: usize = 3;
-const CONTACT_COLOUR: usize = 1;
-
-/// What the colours of a played robot's frames mean.
-pub const ANIMATION_LEGEND: &str =
-    "grey: torso, arms    blue: left leg    orange: right leg    red: foot on the ground";
-
-fn side_colour(name: &str) -> usize {
-    if name.starts_with("left") {
-        LEFT_COLOUR
-    } else if name.starts_with("right") {
-        RIGHT_COLOUR
-    } else {
-        TORSO_COLOUR
-    }
-}
-
-/// Each body's colour: by side, feet on the ground in the contact colour.
-fn body_colours(humanoid: &HumanoidEnv, e: usize) -> Vec<usize> {
-    let model = humanoid.model();
-    let feet = &humanoid.config().robot.feet;
+/// Env `e`'s robot as it is now: body poses and feet on the ground.
+fn robot_pose(humanoid: &HumanoidEnv, e: usize) -> RobotPose {
     let contact = humanoid.schema().lookup("contact");
-    model
-        .bodies
-        .iter()
-        .enumerate()
-        .map(|(b, body)| {
-            let foot = feet.iter().position(|f| model.body_of_link(f) == Some(b));
-            let touching = match (foot, contact) {
-                (Some(k), Some(c)) => humanoid.signals().get(c, k, e) != 0.0,
-                _ => false,
-            };
-            if touching {
-                CONTACT_COLOUR
-            } else {
-                side_colour(&body.name)
-            }
-        })
-        .collect()
-}
-
-/// One chain per leg: the base, then the frame of every body its joints
-/// move (hip, knee, ankle), then the centre of the last body's first shape
-/// (the sole).
-fn leg_chains(
-    humanoid: &HumanoidEnv,
-    e: usize,
-    shapes: &[(Pose, &CollisionShape)],
-    solids: &[Solid],
-) -> Vec<Chain> {
-    let model = humanoid.model();
-    let poses = humanoid.link_poses(e);
-    let body_origin = |b: usize| {
-        let link = model
-            .links
-            .iter()
-            .position(|l| l.body == b && l.name == model.bodies[b].name)?;
-        let t = poses[link].translation;
-        Some([t.x, t.y, t.z])
-    };
-    let mut chains = Vec::new();
-    for (side, colour) in [("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)] {
-        let bodies: Vec<usize> = model
-            .joints
-            .iter()
-            .filter(|j| j.name.starts_with(side))
-            .map(|j| j.child)
-            .collect();
-        let Some(&last) = bodies.last() else { continue };
-        let mut points: Vec<[f32; 3]> = std::iter::once(0)
-            .chain(bodies.iter().copied())
-            .filter_map(body_origin)
-            .collect();
-        let sole = shapes
-            .iter()
-            .position(|(_, shape)| model.links[shape.link].body == last);
-        if let Some(i) = sole {
-            points.push(solids[i].translation);
-        }
-        chains.push(Chain { points, colour });
-    }
-    chains
-}
-
-fn solid_shape(geometry: Geometry) -> SolidShape {
-    match geometry {
-        Geometry::Box { size } => SolidShape::Box {
-            half_extents: size.map(|s| s as f32 / 2.0),
-        },
-        Geometry::Cylinder { radius, length } => SolidShape::Cylinder {
-            radius: radius as f32,
-            half_height: length as f32 / 2.0,
-        },
-        Geometry::Capsule { radius, length } => SolidShape::Cylinder {
-            radius: radius as f32,
-            half_height: length as f32 / 2.0 + radius as f32,
-        },
-        Geometry::Sphere { radius } => SolidShape::Sphere {
-            radius: radius as f32,
-        },
-    }
-}
-
-/// The robot of env `e` as solids and leg chains, captioned with the latest
-/// step's figures. Called after the step's signals were recorded, before
-/// `n_steps` counts it.
-fn frame_of(humanoid: &HumanoidEnv, e: usize, record: &PlayRecord) -> Frame {
-    let colours = body_colours(humanoid, e);
-    let model = humanoid.model();
-    let shapes = humanoid.collision_shapes(e);
-    let solids: Vec<Solid> = shapes
-        .iter()
-        .map(|(pose, collision)| {
-            let (t, q) = (pose.translation, pose.rotation);
-            Solid {
-                shape: solid_shape(collision.geometry),
-                translation: [t.x, t.y, t.z],
-                rotation: [q.x, q.y, q.z, q.w],
-                colour: colours[model.links[collision.link].body],
-            }
-        })
-        .collect();
-    let chains = leg_chains(humanoid, e, &shapes, &solids);
-    let base = humanoid.base_state(e);
-    let last = record.at(record.n_steps, e);
-    let (cmd, vel) = (record.command[last], record.lin_vel[last]);
-    let fell = if record.failed[last] { "   FELL" } else { "" };
-    Frame {
-        solids,
-        chains,
-        focus: [base.position.x, base.position.y, base.position.z],
-        caption: format!(
-            "t {:.2} s   command {:.2} m/s   forward {:.2} m/s   height {:.2} m{fell}",
-            (record.n_steps + 1) as f64 * record.control_dt,
-            cmd[0],
-            vel[0],
-            record.height[last]
-        ),
+    let on_ground = |k: usize| contact.is_some_and(|c| humanoid.signals().get(c, k, e) != 0.0);
+    RobotPose {
+        bodies: humanoid.body_poses(e),
+        feet_on_ground: [on_ground(0), on_ground(1)],
     }
 }

@@ -542,13 +542,9 @@ fn fixed_commands_and_switches_for_play() {
             );
         }
     }
-    assert_eq!(env.link_poses(0).len(), env.model().links.len());
-    let shapes = env.collision_shapes(0);
-    assert_eq!(
-        shapes.len(),
-        13,
-        "torso, 4 leg cylinders, 2 feet, 6 arm shapes"
-    );
+    assert_eq!(env.body_poses(0).len(), env.model().bodies.len());
+    let shapes: usize = env.model().bodies.iter().map(|b| b.shapes.len()).sum();
+    assert_eq!(shapes, 13, "torso, 4 leg cylinders, 2 feet, 6 arm shapes");
 }
 
 #[test]

@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use crate::env::EnvError;
 use crate::env::sim::{BaseState, RobotWorld};
-use crate::env::urdf::{CollisionShape, RobotModel};
+use crate::env::urdf::RobotModel;
 use crate::schema::{Schema, SignalBatch, humanoid};
 use observe::SignalIds;
 use robot::RobotSpec;
@@ -374,37 +374,17 @@ impl HumanoidEnv {
         self.shards[s].world.base_state(i)
     }
 
-    /// World poses of every link of env `e`'s robot, in the order of
-    /// [`RobotModel::links`] (links welded together share their body's motion).
-    pub fn link_poses(&self, e: usize) -> Vec<Pose> {
+    /// World poses of every body of env `e`'s robot, in [`RobotModel::bodies`] order.
+    pub fn body_poses(&self, e: usize) -> Vec<Pose> {
         let (s, i) = self.locate(e);
         let mut bodies = Vec::new();
         self.shards[s].world.body_poses(i, &mut bodies);
-        self.robot
-            .model
-            .links
-            .iter()
-            .map(|l| bodies[l.body] * crate::env::sim::to_pose(&l.offset))
-            .collect()
+        bodies
     }
 
-    /// Every collision shape with its world pose, for drawing env `e`'s robot.
-    pub fn collision_shapes(&self, e: usize) -> Vec<(Pose, &CollisionShape)> {
-        let (s, i) = self.locate(e);
-        let mut bodies = Vec::new();
-        self.shards[s].world.body_poses(i, &mut bodies);
-        self.robot
-            .model
-            .bodies
-            .iter()
-            .enumerate()
-            .flat_map(|(b, body)| {
-                let pose = bodies[b];
-                body.shapes
-                    .iter()
-                    .map(move |shape| (pose * crate::env::sim::to_pose(&shape.pose), shape))
-            })
-            .collect()
+    /// The bodies of the left and the right foot (`robot.feet`).
+    pub fn feet(&self) -> [usize; 2] {
+        self.robot.feet
     }
 
     /// Direct access to env `e`'s world and slot, for tests that build states.
