@@ -2,7 +2,7 @@
 //! variants over seeds, locally or on Slurm, then the report. Also the flags
 //! `pbrsc sweep` shares, and the hidden `pbrsc study-job` a backend runs per run.
 
-use super::train::ProfileArg;
+use super::train::RunSettingsArgs;
 use super::{CliError, Io, VariantArg};
 use clap::{Args, ValueEnum};
 use pbrsc::study::{
@@ -24,21 +24,8 @@ pub struct StudyArgs {
     pub seeds: u64,
     #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
-    /// Embedded defaults of every run: `cpu` or `paper`.
-    #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
-    pub profile: ProfileArg,
-    /// A TOML file with settings for every run.
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// A setting for every run: `--set ppo.gamma=0.98`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-    /// Parallel simulated robots per run.
-    #[arg(long = "envs", value_name = "N")]
-    pub n_envs: Option<usize>,
-    /// PPO iterations per run (raising it continues finished runs).
-    #[arg(long)]
-    pub iterations: Option<u64>,
+    #[command(flatten)]
+    pub run: RunSettingsArgs,
     /// The study folder (runs/, logs/, report/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -181,11 +168,11 @@ fn study_from(
         kind,
         train: TrainSettings {
             spec: args.spec.clone(),
-            profile: args.profile.into(),
-            config: args.config.clone(),
-            set: args.set.clone(),
-            n_envs: args.n_envs,
-            iterations: args.iterations,
+            profile: args.run.profile.into(),
+            config: args.run.config.clone(),
+            set: args.run.set.clone(),
+            n_envs: args.run.n_envs,
+            iterations: args.run.iterations,
         },
         seeds: (args.first_seed..seeds_end).collect(),
         out: args

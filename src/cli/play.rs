@@ -96,35 +96,6 @@ fn run_error(e: run::RunError) -> CliError {
     CliError(e.to_string())
 }
 
-/// The checkpoint of exactly `iteration`, or the newest.
-fn choose_checkpoint(
-    loaded: &LoadedRun,
-    iteration: Option<u64>,
-) -> Result<(u64, PathBuf), CliError> {
-    let all = loaded.folder.checkpoints();
-    let root = loaded.folder.root().display();
-    let Some(iteration) = iteration else {
-        return all
-            .last()
-            .cloned()
-            .ok_or_else(|| CliError(format!("{root} has no checkpoint yet; train it first")));
-    };
-    all.iter()
-        .find(|(it, _)| *it == iteration)
-        .cloned()
-        .ok_or_else(|| {
-            let have: Vec<String> = all.iter().map(|(it, _)| it.to_string()).collect();
-            let have = if have.is_empty() {
-                "none".to_string()
-            } else {
-                have.join(", ")
-            };
-            CliError(format!(
-                "{root} has no checkpoint of iteration {iteration} (it has: {have})"
-            ))
-        })
-}
-
 /// `iter_000100-vx1_vy0_wz0`, plus `-sample`, `-noise`, `-pushes`, `-seedN`
 /// for what differs from the defaults, so different modes never share a folder.
 fn default_out(run: &Path, iteration: u64, args: &PlayArgs) -> PathBuf {
@@ -392,7 +363,11 @@ fn print_summary(io: &mut Io, report: &PlayReport, mode: &str) -> Result<(), Cli
 
 pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let loaded = run::load_run(&args.run).map_err(run_error)?;
-    let (iteration, checkpoint) = choose_checkpoint(&loaded, args.checkpoint)?;
+    let which = args
+        .checkpoint
+        .map_or(run::Which::Newest, run::Which::Exactly);
+    let (iteration, checkpoint) =
+        (loaded.folder.checkpoint(which)).map_err(|e| CliError(e.to_string()))?;
     if loaded.compiled.program.env() != "humanoid" {
         return Err(CliError(format!(
             "{}: `pbrsc play` plays the humanoid; this run's spec is for `{}`",

@@ -20,23 +20,10 @@ pub struct TrainArgs {
     /// Multiply one term's weight in the form being trained: `--weight height=2`.
     #[arg(long, value_name = "NAME=SCALE")]
     pub weight: Vec<WeightScale>,
-    /// Embedded defaults: `cpu` (sized for a 2-core machine) or `paper` (the study exactly).
-    #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
-    pub profile: ProfileArg,
-    /// A TOML file with settings over the profile's (any subset of a run's config.toml).
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// One setting, over the profile and --config: `--set ppo.gamma=0.98`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub run: RunSettingsArgs,
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Parallel simulated robots.
-    #[arg(long = "envs", value_name = "N")]
-    pub n_envs: Option<usize>,
-    /// PPO iterations of the whole run (with --resume: the new total).
-    #[arg(long)]
-    pub iterations: Option<u64>,
     /// The run folder (default: runs/<spec>-<variant>-seed<seed>, e.g. runs/shaped-drs-seed1).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -46,6 +33,26 @@ pub struct TrainArgs {
     /// Print a line per few iterations instead of a progress bar.
     #[arg(long)]
     pub no_progress: bool,
+}
+
+/// The settings of a run that `train`, `bench` and `sweep` take alike.
+#[derive(Args, Debug)]
+pub struct RunSettingsArgs {
+    /// Embedded defaults: `cpu` (sized for a 2-core machine) or `paper` (the study exactly).
+    #[arg(long, value_enum, default_value_t = ProfileArg::Cpu)]
+    pub profile: ProfileArg,
+    /// A TOML file with settings over the profile's (any subset of a run's config.toml).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// One setting, over the profile and --config: `--set ppo.gamma=0.98`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Parallel simulated robots (of each run).
+    #[arg(long = "envs", value_name = "N")]
+    pub n_envs: Option<usize>,
+    /// PPO iterations of each run (raising it continues a run: `--resume`, or a study again).
+    #[arg(long)]
+    pub iterations: Option<u64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -82,7 +89,7 @@ pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let options = match &args.resume {
         Some(folder) => TrainOptions::Resume {
             folder: folder.clone(),
-            iterations: args.iterations,
+            iterations: args.run.iterations,
         },
         None => match new_run(args, io)? {
             Some(options) => options,
@@ -120,14 +127,14 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         .clone()
         .expect("clap requires SPEC without --resume");
     let overrides = Overrides {
-        config_file: args.config.clone(),
-        set: args.set.clone(),
+        config_file: args.run.config.clone(),
+        set: args.run.set.clone(),
         seed: args.seed,
-        n_envs: args.n_envs,
-        iterations: args.iterations,
+        n_envs: args.run.n_envs,
+        iterations: args.run.iterations,
     };
     let config =
-        run::resolve(args.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
+        run::resolve(args.run.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
     let shaping = args.shaping.map(|s| s.0);
     let options = CompileOptions {
         shaping,

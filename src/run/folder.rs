@@ -25,6 +25,18 @@ fn parse_checkpoint_name(name: &str) -> Option<u64> {
         .ok()
 }
 
+/// Which checkpoint of a run to use: the one rule every command follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Which {
+    /// The newest (`play`, `--resume`).
+    Newest,
+    /// That iteration's, or an error (`play --checkpoint N`).
+    Exactly(u64),
+    /// The newest at or before the iteration (a study's report of a run
+    /// trained past it).
+    AtOrBefore(u64),
+}
+
 impl RunFolder {
     /// Makes a new run folder; an existing non-empty folder is an error, so a
     /// run never overwrites another.
@@ -128,12 +140,33 @@ impl RunFolder {
         self.checkpoints().pop()
     }
 
-    /// The checkpoint of `iteration`, or the newest one at or before it.
-    pub(crate) fn checkpoint_at_or_before(&self, iteration: u64) -> Option<(u64, PathBuf)> {
-        self.checkpoints()
-            .into_iter()
-            .rev()
-            .find(|(it, _)| *it <= iteration)
+    /// The checkpoint `which` names, or an error that says which ones exist.
+    pub fn checkpoint(&self, which: Which) -> Result<(u64, PathBuf), RunError> {
+        let all = self.checkpoints();
+        let found = match which {
+            Which::Newest => all.last(),
+            Which::Exactly(n) => all.iter().find(|(it, _)| *it == n),
+            Which::AtOrBefore(n) => all.iter().rev().find(|(it, _)| *it <= n),
+        };
+        if let Some(found) = found {
+            return Ok(found.clone());
+        }
+        let root = self.root.display();
+        let have: Vec<String> = all.iter().map(|(it, _)| it.to_string()).collect();
+        let have = if have.is_empty() {
+            "none".to_string()
+        } else {
+            have.join(", ")
+        };
+        Err(RunError(match which {
+            Which::Newest => format!("{root} has no checkpoint yet; train it first"),
+            Which::Exactly(n) => {
+                format!("{root} has no checkpoint of iteration {n} (it has: {have})")
+            }
+            Which::AtOrBefore(n) => {
+                format!("{root} has no checkpoint at or before iteration {n} (it has: {have})")
+            }
+        }))
     }
 
     /// Deletes all but the newest `keep` checkpoints (0 keeps all).
@@ -213,7 +246,7 @@ mod tests {
         fs::write(folder.checkpoints_dir().join("notes.txt"), b"x").unwrap();
         let its: Vec<u64> = folder.checkpoints().into_iter().map(|c| c.0).collect();
         assert_eq!(its, vec![5, 50, 100]);
-        assert_eq!(folder.checkpoint_at_or_before(60).unwrap().0, 50);
+        assert_eq!(folder.checkpoint(Which::AtOrBefore(60)).unwrap().0, 50);
         folder.prune_checkpoints(2).unwrap();
         let its: Vec<u64> = folder.checkpoints().into_iter().map(|c| c.0).collect();
         assert_eq!(its, vec![50, 100]);

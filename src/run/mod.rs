@@ -23,7 +23,7 @@ mod train;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
 pub(crate) use folder::utc_now;
-pub use folder::{RunFolder, checkpoint_name};
+pub use folder::{RunFolder, Which, checkpoint_name};
 pub use metrics::{MetricsRow, read_metrics};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};
@@ -76,25 +76,4 @@ pub fn load_run(root: &std::path::Path) -> Result<LoadedRun, RunError> {
         compiled,
         spec,
     })
-}
-
-impl LoadedRun {
-    /// The checkpoint of `iteration` (the newest at or before it), or the newest of all.
-    pub fn checkpoint(
-        &self,
-        iteration: Option<u64>,
-    ) -> Result<(u64, std::path::PathBuf), RunError> {
-        let found = match iteration {
-            Some(it) => self.folder.checkpoint_at_or_before(it),
-            None => self.folder.latest_checkpoint(),
-        };
-        found.ok_or_else(|| {
-            let which =
-                iteration.map_or_else(String::new, |it| format!(" at or before iteration {it}"));
-            RunError(format!(
-                "{} has no checkpoint{which}",
-                self.folder.root().display()
-            ))
-        })
-    }
 }

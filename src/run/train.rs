@@ -97,12 +97,9 @@ fn start_new(
     write(&folder.config_path(), config.to_toml().as_bytes())?;
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
     write(&folder.program_path(), program.dump().as_bytes())?;
-    let env = build_env(&config, program, config.n_envs, env_seed(config.seed))?;
-    let trainer = Trainer::new(env, &config.ppo, config.seed)
+    let trainer = Trainer::new(run_env(&config, program)?, &config.ppo, config.seed)
         .map_err(|e| RunError(format!("cannot start training: {e}")))?
         .with_spec_hash(record.fingerprint.clone());
-    let term_names: Vec<String> = trainer.terms().iter().map(|t| t.name.clone()).collect();
-    let metrics = MetricsWriter::open(&folder, &term_names, None)?;
     folder.log(&format!(
         "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
         spec_path.display(),
@@ -113,14 +110,7 @@ fn start_new(
         config.iterations,
         config.seed
     ))?;
-    Ok(Session {
-        folder,
-        config,
-        trainer,
-        metrics,
-        term_names,
-        wall_before: 0.0,
-    })
+    Session::open(folder, config, trainer, None, 0.0)
 }
 
 fn resume(root: &Path, iterations: Option<u64>) -> Result<Session, RunError> {
@@ -140,33 +130,24 @@ fn resume(root: &Path, iterations: Option<u64>) -> Result<Session, RunError> {
             root.display()
         ))
     })?;
-    let env = build_env(
-        &config,
-        &compiled.program,
-        config.n_envs,
-        env_seed(config.seed),
-    )?;
+    let env = run_env(&config, &compiled.program)?;
     let trainer = Trainer::resume(env, &checkpoint, &record.fingerprint)
         .map_err(|e| RunError(format!("cannot resume from {}: {e}", checkpoint.display())))?;
     let wall_before = read_metrics(&folder)?
         .iter()
         .rfind(|r| r.iteration <= iteration)
         .map_or(0.0, |r| r.wall_seconds);
-    let term_names: Vec<String> = trainer.terms().iter().map(|t| t.name.clone()).collect();
-    let metrics = MetricsWriter::open(&folder, &term_names, Some(iteration))?;
     folder.log(&format!(
         "resume: from {} (iteration {iteration}), to {} iterations",
         checkpoint.display(),
         config.iterations
     ))?;
-    Ok(Session {
-        folder,
-        config,
-        trainer,
-        metrics,
-        term_names,
-        wall_before,
-    })
+    Session::open(folder, config, trainer, Some(iteration), wall_before)
+}
+
+/// The run's env: its config, its program, its env seed.
+fn run_env(config: &RunConfig, program: &Program) -> Result<SpecEnv, RunError> {
+    build_env(config, program, config.n_envs, env_seed(config.seed))
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
@@ -175,6 +156,26 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
 }
 
 impl Session {
+    /// A trainer at work on `folder`, its metrics opened (and cut back to
+    /// `resumed_at`, the checkpoint's iteration, when resuming).
+    fn open(
+        folder: RunFolder,
+        config: RunConfig,
+        trainer: Trainer<SpecEnv>,
+        resumed_at: Option<u64>,
+        wall_before: f64,
+    ) -> Result<Session, RunError> {
+        let term_names: Vec<String> = trainer.terms().iter().map(|t| t.name.clone()).collect();
+        let metrics = MetricsWriter::open(&folder, &term_names, resumed_at)?;
+        Ok(Session {
+            folder,
+            config,
+            trainer,
+            metrics,
+            term_names,
+            wall_before,
+        })
+    }
     fn checkpoint(&self) -> Result<PathBuf, RunError> {
         let path = self.folder.checkpoint_path(self.trainer.iterations_done());
         self.trainer.save_checkpoint(&path).map_err(|e| {

@@ -14,7 +14,9 @@ use super::StudyError;
 use super::plan::PlannedRun;
 use super::stats::final_mean;
 use crate::check::Shaping;
-use crate::run::{LoadedRun, MetricsRow, PlaySettings, PlaySummary, load_run, play, read_metrics};
+use crate::run::{
+    LoadedRun, MetricsRow, PlaySettings, PlaySummary, Which, load_run, play, read_metrics,
+};
 
 /// How policies are played back for the report.
 #[derive(Clone, Debug)]
@@ -112,12 +114,15 @@ fn collect_run(
 
 /// The newest checkpoint at or before `iteration`.
 fn checkpoint(loaded: &LoadedRun, iteration: u64) -> Result<(u64, PathBuf), StudyError> {
-    loaded.checkpoint(Some(iteration)).map_err(|e| {
-        StudyError(format!(
-            "{e} (a run keeps its newest `keep_checkpoints`; pass `--set keep_checkpoints=0` \
+    loaded
+        .folder
+        .checkpoint(Which::AtOrBefore(iteration))
+        .map_err(|e| {
+            StudyError(format!(
+                "{e} (a run keeps its newest `keep_checkpoints`; pass `--set keep_checkpoints=0` \
              to keep them all)"
-        ))
-    })
+            ))
+        })
 }
 
 /// Plays the policy in `checkpoint` on the probe program.

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use pbrsc::Shaping;
-use pbrsc::run::{PlaySettings, load_run, play, read_metrics};
+use pbrsc::run::{PlaySettings, Which, load_run, play, read_metrics};
 use serde_json::Value;
 
 /// Runs `pbrsc` with `args`; `path` replaces PATH when given.
@@ -150,7 +150,7 @@ fn check_final_returns(out: &Path, groups: &[&str], seeds: &[u64]) {
 /// final policy played again here, on the probe program, as the report says.
 fn check_policy_numbers(out: &Path, run_name: &str) {
     let loaded = load_run(&out.join("runs").join(run_name)).unwrap();
-    let (iteration, checkpoint) = loaded.checkpoint(None).unwrap();
+    let (iteration, checkpoint) = loaded.folder.checkpoint(Which::Newest).unwrap();
     assert_eq!(iteration, 2);
     let probe = pbrsc::ir::lower(&loaded.compiled.checked, Some(Shaping::Direct));
     let settings = PlaySettings {
