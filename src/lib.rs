@@ -34,6 +34,7 @@ pub mod plot;
 pub mod study;
 
 // Shared by all layers.
+pub mod errors;
 pub mod fsutil;
 
 pub use check::{CheckedSpec, Shaping};

@@ -4,6 +4,8 @@
 
 use super::train::RunSettingsArgs;
 use super::{CliError, Io, VariantArg};
+use anyhow::Context;
+use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use pbrsc::study::{
     self, Backend, JobSpec, ReportOptions, SlurmOptions, Study, StudyKind, StudyOptions,
@@ -151,7 +153,7 @@ pub(super) fn run_study(
     match study::run_study(&study, &options, &INTERRUPTED, io.out) {
         Ok(StudyOutcome::Done { .. }) => Ok(ExitCode::SUCCESS),
         Ok(StudyOutcome::Interrupted) => Ok(ExitCode::from(130)),
-        Err(e) => Err(CliError(e.to_string())),
+        Err(e) => Err(anyhow::Error::new(e)),
     }
 }
 
@@ -201,17 +203,18 @@ fn study_from(
 /// The counts and durations clap cannot check; returns the end of the seed range.
 fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
     if args.seeds == 0 {
-        return Err(CliError("--seeds must be at least 1".into()));
+        return Err(anyhow!("--seeds must be at least 1"));
     }
     let seeds_end = args
         .first_seed
         .checked_add(args.seeds)
         .filter(|_| args.seeds <= MAX_SEEDS)
         .ok_or_else(|| {
-            CliError(format!(
+            anyhow!(
                 "--seeds {} from --first-seed {}: at most {MAX_SEEDS} seeds, below 2^64",
-                args.seeds, args.first_seed
-            ))
+                args.seeds,
+                args.first_seed
+            )
         })?;
     for (flag, value) in [
         ("--jobs", args.jobs),
@@ -220,18 +223,14 @@ fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
         ("--max-parallel", args.max_parallel),
     ] {
         if value == Some(0) {
-            return Err(CliError(format!("{flag} must be at least 1")));
+            return Err(anyhow!("{flag} must be at least 1"));
         }
     }
     if !(args.poll.is_finite() && args.poll > 0.0) {
-        return Err(CliError(
-            "--poll must be a positive number of seconds".into(),
-        ));
+        return Err(anyhow!("--poll must be a positive number of seconds"));
     }
     if !(args.probe_seconds.is_finite() && args.probe_seconds > 0.0) || args.probe_envs == 0 {
-        return Err(CliError(
-            "--probe-envs and --probe-seconds must be positive".into(),
-        ));
+        return Err(anyhow!("--probe-envs and --probe-seconds must be positive"));
     }
     Ok(seeds_end)
 }
@@ -273,18 +272,17 @@ pub struct StudyJobArgs {
 
 pub fn run_job(args: &StudyJobArgs, _io: &mut Io) -> Result<ExitCode, CliError> {
     if args.train.first().map(String::as_str) != Some("train") {
-        return Err(CliError("study-job runs `train ...` after `--`".into()));
+        return Err(anyhow!("study-job runs `train ...` after `--`"));
     }
     // Stay alive on Ctrl-C: the train process saves its checkpoint, and this waits for it.
     let _ = ctrlc::set_handler(|| {});
-    let exe = std::env::current_exe()
-        .map_err(|e| CliError(format!("cannot find the pbrsc binary: {e}")))?;
+    let exe = std::env::current_exe().context("cannot find the pbrsc binary")?;
     let spec = JobSpec {
         run: args.run.clone(),
         iterations: args.iterations,
         status: args.status.clone(),
         train_args: args.train.clone(),
     };
-    let code = study::run_job(&spec, &exe).map_err(|e| CliError(e.to_string()))?;
+    let code = study::run_job(&spec, &exe).map_err(anyhow::Error::new)?;
     Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
 }

@@ -7,6 +7,8 @@
 //! `step,total,<term>...`, one row per input row; nothing is written on error.
 
 use super::{CliError, Io, ShapingArg};
+use anyhow::Context;
+use anyhow::anyhow;
 use clap::Args;
 use pbrsc::driver::{CompileOptions, compile_file};
 use pbrsc::eval::{Evaluator, read_trajectory, rewards_along};
@@ -47,20 +49,20 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     }
     let program = &compiled.program;
     let schema = schema::by_name(program.env())
-        .ok_or_else(|| CliError(format!("no schema for `{}`", program.env())))?;
+        .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;
     let trajectory_name = args.trajectory.display();
     let text = std::fs::read_to_string(&args.trajectory)
-        .map_err(|e| CliError(format!("cannot read `{trajectory_name}`: {e}")))?;
+        .with_context(|| format!("cannot read `{trajectory_name}`"))?;
     let mut required = program.signals_read();
     required.extend(schema.lookup("done"));
     let trajectory = read_trajectory(&text, &schema, &required)
-        .map_err(|e| CliError(format!("`{trajectory_name}`: {e}")))?;
-    let mut evaluator = Evaluator::new(program, &schema, 1).map_err(|e| CliError(e.to_string()))?;
+        .with_context(|| format!("`{trajectory_name}`"))?;
+    let mut evaluator = Evaluator::new(program, &schema, 1).map_err(anyhow::Error::new)?;
     let rows = rewards_along(&mut evaluator, &trajectory.rows, schema.lookup("done"));
     let csv = to_csv(program.terms().iter().map(|t| t.name.as_str()), &rows)?;
     match &args.out {
         Some(path) => fsutil::write_atomic(path, &csv)
-            .map_err(|e| CliError(format!("cannot write `{}`: {e}", path.display())))?,
+            .with_context(|| format!("cannot write `{}`", path.display()))?,
         None => io.out.write_all(&csv)?,
     }
     Ok(ExitCode::SUCCESS)
@@ -70,7 +72,7 @@ fn to_csv<'a>(
     terms: impl Iterator<Item = &'a str>,
     rows: &[Vec<f32>],
 ) -> Result<Vec<u8>, CliError> {
-    let fail = |e: csv::Error| CliError(format!("cannot format the output: {e}"));
+    let fail = |e: csv::Error| anyhow!("cannot format the output: {e}");
     let mut writer = csv::Writer::from_writer(Vec::new());
     let header: Vec<&str> = ["step", "total"].into_iter().chain(terms).collect();
     writer.write_record(&header).map_err(fail)?;
@@ -80,7 +82,5 @@ fn to_csv<'a>(
         record.extend(values.iter().map(|v| v.to_string()));
         writer.write_record(&record).map_err(fail)?;
     }
-    writer
-        .into_inner()
-        .map_err(|e| CliError(format!("cannot format the output: {e}")))
+    writer.into_inner().context("cannot format the output")
 }

@@ -24,6 +24,9 @@ pub struct Cli {
     /// When to colour diagnostics.
     #[arg(long, global = true, value_enum, default_value_t = ColorChoice::Auto)]
     pub color: ColorChoice,
+    /// On an error, print each of its causes on a line of its own.
+    #[arg(long, global = true)]
+    pub verbose: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -117,21 +120,9 @@ pub struct Io<'a> {
     pub color: bool,
 }
 
-/// A failure that is not a spec's diagnostics (those are printed as they are).
-#[derive(Debug)]
-pub struct CliError(pub String);
-
-impl std::fmt::Display for CliError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl From<io::Error> for CliError {
-    fn from(e: io::Error) -> Self {
-        CliError(format!("cannot write the output: {e}"))
-    }
-}
+/// A failure that is not a spec's diagnostics (those are printed as they
+/// are): the library's typed error with the context the command adds.
+pub type CliError = anyhow::Error;
 
 /// Runs a parsed command line.
 pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
@@ -169,9 +160,9 @@ pub fn main() -> ExitCode {
             };
         }
     };
-    let stdout = io::stdout();
-    let stderr = io::stderr();
-    let (mut out, mut err) = (stdout.lock(), stderr.lock());
+    // Unlocked handles: each write takes the lock for itself, so a signal
+    // handler on another thread can still print.
+    let (mut out, mut err) = (io::stdout(), io::stderr());
     let mut io = Io {
         out: &mut out,
         err: &mut err,
@@ -180,8 +171,21 @@ pub fn main() -> ExitCode {
     match run(&cli, &mut io) {
         Ok(code) => code,
         Err(e) => {
-            let _ = writeln!(io.err, "error: {e}");
+            let _ = report(&e, cli.verbose, io.err);
             ExitCode::FAILURE
         }
     }
+}
+
+/// `error: what: why` on one line; with `--verbose`, the error and then
+/// each cause on a line of its own.
+fn report(error: &CliError, verbose: bool, err: &mut dyn Write) -> io::Result<()> {
+    if !verbose {
+        return writeln!(err, "error: {error:#}");
+    }
+    writeln!(err, "error: {error}")?;
+    for cause in error.chain().skip(1) {
+        writeln!(err, "  caused by: {cause}")?;
+    }
+    Ok(())
 }

@@ -6,6 +6,8 @@
 //! folder is made; each file is written atomically.
 
 use super::{CliError, Io};
+use anyhow::Context;
+use anyhow::anyhow;
 use clap::Args;
 use pbrsc::plot::{self, AnimationOptions, Frame, tracking};
 use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
@@ -93,7 +95,7 @@ fn parse_envs(text: &str) -> Result<usize, String> {
 }
 
 fn run_error(e: run::RunError) -> CliError {
-    CliError(e.to_string())
+    anyhow::Error::new(e)
 }
 
 /// `iter_000100-vx1_vy0_wz0`, plus `-sample`, `-noise`, `-pushes`, `-seedN`
@@ -199,14 +201,14 @@ fn build_outputs(
 ) -> Result<Outputs, CliError> {
     let program = &loaded.compiled.program;
     let schema = schema::by_name(program.env())
-        .ok_or_else(|| CliError(format!("no schema for `{}`", program.env())))?;
+        .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;
     let mode = describe_mode(args);
     let title = format!(
         "{} at iteration {iteration}: {mode}",
         loaded.folder.root().display()
     );
-    let plot = plot::render(&tracking::tracking_figure(record, &title))
-        .map_err(|e| CliError(e.to_string()))?;
+    let plot =
+        plot::render(&tracking::tracking_figure(record, &title)).map_err(anyhow::Error::new)?;
     let (gif, animation) = if args.no_animation {
         (None, None)
     } else {
@@ -217,8 +219,7 @@ fn build_outputs(
             legend: plot::ANIMATION_LEGEND.to_string(),
             ..AnimationOptions::default()
         };
-        let bytes =
-            plot::encode_animation(&frames, &options).map_err(|e| CliError(e.to_string()))?;
+        let bytes = plot::encode_animation(&frames, &options).map_err(anyhow::Error::new)?;
         let info = AnimationInfo {
             file: "robot.gif",
             frames: frames.len(),
@@ -257,10 +258,9 @@ fn build_outputs(
 impl Outputs {
     /// Writes every file into `dir`; returns their names.
     fn write(&self, dir: &Path) -> Result<Vec<&'static str>, CliError> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
-        let json = serde_json::to_string_pretty(&self.report)
-            .map_err(|e| CliError(format!("cannot format the summary: {e}")))?;
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let json =
+            serde_json::to_string_pretty(&self.report).context("cannot format the summary")?;
         let mut files: Vec<(&'static str, &[u8])> = vec![
             ("summary.json", json.as_bytes()),
             ("tracking.csv", &self.tracking_csv),
@@ -276,7 +276,7 @@ impl Outputs {
         for (name, bytes) in &files {
             let path = dir.join(name);
             fsutil::write_atomic(&path, bytes)
-                .map_err(|e| CliError(format!("cannot write {}: {e}", path.display())))?;
+                .with_context(|| format!("cannot write {}", path.display()))?;
         }
         Ok(files.iter().map(|(name, _)| *name).collect())
     }
@@ -284,10 +284,9 @@ impl Outputs {
 
 fn remove_stale(path: &Path) -> Result<(), CliError> {
     match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CliError(format!(
-            "cannot remove the earlier {}: {e}",
-            path.display()
-        ))),
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(anyhow!("cannot remove the earlier {}: {e}", path.display()))
+        }
         _ => Ok(()),
     }
 }
@@ -366,21 +365,20 @@ pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let which = args
         .checkpoint
         .map_or(run::Which::Newest, run::Which::Exactly);
-    let (iteration, checkpoint) =
-        (loaded.folder.checkpoint(which)).map_err(|e| CliError(e.to_string()))?;
+    let (iteration, checkpoint) = (loaded.folder.checkpoint(which)).map_err(anyhow::Error::new)?;
     if loaded.compiled.program.env() != "humanoid" {
-        return Err(CliError(format!(
+        return Err(anyhow!(
             "{}: `pbrsc play` plays the humanoid; this run's spec is for `{}`",
             args.run.display(),
             loaded.compiled.program.env()
-        )));
+        ));
     }
     let control_dt = loaded.config.env.control_dt();
     if (args.seconds / control_dt).round() < 1.0 {
-        return Err(CliError(format!(
+        return Err(anyhow!(
             "--seconds {} is shorter than one control step ({control_dt} s)",
             args.seconds
-        )));
+        ));
     }
     let out = args
         .out

@@ -4,6 +4,7 @@
 //! Every run is read and both figures drawn before anything is written.
 
 use super::{CliError, Io};
+use anyhow::Context;
 use clap::Args;
 use pbrsc::plot::{self, runs};
 use pbrsc::run::{self, RunError};
@@ -25,7 +26,7 @@ fn read_run(path: &Path) -> Result<runs::RunCurves, RunError> {
     let loaded = run::load_run(path)?;
     let rows = run::read_metrics(&loaded.folder)?;
     if rows.is_empty() {
-        return Err(RunError(format!(
+        return Err(RunError::Invalid(format!(
             "{} has no iterations recorded yet (metrics.jsonl is empty)",
             path.display()
         )));
@@ -84,21 +85,18 @@ pub fn run(args: &PlotArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         .iter()
         .map(|path| read_run(path))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| CliError(e.to_string()))?;
-    let draw = |figure: &plot::Figure| plot::render(figure).map_err(|e| CliError(e.to_string()));
+        .map_err(anyhow::Error::new)?;
+    let draw = |figure: &plot::Figure| plot::render(figure).map_err(anyhow::Error::new);
     let learning = draw(&runs::learning_figure(&curves))?;
     let terms = draw(&runs::term_figure(&curves))?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| default_out(&args.runs[0]));
-    std::fs::create_dir_all(&out)
-        .map_err(|e| CliError(format!("cannot create {}: {e}", out.display())))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut written = Vec::new();
     for (stem, figure) in [("learning_curves", &learning), ("terms", &terms)] {
-        let paths = figure
-            .save(&out.join(stem))
-            .map_err(|e| CliError(e.to_string()))?;
+        let paths = figure.save(&out.join(stem)).map_err(anyhow::Error::new)?;
         written.extend(paths);
     }
     print_table(io, &curves)?;

@@ -3,6 +3,7 @@
 
 use super::bench::{StudyArgs, file_stem, run_study};
 use super::{CliError, Io, ShapingArg};
+use anyhow::anyhow;
 use clap::Args;
 use pbrsc::study::StudyKind;
 use std::process::ExitCode;
@@ -31,19 +32,19 @@ pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let mut scales = Vec::new();
     for &scale in &args.scales {
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(CliError(format!(
+            return Err(anyhow!(
                 "--scales: `{scale}` is not a positive finite number"
-            )));
+            ));
         }
         if scales.contains(&scale) {
-            return Err(CliError(format!("--scales: `{scale}` is given twice")));
+            return Err(anyhow!("--scales: `{scale}` is given twice"));
         }
         scales.push(scale);
     }
     let form = args.form.0;
     if form == pbrsc::Shaping::Off {
-        return Err(CliError(
-            "--form off: a sweep scales a shaping term, so its form is direct or potential".into(),
+        return Err(anyhow!(
+            "--form off: a sweep scales a shaping term, so its form is direct or potential"
         ));
     }
     let default_out = format!(

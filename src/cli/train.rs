@@ -1,6 +1,7 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
 use super::{CliError, Io, ShapingArg};
+use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
 use pbrsc::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
@@ -115,7 +116,7 @@ pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
             )?;
             Ok(ExitCode::from(130))
         }
-        Err(e) => Err(CliError(e.to_string())),
+        Err(e) => Err(anyhow::Error::new(e)),
     }
 }
 
@@ -133,8 +134,7 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         n_envs: args.run.n_envs,
         iterations: args.run.iterations,
     };
-    let config =
-        run::resolve(args.run.profile.into(), &overrides).map_err(|e| CliError(e.to_string()))?;
+    let config = run::resolve(args.run.profile.into(), &overrides).map_err(anyhow::Error::new)?;
     let shaping = args.shaping.map(|s| s.0);
     let options = CompileOptions {
         shaping,
@@ -151,11 +151,11 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
     }
     if compiled.program.env() != "humanoid" {
-        return Err(CliError(format!(
+        return Err(anyhow!(
             "{}: `pbrsc train` trains the humanoid; this spec is for `{}`",
             spec.display(),
             compiled.program.env()
-        )));
+        ));
     }
     Ok(Some(TrainOptions::New {
         compiled: Box::new(compiled),

@@ -22,14 +22,9 @@ pub struct Trajectory {
 }
 
 /// Why a trajectory could not be read: a message naming the column or line.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
 pub struct TrajectoryError(pub String);
-
-impl std::fmt::Display for TrajectoryError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
 
 fn error<T>(message: String) -> Result<T, TrajectoryError> {
     Err(TrajectoryError(message))

@@ -95,10 +95,11 @@ impl RunConfig {
         if self.checkpoint_every == 0 {
             return Err(RunError::config("checkpoint_every", "must be at least 1"));
         }
-        self.env
-            .validate()
-            .map_err(|e| RunError(format!("invalid env setting: {e}")))?;
-        self.ppo.validate().map_err(|e| RunError(e.to_string()))?;
+        self.env.validate().map_err(|source| RunError::Env {
+            what: "invalid env setting".into(),
+            source,
+        })?;
+        self.ppo.validate()?;
         let rows = self.n_envs * self.ppo.num_steps_per_env;
         if rows < self.ppo.num_mini_batches {
             return Err(RunError::config(
@@ -119,8 +120,7 @@ impl RunConfig {
 
     /// Reads a resolved config back (a run folder's `config.toml`).
     pub(crate) fn from_toml(text: &str, origin: &str) -> Result<RunConfig, RunError> {
-        let config: RunConfig = toml::from_str(text)
-            .map_err(|e| RunError(format!("{origin}: {}", e.to_string().trim())))?;
+        let config: RunConfig = toml::from_str(text).map_err(|e| RunError::settings(origin, e))?;
         config.validate()?;
         Ok(config)
     }
@@ -176,7 +176,7 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
         merge(&mut merged, layer);
     }
     let mut config: RunConfig = merged.try_into().map_err(|e: toml::de::Error| {
-        RunError(format!("invalid settings: {}", e.to_string().trim()))
+        RunError::invalid(format!("invalid settings: {}", e.to_string().trim()))
     })?;
     config.profile = profile;
     if let Some(seed) = overrides.seed {
@@ -196,24 +196,24 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
 fn read_layer(path: &Path) -> Result<toml::Table, RunError> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path)
-        .map_err(|e| RunError(format!("cannot read the config file {origin}: {e}")))?;
+        .map_err(|e| RunError::io(format!("cannot read the config file {origin}"), e))?;
     check_layer(&text, &origin)?;
     text.parse::<toml::Table>()
-        .map_err(|e| RunError(format!("{origin}: {}", e.to_string().trim())))
+        .map_err(|e| RunError::settings(&origin, e))
 }
 
 /// Fails on unknown keys and wrong types, with toml's location in `text`.
 fn check_layer(text: &str, origin: &str) -> Result<(), RunError> {
     toml::from_str::<RunConfig>(text)
         .map(|_| ())
-        .map_err(|e| RunError(format!("{origin}: {}", e.to_string().trim())))
+        .map_err(|e| RunError::settings(origin, e))
 }
 
 /// `ppo.gamma=0.98` -> `{ppo = {gamma = 0.98}}`.
 pub fn parse_set(pair: &str) -> Result<toml::Table, RunError> {
     let origin = format!("--set {pair}");
     let Some((key, value)) = pair.split_once('=') else {
-        return Err(RunError(format!(
+        return Err(RunError::invalid(format!(
             "{origin}: expected KEY=VALUE, e.g. ppo.gamma=0.98"
         )));
     };
@@ -226,7 +226,7 @@ pub fn parse_set(pair: &str) -> Result<toml::Table, RunError> {
                     .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         });
     if !valid_key {
-        return Err(RunError(format!(
+        return Err(RunError::invalid(format!(
             "{origin}: `{key}` is not a dotted key such as ppo.gamma"
         )));
     }
@@ -240,7 +240,7 @@ pub fn parse_set(pair: &str) -> Result<toml::Table, RunError> {
     };
     check_layer(&text, &origin)?;
     text.parse::<toml::Table>()
-        .map_err(|e| RunError(format!("{origin}: {}", e.to_string().trim())))
+        .map_err(|e| RunError::settings(&origin, e))
 }
 
 /// Deep merge: tables merge key by key, anything else is replaced.

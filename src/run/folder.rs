@@ -47,7 +47,7 @@ impl RunFolder {
                 .next()
                 .is_none();
             if !empty {
-                return Err(RunError(format!(
+                return Err(RunError::invalid(format!(
                     "the run folder {} already exists; continue it with `pbrsc train --resume {}` or choose another --out",
                     root.display(),
                     root.display()
@@ -74,10 +74,13 @@ impl RunFolder {
             root: root.to_path_buf(),
         };
         if !root.is_dir() {
-            return Err(RunError(format!("{}: no such run folder", root.display())));
+            return Err(RunError::invalid(format!(
+                "{}: no such run folder",
+                root.display()
+            )));
         }
         if !folder.config_path().is_file() {
-            return Err(RunError(format!(
+            return Err(RunError::invalid(format!(
                 "{} is not a run folder (it has no config.toml)",
                 root.display()
             )));
@@ -158,7 +161,7 @@ impl RunFolder {
         } else {
             have.join(", ")
         };
-        Err(RunError(match which {
+        Err(RunError::Invalid(match which {
             Which::Newest => format!("{root} has no checkpoint yet; train it first"),
             Which::Exactly(n) => {
                 format!("{root} has no checkpoint of iteration {n} (it has: {have})")
@@ -252,7 +255,12 @@ mod tests {
         assert_eq!(its, vec![50, 100]);
         // A run never writes into another run's folder.
         fs::write(folder.config_path(), b"").unwrap();
-        assert!(RunFolder::create(&dir).unwrap_err().0.contains("--resume"));
+        assert!(
+            RunFolder::create(&dir)
+                .unwrap_err()
+                .to_string()
+                .contains("--resume")
+        );
         fs::remove_dir_all(&dir).unwrap();
     }
 }

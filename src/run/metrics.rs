@@ -166,12 +166,9 @@ pub fn read_metrics(folder: &RunFolder) -> Result<Vec<MetricsRow>, RunError> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|e| {
-                RunError(format!(
-                    "{}:{}: not a metrics row: {e}",
-                    path.display(),
-                    i + 1
-                ))
+            serde_json::from_str(line).map_err(|source| RunError::Json {
+                what: format!("{}:{}: not a metrics row", path.display(), i + 1),
+                source,
             })
         })
         .collect()

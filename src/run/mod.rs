@@ -29,29 +29,91 @@ pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, p
 pub use spec::{SpecRecord, load_spec, save_spec};
 pub use train::{TrainOptions, TrainOutcome, build_env, train};
 
-use std::fmt;
+use crate::env::EnvError;
+use crate::train::{CheckpointError, ConfigError, PolicyError, TrainError};
 
-/// A run that cannot start, continue or be read, and why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunError(pub String);
+/// A run that cannot start, continue or be read. Each message says what
+/// failed and where; the source, when there is one, says why (print the
+/// chain with [`crate::errors::chain`]).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A file or folder that cannot be read, written, created or removed.
+    #[error("{what}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A setting whose value is not one it accepts.
+    #[error("invalid setting `{key}`: {why}")]
+    Setting { key: String, why: String },
+    /// Settings text (a config file, a `--set` pair) that does not parse or fit.
+    #[error("{origin}: {message}")]
+    Settings { origin: String, message: String },
+    /// The env could not be built, or refused its settings.
+    #[error("{what}")]
+    Env {
+        what: String,
+        #[source]
+        source: EnvError,
+    },
+    #[error(transparent)]
+    Ppo(#[from] ConfigError),
+    /// The trainer could not start, resume or save.
+    #[error("{what}")]
+    Train {
+        what: String,
+        #[source]
+        source: TrainError,
+    },
+    /// A checkpoint's policy could not be loaded.
+    #[error("{what}")]
+    Checkpoint {
+        what: String,
+        #[source]
+        source: CheckpointError,
+    },
+    /// The policy failed on an observation.
+    #[error("the policy failed")]
+    Policy(#[source] PolicyError),
+    /// A JSON file of the run that does not parse.
+    #[error("{what}")]
+    Json {
+        what: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Anything else, said in full.
+    #[error("{0}")]
+    Invalid(String),
+}
 
 impl RunError {
-    pub(crate) fn config(key: &str, why: impl fmt::Display) -> RunError {
-        RunError(format!("invalid setting `{key}`: {why}"))
+    pub(crate) fn config(key: &str, why: impl std::fmt::Display) -> RunError {
+        RunError::Setting {
+            key: key.to_string(),
+            why: why.to_string(),
+        }
     }
 
-    pub(crate) fn io(what: impl fmt::Display, e: std::io::Error) -> RunError {
-        RunError(format!("{what}: {e}"))
+    pub(crate) fn io(what: impl std::fmt::Display, source: std::io::Error) -> RunError {
+        RunError::Io {
+            what: what.to_string(),
+            source,
+        }
+    }
+
+    pub(crate) fn invalid(message: impl Into<String>) -> RunError {
+        RunError::Invalid(message.into())
+    }
+
+    pub(crate) fn settings(origin: &str, message: impl std::fmt::Display) -> RunError {
+        RunError::Settings {
+            origin: origin.to_string(),
+            message: message.to_string().trim().to_string(),
+        }
     }
 }
-
-impl fmt::Display for RunError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for RunError {}
 
 /// A run folder read back: its settings and its compiled spec.
 pub struct LoadedRun {

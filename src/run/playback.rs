@@ -242,7 +242,7 @@ impl Columns {
         let get = |name: &str| {
             schema
                 .lookup(name)
-                .ok_or_else(|| RunError(format!("the env has no `{name}` signal")))
+                .ok_or_else(|| RunError::invalid(format!("the env has no `{name}` signal")))
         };
         Ok(Columns {
             v: get("v")?,
@@ -273,10 +273,13 @@ impl Columns {
 
 /// The policy in `checkpoint`, checked to fit `env`.
 fn load_policy(checkpoint: &Path, env: &SpecEnv, seed: u64) -> Result<Policy, RunError> {
-    let policy = Policy::from_checkpoint(checkpoint, seed)
-        .map_err(|e| RunError(format!("cannot load the policy: {e}")))?;
+    let policy =
+        Policy::from_checkpoint(checkpoint, seed).map_err(|source| RunError::Checkpoint {
+            what: "cannot load the policy".into(),
+            source,
+        })?;
     if policy.obs_dim() != env.obs_dim() || policy.action_dim() != env.action_dim() {
-        return Err(RunError(format!(
+        return Err(RunError::invalid(format!(
             "{} holds a policy for {} observations and {} actions; the env has {} and {}",
             checkpoint.display(),
             policy.obs_dim(),
@@ -296,7 +299,7 @@ fn play_env(
     settings: &PlaySettings,
 ) -> Result<SpecEnv, RunError> {
     if let Some(e) = settings.frames_of_env.filter(|&e| e >= settings.n_envs) {
-        return Err(RunError(format!(
+        return Err(RunError::invalid(format!(
             "cannot trace env {e} of {} envs",
             settings.n_envs
         )));
@@ -345,7 +348,7 @@ pub fn play(
     for _ in 0..n_steps {
         let actions = policy
             .act(&obs, settings.deterministic)
-            .map_err(|e| RunError(format!("the policy failed: {e}")))?
+            .map_err(RunError::Policy)?
             .to_vec();
         let step = env.step_observing(&actions, &mut |humanoid| {
             columns.record(humanoid.signals(), &mut record);

@@ -76,7 +76,7 @@ pub fn save_spec(
         });
     }
     let record = SpecRecord {
-        main: main.ok_or_else(|| RunError("the compiled spec has no source file".into()))?,
+        main: main.ok_or_else(|| RunError::invalid("the compiled spec has no source file"))?,
         shaping: shaping.map(|s| s.keyword().to_string()),
         fingerprint: compiled.program.fingerprint(),
         weight_scales: compiled.options.weight_scales.clone(),
@@ -94,11 +94,9 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
     let manifest = dir.join("manifest.json");
     let text = std::fs::read_to_string(&manifest)
         .map_err(|e| RunError::io(format!("cannot read {}", manifest.display()), e))?;
-    let record: SpecRecord = serde_json::from_str(&text).map_err(|e| {
-        RunError(format!(
-            "{} is not a spec manifest: {e}",
-            manifest.display()
-        ))
+    let record: SpecRecord = serde_json::from_str(&text).map_err(|source| RunError::Json {
+        what: format!("{} is not a spec manifest", manifest.display()),
+        source,
     })?;
     let mut loader = MemoryLoader::default();
     for file in &record.files {
@@ -110,7 +108,7 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
     let shaping = match record.shaping.as_deref() {
         None => None,
         Some(name) => Some(Shaping::from_keyword(name).ok_or_else(|| {
-            RunError(format!("{}: unknown shaping `{name}`", manifest.display()))
+            RunError::invalid(format!("{}: unknown shaping `{name}`", manifest.display()))
         })?),
     };
     let compiled = compile_with(
@@ -122,14 +120,14 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
         },
     )
     .map_err(|failure| {
-        RunError(format!(
+        RunError::invalid(format!(
             "the run's spec no longer compiles:\n{}",
             failure.render_plain()
         ))
     })?;
     let fingerprint = compiled.program.fingerprint();
     if fingerprint != record.fingerprint {
-        return Err(RunError(format!(
+        return Err(RunError::invalid(format!(
             "the run's spec compiles to program {fingerprint}, but the run was trained on {}; \
              its copies in {} were changed",
             record.fingerprint,

@@ -48,9 +48,14 @@ pub fn build_env(
     n_envs: usize,
     seed: u64,
 ) -> Result<SpecEnv, RunError> {
-    let env = HumanoidEnv::new(&config.env, n_envs, seed)
-        .map_err(|e| RunError(format!("cannot build the env: {e}")))?;
-    SpecEnv::new(env, program).map_err(|e| RunError(e.to_string()))
+    let env = HumanoidEnv::new(&config.env, n_envs, seed).map_err(|source| RunError::Env {
+        what: "cannot build the env".into(),
+        source,
+    })?;
+    SpecEnv::new(env, program).map_err(|source| RunError::Env {
+        what: "the spec does not fit the env".into(),
+        source,
+    })
 }
 
 /// The env's seed and the learner's seed are drawn apart from the run's seed
@@ -98,7 +103,10 @@ fn start_new(
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
     write(&folder.program_path(), program.dump().as_bytes())?;
     let trainer = Trainer::new(run_env(&config, program)?, &config.ppo, config.seed)
-        .map_err(|e| RunError(format!("cannot start training: {e}")))?
+        .map_err(|source| RunError::Train {
+            what: "cannot start training".into(),
+            source,
+        })?
         .with_spec_hash(record.fingerprint.clone());
     folder.log(&format!(
         "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
@@ -125,14 +133,18 @@ fn resume(root: &Path, iterations: Option<u64>) -> Result<Session, RunError> {
         write(&folder.config_path(), config.to_toml().as_bytes())?;
     }
     let (iteration, checkpoint) = folder.latest_checkpoint().ok_or_else(|| {
-        RunError(format!(
+        RunError::invalid(format!(
             "{} has no checkpoint to resume from; start it again with `pbrsc train`",
             root.display()
         ))
     })?;
     let env = run_env(&config, &compiled.program)?;
-    let trainer = Trainer::resume(env, &checkpoint, &record.fingerprint)
-        .map_err(|e| RunError(format!("cannot resume from {}: {e}", checkpoint.display())))?;
+    let trainer = Trainer::resume(env, &checkpoint, &record.fingerprint).map_err(|source| {
+        RunError::Train {
+            what: format!("cannot resume from {}", checkpoint.display()),
+            source,
+        }
+    })?;
     let wall_before = read_metrics(&folder)?
         .iter()
         .rfind(|r| r.iteration <= iteration)
@@ -178,11 +190,9 @@ impl Session {
     }
     fn checkpoint(&self) -> Result<PathBuf, RunError> {
         let path = self.folder.checkpoint_path(self.trainer.iterations_done());
-        self.trainer.save_checkpoint(&path).map_err(|e| {
-            RunError(format!(
-                "cannot write the checkpoint {}: {e}",
-                path.display()
-            ))
+        (self.trainer.save_checkpoint(&path)).map_err(|source| RunError::Train {
+            what: format!("cannot write the checkpoint {}", path.display()),
+            source,
         })?;
         self.folder
             .prune_checkpoints(self.config.keep_checkpoints)?;
@@ -298,7 +308,7 @@ pub fn train(
 /// iteration, so its checkpoint is the last good state.
 fn fault(session: &Session, error: TrainError, bar: &ProgressBar) -> RunError {
     bar.finish_and_clear();
-    let mut message = format!("training stopped: {error}");
+    let mut message = format!("training stopped: {}", crate::errors::chain(&error));
     if matches!(&error, TrainError::NonFinite(e) if e.rolled_back) {
         match session.checkpoint() {
             Ok(path) => message.push_str(&format!(
@@ -306,10 +316,11 @@ fn fault(session: &Session, error: TrainError, bar: &ProgressBar) -> RunError {
                 path.display()
             )),
             Err(e) => message.push_str(&format!(
-                "\nand the last good state could not be saved: {e}"
+                "\nand the last good state could not be saved: {}",
+                crate::errors::chain(&e)
             )),
         }
     }
     let _ = session.folder.log(&message);
-    RunError(message)
+    RunError::Invalid(message)
 }

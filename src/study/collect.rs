@@ -74,7 +74,10 @@ fn collect_run(
     target: u64,
     settings: &ProbeSettings,
 ) -> Result<RunData, StudyError> {
-    let fail = |e: crate::run::RunError| StudyError(format!("{}: {e}", run.name));
+    let fail = |source| StudyError::Run {
+        what: run.name.clone(),
+        source,
+    };
     let loaded = load_run(&run.folder).map_err(fail)?;
     let rows: Vec<MetricsRow> = read_metrics(&loaded.folder)
         .map_err(fail)?
@@ -118,9 +121,10 @@ fn checkpoint(loaded: &LoadedRun, iteration: u64) -> Result<(u64, PathBuf), Stud
         .folder
         .checkpoint(Which::AtOrBefore(iteration))
         .map_err(|e| {
-            StudyError(format!(
-                "{e} (a run keeps its newest `keep_checkpoints`; pass `--set keep_checkpoints=0` \
-             to keep them all)"
+            StudyError::invalid(format!(
+                "{} (a run keeps its newest `keep_checkpoints`; pass `--set keep_checkpoints=0` \
+                 to keep them all)",
+                crate::errors::chain(&e)
             ))
         })
 }
@@ -143,8 +147,12 @@ fn probe(
         seed: settings.seed,
         frames_of_env: None,
     };
-    let record = play(&loaded.config, &program, checkpoint, &play_settings)
-        .map_err(|e| StudyError(format!("cannot play {}: {e}", checkpoint.display())))?;
+    let record = play(&loaded.config, &program, checkpoint, &play_settings).map_err(|source| {
+        StudyError::Run {
+            what: format!("cannot play {}", checkpoint.display()),
+            source,
+        }
+    })?;
     let dt = if program.dt_signal().is_some() {
         record.control_dt
     } else {

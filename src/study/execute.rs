@@ -136,7 +136,7 @@ fn train(
     let exe = match &options.exe {
         Some(exe) => exe.clone(),
         None => std::env::current_exe()
-            .map_err(|e| StudyError(format!("cannot find the pbrsc binary: {e}")))?,
+            .map_err(|e| StudyError::io("cannot find the pbrsc binary", e))?,
     };
     match &options.backend {
         Backend::Local {
@@ -144,7 +144,7 @@ fn train(
             threads_per_job,
         } => {
             if let Some(job) = active_job(&slurm_dir)? {
-                return Err(StudyError(format!(
+                return Err(StudyError::invalid(format!(
                     "Slurm job {} is still working on {}; follow it with --backend slurm, \
                      or stop it with `scancel {}`",
                     job.job_id,
@@ -242,7 +242,7 @@ fn failures(study: &Study, outcomes: &[JobOutcome]) -> Result<(), StudyError> {
     if failed.is_empty() {
         return Ok(());
     }
-    Err(StudyError(format!(
+    Err(StudyError::invalid(format!(
         "{} of {} runs failed:\n{}\nthe runs that finished are kept; fix the cause and run the \
          same command again",
         failed.len(),
@@ -298,7 +298,7 @@ fn report_only(
         .cloned()
         .collect();
     if started.is_empty() {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "no run in {} has a checkpoint yet; nothing to report",
             study.runs_dir().display()
         )));

@@ -60,7 +60,7 @@ impl JobStatus {
     fn write(&self, path: &Path) -> Result<(), StudyError> {
         let json = serde_json::to_string_pretty(self).expect("a status serialises");
         fsutil::write_atomic(path, json.as_bytes())
-            .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))
+            .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))
     }
 }
 
@@ -82,7 +82,7 @@ fn slurm_task() -> Option<String> {
 pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
     if let Some(dir) = spec.status.parent() {
         std::fs::create_dir_all(dir)
-            .map_err(|e| StudyError(format!("cannot create {}: {e}", dir.display())))?;
+            .map_err(|e| StudyError::io(format!("cannot create {}", dir.display()), e))?;
     }
     let state = RunState::of(&spec.run, spec.iterations);
     let mut status = JobStatus {
@@ -137,10 +137,10 @@ pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
 fn wait_for(command: &mut Command) -> Result<i32, StudyError> {
     let mut child = command
         .spawn()
-        .map_err(|e| StudyError(format!("cannot start `pbrsc train`: {e}")))?;
+        .map_err(|e| StudyError::io("cannot start `pbrsc train`", e))?;
     let status = child
         .wait()
-        .map_err(|e| StudyError(format!("cannot wait for `pbrsc train`: {e}")))?;
+        .map_err(|e| StudyError::io("cannot wait for `pbrsc train`", e))?;
     Ok(exit_code(status))
 }
 

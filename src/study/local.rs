@@ -88,10 +88,8 @@ fn reap(
             }
             Ok(None) => still.push(job),
             Err(e) => {
-                return Err(StudyError(format!(
-                    "cannot wait for the job of {}: {e}",
-                    jobs[job.index].name
-                )));
+                let what = format!("cannot wait for the job of {}", jobs[job.index].name);
+                return Err(StudyError::io(what, e));
             }
         }
     }
@@ -101,16 +99,16 @@ fn reap(
 fn spawn(job: &JobCommand) -> Result<Child, StudyError> {
     if let Some(dir) = job.log.parent() {
         std::fs::create_dir_all(dir)
-            .map_err(|e| StudyError(format!("cannot create {}: {e}", dir.display())))?;
+            .map_err(|e| StudyError::io(format!("cannot create {}", dir.display()), e))?;
     }
     let log = open_log(&job.log)?;
     let log_err = log
         .try_clone()
-        .map_err(|e| StudyError(format!("cannot open {}: {e}", job.log.display())))?;
+        .map_err(|e| StudyError::io(format!("cannot open {}", job.log.display()), e))?;
     let (program, args) = job
         .argv
         .split_first()
-        .ok_or_else(|| StudyError(format!("the job of {} has no command", job.name)))?;
+        .ok_or_else(|| StudyError::invalid(format!("the job of {} has no command", job.name)))?;
     Command::new(program)
         .args(args)
         .envs(job.env.iter().map(|(k, v)| (k, v)))
@@ -118,7 +116,7 @@ fn spawn(job: &JobCommand) -> Result<Child, StudyError> {
         .stdout(log)
         .stderr(log_err)
         .spawn()
-        .map_err(|e| StudyError(format!("cannot start the job of {}: {e}", job.name)))
+        .map_err(|e| StudyError::io(format!("cannot start the job of {}", job.name), e))
 }
 
 /// Appends: a log keeps every attempt of its run, each under a header line.
@@ -127,8 +125,8 @@ fn open_log(path: &Path) -> Result<File, StudyError> {
         .create(true)
         .append(true)
         .open(path)
-        .map_err(|e| StudyError(format!("cannot open {}: {e}", path.display())))?;
+        .map_err(|e| StudyError::io(format!("cannot open {}", path.display()), e))?;
     writeln!(file, "==== {} job started", crate::run::utc_now())
-        .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))?;
+        .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))?;
     Ok(file)
 }

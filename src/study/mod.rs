@@ -42,16 +42,54 @@ pub use slurm::{SlurmJob, SlurmOptions};
 pub use state::RunState;
 pub use stats::Spread;
 
-use std::fmt;
+use crate::plot::PlotError;
+use crate::run::RunError;
 
-/// A study that cannot be planned, run or reported, and why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StudyError(pub String);
-
-impl fmt::Display for StudyError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
+/// A study that cannot be planned, run or reported. Each message says what
+/// failed and where; the source, when there is one, says why.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// A file, folder or process that cannot be read, written or started.
+    #[error("{what}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// One of the study's runs cannot be read, resolved or played.
+    #[error("{what}")]
+    Run {
+        what: String,
+        #[source]
+        source: RunError,
+    },
+    /// A settings problem the run layer found, said in its words.
+    #[error(transparent)]
+    Settings(#[from] RunError),
+    /// A figure of the report cannot be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// A JSON file of the study or its runs that does not parse.
+    #[error("{what}")]
+    Json {
+        what: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Anything else, said in full.
+    #[error("{0}")]
+    Invalid(String),
 }
 
-impl std::error::Error for StudyError {}
+impl StudyError {
+    pub(crate) fn io(what: impl std::fmt::Display, source: std::io::Error) -> StudyError {
+        StudyError::Io {
+            what: what.to_string(),
+            source,
+        }
+    }
+
+    pub(crate) fn invalid(message: impl Into<String>) -> StudyError {
+        StudyError::Invalid(message.into())
+    }
+}

@@ -139,7 +139,7 @@ impl Study {
             n_envs: self.train.n_envs,
             iterations: self.train.iterations,
         };
-        resolve(self.train.profile, &overrides).map_err(|e| StudyError(e.to_string()))
+        Ok(resolve(self.train.profile, &overrides)?)
     }
 
     /// The user's `--set` pairs, then the thread count of a job.
@@ -181,7 +181,7 @@ impl Study {
 }
 
 fn compile(spec: &Path, options: &CompileOptions) -> Result<Compiled, StudyError> {
-    compile_file(spec, options).map_err(|failure| StudyError(failure.render_plain()))
+    compile_file(spec, options).map_err(|failure| StudyError::invalid(failure.render_plain()))
 }
 
 /// The swept term must be one of the spec's terms in the form swept (said in
@@ -198,7 +198,7 @@ fn require_term(spec: &Path, term: &str, form: Shaping) -> Result<(), StudyError
     }
     let help = crate::check::did_you_mean(term, names.clone())
         .unwrap_or_else(|| format!("the spec's terms: {}", names.collect::<Vec<_>>().join(", ")));
-    Err(StudyError(format!(
+    Err(StudyError::invalid(format!(
         "--term `{term}`: {} has no term `{term}`\n    help: {help}",
         spec.display()
     )))
@@ -208,7 +208,7 @@ fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyErro
     if compiled.checked.has_shape_terms() {
         return Ok(());
     }
-    Err(StudyError(format!(
+    Err(StudyError::invalid(format!(
         "{} has no `shape` terms, so its variants are all the same; a bench compares \
          `shape NAME (direct W, potential W) EXPR` terms added directly, as potentials, and left out",
         spec.display()
@@ -219,14 +219,14 @@ fn require_shape_terms(spec: &Path, compiled: &Compiled) -> Result<(), StudyErro
 pub(crate) fn utf8(path: &Path) -> Result<String, StudyError> {
     path.to_str()
         .map(str::to_string)
-        .ok_or_else(|| StudyError(format!("{} is not a UTF-8 path", path.display())))
+        .ok_or_else(|| StudyError::invalid(format!("{} is not a UTF-8 path", path.display())))
 }
 
 /// `path` made absolute against the working directory (jobs run elsewhere).
 pub fn absolute(path: &Path) -> Result<PathBuf, StudyError> {
     std::path::absolute(path)
         .map(|p| crate::driver::normalize(&p))
-        .map_err(|e| StudyError(format!("cannot resolve {}: {e}", path.display())))
+        .map_err(|e| StudyError::io(format!("cannot resolve {}", path.display()), e))
 }
 
 #[cfg(test)]
@@ -298,7 +298,7 @@ mod tests {
             form: Shaping::Direct,
             scales: vec![2.0],
         });
-        let err = bad.plan(1).unwrap_err().0;
+        let err = bad.plan(1).unwrap_err().to_string();
         assert!(err.contains("did you mean `height`?"), "{err}");
     }
 
@@ -308,11 +308,16 @@ mod tests {
             variants: vec![Shaping::Off],
         });
         s.train.spec = PathBuf::from("specs/baseline.reward");
-        assert!(s.plan(1).unwrap_err().0.contains("no `shape` terms"));
+        assert!(
+            s.plan(1)
+                .unwrap_err()
+                .to_string()
+                .contains("no `shape` terms")
+        );
         let mut s = study(StudyKind::Bench {
             variants: vec![Shaping::Off],
         });
         s.train.set.push("ppo.gama=0.9".into());
-        assert!(s.plan(1).unwrap_err().0.contains("gama"));
+        assert!(s.plan(1).unwrap_err().to_string().contains("gama"));
     }
 }

@@ -38,7 +38,7 @@ pub(crate) struct ReportInput<'a> {
 pub(crate) fn write_report(input: &ReportInput) -> Result<PathBuf, StudyError> {
     let dir = input.study.report_dir();
     std::fs::create_dir_all(&dir)
-        .map_err(|e| StudyError(format!("cannot create {}: {e}", dir.display())))?;
+        .map_err(|e| StudyError::io(format!("cannot create {}", dir.display()), e))?;
     let groups = groups(input.runs);
     let mut md = header(input, &groups);
     match &input.study.kind {
@@ -57,7 +57,7 @@ pub(crate) fn write_report(input: &ReportInput) -> Result<PathBuf, StudyError> {
 
 pub(super) fn write(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
     crate::fsutil::write_atomic(path, bytes)
-        .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))
 }
 
 /// Runs grouped by variant (or scale), in the plan's order.
@@ -246,7 +246,7 @@ pub(super) fn curves_section(
 }
 
 pub(super) fn save(figure: &plot::Figure, dir: &Path, stem: &str) -> Result<(), StudyError> {
-    plot::save(figure, &dir.join(stem)).map_err(|e| StudyError(e.to_string()))?;
+    plot::save(figure, &dir.join(stem))?;
     Ok(())
 }
 

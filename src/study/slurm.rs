@@ -77,7 +77,7 @@ pub(crate) fn sh_quote(word: &str) -> String {
 
 fn check_option(name: &str, value: &str) -> Result<(), StudyError> {
     if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c.is_control()) {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "{name} `{value}`: a Slurm option is one word"
         )));
     }
@@ -96,7 +96,7 @@ impl SlurmOptions {
         for extra in &self.sbatch_args {
             check_option("--sbatch-arg", extra)?;
             if !extra.starts_with('-') {
-                return Err(StudyError(format!(
+                return Err(StudyError::invalid(format!(
                     "--sbatch-arg `{extra}`: expected an sbatch option such as --qos=long"
                 )));
             }
@@ -176,9 +176,8 @@ exit "$code"
 
 fn run_tool(program: &str, args: &[&str]) -> Result<std::process::Output, StudyError> {
     Command::new(program).args(args).output().map_err(|e| {
-        StudyError(format!(
-            "cannot run `{program}`: {e} (is Slurm installed and on PATH?)"
-        ))
+        let what = format!("cannot run `{program}` (is Slurm installed and on PATH?)");
+        StudyError::io(what, e)
     })
 }
 
@@ -195,7 +194,7 @@ pub(crate) fn submit(
 ) -> Result<SlurmJob, StudyError> {
     let logs = slurm_dir.join("logs");
     std::fs::create_dir_all(&logs)
-        .map_err(|e| StudyError(format!("cannot create {}: {e}", logs.display())))?;
+        .map_err(|e| StudyError::io(format!("cannot create {}", logs.display()), e))?;
     let text = script_text(jobs, options, &logs, chdir)?;
     let stamp = crate::run::utc_now().replace([':', '-'], "");
     let script = slurm_dir.join(format!("job-{stamp}.sbatch"));
@@ -203,15 +202,16 @@ pub(crate) fn submit(
     let path = super::plan::utf8(&script)?;
     let output = run_tool("sbatch", &["--parsable", &path])?;
     if !output.status.success() {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "sbatch refused {}: {}",
             script.display(),
             String::from_utf8_lossy(&output.stderr).trim()
         )));
     }
     let stdout = String::from_utf8_lossy(&output.stdout);
-    let job_id = parse_parsable(&stdout)
-        .ok_or_else(|| StudyError(format!("sbatch printed no job id: `{}`", stdout.trim())))?;
+    let job_id = parse_parsable(&stdout).ok_or_else(|| {
+        StudyError::invalid(format!("sbatch printed no job id: `{}`", stdout.trim()))
+    })?;
     let job = SlurmJob {
         job_id,
         script,
@@ -231,7 +231,7 @@ pub(crate) fn submit(
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
     fsutil::write_atomic(path, bytes)
-        .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))
 }
 
 /// `1234` or `1234;cluster` -> `1234`.
@@ -260,7 +260,7 @@ pub(crate) fn preflight(options: &SlurmOptions) -> Result<(), StudyError> {
     options.validate()?;
     for tool in ["sbatch", "squeue", "scontrol"] {
         if !tool_exists(tool) {
-            return Err(StudyError(format!(
+            return Err(StudyError::invalid(format!(
                 "`{tool}` is not on PATH: --backend slurm needs Slurm's client tools \
                  (sbatch, squeue, scontrol) on the machine that runs pbrsc"
             )));
@@ -282,7 +282,10 @@ fn queued_tasks(job_id: &str) -> Result<BTreeMap<usize, String>, StudyError> {
         if stderr.contains("Invalid job id") {
             return Ok(BTreeMap::new());
         }
-        return Err(StudyError(format!("squeue failed: {}", stderr.trim())));
+        return Err(StudyError::invalid(format!(
+            "squeue failed: {}",
+            stderr.trim()
+        )));
     }
     Ok(parse_squeue(
         job_id,
@@ -409,7 +412,7 @@ pub(crate) fn follow(
             // The controller may be restarting: try for a while.
             Err(e) if failures_in_a_row < 10 => {
                 failures_in_a_row += 1;
-                let _ = writeln!(out, "{e}; trying again");
+                let _ = writeln!(out, "{}; trying again", crate::errors::chain(&e));
                 sleep(poll, interrupt);
                 continue;
             }
@@ -420,7 +423,7 @@ pub(crate) fn follow(
             break;
         }
         if interrupt.load(Ordering::SeqCst) {
-            return Err(StudyError(format!(
+            return Err(StudyError::invalid(format!(
                 "stopped following Slurm job {}; it goes on. Run the same command again to \
                  follow it, or `scancel {}` to stop it",
                 job.job_id, job.job_id

@@ -54,7 +54,7 @@ pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     let config_path = run.folder.join("config.toml");
     if !config_path.exists() {
         if run.folder.exists() && fs::read_dir(&run.folder).is_ok_and(|mut d| d.next().is_some()) {
-            return Err(StudyError(format!(
+            return Err(StudyError::invalid(format!(
                 "{} exists but is not a run folder; move it away",
                 run.folder.display()
             )));
@@ -63,24 +63,23 @@ pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     }
     let text = read(&config_path)?;
     let found = RunConfig::from_toml(&text, &config_path.display().to_string())
-        .map_err(|e| StudyError(e.to_string()))?;
+        .map_err(StudyError::Settings)?;
     let differences = config_differences(&run.config, &found);
     if !differences.is_empty() {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "{} was trained with other settings ({}); give the same settings, or another --out",
             run.folder.display(),
             differences.join(", ")
         )));
     }
     let manifest_path = run.folder.join("spec").join("manifest.json");
-    let manifest: SpecRecord = serde_json::from_str(&read(&manifest_path)?).map_err(|e| {
-        StudyError(format!(
-            "{} is not a spec manifest: {e}",
-            manifest_path.display()
-        ))
-    })?;
+    let manifest: SpecRecord =
+        serde_json::from_str(&read(&manifest_path)?).map_err(|source| StudyError::Json {
+            what: format!("{} is not a spec manifest", manifest_path.display()),
+            source,
+        })?;
     if manifest.fingerprint != run.fingerprint {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "{} was trained on another program ({}; the spec compiles to {} now): the spec or \
              its includes changed since; restore them, or use another --out",
             run.folder.display(),
@@ -92,7 +91,8 @@ pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
 }
 
 fn read(path: &Path) -> Result<String, StudyError> {
-    fs::read_to_string(path).map_err(|e| StudyError(format!("cannot read {}: {e}", path.display())))
+    fs::read_to_string(path)
+        .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e))
 }
 
 /// `ppo.gamma: 0.99 asked, 0.98 found`, key by key.
@@ -149,14 +149,12 @@ const RUN_FILES: [&str; 5] = [
 /// Only what `pbrsc train` writes is removed; anything else is an error.
 pub(crate) fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
     if RunState::of(folder, u64::MAX) != RunState::Unstarted {
-        return Err(StudyError(format!(
+        return Err(StudyError::invalid(format!(
             "{} is not a run folder without checkpoints; it is left as it is",
             folder.display()
         )));
     }
-    let fail = |what: &Path, e: std::io::Error| {
-        StudyError(format!("cannot remove {}: {e}", what.display()))
-    };
+    let fail = |what: &Path, e| StudyError::io(format!("cannot remove {}", what.display()), e);
     for name in RUN_FILES {
         let path = folder.join(name);
         if path.exists() {
@@ -172,10 +170,11 @@ pub(crate) fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
         }
     }
     fs::remove_dir(folder).map_err(|e| {
-        StudyError(format!(
-            "cannot start {} again: it holds files pbrsc did not write ({e})",
+        let what = format!(
+            "cannot start {} again: it holds files pbrsc did not write",
             folder.display()
-        ))
+        );
+        StudyError::io(what, e)
     })
 }
 
@@ -188,21 +187,21 @@ pub(crate) struct StudyLock {
 impl StudyLock {
     pub(crate) fn acquire(out: &Path) -> Result<StudyLock, StudyError> {
         fs::create_dir_all(out)
-            .map_err(|e| StudyError(format!("cannot create {}: {e}", out.display())))?;
+            .map_err(|e| StudyError::io(format!("cannot create {}", out.display()), e))?;
         let path = out.join(".lock");
         if let Ok(text) = fs::read_to_string(&path)
             && let Ok(pid) = text.trim().parse::<u32>()
             && pid != std::process::id()
             && Path::new(&format!("/proc/{pid}")).exists()
         {
-            return Err(StudyError(format!(
+            return Err(StudyError::invalid(format!(
                 "another pbrsc (pid {pid}) is working on {}; wait for it, or stop it",
                 out.display()
             )));
         }
         // Absent, or left by a process that is gone.
         crate::fsutil::write_atomic(&path, std::process::id().to_string().as_bytes())
-            .map_err(|e| StudyError(format!("cannot write {}: {e}", path.display())))?;
+            .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))?;
         Ok(StudyLock { path })
     }
 }
@@ -253,7 +252,7 @@ mod tests {
         assert!(
             clear_unstarted(&dir)
                 .unwrap_err()
-                .0
+                .to_string()
                 .contains("did not write")
         );
         assert_eq!(fs::read_to_string(dir.join("notes.md")).unwrap(), "mine");
@@ -289,7 +288,12 @@ mod tests {
         fs::create_dir_all(&dir).unwrap();
         // pid 1 is always alive.
         fs::write(dir.join(".lock"), "1").unwrap();
-        assert!(StudyLock::acquire(&dir).unwrap_err().0.contains("pid 1"));
+        assert!(
+            StudyLock::acquire(&dir)
+                .unwrap_err()
+                .to_string()
+                .contains("pid 1")
+        );
         fs::write(dir.join(".lock"), u32::MAX.to_string()).unwrap();
         {
             let _lock = StudyLock::acquire(&dir).unwrap();
