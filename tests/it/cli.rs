@@ -5,27 +5,9 @@ use pbrsc::schema::{SignalBatch, SignalId, humanoid};
 use pbrsc::{CompileOptions, compile_file};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn pbrsc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrsc"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pbrsc-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use crate::support::binary::{Scratch, pbrsc, str_of, text};
 
 #[test]
 fn check_exits_0_on_clean_specs_and_1_on_errors() {
@@ -143,19 +125,19 @@ fn to_csv(rows: &[SignalBatch]) -> String {
 
 #[test]
 fn eval_through_the_binary_matches_the_in_process_evaluator() {
-    let dir = scratch("eval");
+    let dir = Scratch::new("cli-eval");
     let mut rng = ChaCha8Rng::seed_from_u64(21);
     let rows = trajectory(&mut rng, 12, 6);
-    let input = dir.join("in.csv");
+    let input = dir.path("in.csv");
     std::fs::write(&input, to_csv(&rows)).unwrap();
-    let output = dir.join("out.csv");
+    let output = dir.path("out.csv");
     let out = pbrsc(&[
         "eval",
         "specs/pbrs.reward",
         "--trajectory",
-        input.to_str().unwrap(),
+        str_of(&input),
         "--out",
-        output.to_str().unwrap(),
+        str_of(&output),
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let written = std::fs::read_to_string(&output).unwrap();
@@ -193,25 +175,24 @@ fn eval_through_the_binary_matches_the_in_process_evaluator() {
         new_episode = row.get(done, 0, 0) != 0.0;
     }
     assert!(lines.next().is_none());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn eval_errors_name_the_column_and_write_nothing() {
-    let dir = scratch("eval-errors");
+    let dir = Scratch::new("cli-eval-errors");
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let csv = to_csv(&trajectory(&mut rng, 3, 99));
     let run = |name: &str, body: &str| {
-        let input = dir.join(format!("{name}.csv"));
+        let input = dir.path(&format!("{name}.csv"));
         std::fs::write(&input, body).unwrap();
-        let output = dir.join(format!("{name}.out.csv"));
+        let output = dir.path(&format!("{name}.out.csv"));
         let out = pbrsc(&[
             "eval",
             "specs/pbrs.reward",
             "--trajectory",
-            input.to_str().unwrap(),
+            str_of(&input),
             "--out",
-            output.to_str().unwrap(),
+            str_of(&output),
         ]);
         assert_eq!(out.status.code(), Some(1), "{name}");
         assert!(!output.exists(), "{name}: nothing is written on error");
@@ -228,5 +209,4 @@ fn eval_errors_name_the_column_and_write_nothing() {
     assert!(err.contains("line 2, column `z`: `not-a-number"), "{err}");
     let unknown = csv.replacen("z,", "hieght,", 1);
     assert!(run("unknown", &unknown).contains("column `hieght`: `hieght` is not a signal"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

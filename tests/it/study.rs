@@ -2,49 +2,13 @@
 //! local backend (and on Slurm when `PBRSC_TEST_SLURM=1`), whose reports must
 //! carry the numbers of the runs' own metrics and policies; resuming; errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use pbrsc::Shaping;
 use pbrsc::run::{PlaySettings, load_run, play, read_metrics};
 use serde_json::Value;
 
-/// Runs `pbrsc` with `args`; `path` replaces PATH when given.
-fn pbrsc_with(args: &[&str], path: Option<&str>) -> Output {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_pbrsc"));
-    command.args(args);
-    if let Some(path) = path {
-        command.env("PATH", path);
-    }
-    command.output().expect("the binary runs")
-}
-
-fn pbrsc(args: &[&str]) -> Output {
-    pbrsc_with(args, None)
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn succeeded(output: &Output) -> String {
-    let stdout = text(&output.stdout);
-    assert!(
-        output.status.success(),
-        "exit {:?}\nstdout:\n{stdout}\nstderr:\n{}",
-        output.status.code(),
-        text(&output.stderr)
-    );
-    stdout
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pbrsc-study-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use crate::support::binary::{Scratch, command, pbrsc, pbrsc_ok, str_of, text};
 
 /// Runs small enough for a debug build: 4 robots, (2) iterations of 8 steps,
 /// 0.1 s episodes (so that episodes end and have returns), small networks,
@@ -200,23 +164,22 @@ fn check_figures(out: &Path, stems: &[&str]) {
     }
 }
 
-/// The tiny bench on a backend, checked against its runs; returns its folder.
-fn tiny_bench(backend: &str, tag: &str) -> PathBuf {
-    let out = scratch(tag);
+/// The tiny bench on a backend, in folder `out`, checked against its runs.
+fn tiny_bench(backend: &str, out: &Path) {
     let args = study_args(
         "bench",
         "specs/shaped.reward",
-        &out,
+        out,
         &["--seeds", "2", "--backend", backend],
     );
-    let stdout = succeeded(&pbrsc(&args));
+    let stdout = pbrsc_ok(&args);
     assert!(stdout.contains("report: "), "{stdout}");
-    check_final_returns(&out, &["baseline", "drs", "pbrs"], &[1, 2]);
-    check_policy_numbers(&out, "pbrs-seed2");
-    check_figures(&out, &["learning_curves", "shaping_terms"]);
+    check_final_returns(out, &["baseline", "drs", "pbrs"], &[1, 2]);
+    check_policy_numbers(out, "pbrs-seed2");
+    check_figures(out, &["learning_curves", "shaping_terms"]);
     // Fig. 4: every shaping function, measured at every step of every robot
     // of both seeds (0.5 s at 100 Hz on 2 robots), under every variant.
-    let summary = summary(&out);
+    let summary = summary(out);
     for group in summary["groups"].as_array().unwrap() {
         for term in ["orientation", "height", "joint_reg"] {
             let values = &group["shaping"][term];
@@ -225,13 +188,11 @@ fn tiny_bench(backend: &str, tag: &str) -> PathBuf {
             assert!((0.0..=1.0).contains(&mean), "{term}: {mean}");
         }
     }
-    out
 }
 
 #[test]
 fn a_tiny_bench_reports_the_numbers_of_its_runs() {
-    let out = tiny_bench("local", "bench");
-    std::fs::remove_dir_all(&out).unwrap();
+    tiny_bench("local", &Scratch::new("study-bench").0);
 }
 
 #[test]
@@ -240,7 +201,9 @@ fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
         println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
         return;
     }
-    let out = tiny_bench("slurm", "slurm");
+    let scratch = Scratch::new("study-slurm");
+    let out = scratch.0.as_path();
+    tiny_bench("slurm", out);
     // A task that fails is named, with its Slurm log; the rest are kept.
     let run = out.join("runs/drs-seed1/checkpoints");
     std::fs::remove_file(run.join("iter_000002.ckpt")).unwrap();
@@ -248,7 +211,7 @@ fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
     let args = study_args(
         "bench",
         "specs/shaped.reward",
-        &out,
+        out,
         &["--seeds", "2", "--backend", "slurm"],
     );
     let failed = pbrsc(&args);
@@ -260,7 +223,6 @@ fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
         "{stderr}"
     );
     assert!(stderr.contains("/slurm/logs/"), "{stderr}");
-    std::fs::remove_dir_all(&out).unwrap();
 }
 
 #[test]
@@ -269,7 +231,8 @@ fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
         println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
         return;
     }
-    let out = scratch("slurm-signal");
+    let scratch = Scratch::new("study-slurm-signal");
+    let out = scratch.0.as_path();
     let longer = [
         "--seeds",
         "1",
@@ -282,9 +245,8 @@ fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
         "--set",
         "checkpoint_every=5",
     ];
-    let args = study_args("bench", "specs/shaped.reward", &out, &longer);
-    let mut bench = Command::new(env!("CARGO_BIN_EXE_pbrsc"))
-        .args(&args)
+    let args = study_args("bench", "specs/shaped.reward", out, &longer);
+    let mut bench = command(&args)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -307,7 +269,7 @@ fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
             .unwrap();
     let task = format!("{}_0", job["job_id"].as_str().unwrap());
     // What Slurm does two minutes before a task's time limit (--signal=B:INT@120).
-    let signalled = Command::new("scancel")
+    let signalled = std::process::Command::new("scancel")
         .args(["--batch", "--signal=INT", &task])
         .status()
         .unwrap();
@@ -321,30 +283,30 @@ fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
         .unwrap()
         .0;
     assert!(stopped_at < 150, "the run finished before the signal");
-    succeeded(&pbrsc(&args));
+    pbrsc_ok(&args);
     let status = std::fs::read_to_string(out.join("status/pbrs-seed1.json")).unwrap();
     let resumed = format!("resumed from iteration {stopped_at}");
     assert!(status.contains(&resumed), "{status}");
     let rows =
         read_metrics(&pbrsc::run::RunFolder::open(&out.join("runs/pbrs-seed1")).unwrap()).unwrap();
     assert_eq!(rows.len(), 150);
-    std::fs::remove_dir_all(&out).unwrap();
 }
 
 #[test]
 fn a_tiny_sweep_reports_each_scale_with_its_weight() {
-    let out = scratch("sweep");
+    let scratch = Scratch::new("study-sweep");
+    let out = scratch.0.as_path();
     let args = study_args(
         "sweep",
         "specs/shaped.reward",
-        &out,
+        out,
         &[
             "--term", "height", "--form", "direct", "--scales", "0.5,4", "--seeds", "2",
         ],
     );
-    succeeded(&pbrsc(&args));
-    check_final_returns(&out, &["x0.5", "x4"], &[1, 2]);
-    check_figures(&out, &["sweep", "learning_curves"]);
+    pbrsc_ok(&args);
+    check_final_returns(out, &["x0.5", "x4"], &[1, 2]);
+    check_figures(out, &["sweep", "learning_curves"]);
     // The spec's direct weight of `height` is 2.0.
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
     assert!(report.contains("| x0.5 | 1.0000 |"), "{report}");
@@ -352,7 +314,6 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     let run = out.join("runs/direct-height-x4-seed1");
     let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
     assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
-    std::fs::remove_dir_all(&out).unwrap();
 }
 
 /// The status file's `started` stamp: a job that ran again changes it.
@@ -364,31 +325,32 @@ fn started(out: &Path, run: &str) -> String {
 
 #[test]
 fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
-    let out = scratch("resume");
+    let scratch = Scratch::new("study-resume");
+    let out = scratch.0.as_path();
     let args = study_args(
         "bench",
         "specs/shaped.reward",
-        &out,
+        out,
         &["--seeds", "1", "--variants", "baseline,pbrs", "--no-report"],
     );
-    succeeded(&pbrsc(&args));
+    pbrsc_ok(&args);
     let metrics =
         |run: &str| std::fs::read(out.join("runs").join(run).join("metrics.jsonl")).unwrap();
     let before = (metrics("baseline-seed1"), metrics("pbrs-seed1"));
-    let stamp = started(&out, "baseline-seed1");
+    let stamp = started(out, "baseline-seed1");
     // Again: nothing to train, nothing touched.
-    let again = succeeded(&pbrsc(&args));
+    let again = pbrsc_ok(&args);
     assert!(
         again.contains("baseline-seed1: finished at iteration 2, kept"),
         "{again}"
     );
     assert!(!again.contains("started "), "{again}");
     assert_eq!((metrics("baseline-seed1"), metrics("pbrs-seed1")), before);
-    assert_eq!(started(&out, "baseline-seed1"), stamp);
+    assert_eq!(started(out, "baseline-seed1"), stamp);
     // A run killed after its first checkpoint continues from it.
     let pbrs = out.join("runs/pbrs-seed1");
     std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
-    let resumed = succeeded(&pbrsc(&args));
+    let resumed = pbrsc_ok(&args);
     assert!(
         resumed.contains("pbrs-seed1: resumed from iteration 1"),
         "{resumed}"
@@ -398,7 +360,7 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
     let rows = read_metrics(&pbrsc::run::RunFolder::open(&pbrs).unwrap()).unwrap();
     let iterations: Vec<u64> = rows.iter().map(|r| r.iteration).collect();
     assert_eq!(iterations, [1, 2]);
-    assert_eq!(started(&out, "baseline-seed1"), stamp);
+    assert_eq!(started(out, "baseline-seed1"), stamp);
     // A run that cannot continue fails clearly; the others are kept.
     std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
     std::fs::write(
@@ -417,16 +379,20 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let log = std::fs::read_to_string(out.join("logs/pbrs-seed1.log")).unwrap();
     assert!(log.contains("resumed from iteration 1"), "{log}");
-    std::fs::remove_dir_all(&out).unwrap();
 }
 
 /// Bad input: exit code, a message naming the problem, no panic, no folder.
+/// `path` replaces PATH when given.
 fn refused(args: &[&str], path: Option<&str>, message: &str) {
-    let out = std::env::temp_dir().join(format!("pbrsc-study-refused-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let scratch = Scratch::new("study-refused");
+    let out = scratch.path("study");
     let mut all = args.to_vec();
-    all.extend(["--out", out.to_str().unwrap()]);
-    let output = pbrsc_with(&all, path);
+    all.extend(["--out", str_of(&out)]);
+    let mut command = command(&all);
+    if let Some(path) = path {
+        command.env("PATH", path);
+    }
+    let output = command.output().expect("the binary runs");
     let stderr = text(&output.stderr);
     assert!(
         matches!(output.status.code(), Some(1 | 2)),

@@ -8,7 +8,8 @@ use pbrsc::{CompileOptions, Shaping, compile_file};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
-use std::process::Command;
+
+use crate::support::binary::{Scratch, pbrsc, str_of, text};
 
 fn options(shaping: Shaping, scales: &[(&str, f64)]) -> CompileOptions {
     CompileOptions {
@@ -170,16 +171,9 @@ fn bad_weight_scales_are_errors_that_say_why() {
 
 #[test]
 fn a_run_trained_with_a_weight_records_it_and_resumes_with_it() {
-    let dir = std::env::temp_dir().join(format!("pbrsc-weights-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let run = dir.join("run");
-    let pbrsc = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_pbrsc"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
-    let run_arg = run.to_str().unwrap();
+    let dir = Scratch::new("weights");
+    let run = dir.path("run");
+    let run_arg = str_of(&run);
     let first = pbrsc(&[
         "train",
         "specs/shaped.reward",
@@ -197,11 +191,7 @@ fn a_run_trained_with_a_weight_records_it_and_resumes_with_it() {
         run_arg,
         "--no-progress",
     ]);
-    assert!(
-        first.status.success(),
-        "{}",
-        String::from_utf8_lossy(&first.stderr)
-    );
+    assert!(first.status.success(), "{}", text(&first.stderr));
     let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
     assert!(ir.contains("weight 10 (scaled x5)"), "{ir}");
     let loaded = pbrsc::run::load_run(&run).unwrap();
@@ -215,23 +205,19 @@ fn a_run_trained_with_a_weight_records_it_and_resumes_with_it() {
         "2",
         "--no-progress",
     ]);
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    assert!(resumed.status.success(), "{}", text(&resumed.stderr));
     assert_eq!(pbrsc::run::read_metrics(&loaded.folder).unwrap().len(), 2);
     // A typo is caught before any work starts, with a suggestion.
+    let typo_dir = dir.path("typo");
     let typo = pbrsc(&[
         "train",
         "specs/shaped.reward",
         "--weight",
         "orientatoin=2",
         "--out",
-        dir.join("typo").to_str().unwrap(),
+        str_of(&typo_dir),
     ]);
     assert_eq!(typo.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&typo.stderr).contains("did you mean `orientation`?"));
-    assert!(!dir.join("typo").exists());
-    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(text(&typo.stderr).contains("did you mean `orientation`?"));
+    assert!(!typo_dir.exists());
 }

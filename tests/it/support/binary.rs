@@ -1,16 +1,20 @@
-//! Shared helpers of the run tests (train, play, plot through the binary):
-//! running `pbrsc`, scratch folders, tiny runs, reading the files they make.
+//! The one way the tests run the `pbrsc` binary, and what they share around
+//! it: scratch folders, tiny runs, reading the files the runs make.
 
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// Runs the real binary from the crate root (so `specs/` resolves).
+/// The real binary with `args`, to run from the crate root (so `specs/`
+/// resolves); for tests that set its environment or spawn it.
+pub fn command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_pbrsc"));
+    command.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    command
+}
+
+/// Runs the real binary to its end and returns what it printed.
 pub fn pbrsc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrsc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
+    command(args).output().expect("the binary runs")
 }
 
 pub fn text(bytes: &[u8]) -> String {
