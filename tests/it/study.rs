@@ -1,6 +1,7 @@
 //! `pbrsc bench` and `pbrsc sweep` through the binary: tiny studies on the
-//! local backend (and on Slurm when `PBRSC_TEST_SLURM=1`), whose reports must
-//! carry the numbers of the runs' own metrics and policies; resuming; errors.
+//! local backend (and on Slurm when built with `PBRSC_TEST_SLURM=1`; ignored
+//! otherwise, see `build.rs`), whose reports must carry the numbers of the
+//! runs' own metrics and policies; resuming; errors.
 
 use std::path::Path;
 
@@ -196,11 +197,11 @@ fn a_tiny_bench_reports_the_numbers_of_its_runs() {
 }
 
 #[test]
+#[cfg_attr(
+    not(pbrsc_test_slurm),
+    ignore = "needs a Slurm cluster: set PBRSC_TEST_SLURM=1 (.ci/slurm-up starts one)"
+)]
 fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
-    if std::env::var("PBRSC_TEST_SLURM").as_deref() != Ok("1") {
-        println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
-        return;
-    }
     let scratch = Scratch::new("study-slurm");
     let out = scratch.0.as_path();
     tiny_bench("slurm", out);
@@ -226,11 +227,11 @@ fn a_tiny_bench_on_slurm_reports_the_numbers_of_its_runs() {
 }
 
 #[test]
+#[cfg_attr(
+    not(pbrsc_test_slurm),
+    ignore = "needs a Slurm cluster: set PBRSC_TEST_SLURM=1 (.ci/slurm-up starts one)"
+)]
 fn a_slurm_task_told_to_stop_saves_a_checkpoint_and_the_study_continues_it() {
-    if std::env::var("PBRSC_TEST_SLURM").as_deref() != Ok("1") {
-        println!("skipped: set PBRSC_TEST_SLURM=1 with a running Slurm (.ci/slurm-up) to run it");
-        return;
-    }
     let scratch = Scratch::new("study-slurm-signal");
     let out = scratch.0.as_path();
     let longer = [
