@@ -48,7 +48,10 @@ impl Adam {
         let bias_correction2_sqrt = (1.0 - BETA2.powi(t)).sqrt();
         let step_size = (lr / bias_correction1) as f32;
         let correction2 = bias_correction2_sqrt as f32;
-        let (b1, b2, eps) = (BETA1 as f32, BETA2 as f32, EPS as f32);
+        let (b2, eps) = (BETA2 as f32, EPS as f32);
+        // torch hands its f32 kernels `1 - beta` computed in double; in f32,
+        // `1 - 0.999f32` would be 0.00099998713, 1.3e-5 below 0.001.
+        let (weight1, weight2) = ((1.0 - BETA1) as f32, (1.0 - BETA2) as f32);
         params
             .par_chunks_mut(CHUNK)
             .zip(grads.par_chunks(CHUNK))
@@ -60,8 +63,8 @@ impl Adam {
                     {
                         let g = g + weight_decay * *p;
                         // torch: exp_avg.lerp_(grad, 1 - beta1)
-                        *m += (g - *m) * (1.0 - b1);
-                        *v = *v * b2 + (1.0 - b2) * g * g;
+                        *m += (g - *m) * weight1;
+                        *v = *v * b2 + weight2 * g * g;
                         let denom = v.sqrt() / correction2 + eps;
                         *p -= step_size * *m / denom;
                     }
