@@ -279,4 +279,33 @@ mod tests {
         column_sums(&grad, &mut sums, true);
         assert_eq!(sums, [5.0, 5.0]);
     }
+
+    #[test]
+    fn elu_backward_adds_its_bias_gradient_when_accumulating() {
+        // ELU outputs in (-1, 1), 19 columns (not a whole number of vector
+        // lanes), 3 rows; a block's column sums go onto what an earlier
+        // block left there.
+        let (rows, cols) = (3, 19);
+        let act: Vec<f32> = (0..rows * cols)
+            .map(|i| (i as f32 * 0.37).sin() * 0.9 - 0.05)
+            .collect();
+        let upstream: Vec<f32> = (0..rows * cols).map(|i| (i as f32 * 0.91).cos()).collect();
+        let earlier: Vec<f32> = (0..cols).map(|c| c as f32 * 0.5 - 3.0).collect();
+        let mut grad = upstream.clone();
+        let mut bias_grad = earlier.clone();
+        elu_backward_bias_grad(&mut grad, &act, &mut bias_grad, true);
+        for c in 0..cols {
+            let mut sum = f64::from(earlier[c]);
+            for r in 0..rows {
+                let a = f64::from(act[r * cols + c]);
+                let slope = if a > 0.0 { 1.0 } else { a + 1.0 };
+                let want = f64::from(upstream[r * cols + c]) * slope;
+                let got = f64::from(grad[r * cols + c]);
+                assert!((got - want).abs() < 1e-6, "grad[{r}, {c}]: {got} vs {want}");
+                sum += want;
+            }
+            let got = f64::from(bias_grad[c]);
+            assert!((got - sum).abs() < 1e-5, "bias_grad[{c}]: {got} vs {sum}");
+        }
+    }
 }

@@ -303,27 +303,35 @@ mod tests {
         assert_eq!(mlp.n_params(), 53);
     }
 
-    #[test]
-    fn backward_matches_finite_differences() {
+    /// A small MLP, its parameters, `rows` input rows and output weights (the
+    /// loss is `sum(output * weights)`), drawn from a fixed seed.
+    fn problem(rows: usize) -> (Mlp, Vec<f32>, Vec<f32>, Vec<f32>) {
         let mlp = Mlp::new(3, &[6, 5], 2);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let mut params = vec![0.0; mlp.n_params()];
         mlp.init(&mut params, &mut rng);
-        let rows = 9;
         let input: Vec<f32> = (0..rows * 3).map(|_| rng.random_range(-2.0..2.0)).collect();
         let weights: Vec<f32> = (0..rows * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let mut ws = Workspace::default();
-        mlp.forward_block(&params, &input, rows, &mut ws);
-        let mut grads = vec![7.0; mlp.n_params()];
-        mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false);
+        (mlp, params, input, weights)
+    }
+
+    /// `grads` is the central finite difference of the loss over all rows.
+    fn assert_finite_differences(
+        mlp: &Mlp,
+        params: &[f32],
+        input: &[f32],
+        weights: &[f32],
+        grads: &[f32],
+    ) {
+        let rows = weights.len() / mlp.output_dim();
         for i in 0..params.len() {
             let step = 1e-3;
-            let mut plus = params.clone();
+            let mut plus = params.to_vec();
             plus[i] += step;
-            let mut minus = params.clone();
+            let mut minus = params.to_vec();
             minus[i] -= step;
-            let numeric = (loss_of(&mlp, &plus, &input, rows, &weights)
-                - loss_of(&mlp, &minus, &input, rows, &weights))
+            let numeric = (loss_of(mlp, &plus, input, rows, weights)
+                - loss_of(mlp, &minus, input, rows, weights))
                 / (2.0 * f64::from(step));
             let analytic = f64::from(grads[i]);
             assert!(
@@ -331,6 +339,44 @@ mod tests {
                 "param {i}: {analytic} vs {numeric}"
             );
         }
+    }
+
+    #[test]
+    fn backward_matches_finite_differences() {
+        let rows = 9;
+        let (mlp, params, input, weights) = problem(rows);
+        let mut ws = Workspace::default();
+        mlp.forward_block(&params, &input, rows, &mut ws);
+        let mut grads = vec![7.0; mlp.n_params()];
+        mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false);
+        assert_finite_differences(&mlp, &params, &input, &weights, &grads);
+    }
+
+    #[test]
+    fn backward_accumulated_over_blocks_matches_finite_differences() {
+        // One row group's way: blocks in turn through one workspace, the
+        // first writing over stale gradients, the later ones adding to them,
+        // the last one shorter than the others (stale rows in the buffers).
+        let blocks = [9, 9, 4];
+        let (mlp, params, input, weights) = problem(blocks.iter().sum());
+        let mut ws = Workspace::default();
+        let mut grads = vec![7.0; mlp.n_params()];
+        let mut start = 0;
+        for (k, &rows) in blocks.iter().enumerate() {
+            let block_input = &input[start * 3..(start + rows) * 3];
+            mlp.forward_block(&params, block_input, rows, &mut ws);
+            let block_weights = &weights[start * 2..(start + rows) * 2];
+            mlp.backward_block(
+                &params,
+                block_input,
+                &mut ws,
+                block_weights,
+                &mut grads,
+                k > 0,
+            );
+            start += rows;
+        }
+        assert_finite_differences(&mlp, &params, &input, &weights, &grads);
     }
 
     #[test]

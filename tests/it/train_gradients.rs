@@ -1,49 +1,21 @@
-//! The hand-written learner against candle's autograd: same weights, same batch, same gradients.
+//! The hand-written learner against candle's autograd: same weights, same
+//! batch, same gradients, on batches whose row groups hold several blocks
+//! (the accumulation path of every real step) and end in a ragged block.
 
+use crate::support::trainer::{ACTION_DIM, OBS_DIM, minibatch};
 use pbrsc::train::reference::CandleModel;
 use pbrsc::train::{ActorCritic, Learner, Minibatch, NoiseStdType, Policy, PpoConfig, StepFault};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
-const OBS_DIM: usize = 38;
-const ACTION_DIM: usize = 10;
+/// Rows of the study network's comparison. The learner cuts a minibatch into
+/// blocks of 256 rows dealt to at most 8 row groups, and each group adds its
+/// blocks' gradients one onto the other (a real step of 24,576 rows has 12
+/// blocks per group). 4440 rows are 18 blocks in 6 groups of 3, the last
+/// group 256 + 256 + 88 rows: accumulated twice per group, ending ragged.
+const STUDY_ROWS: usize = 4440;
 
-/// A batch where the rollout policy differs from the current one (so ratios
-/// leave the clip range both ways) and value targets are far (so the value
-/// clip binds on some rows).
-fn batch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut draw = |n: usize, scale: f32| -> Vec<f32> {
-        (0..n).map(|_| rng.random_range(-scale..scale)).collect()
-    };
-    let obs = draw(rows * OBS_DIM, 2.0);
-    let mean = Policy::from_model(model, 0)
-        .act(&obs, true)
-        .unwrap()
-        .to_vec();
-    let actions: Vec<f32> = mean
-        .iter()
-        .zip(draw(rows * ACTION_DIM, 1.5))
-        .map(|(m, n)| m + n)
-        .collect();
-    let old_log_prob: Vec<f32> = draw(rows, 0.6).iter().map(|d| d - 13.0).collect();
-    let old_mean: Vec<f32> = mean
-        .iter()
-        .zip(draw(rows * ACTION_DIM, 0.3))
-        .map(|(m, n)| m + n)
-        .collect();
-    Minibatch {
-        rows,
-        obs,
-        actions,
-        old_log_prob,
-        old_mean,
-        old_std: vec![0.9; ACTION_DIM],
-        advantages: draw(rows, 2.0),
-        returns: draw(rows, 3.0),
-        old_values: draw(rows, 0.5),
-    }
-}
+/// Rows of the smaller networks' comparison: 10 blocks in 5 groups of 2, the
+/// last group 256 + 44 rows.
+const SMALL_ROWS: usize = 2348;
 
 /// Fractions of rows whose probability ratio lies below, inside and above the clip range.
 fn ratio_coverage(model: &ActorCritic, batch: &Minibatch) -> [f64; 3] {
@@ -71,9 +43,9 @@ fn ratio_coverage(model: &ActorCritic, batch: &Minibatch) -> [f64; 3] {
 
 /// Loss terms within 1e-5, and every tensor's gradient within 2e-5 of its
 /// largest entry (measured: about 1e-6).
-fn compare(config: &PpoConfig) {
+fn compare(config: &PpoConfig, rows: usize) {
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, config, 11);
-    let batch = batch(&model, 700, 2);
+    let batch = minibatch(&model, rows, 2);
     let coverage = ratio_coverage(&model, &batch);
     assert!(
         coverage.iter().all(|&f| f > 0.05),
@@ -94,7 +66,7 @@ fn compare(config: &PpoConfig) {
     ] {
         assert!(
             (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
-            "{name} loss: {a} vs candle {b}"
+            "{name} loss: {a} vs reference {b}"
         );
     }
     for t in model.tensors() {
@@ -115,28 +87,31 @@ fn compare(config: &PpoConfig) {
 
 #[test]
 fn gradients_match_candle_autograd_for_the_studys_network() {
-    compare(&PpoConfig::default());
+    compare(&PpoConfig::default(), STUDY_ROWS);
 }
 
 #[test]
 fn gradients_match_candle_autograd_with_log_std_and_unclipped_value_loss() {
-    compare(&PpoConfig {
-        actor_hidden_dims: vec![64, 48],
-        critic_hidden_dims: vec![40],
-        noise_std_type: NoiseStdType::Log,
-        init_noise_std: 0.7,
-        use_clipped_value_loss: false,
-        entropy_coef: 0.1,
-        value_loss_coef: 0.5,
-        ..PpoConfig::default()
-    });
+    compare(
+        &PpoConfig {
+            actor_hidden_dims: vec![64, 48],
+            critic_hidden_dims: vec![40],
+            noise_std_type: NoiseStdType::Log,
+            init_noise_std: 0.7,
+            use_clipped_value_loss: false,
+            entropy_coef: 0.1,
+            value_loss_coef: 0.5,
+            ..PpoConfig::default()
+        },
+        SMALL_ROWS,
+    );
 }
 
 #[test]
 fn a_gradient_step_gives_the_same_bits_on_one_thread_and_on_two() {
     let config = PpoConfig::default();
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 3);
-    let batch = batch(&model, 3000, 4);
+    let batch = minibatch(&model, 3000, 4);
     let run = || {
         let mut learner = Learner::from_model(model.clone(), &config);
         for _ in 0..2 {
@@ -159,7 +134,7 @@ fn a_gradient_step_gives_the_same_bits_on_one_thread_and_on_two() {
 fn a_nan_in_the_batch_stops_the_step_before_the_model_changes() {
     let config = PpoConfig::default();
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 3);
-    let mut poisoned = batch(&model, 64, 5);
+    let mut poisoned = minibatch(&model, 64, 5);
     poisoned.advantages[7] = f32::NAN;
     let mut learner = Learner::from_model(model.clone(), &config);
     let fault = learner.gradient_step(&poisoned);

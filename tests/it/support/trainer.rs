@@ -1,8 +1,15 @@
-//! Shared helpers of the trainer tests: a small config, a scratch directory, an env that misbehaves.
+//! Shared helpers of the trainer tests: a small config, a scratch directory,
+//! drawn minibatches for the learner, an env that misbehaves.
 
 use pbrsc::env::cart_pole::CartPole;
 use pbrsc::env::{EnvStateError, Step, TermInfo, VecEnv};
-use pbrsc::train::PpoConfig;
+use pbrsc::train::{ActorCritic, Minibatch, Policy, PpoConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The humanoid's observation and action sizes, the learner tests' shapes.
+pub const OBS_DIM: usize = 38;
+pub const ACTION_DIM: usize = 10;
 
 /// The study's PPO with networks small enough for debug-build tests.
 pub fn small_config() -> PpoConfig {
@@ -14,6 +21,43 @@ pub fn small_config() -> PpoConfig {
 }
 
 pub use super::scratch::Scratch;
+
+/// A minibatch of `rows` for `model`, drawn from `seed`, where the rollout
+/// policy differs from the current one (so ratios leave the clip range both
+/// ways) and value targets are far (so the value clip binds on some rows).
+pub fn minibatch(model: &ActorCritic, rows: usize, seed: u64) -> Minibatch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut draw = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n).map(|_| rng.random_range(-scale..scale)).collect()
+    };
+    let obs = draw(rows * OBS_DIM, 2.0);
+    let mean = Policy::from_model(model, 0)
+        .act(&obs, true)
+        .unwrap()
+        .to_vec();
+    let actions: Vec<f32> = mean
+        .iter()
+        .zip(draw(rows * ACTION_DIM, 1.5))
+        .map(|(m, n)| m + n)
+        .collect();
+    let old_log_prob: Vec<f32> = draw(rows, 0.6).iter().map(|d| d - 13.0).collect();
+    let old_mean: Vec<f32> = mean
+        .iter()
+        .zip(draw(rows * ACTION_DIM, 0.3))
+        .map(|(m, n)| m + n)
+        .collect();
+    Minibatch {
+        rows,
+        obs,
+        actions,
+        old_log_prob,
+        old_mean,
+        old_std: vec![0.9; ACTION_DIM],
+        advantages: draw(rows, 2.0),
+        returns: draw(rows, 3.0),
+        old_values: draw(rows, 0.5),
+    }
+}
 
 /// What a [`Faulty`] env breaks, and when.
 #[derive(Clone, Copy, Debug)]
