@@ -1,6 +1,7 @@
 //! The hand-written learner against candle's autograd: same weights, same
 //! batch, same gradients, on batches whose row groups hold several blocks
-//! (the accumulation path of every real step) and end in a ragged block.
+//! (the accumulation path of every real step) and end in a ragged block; and
+//! the KL estimate against rsl_rl's formula, computed here in f64.
 
 use crate::support::trainer::{ACTION_DIM, OBS_DIM, minibatch};
 use pbrsc::train::reference::CandleModel;
@@ -41,8 +42,38 @@ fn ratio_coverage(model: &ActorCritic, batch: &Minibatch) -> [f64; 3] {
     counts.map(|c| c as f64 / batch.rows as f64)
 }
 
-/// Loss terms within 1e-5, and every tensor's gradient within 2e-5 of its
-/// largest entry (measured: about 1e-6).
+/// The action std from the model's parameter, in f64.
+fn std_of(model: &ActorCritic) -> Vec<f64> {
+    model.params()[model.std_range()]
+        .iter()
+        .map(|&p| match model.std_type() {
+            NoiseStdType::Scalar => f64::from(p),
+            NoiseStdType::Log => f64::from(p).exp(),
+        })
+        .collect()
+}
+
+/// rsl_rl's KL estimate (ARCHITECTURE.md, "Trainer"), here in f64: per row
+/// `sum_j ln(s / s_old + 1e-5) + (s_old^2 + (m_old - m)^2) / (2 s^2) - 1/2`,
+/// averaged over rows, with the current policy's `mean` and `std`.
+fn independent_kl(mean: &[f32], std: &[f64], batch: &Minibatch) -> f64 {
+    let mut total = 0.0;
+    for i in 0..batch.rows {
+        for (j, &s) in std.iter().enumerate() {
+            let m = f64::from(mean[i * ACTION_DIM + j]);
+            let m_old = f64::from(batch.old_mean[i * ACTION_DIM + j]);
+            let s_old = f64::from(batch.old_std[j]);
+            total += (s / s_old + 1e-5).ln()
+                + (s_old * s_old + (m_old - m).powi(2)) / (2.0 * s * s)
+                - 0.5;
+        }
+    }
+    total / batch.rows as f64
+}
+
+/// Loss terms within 1e-5 (the KL against [`independent_kl`] on candle's
+/// policy mean), and every tensor's gradient within 2e-5 of its largest
+/// entry (measured: about 1e-6).
 fn compare(config: &PpoConfig, rows: usize) {
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, config, 11);
     let batch = minibatch(&model, rows, 2);
@@ -54,15 +85,19 @@ fn compare(config: &PpoConfig, rows: usize) {
     let mut learner = Learner::from_model(model.clone(), config);
     let (ours, grads) = learner.gradients(&batch);
     let grads = grads.to_vec();
-    let (theirs, reference) = CandleModel::from_model(&model, config)
-        .unwrap()
-        .gradients(&batch)
-        .unwrap();
+    let candle = CandleModel::from_model(&model, config).unwrap();
+    let (theirs, reference) = candle.gradients(&batch).unwrap();
+    let candle_mean = candle.actor_forward(&batch.obs, rows).unwrap();
+    let kl = independent_kl(&candle_mean, &std_of(&model), &batch);
+    assert!(
+        kl > 0.01,
+        "the rollout policy differs from the current one: {kl}"
+    );
     for (name, a, b) in [
         ("surrogate", ours.surrogate, theirs.surrogate),
         ("value", ours.value, theirs.value),
         ("entropy", ours.entropy, theirs.entropy),
-        ("kl", ours.kl, theirs.kl),
+        ("kl", ours.kl, kl),
     ] {
         assert!(
             (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
