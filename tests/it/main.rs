@@ -22,3 +22,4 @@ mod train_config;
 mod train_gradients;
 mod train_learning;
 mod train_nonfinite;
+mod train_optimizer;
