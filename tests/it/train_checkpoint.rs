@@ -1,9 +1,15 @@
-//! Checkpoints: a resumed run continues bit for bit, and bad or foreign checkpoints are clear errors.
+//! Checkpoints: a resumed run continues bit for bit (cart-pole, and the
+//! humanoid on a compiled spec), and bad or foreign checkpoints are clear errors.
+
+use std::collections::BTreeMap;
+use std::path::Path;
 
 use crate::support::trainer::{Scratch, small_config};
-use pbrsc::env::VecEnv;
 use pbrsc::env::cart_pole::CartPole;
+use pbrsc::env::{HumanoidConfig, HumanoidEnv, SpecEnv, VecEnv};
 use pbrsc::train::{CheckpointError, IterationStats, Policy, TrainError, Trainer};
+use pbrsc::{CompileOptions, compile_file};
+use safetensors::SafeTensors;
 
 const N_ENVS: usize = 16;
 const SPEC: &str = "spec-hash-1";
@@ -78,6 +84,109 @@ fn two_plus_two_iterations_with_a_resume_equal_four_straight() {
     );
     assert_eq!(straight.total_env_steps(), second.total_env_steps());
     assert_eq!(second.spec_hash(), SPEC);
+}
+
+/// The humanoid on the study's PBRS spec, small enough for a debug build:
+/// 4 robots, 0.15 s episodes (so that episodes end within an iteration and
+/// run on across a checkpoint); `seed` seeds the env.
+fn humanoid_env(seed: u64) -> SpecEnv {
+    let program = compile_file(Path::new("specs/pbrs.reward"), &CompileOptions::default())
+        .expect("the study's spec compiles")
+        .program;
+    let mut config = HumanoidConfig::default();
+    config.reset.episode_s = 0.15;
+    SpecEnv::new(HumanoidEnv::new(&config, 4, seed).unwrap(), &program).unwrap()
+}
+
+/// A humanoid trainer: small networks, 8 steps per env and 2 minibatches per iteration.
+fn humanoid_trainer(seed: u64) -> Trainer<SpecEnv> {
+    let mut config = small_config();
+    config.num_steps_per_env = 8;
+    config.num_mini_batches = 2;
+    Trainer::new(humanoid_env(seed), &config, seed)
+        .unwrap()
+        .with_spec_hash(SPEC)
+}
+
+/// The tensors (by name) and metadata of a checkpoint file.
+fn checkpoint_contents(path: &Path) -> (BTreeMap<String, Vec<u8>>, BTreeMap<String, String>) {
+    let bytes = std::fs::read(path).unwrap();
+    let (_, header) = SafeTensors::read_metadata(&bytes).unwrap();
+    let metadata = header.metadata().clone().unwrap_or_default();
+    let tensors = SafeTensors::deserialize(&bytes).unwrap();
+    let tensors = tensors
+        .tensors()
+        .into_iter()
+        .map(|(name, view)| (name, view.data().to_vec()))
+        .collect();
+    (tensors, metadata.into_iter().collect())
+}
+
+#[test]
+fn a_humanoid_run_resumed_from_a_file_equals_the_straight_run() {
+    let dir = Scratch::new("resume-humanoid");
+    let mut straight = humanoid_trainer(5);
+    let straight_stats: Vec<_> = (0..4)
+        .map(|_| timeless(straight.iteration().unwrap()))
+        .collect();
+
+    let mut first = humanoid_trainer(5);
+    let mut resumed_stats: Vec<_> = (0..2)
+        .map(|_| timeless(first.iteration().unwrap()))
+        .collect();
+    let mid = dir.path("mid.safetensors");
+    first.save_checkpoint(&mid).unwrap();
+    drop(first);
+    // A fresh env of another seed: robots, evaluator history, generators and
+    // observations must all come from the file.
+    let mut second = Trainer::resume(humanoid_env(999), &mid, SPEC).unwrap();
+    assert_eq!(second.iterations_done(), 2);
+    resumed_stats.extend((0..2).map(|_| timeless(second.iteration().unwrap())));
+
+    assert_eq!(straight_stats, resumed_stats);
+    let ended: usize = straight_stats[2..]
+        .iter()
+        .map(|s| s.episodes.as_ref().map_or(0, |e| e.finished))
+        .sum();
+    assert!(ended >= 4, "episodes end after the resume ({ended})");
+    // Everything a checkpoint holds, written by each: every parameter, Adam
+    // moment, observation, running episode sum, the env's state (rapier
+    // worlds, generators, evaluator history), counters and both RNG states.
+    let (a, b) = (
+        dir.path("straight.safetensors"),
+        dir.path("resumed.safetensors"),
+    );
+    straight.save_checkpoint(&a).unwrap();
+    second.save_checkpoint(&b).unwrap();
+    let (tensors, metadata) = checkpoint_contents(&a);
+    let (other_tensors, other_metadata) = checkpoint_contents(&b);
+    for name in [
+        "actor.0.weight",
+        "optimizer.exp_avg_sq.critic.2.bias",
+        "trainer.obs",
+        "env.state",
+    ] {
+        assert!(
+            tensors.contains_key(name),
+            "no `{name}` in {:?}",
+            tensors.keys()
+        );
+    }
+    for key in ["rng.sample", "rng.shuffle", "adam_step", "learning_rate"] {
+        assert!(
+            metadata.contains_key(key),
+            "no `{key}` in {:?}",
+            metadata.keys()
+        );
+    }
+    assert_eq!(
+        tensors.keys().collect::<Vec<_>>(),
+        other_tensors.keys().collect::<Vec<_>>()
+    );
+    for (name, data) in &tensors {
+        assert!(data == &other_tensors[name], "`{name}` differs");
+    }
+    assert_eq!(metadata, other_metadata);
 }
 
 #[test]
