@@ -244,3 +244,54 @@ fn append(path: &Path, line: &str) -> Result<(), RunError> {
     writeln!(file, "{line}")
         .map_err(|e| RunError::io(format!("cannot write {}", path.display()), e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row whose returns a float parser that is not correctly rounded
+    /// (serde_json's default) reads back one ulp off.
+    fn row(iteration: u64) -> MetricsRow {
+        MetricsRow {
+            iteration,
+            env_steps: 96 * iteration,
+            wall_seconds: 0.1 * iteration as f64,
+            episodes: 2,
+            baseline_return: Some(1.180_902_470_648_288_7),
+            total_return: Some(-0.1 / 3.0),
+            episode_seconds: Some(0.15),
+            failure_rate: Some(0.5),
+            terms: vec![
+                ("height".into(), Some(1.180_902_470_648_288_7)),
+                ("lin_vel".into(), None),
+            ],
+            env_steps_per_second: 1e3 / 7.0,
+            rollout_seconds: 0.3,
+            env_seconds: 0.2,
+            learn_seconds: 0.1,
+            surrogate_loss: -0.01,
+            value_loss: 2.0 / 3.0,
+            entropy: 14.189_385_332_046_726,
+            kl: 0.253_072_974_904_744,
+            learning_rate: 1e-5 * 1.5,
+            action_std: 1.0 - 1e-3,
+        }
+    }
+
+    #[test]
+    fn metrics_read_back_bit_for_bit_and_keep_their_bits_through_a_resume() {
+        let root = std::env::temp_dir().join(format!("pbrsc-metrics-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let folder = RunFolder::create(&root).unwrap();
+        let names = ["height".to_string(), "lin_vel".to_string()];
+        let writer = MetricsWriter::open(&folder, &names, None).unwrap();
+        for i in 1..=3 {
+            writer.append(&row(i)).unwrap();
+        }
+        assert_eq!(read_metrics(&folder).unwrap(), [row(1), row(2), row(3)]);
+        // A resume from iteration 2 rewrites the rows it keeps from what it read.
+        MetricsWriter::open(&folder, &names, Some(2)).unwrap();
+        assert_eq!(read_metrics(&folder).unwrap(), [row(1), row(2)]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
