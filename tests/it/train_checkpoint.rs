@@ -149,17 +149,22 @@ fn a_humanoid_run_resumed_from_a_file_equals_the_straight_run() {
         .map(|s| s.episodes.as_ref().map_or(0, |e| e.finished))
         .sum();
     assert!(ended >= 4, "episodes end after the resume ({ended})");
-    // Everything a checkpoint holds, written by each: every parameter, Adam
-    // moment, observation, running episode sum, the env's state (rapier
-    // worlds, generators, evaluator history), counters and both RNG states.
     let (a, b) = (
         dir.path("straight.safetensors"),
         dir.path("resumed.safetensors"),
     );
     straight.save_checkpoint(&a).unwrap();
     second.save_checkpoint(&b).unwrap();
-    let (tensors, metadata) = checkpoint_contents(&a);
-    let (other_tensors, other_metadata) = checkpoint_contents(&b);
+    assert_same_checkpoints(&a, &b);
+}
+
+/// Everything two checkpoint files hold is equal, bit for bit: every
+/// parameter, Adam moment, observation, running episode sum, the env's
+/// state (rapier worlds, generators, evaluator history), counters and both
+/// RNG states.
+fn assert_same_checkpoints(a: &Path, b: &Path) {
+    let (tensors, metadata) = checkpoint_contents(a);
+    let (other_tensors, other_metadata) = checkpoint_contents(b);
     for name in [
         "actor.0.weight",
         "optimizer.exp_avg_sq.critic.2.bias",

@@ -66,6 +66,40 @@ fn with_a_dead_input(mut batch: Minibatch) -> Minibatch {
     batch
 }
 
+/// Two minibatches to take in turn, as an epoch takes its minibatches: one
+/// with value targets far off (its gradient norm stays far above
+/// `max_grad_norm`: clipped), one with small advantages and targets at the
+/// old values (its norm stays below: passed as is).
+fn loud_and_quiet(model: &ActorCritic) -> [Minibatch; 2] {
+    let mut loud = with_a_dead_input(minibatch(model, 600, 1));
+    for r in &mut loud.returns {
+        *r *= 10.0;
+    }
+    let mut quiet = with_a_dead_input(minibatch(model, 600, 2));
+    for x in quiet.advantages.iter_mut().chain(&mut quiet.returns) {
+        *x *= 0.01;
+    }
+    quiet.old_values.clone_from(&quiet.returns);
+    [loud, quiet]
+}
+
+/// Every parameter of the learner within f32 rounding of the reference's
+/// after `step` steps. Each step may round a parameter by half an f32 ulp,
+/// and the f32 update itself is off by about 1e-7 of lr: allow one ulp of the
+/// parameter plus 1e-8 per step (measured: at most 0.37 of that; the std,
+/// near 1, drifts most: about 5e-7 after 50 steps).
+fn assert_within_rounding(step: u32, params: &[f32], reference: &[f64]) {
+    let bound = |r: f64| f64::from(step) * (f64::from(f32::EPSILON) * r.abs() + 1e-8);
+    if let Some(at) = (0..params.len())
+        .find(|&i| (f64::from(params[i]) - reference[i]).abs() > bound(reference[i]))
+    {
+        panic!(
+            "step {step}: parameter {at} is {} against the reference's {}",
+            params[at], reference[at]
+        );
+    }
+}
+
 #[test]
 fn fifty_clipped_adam_steps_match_an_independent_f64_adam() {
     let config = PpoConfig {
@@ -78,19 +112,7 @@ fn fifty_clipped_adam_steps_match_an_independent_f64_adam() {
         ..PpoConfig::default()
     };
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 5);
-    // Two minibatches taken in turn, as an epoch takes its minibatches: one
-    // with value targets far off (its gradient norm stays far above
-    // `max_grad_norm`: clipped), one with small advantages and targets at
-    // the old values (its norm stays below: passed as is).
-    let mut loud = with_a_dead_input(minibatch(&model, 600, 1));
-    for r in &mut loud.returns {
-        *r *= 10.0;
-    }
-    let mut quiet = with_a_dead_input(minibatch(&model, 600, 2));
-    for x in quiet.advantages.iter_mut().chain(&mut quiet.returns) {
-        *x *= 0.01;
-    }
-    quiet.old_values.clone_from(&quiet.returns);
+    let [loud, quiet] = loud_and_quiet(&model);
     let mut learner = Learner::from_model(model.clone(), &config);
     let mut reference = ReferenceAdam::new(model.params());
     let max_norm = f64::from(config.max_grad_norm);
@@ -116,20 +138,7 @@ fn fifty_clipped_adam_steps_match_an_independent_f64_adam() {
             step % 2 == 1,
             "step {step}: only the loud batch is clipped (norm {norm})"
         );
-        // Each step may round a parameter by half an f32 ulp, and the f32
-        // update itself is off by about 1e-7 of lr: allow one ulp of the
-        // parameter plus 1e-8 per step (measured: at most 0.37 of that). The
-        // std, near 1, drifts most: about 5e-7 after 50 steps.
-        let bound = |r: f64| f64::from(step) * (f64::from(f32::EPSILON) * r.abs() + 1e-8);
-        let params = learner.model().params();
-        if let Some(at) = (0..params.len()).find(|&i| {
-            (f64::from(params[i]) - reference.params[i]).abs() > bound(reference.params[i])
-        }) {
-            panic!(
-                "step {step}: parameter {at} is {} against the reference's {}",
-                params[at], reference.params[at]
-            );
-        }
+        assert_within_rounding(step, learner.model().params(), &reference.params);
     }
     // The comparison is not vacuous: parameters moved far beyond the tolerance.
     let moved = learner
