@@ -42,13 +42,18 @@ fn ratio_coverage(model: &ActorCritic, batch: &Minibatch) -> [f64; 3] {
     counts.map(|c| c as f64 / batch.rows as f64)
 }
 
-/// The action std from the model's parameter, in f64.
+/// The action std from the model's parameter (`std`, or `log_std`), in f64.
 fn std_of(model: &ActorCritic) -> Vec<f64> {
-    model.params()[model.std_range()]
+    let tensors = model.tensors();
+    let t = tensors
         .iter()
-        .map(|&p| match model.std_type() {
-            NoiseStdType::Scalar => f64::from(p),
-            NoiseStdType::Log => f64::from(p).exp(),
+        .find(|t| t.name == "std" || t.name == "log_std")
+        .expect("the model has a std parameter");
+    model.params()[t.range.clone()]
+        .iter()
+        .map(|&p| match t.name.as_str() {
+            "log_std" => f64::from(p).exp(),
+            _ => f64::from(p),
         })
         .collect()
 }
