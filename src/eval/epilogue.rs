@@ -51,6 +51,7 @@ pub fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Handle>) 
 }
 
 /// The lanes of a column as a slice (a constant is spread into `buf`).
+#[inline(always)]
 pub fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &'a [f32] {
     match src {
         Src::Slice(s) => s,
@@ -63,6 +64,7 @@ pub fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usize) -> &
 
 impl Epilogue {
     /// Term rewards and the total for one chunk; updates previous potentials.
+    #[inline(always)]
     pub fn apply(
         &self,
         regs: &[f32],
@@ -119,6 +121,7 @@ impl Epilogue {
 }
 
 /// `w * f(s')`, times `dt` when weights are scaled.
+#[inline(always)]
 fn direct_rewards(out: &mut [f32], value: &[f32], dt: Option<&[f32]>, weight: f32) {
     match dt {
         Some(dt) => {
@@ -136,6 +139,7 @@ fn direct_rewards(out: &mut [f32], value: &[f32], dt: Option<&[f32]>, weight: f3
 
 /// `w * (gamma_s * Phi(s') - Phi(s))`, 0 where the step ended an episode;
 /// `Phi(s')` becomes the previous potential.
+#[inline(always)]
 fn potential_rewards(
     out: &mut [f32],
     value: &[f32],

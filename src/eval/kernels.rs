@@ -6,6 +6,35 @@ use super::fastmath;
 use super::state::History;
 use crate::ir::{BinOp, ReduceOp, UnOp};
 
+/// The instruction set the kernels are compiled for. The evaluator picks
+/// the widest the CPU has when it is built; the kernels use no fused
+/// multiply-add and no approximate instruction, so every choice computes
+/// bit-identical results (tested).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// What the crate is compiled for (on x86-64: SSE2, 4 lanes).
+    Baseline,
+    /// AVX2 (8 lanes), chosen at run time.
+    Avx2,
+}
+
+impl Isa {
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Baseline
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline target",
+            Isa::Avx2 => "AVX2",
+        }
+    }
+}
+
 /// What a chunk reads besides its registers.
 pub struct Frame<'a> {
     /// Signal columns, `stride` lanes each (the batch, or a gathered copy).
@@ -26,6 +55,7 @@ pub enum Src<'a> {
 
 impl<'a> Frame<'a> {
     /// A column that is not a register.
+    #[inline(always)]
     fn outside(&self, col: Col) -> Src<'a> {
         match col {
             Col::Signal(k) => {
@@ -44,6 +74,7 @@ impl<'a> Frame<'a> {
     }
 
     /// Any column, with the registers readable.
+    #[inline(always)]
     pub fn read(&self, col: Col, regs: &'a [f32]) -> Src<'a> {
         match col {
             Col::Reg(r) => Src::Slice(&regs[r as usize * CHUNK..][..self.len]),
@@ -62,6 +93,7 @@ struct Split<'r> {
 }
 
 impl<'r> Split<'r> {
+    #[inline(always)]
     fn new(regs: &'r mut [f32], out_reg: usize) -> (Split<'r>, &'r mut [f32]) {
         let (below, rest) = regs.split_at_mut(out_reg * CHUNK);
         let (out, above) = rest.split_at_mut(CHUNK);
@@ -75,6 +107,7 @@ impl<'r> Split<'r> {
         )
     }
 
+    #[inline(always)]
     fn src<'s>(&'s self, col: Col, frame: &Frame<'s>) -> Src<'s> {
         match col {
             Col::Reg(r) => {
@@ -92,6 +125,8 @@ impl<'r> Split<'r> {
 }
 
 /// Runs every instruction of `code` over the chunk described by `frame`.
+/// Inlined, with every kernel, into the evaluator's per-instruction-set loops.
+#[inline(always)]
 pub fn run(code: &Code, regs: &mut [f32], frame: &Frame) {
     for instr in &code.instrs {
         for (c, &out_reg) in instr.out.iter().enumerate() {
@@ -145,11 +180,13 @@ fn zip(out: &mut [f32], a: Src, b: Src, f: impl Fn(f32, f32) -> f32) {
     }
 }
 
+#[inline(always)]
 fn flag(b: bool) -> f32 {
     if b { 1.0 } else { 0.0 }
 }
 
 /// The language's `sign` in f32 (see `check::builtins::sign`).
+#[inline(always)]
 fn sign(x: f32) -> f32 {
     if x > 0.0 {
         1.0
@@ -160,6 +197,7 @@ fn sign(x: f32) -> f32 {
     }
 }
 
+#[inline(always)]
 fn unary(op: UnOp, out: &mut [f32], a: Src) {
     match op {
         UnOp::Neg => map(out, a, |x| -x),
@@ -178,6 +216,7 @@ fn unary(op: UnOp, out: &mut [f32], a: Src) {
     }
 }
 
+#[inline(always)]
 fn binary(op: BinOp, out: &mut [f32], a: Src, b: Src) {
     match op {
         BinOp::Add => zip(out, a, b, |x, y| x + y),
@@ -196,6 +235,7 @@ fn binary(op: BinOp, out: &mut [f32], a: Src, b: Src) {
     }
 }
 
+#[inline(always)]
 fn at(src: Src, i: usize) -> f32 {
     match src {
         Src::Slice(s) => s[i],
@@ -204,6 +244,7 @@ fn at(src: Src, i: usize) -> f32 {
 }
 
 /// `select` is rare in rewards; one generic loop serves every operand kind.
+#[inline(always)]
 fn select(out: &mut [f32], cond: Src, a: Src, b: Src) {
     for (i, o) in out.iter_mut().enumerate() {
         *o = if at(cond, i) != 0.0 {
@@ -214,6 +255,7 @@ fn select(out: &mut [f32], cond: Src, a: Src, b: Src) {
     }
 }
 
+#[inline(always)]
 fn reduce<'a>(op: ReduceOp, out: &mut [f32], mut operands: impl Iterator<Item = Src<'a>>) {
     let first = operands.next().expect("a reduction has operands");
     map(out, first, |x| x);

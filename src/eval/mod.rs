@@ -28,6 +28,13 @@ mod tests;
 pub use codegen::CHUNK;
 pub use fastmath::exp as fast_exp;
 
+pub use kernels::Isa;
+
+/// The instruction set this machine's evaluators run their kernels on.
+pub fn kernel_isa() -> &'static str {
+    Isa::detect().name()
+}
+
 use crate::ir::{Program, TermMeta};
 use crate::schema::{Schema, SignalBatch, SignalId};
 use codegen::{Code, Col};
@@ -87,6 +94,8 @@ pub struct Evaluator {
     scratch: Vec<f32>,
     widths: Vec<usize>,
     fingerprint: String,
+    /// What `eval` runs on; every choice gives bit-identical results.
+    isa: Isa,
 }
 
 /// Signal columns a program reads (to gather for a partial reset).
@@ -175,6 +184,7 @@ impl Evaluator {
             scratch: vec![0.0; n_columns * codegen::CHUNK],
             widths,
             fingerprint: program.fingerprint(),
+            isa: Isa::detect(),
         })
     }
 
@@ -203,6 +213,34 @@ impl Evaluator {
     /// The rewards of the step whose resulting signals are `signals`.
     pub fn eval(&mut self, signals: &SignalBatch) -> Rewards<'_> {
         self.check_batch(signals);
+        match self.isa {
+            Isa::Baseline => self.eval_chunks(signals),
+            // SAFETY: `Isa::detect` returns `Avx2` only where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.eval_chunks_avx2(signals) },
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx2 => self.eval_chunks(signals),
+        }
+        self.history.advance();
+        Rewards {
+            total: &self.out_total,
+            terms: &self.out_terms,
+            n_envs: self.n_envs,
+        }
+    }
+
+    /// [`Evaluator::eval_chunks`] compiled for AVX2: the same code on 8 lanes
+    /// per instruction instead of 4 (no FMA contraction, so the same results).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn eval_chunks_avx2(&mut self, signals: &SignalBatch) {
+        self.eval_chunks(signals)
+    }
+
+    /// Every chunk of lanes: the code, the epilogue, the history push. Inlined
+    /// (with everything it calls) into each instruction-set variant.
+    #[inline(always)]
+    fn eval_chunks(&mut self, signals: &SignalBatch) {
         let n = self.n_envs;
         for start in (0..n).step_by(codegen::CHUNK) {
             let len = codegen::CHUNK.min(n - start);
@@ -231,12 +269,6 @@ impl Evaluator {
                 len,
                 n,
             );
-        }
-        self.history.advance();
-        Rewards {
-            total: &self.out_total,
-            terms: &self.out_terms,
-            n_envs: n,
         }
     }
 
@@ -347,6 +379,7 @@ impl Evaluator {
 }
 
 /// Records this step's value of every history slot for the chunk's lanes.
+#[inline(always)]
 fn push_history(
     code: &Code,
     regs: &[f32],

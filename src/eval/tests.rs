@@ -190,3 +190,33 @@ fn the_study_programs_registers_fit_in_l1() {
         code.n_regs
     );
 }
+
+#[test]
+fn every_instruction_set_gives_bit_identical_rewards() {
+    // The kernels use no fused multiply-add and no approximation, so the AVX2
+    // build of the kernels must equal the baseline build bit for bit.
+    if Isa::detect() == Isa::Baseline {
+        return; // nothing else to compare on this CPU
+    }
+    let compiled =
+        compile_source("specs/shaped.reward", SHAPED, &CompileOptions::default()).unwrap();
+    let schema = humanoid();
+    let n = 300;
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let batches: Vec<SignalBatch> = (0..4).map(|_| random_batch(&mut rng, n, 0.1)).collect();
+    let mut wide = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    let mut baseline = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    baseline.isa = Isa::Baseline;
+    wide.reset_all(&batches[0]);
+    baseline.reset_all(&batches[0]);
+    for batch in &batches[1..] {
+        let want: Vec<u32> = baseline
+            .eval(batch)
+            .terms
+            .iter()
+            .map(|x| x.to_bits())
+            .collect();
+        let got: Vec<u32> = wide.eval(batch).terms.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(got, want);
+    }
+}
