@@ -1,7 +1,9 @@
 //! Learner benchmark: one PPO gradient step on 24,576 rows and one policy forward on 4,096 rows,
 //! candle as shipped against the hand-written path, in the same run.
 //!
-//! `cargo bench --bench learner`. The shapes are the study's: 38 observations,
+//! `cargo bench --bench learner` (`-- --peers`: the hand-written path alone,
+//! printed as `peers update SECONDS` and `peers forward SECONDS`, for
+//! `benches/peers/run.py`). The shapes are the study's: 38 observations,
 //! 10 actions, actor and critic [256, 256, 256] ELU; 24,576 rows is one of the
 //! four minibatches of 4096 envs x 24 steps.
 
@@ -173,10 +175,28 @@ fn report(what: &str, candle: Timing, ours: Timing, goal_ms: f64) {
     );
 }
 
+/// The hand-written update and forward alone, as `key seconds` lines.
+fn peers(model: &ActorCritic, config: &PpoConfig, batch: &Minibatch) {
+    let mut learner = Learner::from_model(model.clone(), config);
+    let update = timing::median_time(9, Duration::from_millis(200), || {
+        learner.gradient_step(batch).expect("finite step");
+    });
+    let obs = &batch.obs[..FORWARD_ROWS * OBS_DIM];
+    let mut policy = Policy::from_model(model, 0);
+    let forward = timing::median_time(15, Duration::from_millis(200), || {
+        policy.act(obs, true).expect("finite observations");
+    });
+    println!("peers update {:.9}", update.as_secs_f64());
+    println!("peers forward {:.9}", forward.as_secs_f64());
+}
+
 fn main() {
     let config = PpoConfig::default();
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 0);
     let batch = minibatch(&model, UPDATE_ROWS, 1);
+    if std::env::args().any(|a| a == "--peers") {
+        return peers(&model, &config, &batch);
+    }
     println!(
         "learner benchmark: {} threads, actor/critic {:?}",
         rayon::current_num_threads(),
