@@ -74,7 +74,8 @@ fn measure(setting: &str, n_envs: usize, threads: usize, min_sample: Duration) -
 /// `--steps SETTING ENVS THREADS STEPS`: run exactly that and print nothing
 /// else, for profilers (`perf stat`, `perf record`).
 fn fixed_run(args: &[String]) {
-    let [setting, n_envs, threads, steps] = args else {
+    // `cargo bench` appends `--bench` after the arguments.
+    let [setting, n_envs, threads, steps, ..] = args else {
         panic!("--steps SETTING ENVS THREADS STEPS");
     };
     let (n_envs, threads, steps): (usize, usize, usize) = (
