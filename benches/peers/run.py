@@ -92,13 +92,17 @@ def pbrsc_keyed(bench, threads):
 
 
 def span(values, fmt):
+    """The range of a figure over rounds (one value when they agree)."""
     lo, hi = min(values), max(values)
     return fmt(lo) if lo == hi or fmt(lo) == fmt(hi) else f"{fmt(lo)}-{fmt(hi)}"
 
 
-def ratio_span(a, b):
-    """Range of a/b over rounds measured side by side."""
-    return span([x / y for x, y in zip(a, b)], lambda r: f"{r:.2f}x")
+def ratio_span(a, b, best=min):
+    """a/b of the best of each side (the least disturbed rounds; `best` is
+    `min` for times, `max` for rates), then the range of a/b over rounds
+    measured side by side."""
+    rounds = span([x / y for x, y in zip(a, b)], lambda r: f"{r:.2f}x")
+    return f"{best(a) / best(b):.2f}x" + (f" (rounds {rounds})" if len(a) > 1 else "")
 
 
 def rate(v):
@@ -130,7 +134,7 @@ def physics(rounds, quick):
         print(f"  {threads} thread{'s' if threads > 1 else ''}: MuJoCo 4.0 rollout (Euler, 1 kHz) "
               f"{span(mj, rate)}  ({100 * max(fallen):.0f}% of robots below 0.3 m at the end)")
         for s, what in settings:
-            print(f"    pbrsc {s:<8} {span(ours[s], rate):>13}  {ratio_span(ours[s], mj):>12} of MuJoCo   {what}")
+            print(f"    pbrsc {s:<8} {span(ours[s], rate):>13}  {ratio_span(ours[s], mj, max):>12} of MuJoCo   {what}")
 
 
 def learner(rounds):
@@ -171,7 +175,7 @@ def reward(rounds, pbrsc):
           f"(PyTorch agrees with `pbrsc eval` term by term to {worst:.0e})")
     print(f"  legged_gym-style eager PyTorch (2 threads) {span(eager, ms):>18}   pbrsc {ratio_span(eager, ours)} faster")
     print(f"  torch.compile of it (2 threads)            {span(compiled, ms):>18}   pbrsc {ratio_span(compiled, ours)} faster"
-          f"   (compiling took {span(compile_s, lambda s: f'{s:.0f} s')})")
+          f"   (compiling took {span(compile_s, lambda s: f'{s:.1f} s')})")
     print(f"  pbrsc compiled evaluator (1 thread)        {span(ours, ms):>18}")
 
 

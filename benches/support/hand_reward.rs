@@ -7,10 +7,15 @@
 //! `fast_exp`, and state and outputs are flat buffers allocated once. Each
 //! variant is compiled twice: for the baseline x86-64 target (SSE2, what the
 //! crate is built for) and, through `#[target_feature]`, for AVX2 and FMA,
-//! chosen at run time like the evaluator's kernels. The release build was
-//! checked to vectorise the loops (`objdump -d` of the bench binary: the
-//! AVX2 bodies are `vmulps`/`vaddps`/`vblendvps` on `ymm` registers, the
-//! baseline ones the same on `xmm`).
+//! chosen at run time like the evaluator's kernels. How it was checked to
+//! vectorise: `objdump -d` of the release bench binary, counting packed
+//! (`vmulps`/`vaddps`/`vsubps`/`vmaxps` on `ymm`) against scalar (`..ss`)
+//! arithmetic in `fused_avx2` and `by_columns_avx2`: about 290 packed in
+//! each, the scalar ones being the same formulas for the lanes left over
+//! after the blocks (`fused_block::<1>`, loop remainders). The fused loop's
+//! lanes are blocked in arrays and its joint sums run joints-outer: with
+//! slices indexed per lane, or a joint loop inside the lane loop, LLVM left
+//! it scalar (bounds checks; a float reduction it may not reorder).
 
 use pbrsc::eval::fast_exp;
 use pbrsc::schema::{Schema, SignalId};
