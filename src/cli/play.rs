@@ -203,10 +203,7 @@ fn build_outputs(
     let schema = schema::by_name(program.env())
         .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;
     let mode = describe_mode(args);
-    let title = format!(
-        "{} at iteration {iteration}: {mode}",
-        loaded.folder.root().display()
-    );
+    let title = format!("{} at iteration {iteration}: {mode}", loaded.folder.label());
     let plot =
         plot::render(&tracking::tracking_figure(record, &title)).map_err(anyhow::Error::new)?;
     let (gif, animation) = if args.no_animation {

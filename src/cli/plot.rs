@@ -33,7 +33,7 @@ fn read_run(path: &Path) -> Result<runs::RunCurves, RunError> {
     }
     let program = &loaded.compiled.program;
     Ok(runs::RunCurves {
-        name: path.display().to_string(),
+        name: run::run_label(path),
         variant: program.variant().label().to_string(),
         rows,
         terms: program

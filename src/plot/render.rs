@@ -153,8 +153,12 @@ fn draw_panel<DB: DrawingBackend>(
     let log_label = |x: &f64| short_number(10f64.powf(*x));
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(&panel.x_label).y_desc(&panel.y_label);
+    // Iterations read 50, not 50.0.
+    let linear_label = |x: &f64| short_number(*x);
     if panel.log_x {
         mesh.x_label_formatter(&log_label);
+    } else {
+        mesh.x_label_formatter(&linear_label);
     }
     mesh.draw().map_err(draw_error)?;
     for series in &panel.series {

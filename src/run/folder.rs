@@ -13,6 +13,22 @@ pub struct RunFolder {
     root: PathBuf,
 }
 
+/// See [`RunFolder::label`].
+pub fn run_label(root: &Path) -> String {
+    if root.is_relative() {
+        return root.display().to_string();
+    }
+    let below_cwd = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| root.strip_prefix(cwd).ok().map(Path::to_path_buf));
+    match below_cwd {
+        Some(rel) if !rel.as_os_str().is_empty() => rel.display().to_string(),
+        _ => root
+            .file_name()
+            .map_or_else(|| "run".to_string(), |n| n.to_string_lossy().into_owned()),
+    }
+}
+
 /// `iter_000050.ckpt`: sorts by iteration as text.
 pub fn checkpoint_name(iteration: u64) -> String {
     format!("iter_{iteration:06}.ckpt")
@@ -90,6 +106,13 @@ impl RunFolder {
 
     pub fn root(&self) -> &Path {
         &self.root
+    }
+
+    /// How figures and reports name the run: its path relative to the
+    /// current directory when it lies below it, else the folder's own name,
+    /// so that no machine's absolute path ends up inside an image.
+    pub fn label(&self) -> String {
+        run_label(&self.root)
     }
 
     pub(crate) fn config_path(&self) -> PathBuf {
@@ -230,6 +253,14 @@ fn civil_from_days(days: i64) -> (i64, u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_is_labelled_without_the_machine_s_absolute_path() {
+        assert_eq!(run_label(Path::new("runs/pbrs-seed1")), "runs/pbrs-seed1");
+        let cwd = std::env::current_dir().unwrap();
+        assert_eq!(run_label(&cwd.join("runs/a")), "runs/a");
+        assert_eq!(run_label(Path::new("/elsewhere/studies/cpu1")), "cpu1");
+    }
 
     #[test]
     fn civil_dates_are_right() {

@@ -23,7 +23,7 @@ mod train;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
 pub(crate) use folder::utc_now;
-pub use folder::{RunFolder, Which, checkpoint_name};
+pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub use metrics::{MetricsRow, read_metrics};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};
