@@ -1,6 +1,6 @@
 //! The MIT Humanoid's signal schema: the table a `env humanoid` spec is checked against.
 //!
-//! The joint order is the robot's (paper.md, "Robot"); the environment checks at
+//! The joint order is the robot's (docs/study.md, "The robot"); the environment checks at
 //! start-up that its URDF's actuated joints have exactly these names in this order.
 
 use super::{JointName, Layout, Schema, SignalDef, SignalKind};

@@ -1,5 +1,5 @@
 //! The study's reward, term by term, against formulas written out here in f64
-//! (paper.md's tables, reference-code choices), on random batches; and the
+//! (docs/study.md's tables, the reference code's choices), on random batches; and the
 //! telescoping of the PBRS terms over episodes with resets.
 
 // Env and term indices are the subject of these tests; they read best as indices.
@@ -17,7 +17,7 @@ const N_ENVS: usize = 257; // two chunks and a bit
 const DT: f64 = 0.01;
 const SIGMA: f64 = 0.5;
 
-/// The robot's limits from paper.md: effort, and position (knee [0, 3], ankle +-1.5, others +-6.28).
+/// The robot's limits (docs/study.md): effort, and position (knee [0, 3], ankle +-1.5, others +-6.28).
 const TAU_MAX: [f64; 5] = [34.0, 34.0, 72.0, 144.0, 68.0];
 const Q_LIMITS: [(f64, f64); 5] = [
     (-HIP_LIMIT, HIP_LIMIT),

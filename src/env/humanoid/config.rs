@@ -1,5 +1,5 @@
 //! Settings of the humanoid task, with the study's values as defaults
-//! (paper.md: "Robot", "Control and simulation", "Observations").
+//! (docs/study.md: "The robot", "Control and simulation", "Observations").
 //!
 //! Loaded from TOML: unknown keys are an error (serde's `deny_unknown_fields`,
 //! reported by the toml crate with the key's line), and [`HumanoidConfig::validate`]
