@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, Translation3};
 use pbrsc::env::humanoid::MIT_HUMANOID_URDF;
-use pbrsc::env::sim::{BaseState, JointModel, PdGains, RobotState, RobotWorld, SimSettings};
+use pbrsc::env::sim::{BaseState, Engine, PdGains, RobotState, RobotWorld, SimSettings};
 use pbrsc::env::urdf::{RobotModel, parse_urdf};
 use rapier3d::prelude::{Rotation, Vector};
 
@@ -12,13 +12,22 @@ fn model() -> RobotModel {
     parse_urdf(MIT_HUMANOID_URDF).unwrap()
 }
 
-const JOINT_MODELS: [JointModel; 2] = [JointModel::Multibody, JointModel::Impulse];
+const ENGINES: [Engine; 3] = [
+    Engine::Articulated,
+    Engine::RapierMultibody,
+    Engine::RapierImpulse,
+];
 
-/// The default physics with `joints`.
-fn with(joints: JointModel) -> SimSettings {
+/// The default physics on `engine`.
+fn with(engine: Engine) -> SimSettings {
+    SimSettings::default().with_engine(engine)
+}
+
+/// The accuracy reference: rapier's multibody at 4 solver iterations.
+fn reference() -> SimSettings {
     SimSettings {
-        joints,
-        ..SimSettings::default()
+        solver_iterations: 4,
+        ..with(Engine::RapierMultibody)
     }
 }
 
@@ -37,12 +46,12 @@ fn gains(kp: f32, kd: f32, model: &RobotModel) -> PdGains {
 
 #[test]
 fn a_free_falling_robot_follows_gravity() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         free_fall(joints);
     }
 }
 
-fn free_fall(joints: JointModel) {
+fn free_fall(joints: Engine) {
     let model = model();
     let mut world = RobotWorld::new(&model, &[base_at(5.0)], &with(joints));
     let limp = gains(0.0, 0.0, &model);
@@ -93,7 +102,7 @@ fn pinned_response(settings: &SimSettings, targets: &[f32], seconds: f32) -> Vec
 const TARGETS: [f32; 10] = [0.2, -0.15, -0.5, 0.9, 0.3, -0.2, 0.15, -0.3, 0.6, -0.4];
 
 /// Every joint angle in `q` is within `tolerance` (rad) of [`TARGETS`].
-fn assert_near_targets(q: &[f32], tolerance: f32, joints: JointModel) {
+fn assert_near_targets(q: &[f32], tolerance: f32, joints: Engine) {
     for j in 0..10 {
         assert!(
             (q[j] - TARGETS[j]).abs() < tolerance,
@@ -106,12 +115,12 @@ fn assert_near_targets(q: &[f32], tolerance: f32, joints: JointModel) {
 
 #[test]
 fn with_the_base_pinned_pd_drives_each_joint_to_its_target() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         pinned_tracking(joints);
     }
 }
 
-fn pinned_tracking(joints: JointModel) {
+fn pinned_tracking(joints: Engine) {
     let settings = SimSettings {
         gravity: 0.0,
         ..with(joints)
@@ -133,7 +142,7 @@ fn pinned_tracking(joints: JointModel) {
 
 #[test]
 fn under_gravity_pd_holds_the_legs_near_their_targets() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         let trajectory = pinned_response(&with(joints), &TARGETS, 1.5);
         // Kp = 30 against the weight of the leg below the joint: a small sag.
         assert_near_targets(trajectory.last().unwrap(), 0.15, joints);
@@ -141,29 +150,27 @@ fn under_gravity_pd_holds_the_legs_near_their_targets() {
 }
 
 #[test]
-fn the_fast_and_accurate_settings_track_the_reference_step_response() {
-    let reference = pinned_response(
-        &SimSettings {
-            solver_iterations: 4,
-            ..SimSettings::default()
-        },
-        &TARGETS,
-        0.5,
-    );
+fn every_engine_tracks_the_reference_step_response() {
+    let reference = pinned_response(&reference(), &TARGETS, 0.5);
     let settings = [
-        ("default (1 kHz, 1 iteration)", SimSettings::default()),
+        ("articulated (default)", SimSettings::default(), 0.02),
+        ("rapier multibody, 1 iteration", with(Engine::RapierMultibody), 0.02),
         (
-            "fast (500 Hz)",
+            "rapier multibody at 500 Hz",
             SimSettings {
                 dt: 0.002,
-                ..SimSettings::default()
+                ..with(Engine::RapierMultibody)
             },
+            0.02,
         ),
+        // Without the rotor inertia the joints respond sooner.
+        ("rapier impulse joints", with(Engine::RapierImpulse), 0.08),
     ];
-    for (name, settings) in settings {
+    for (name, settings, tolerance) in settings {
         let worst = worst_deviation(&pinned_response(&settings, &TARGETS, 0.5), &reference);
+        eprintln!("{name}: worst {worst:.4} rad from the reference");
         assert!(
-            worst < 0.02,
+            worst < tolerance,
             "{name}: worst joint deviation {worst:.4} rad from the 4-iteration reference"
         );
     }
@@ -180,14 +187,10 @@ fn worst_deviation(trajectory: &[Vec<f32>], reference: &[Vec<f32>]) -> f32 {
 }
 
 #[test]
-fn impulse_joints_track_the_multibody_step_response() {
-    let reference = pinned_response(&SimSettings::default(), &TARGETS, 0.5);
-    let impulse = pinned_response(&with(JointModel::Impulse), &TARGETS, 0.5);
-    let worst = worst_deviation(&impulse, &reference);
-    eprintln!("impulse vs multibody: worst {worst:.4} rad");
-    // Without the rotor inertia the joints respond sooner; the gap closes as
-    // both settle on their targets.
-    assert!(worst < 0.08, "worst joint deviation {worst:.4} rad");
+fn impulse_joints_settle_on_the_multibody_step_response() {
+    let reference = pinned_response(&with(Engine::RapierMultibody), &TARGETS, 0.5);
+    let impulse = pinned_response(&with(Engine::RapierImpulse), &TARGETS, 0.5);
+    // The gap of the early response closes as both settle on their targets.
     let settled = worst_deviation(&impulse[40..], &reference[40..]);
     eprintln!("impulse vs multibody after 0.4 s: {settled:.4} rad");
     assert!(settled < 0.025, "after 0.4 s: {settled:.4} rad");
@@ -195,12 +198,12 @@ fn impulse_joints_track_the_multibody_step_response() {
 
 #[test]
 fn a_robot_lying_still_on_the_ground_is_held_up_by_its_contacts() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         held_up_by_contacts(joints);
     }
 }
 
-fn held_up_by_contacts(joints: JointModel) {
+fn held_up_by_contacts(joints: Engine) {
     let model = model();
     let mut world = RobotWorld::new(&model, &[base_at(0.75)], &with(joints));
     let stiff = gains(30.0, 5.0, &model);
@@ -228,13 +231,13 @@ fn held_up_by_contacts(joints: JointModel) {
     assert!(total.z > 0.0, "contact forces push the robot up");
     let gap = world.largest_joint_gap(0);
     match joints {
-        JointModel::Multibody => assert_eq!(gap, 0.0, "multibody joints are exact"),
-        JointModel::Impulse => assert!(gap < 0.005, "a joint opened by {gap} m"),
+        Engine::RapierImpulse => assert!(gap < 0.005, "a joint opened by {gap} m"),
+        _ => assert_eq!(gap, 0.0, "reduced coordinates: joints are exact"),
     }
 }
 
 /// A robot's joint positions and velocities are those of `state`.
-fn assert_joints_in(world: &RobotWorld, robot: usize, state: &RobotState, joints: JointModel) {
+fn assert_joints_in(world: &RobotWorld, robot: usize, state: &RobotState, joints: Engine) {
     let n = state.q.len();
     let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
     world.joint_state(robot, &mut q, &mut qd);
@@ -252,12 +255,12 @@ fn assert_joints_in(world: &RobotWorld, robot: usize, state: &RobotState, joints
 
 #[test]
 fn set_state_puts_the_robot_in_the_given_state() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         set_state_round_trip(joints);
     }
 }
 
-fn set_state_round_trip(joints: JointModel) {
+fn set_state_round_trip(joints: Engine) {
     let model = model();
     let mut world = RobotWorld::new(&model, &[base_at(1.0), base_at(1.0)], &with(joints));
     let rotation = Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, 0.3, -0.1, 0.2);
@@ -284,12 +287,12 @@ fn set_state_round_trip(joints: JointModel) {
 
 #[test]
 fn joint_angles_follow_the_urdf_convention() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         urdf_convention(joints);
     }
 }
 
-fn urdf_convention(joints: JointModel) {
+fn urdf_convention(joints: Engine) {
     // Forward kinematics computed here from the model alone: the child frame is
     // the joint origin turned by q about the joint axis (URDF), right-handed.
     let model = model();
@@ -384,7 +387,7 @@ const SLIDER_ARM_URDF: &str = r#"<robot name="slider_arm">
 fn prismatic_and_revolute_joints_track_pd_targets_and_take_states() {
     let model = parse_urdf(SLIDER_ARM_URDF).unwrap();
     let targets = [0.2f32, 0.5];
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         let settings = SimSettings {
             gravity: 0.0,
             ..with(joints)

@@ -348,6 +348,18 @@ impl HumanoidConfig {
     fn validate_sim(&self) -> Result<(), EnvError> {
         let s = &self.sim;
         check(
+            s.joints.is_none(),
+            "sim.joints",
+            "was renamed: use `sim.engine = \"articulated\"` (the default), \
+             `\"rapier-multibody\"` or `\"rapier-impulse\"`"
+                .to_string(),
+        )?;
+        check(
+            (1..=256).contains(&s.contact_iterations),
+            "sim.contact_iterations",
+            format!("must be in 1..=256, found {}", s.contact_iterations),
+        )?;
+        check(
             s.dt.is_finite() && s.dt > 0.0 && s.dt <= 0.05,
             "sim.dt",
             format!("must be in (0, 0.05] s, found {}", s.dt),

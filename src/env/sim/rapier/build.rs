@@ -1,15 +1,15 @@
 //! Building a rapier world of robots from a [`RobotModel`].
 //!
-//! Each robot is one multibody with a floating base (reduced coordinates, so
-//! joints never drift apart) or, with [`JointModel::Impulse`], free rigid
-//! bodies held by impulse joints. Robot shapes collide with the ground only:
-//! robot-robot and self contacts are filtered by collision groups, so many
-//! robots can share a world without meeting.
+//! Each robot is one rigid body per model body, then joined into one
+//! multibody with a floating base (reduced coordinates, so joints never
+//! drift apart) or held by impulse joints. Robot shapes collide with the
+//! ground only: robot-robot and self contacts are filtered by collision
+//! groups, so many robots can share a world without meeting.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
-use super::{JointModel, SimSettings};
+use crate::env::sim::SimSettings;
 use crate::env::urdf::{Geometry, JointKind, RobotModel};
 
 /// Collision group of robot shapes; they collide with [`GROUND`] only.
@@ -23,19 +23,14 @@ pub(crate) struct RobotHandles {
     pub bodies: Vec<RigidBodyHandle>,
     /// Every collider with the index of its model body.
     pub colliders: Vec<(ColliderHandle, usize)>,
-    pub joints: Articulation,
 }
 
-/// What holds a robot's bodies together.
+/// A robot's multibody and where its bodies are in it.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub(crate) enum Articulation {
-    Multibody {
-        multibody: MultibodyIndex,
-        /// Multibody link id of each model body.
-        body_links: Vec<usize>,
-    },
-    /// One impulse joint per model joint, in model order.
-    Impulse(Vec<ImpulseJointHandle>),
+pub(crate) struct MultibodyLinks {
+    pub multibody: MultibodyIndex,
+    /// Multibody link id of each model body.
+    pub body_links: Vec<usize>,
 }
 
 pub(crate) fn to_pose(iso: &Isometry3<f64>) -> Pose {
@@ -128,7 +123,8 @@ fn generic_joint(model: &RobotModel, j: usize) -> GenericJoint {
     builder.build()
 }
 
-/// Adds one robot with its base frame at `base` and every joint at zero.
+/// Adds one robot's bodies and colliders, base frame at `base`, every joint
+/// at zero, nothing holding them together yet.
 pub(crate) fn add_robot(
     world: &mut PhysicsWorld,
     model: &RobotModel,
@@ -136,27 +132,27 @@ pub(crate) fn add_robot(
     settings: &SimSettings,
 ) -> RobotHandles {
     let (bodies, colliders) = add_bodies(world, model, base, settings);
-    let joints = match settings.joints {
-        JointModel::Multibody => add_multibody(world, model, &bodies),
-        JointModel::Impulse => Articulation::Impulse(
-            (0..model.joints.len())
-                .map(|j| {
-                    let joint = &model.joints[j];
-                    world.impulse_joints.insert(
-                        bodies[joint.parent],
-                        bodies[joint.child],
-                        generic_joint(model, j),
-                        true,
-                    )
-                })
-                .collect(),
-        ),
-    };
-    RobotHandles {
-        bodies,
-        colliders,
-        joints,
-    }
+    RobotHandles { bodies, colliders }
+}
+
+/// Holds a robot's bodies together by one impulse joint per model joint,
+/// in model order.
+pub(crate) fn add_impulse_joints(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> Vec<ImpulseJointHandle> {
+    (0..model.joints.len())
+        .map(|j| {
+            let joint = &model.joints[j];
+            world.impulse_joints.insert(
+                bodies[joint.parent],
+                bodies[joint.child],
+                generic_joint(model, j),
+                true,
+            )
+        })
+        .collect()
 }
 
 fn mass_properties(model: &RobotModel, b: usize) -> MassProperties {
@@ -222,11 +218,11 @@ fn add_bodies(
 }
 
 /// Joins the robot's bodies into one multibody with armature and damping set.
-fn add_multibody(
+pub(crate) fn add_multibody(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     bodies: &[RigidBodyHandle],
-) -> Articulation {
+) -> MultibodyLinks {
     for body in model.bodies.iter().skip(1) {
         let j = body.parent_joint.expect("non-root bodies have a joint");
         let joint = &model.joints[j];
@@ -275,7 +271,7 @@ fn add_multibody(
         multibody.damping_mut()[joint_dofs[j]] = joint.damping as f32;
         multibody.armature_mut()[joint_dofs[j]] = joint.armature as f32;
     }
-    Articulation::Multibody {
+    MultibodyLinks {
         multibody: root.multibody,
         body_links,
     }

@@ -1,15 +1,128 @@
-//! Robots whose links are free rigid bodies held by impulse joints: joint
+//! The rapier impulse-joint engine (`sim.engine = "rapier-impulse"`): robots
+//! whose links are free rigid bodies held by impulse joints; joint
 //! coordinates read from the bodies, and states written as body poses and
-//! velocities ([`super::JointModel::Impulse`]).
+//! velocities.
 //!
 //! Nothing here keeps its own copy of a joint coordinate: `q` and `qd` are
 //! always measured from the two bodies, so they include whatever the solver
 //! left of a joint's opening (a millimetre or two at one solver iteration).
 
+use nalgebra::Isometry3;
 use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
 
-use super::Kinematics;
-use crate::env::urdf::JointKind;
+use super::{Kinematics, RapierWorld, build};
+use crate::env::sim::{BaseState, BodyVelocity, PdGains, Physics, RobotState, SimSettings};
+use crate::env::urdf::{JointKind, RobotModel};
+
+/// Robots as rigid bodies held by impulse joints.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct ImpulseWorld {
+    rapier: RapierWorld,
+    /// Per robot: one impulse joint per model joint, in model order.
+    joints: Vec<Vec<ImpulseJointHandle>>,
+}
+
+impl ImpulseWorld {
+    pub(crate) fn new(model: &RobotModel, bases: &[Isometry3<f64>], settings: &SimSettings) -> Self {
+        let mut rapier = RapierWorld::new(model, bases, settings);
+        let joints = (rapier.robots.iter())
+            .map(|robot| build::add_impulse_joints(&mut rapier.world, model, &robot.bodies))
+            .collect();
+        ImpulseWorld { rapier, joints }
+    }
+
+    fn base_is_dynamic(&self, robot: usize) -> bool {
+        self.rapier.world.bodies[self.rapier.robots[robot].bodies[0]].is_dynamic()
+    }
+}
+
+impl Physics for ImpulseWorld {
+    fn n_robots(&self) -> usize {
+        self.joints.len()
+    }
+
+    fn n_joints(&self) -> usize {
+        self.rapier.n_joints()
+    }
+
+    fn dt(&self) -> f32 {
+        self.rapier.dt()
+    }
+
+    fn joint_state(&self, robot: usize, q: &mut [f32], qd: &mut [f32]) {
+        let rapier = &self.rapier;
+        let bodies = &rapier.robots[robot].bodies;
+        joint_state(&rapier.world.bodies, bodies, &rapier.kinematics, q, qd);
+    }
+
+    fn base_state(&self, robot: usize) -> BaseState {
+        let base = &self.rapier.world.bodies[self.rapier.robots[robot].bodies[0]];
+        BaseState {
+            position: base.translation(),
+            rotation: *base.rotation(),
+            linvel: base.linvel(),
+            angvel: base.angvel(),
+        }
+    }
+
+    fn largest_joint_gap(&self, robot: usize) -> f32 {
+        let rapier = &self.rapier;
+        let bodies = &rapier.robots[robot].bodies;
+        largest_joint_gap(&rapier.world.bodies, bodies, &rapier.kinematics)
+    }
+
+    fn body_poses(&self, robot: usize, out: &mut Vec<Pose>) {
+        self.rapier.rigid_body_poses(robot, out);
+    }
+
+    fn body_velocities(&self, robot: usize, out: &mut Vec<BodyVelocity>) {
+        self.rapier.body_velocities(robot, out);
+    }
+
+    fn set_state(&mut self, robot: usize, state: &RobotState) {
+        let base_pose = Pose::from_parts(state.base.position, state.base.rotation);
+        let base_velocity = if self.base_is_dynamic(robot) {
+            (state.base.linvel, state.base.angvel)
+        } else {
+            (Vector::ZERO, Vector::ZERO)
+        };
+        let (poses, velocities) = forward_kinematics(
+            &self.rapier.kinematics,
+            base_pose,
+            base_velocity,
+            &state.q,
+            &state.qd,
+        );
+        let bodies = &self.rapier.robots[robot].bodies;
+        let joints = &self.joints[robot];
+        set_bodies(&mut self.rapier.world, bodies, joints, &poses, &velocities);
+    }
+
+    fn set_base_velocity(&mut self, robot: usize, linvel: Vector, angvel: Vector) {
+        if self.base_is_dynamic(robot) {
+            let bodies = &self.rapier.robots[robot].bodies;
+            set_base_velocity(&mut self.rapier.world.bodies, bodies, linvel, angvel);
+        }
+    }
+
+    fn set_base_fixed(&mut self, robot: usize, fixed: bool) {
+        self.rapier.set_base_fixed(robot, fixed);
+    }
+
+    fn step_pd(&mut self, targets: &[f32], gains: &PdGains, torques: &mut [f32]) {
+        // Impulse joints have no damping of their own: it is applied here.
+        self.rapier
+            .step_pd(targets, gains, torques, true, |rapier, robot, q, qd| {
+                let bodies = &rapier.robots[robot].bodies;
+                joint_state(&rapier.world.bodies, bodies, &rapier.kinematics, q, qd)
+            });
+    }
+
+    fn contact_forces(&self, robot: usize, out: &mut [Vector]) {
+        self.rapier.contact_forces(robot, out);
+    }
+}
 
 /// Velocity of the material point of `body` at world point `point`.
 fn point_velocity(body: &RigidBody, point: Vector) -> Vector {
@@ -28,7 +141,7 @@ fn twist_about_x(relative: Rotation) -> f32 {
 }
 
 /// Joint positions and velocities of the robot made of `bodies`.
-pub(super) fn joint_state(
+fn joint_state(
     bodies_set: &RigidBodySet,
     bodies: &[RigidBodyHandle],
     kinematics: &Kinematics,
@@ -57,7 +170,7 @@ pub(super) fn joint_state(
 
 /// The largest distance (m) between a joint's anchor on its parent and on
 /// its child: how far the solver let the robot's joints open.
-pub(super) fn largest_joint_gap(
+fn largest_joint_gap(
     bodies_set: &RigidBodySet,
     bodies: &[RigidBodyHandle],
     kinematics: &Kinematics,
@@ -81,7 +194,7 @@ pub(super) fn largest_joint_gap(
 
 /// World poses and centre-of-mass velocities `(linvel, angvel)` of every
 /// body for base pose `base`, base velocity (centre of mass) and joint state.
-pub(super) fn forward_kinematics(
+fn forward_kinematics(
     kinematics: &Kinematics,
     base: Pose,
     base_velocity: (Vector, Vector),
@@ -123,7 +236,7 @@ pub(super) fn forward_kinematics(
 
 /// Puts the robot's bodies at `poses` with `velocities`, and forgets the
 /// joints' warm-start impulses, which belonged to the previous state.
-pub(super) fn set_bodies(
+fn set_bodies(
     world: &mut PhysicsWorld,
     bodies: &[RigidBodyHandle],
     joints: &[ImpulseJointHandle],
@@ -147,7 +260,7 @@ pub(super) fn set_bodies(
 
 /// Adds the same rigid velocity change to every body of a robot, so that its
 /// base (centre of mass) moves at `linvel`, `angvel` with joint velocities kept.
-pub(super) fn set_base_velocity(
+fn set_base_velocity(
     bodies_set: &mut RigidBodySet,
     bodies: &[RigidBodyHandle],
     linvel: Vector,

@@ -1,0 +1,72 @@
+//! The velocity-level constraint solve: projected Gauss-Seidel on the
+//! Delassus matrix, contact by contact (normal row, then the friction pair
+//! projected on the Coulomb disc `|lambda_t| <= mu lambda_n`), then joint
+//! limits (one-sided), warm started from the previous step's impulses.
+//!
+//! Rows are visited in a fixed order (shapes, then joints, as built), so
+//! the result depends on the state alone.
+
+use super::contact::{Constraint, Rows};
+
+/// Relative regularisation of each row's diagonal: keeps the solve well
+/// posed when several contact points are redundant (a box face's corners).
+const REGULARISATION: f64 = 1e-6;
+
+/// The post-impulse velocity along row `i`.
+#[inline]
+fn row_velocity(rows: &Rows, i: usize) -> f64 {
+    let m = rows.n_rows;
+    let a = &rows.delassus[i * m..(i + 1) * m];
+    let dot: f64 = a.iter().zip(&rows.impulse[..m]).map(|(a, l)| a * l).sum();
+    rows.velocity[i] + dot
+}
+
+/// Solves for the impulses of `rows` (their `impulse` holds the warm start).
+pub(super) fn solve(rows: &mut Rows, friction: f64, iterations: usize) {
+    let m = rows.n_rows;
+    for i in 0..m {
+        rows.delassus[i * m + i] *= 1.0 + REGULARISATION;
+    }
+    for _ in 0..iterations {
+        for c in 0..rows.constraints.len() {
+            match rows.constraints[c] {
+                Constraint::Contact { row, .. } => contact(rows, row, friction),
+                Constraint::Limit { row, .. } => one_sided(rows, row),
+            }
+        }
+    }
+}
+
+/// One Gauss-Seidel update of a row whose impulse may only push (>= 0).
+#[inline]
+fn one_sided(rows: &mut Rows, i: usize) {
+    let m = rows.n_rows;
+    let residual = rows.target[i] - row_velocity(rows, i);
+    let updated = rows.impulse[i] + residual / rows.delassus[i * m + i];
+    rows.impulse[i] = updated.max(0.0);
+}
+
+/// One update of a contact: the normal row, then both friction rows, whose
+/// impulse is then scaled back into the friction disc.
+#[inline]
+fn contact(rows: &mut Rows, row: usize, friction: f64) {
+    let m = rows.n_rows;
+    one_sided(rows, row);
+    let limit = friction * rows.impulse[row];
+    if limit <= 0.0 {
+        rows.impulse[row + 1] = 0.0;
+        rows.impulse[row + 2] = 0.0;
+        return;
+    }
+    for t in [row + 1, row + 2] {
+        let residual = rows.target[t] - row_velocity(rows, t);
+        rows.impulse[t] += residual / rows.delassus[t * m + t];
+    }
+    let (tx, ty) = (rows.impulse[row + 1], rows.impulse[row + 2]);
+    let norm = (tx * tx + ty * ty).sqrt();
+    if norm > limit {
+        let scale = limit / norm;
+        rows.impulse[row + 1] = tx * scale;
+        rows.impulse[row + 2] = ty * scale;
+    }
+}
