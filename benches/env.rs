@@ -1,19 +1,16 @@
 //! Humanoid env throughput: control steps/s and physics robot-steps/s with
 //! random actions, for 64, 256 and 1024 envs on 1 and 2 threads.
 //!
-//! Three settings, all measured in this run:
-//! - `baseline`: the study's physics (1 kHz, decimation 10, 1 solver
-//!   iteration) with one rapier world per robot, the naive layout;
-//! - `study`: the same physics with the default layout (many robots per world);
-//! - `fast`: 500 Hz physics with decimation 5 (same 100 Hz control), the
-//!   faster documented setting (ARCHITECTURE.md, "Environment");
-//! - `impulse`: the study's physics with impulse joints instead of one
-//!   multibody per robot (`sim.joints = "impulse"`).
+//! Settings, all at the study's physics (1 kHz, decimation 10), measured in
+//! this run:
+//! - `multibody`: rapier's multibody at 1 solver iteration, 32 robots per
+//!   world (`sim.engine = "rapier-multibody"`), the baseline of the ratios;
+//! - `articulated`: pbrsc's own engine, the default;
+//! - `impulse`: rapier's impulse joints (`sim.engine = "rapier-impulse"`).
 //!
-//! Ratios are against `baseline` at the same size and thread count. A last
-//! table compares what the robot does under `reference` (multibody, 4
-//! solver iterations), `study`, `fast`, `impulse` and `impulse2` (impulse
-//! joints at 2 solver iterations).
+//! Ratios are against `multibody` at the same size and thread count. A last
+//! table compares what the robot does under `reference` (rapier multibody,
+//! 4 solver iterations) and each engine.
 //! Run: `cargo bench --bench env` (`-- --quick` for a short run,
 //! `-- --fidelity` for the behaviour table alone).
 
@@ -25,7 +22,7 @@ mod timing;
 
 use std::time::Duration;
 
-use pbrsc::env::sim::JointModel;
+use pbrsc::env::sim::Engine;
 use pbrsc::env::{HumanoidConfig, HumanoidEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,20 +31,13 @@ fn config(setting: &str, threads: usize) -> HumanoidConfig {
     let mut config = HumanoidConfig::default();
     config.threads = threads;
     match setting {
-        "baseline" => config.sim.robots_per_world = 1,
-        "study" => {}
-        // The study's physics with impulse joints (maximal coordinates).
-        "impulse" => config.sim.joints = JointModel::Impulse,
-        // Impulse joints at two solver iterations.
-        "impulse2" => {
-            config.sim.joints = JointModel::Impulse;
-            config.sim.solver_iterations = 2;
-        }
+        "articulated" => config.sim.engine = Engine::Articulated,
+        "multibody" => config.sim.engine = Engine::RapierMultibody,
+        "impulse" => config.sim.engine = Engine::RapierImpulse,
         // The accuracy reference: four solver substeps per physics step.
-        "reference" => config.sim.solver_iterations = 4,
-        "fast" => {
-            config.sim.dt = 0.002;
-            config.control.decimation = 5;
+        "reference" => {
+            config.sim.engine = Engine::RapierMultibody;
+            config.sim.solver_iterations = 4;
         }
         other => panic!("unknown setting {other}"),
     }
@@ -109,7 +99,7 @@ fn fidelity() {
         "{:<10} {:>9} {:>16} {:>13} {:>11} {:>17}",
         "setting", "failures", "mean episode (s)", "mean z (m)", "mean |tau|", "max joint gap (mm)"
     );
-    for setting in ["reference", "study", "fast", "impulse", "impulse2"] {
+    for setting in ["reference", "articulated", "multibody", "impulse"] {
         let mut config = config(setting, 1);
         config.observations.noise = false;
         config.reset.randomize_initial_episode_length = false;
@@ -170,9 +160,9 @@ fn main() {
     );
     for &threads in &[1usize, 2] {
         for &n_envs in sizes {
-            let (base_control, _) = measure("baseline", n_envs, threads, min_sample);
-            for setting in ["baseline", "study", "fast", "impulse"] {
-                let (control, physics) = if setting == "baseline" {
+            let (base_control, _) = measure("multibody", n_envs, threads, min_sample);
+            for setting in ["multibody", "articulated", "impulse"] {
+                let (control, physics) = if setting == "multibody" {
                     (base_control, base_control * 10.0)
                 } else {
                     measure(setting, n_envs, threads, min_sample)

@@ -210,10 +210,20 @@ fn held_up_by_contacts(joints: Engine) {
     let mut torques = vec![0.0; 10];
     // Let it fall and settle with the legs held in the default pose.
     let pose = [0.0, 0.0, -0.2, 0.25, 0.0, 0.0, 0.0, -0.2, 0.25, 0.0];
-    for _ in 0..3000 {
+    for _ in 0..2500 {
+        world.step_pd(&pose, &stiff, &mut torques);
+    }
+    let settled = world.base_state(0).position;
+    for _ in 0..500 {
         world.step_pd(&pose, &stiff, &mut torques);
     }
     let base = world.base_state(0);
+    // At rest: no drift over the last half second, no sinking into the ground.
+    let drift = (base.position - settled).length();
+    assert!(drift < 0.001, "{joints:?}: drifted {drift} m in 0.5 s");
+    let depth = deepest_corner(&world, &model);
+    eprintln!("{joints:?}: deepest point {:.2} mm below the ground", depth * 1000.0);
+    assert!(depth < 0.001, "{joints:?}: sank {depth} m into the ground");
     assert!(
         base.linvel.length() < 0.05,
         "{joints:?}: still moving at {:?}",
@@ -234,6 +244,28 @@ fn held_up_by_contacts(joints: Engine) {
         Engine::RapierImpulse => assert!(gap < 0.005, "a joint opened by {gap} m"),
         _ => assert_eq!(gap, 0.0, "reduced coordinates: joints are exact"),
     }
+}
+
+/// How deep (m) the lowest box corner of a robot is below the ground.
+fn deepest_corner(world: &RobotWorld, model: &RobotModel) -> f32 {
+    let mut poses = Vec::new();
+    world.body_poses(0, &mut poses);
+    let mut depth = f32::MIN;
+    for (b, body) in model.bodies.iter().enumerate() {
+        for shape in &body.shapes {
+            let pbrsc::env::urdf::Geometry::Box { size } = shape.geometry else {
+                continue;
+            };
+            for corner in 0..8 {
+                let sign = |bit: usize| if corner & (1 << bit) == 0 { -0.5 } else { 0.5 };
+                let local = nalgebra::Point3::new(sign(0) * size[0], sign(1) * size[1], sign(2) * size[2]);
+                let p = shape.pose * local;
+                let world_point = poses[b] * Vector::new(p.x as f32, p.y as f32, p.z as f32);
+                depth = depth.max(-world_point.z);
+            }
+        }
+    }
+    depth
 }
 
 /// A robot's joint positions and velocities are those of `state`.
@@ -422,5 +454,152 @@ fn prismatic_and_revolute_joints_track_pd_targets_and_take_states() {
         };
         world.set_state(0, &state);
         assert_joints_in(&world, 0, &state, joints);
+    }
+}
+
+/// Total linear momentum and angular momentum about the world origin of a
+/// robot, from its bodies' velocities and the model's masses alone.
+fn momentum(world: &RobotWorld, model: &RobotModel) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+    let (mut poses, mut velocities) = (Vec::new(), Vec::new());
+    world.body_poses(0, &mut poses);
+    world.body_velocities(0, &mut velocities);
+    let v64 = |v: Vector| nalgebra::Vector3::new(v.x as f64, v.y as f64, v.z as f64);
+    let (mut linear, mut angular) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+    for (b, body) in model.bodies.iter().enumerate() {
+        let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            poses[b].rotation.w as f64,
+            poses[b].rotation.x as f64,
+            poses[b].rotation.y as f64,
+            poses[b].rotation.z as f64,
+        ));
+        let lever = rotation * body.com;
+        let com = v64(poses[b].translation) + lever;
+        let w = v64(velocities[b].angular);
+        let v_com = v64(velocities[b].linear) + w.cross(&lever);
+        let r = rotation.to_rotation_matrix();
+        let inertia = r.matrix() * body.inertia * r.matrix().transpose();
+        linear += v_com * body.mass;
+        angular += com.cross(&(v_com * body.mass)) + inertia * w;
+    }
+    (linear, angular)
+}
+
+/// How much a free-floating robot's linear and angular momentum change
+/// (relative) over 0.5 s of random PD targets, without gravity, at step `dt`.
+fn momentum_drift(dt: f64) -> (f64, f64) {
+    let model = model();
+    let settings = SimSettings {
+        gravity: 0.0,
+        dt,
+        ..SimSettings::default()
+    };
+    let mut world = RobotWorld::new(&model, &[base_at(5.0)], &settings);
+    let rotation = Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, 0.3, -0.4, 0.2);
+    world.set_state(
+        0,
+        &RobotState {
+            base: BaseState {
+                position: Vector::new(0.0, 0.0, 5.0),
+                rotation,
+                linvel: Vector::new(0.4, -0.3, 0.2),
+                angvel: Vector::new(0.5, 0.2, -0.6),
+            },
+            q: TARGETS.to_vec(),
+            qd: vec![0.5; 10],
+        },
+    );
+    let (p0, l0) = momentum(&world, &model);
+    // Random PD targets held 10 ms each: large internal torques, no external force.
+    let pd = gains(30.0, 1.0, &model);
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(9);
+    let mut torques = vec![0.0; 10];
+    let mut peak = 0.0f32;
+    let per_target = (0.01 / dt).round() as usize;
+    for _ in 0..50 {
+        let targets: Vec<f32> = (0..10)
+            .map(|_| rand::Rng::random_range(&mut rng, -1.0..1.0))
+            .collect();
+        for _ in 0..per_target {
+            world.step_pd(&targets, &pd, &mut torques);
+            peak = torques.iter().fold(peak, |m, t| m.max(t.abs()));
+        }
+    }
+    assert!(peak > 10.0, "the joints were driven ({peak} N m)");
+    let (p1, l1) = momentum(&world, &model);
+    ((p1 - p0).norm() / p0.norm(), (l1 - l0).norm() / l0.norm())
+}
+
+#[test]
+fn a_free_floating_robot_keeps_its_momentum_under_random_joint_torques() {
+    // Semi-implicit Euler conserves momentum up to a drift of order dt: small
+    // at the study's step, and shrinking with the step (a term that broke
+    // conservation would not shrink).
+    let (linear, angular) = momentum_drift(0.001);
+    let (linear_fine, angular_fine) = momentum_drift(0.00025);
+    eprintln!("momentum drift at 1 ms: {linear:.2e} {angular:.2e}; 0.25 ms: {linear_fine:.2e} {angular_fine:.2e}");
+    assert!(linear < 0.01 && angular < 0.01, "{linear} {angular}");
+    assert!(linear_fine < linear / 2.5, "linear {linear} -> {linear_fine}");
+    assert!(angular_fine < angular / 2.5, "angular {angular} -> {angular_fine}");
+}
+
+/// A box lying on the ground with a carriage on a slider along x inside it:
+/// the slider's force pushes the box sideways by reaction.
+const BOX_SLIDER_URDF: &str = r#"<robot name="box_slider">
+  <link name="box">
+    <inertial><origin xyz="0 0 0"/><mass value="10"/><inertia ixx="0.2" iyy="0.2" izz="0.3" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.4 0.4 0.1"/></geometry></collision>
+  </link>
+  <link name="carriage">
+    <inertial><origin xyz="0 0 0"/><mass value="10"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="slide" type="prismatic">
+    <parent link="box"/><child link="carriage"/>
+    <origin xyz="0 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="1000" velocity="50"/>
+  </joint>
+</robot>"#;
+
+/// How far (m) the box slides while the slider pushes with `force` for 0.2 s,
+/// after it settled on ground of friction `mu`.
+fn slide_under_push(engine: Engine, mu: f64, force: f32) -> f32 {
+    let model = parse_urdf(BOX_SLIDER_URDF).unwrap();
+    let settings = SimSettings {
+        friction: mu,
+        ..with(engine)
+    };
+    let mut world = RobotWorld::new(&model, &[base_at(0.051)], &settings);
+    let mut torques = vec![0.0; 1];
+    let hold = PdGains {
+        kp: vec![1000.0],
+        kd: vec![100.0],
+        effort: vec![1000.0],
+    };
+    for _ in 0..300 {
+        world.step_pd(&[0.0], &hold, &mut torques);
+    }
+    let start = world.base_state(0).position.x;
+    // A target far away with a large gain: the torque is the clip, `force`.
+    let push = PdGains {
+        kp: vec![1.0e5],
+        kd: vec![0.0],
+        effort: vec![force],
+    };
+    for _ in 0..200 {
+        world.step_pd(&[1.5], &push, &mut torques);
+    }
+    assert_eq!(torques[0], force);
+    start - world.base_state(0).position.x
+}
+
+#[test]
+fn friction_holds_a_push_below_mu_n_and_lets_it_slide_above() {
+    let weight = 20.0 * 9.81;
+    for engine in ENGINES {
+        let mu = 0.5;
+        let held = slide_under_push(engine, mu, (0.5 * mu * weight) as f32);
+        assert!(held.abs() < 0.001, "{engine:?}: slid {held} m under half of mu N");
+        let slid = slide_under_push(engine, mu, (2.0 * mu * weight) as f32);
+        // Above mu N the box accelerates at (F - mu N) / m = 9.8 m/s^2: ~0.2 m in 0.2 s.
+        assert!(slid > 0.1 && slid < 0.3, "{engine:?}: slid {slid} m under twice mu N");
     }
 }

@@ -5,7 +5,7 @@
 // Configs read best as edits of the study's defaults.
 #![allow(clippy::field_reassign_with_default)]
 
-use pbrsc::env::sim::{BaseState, JointModel, RobotState};
+use pbrsc::env::sim::{BaseState, Engine, RobotState};
 use pbrsc::env::{EnvError, HumanoidConfig, HumanoidEnv};
 use pbrsc::schema::SignalId;
 use rand::{Rng, SeedableRng};
@@ -27,12 +27,16 @@ fn quiet() -> HumanoidConfig {
     config
 }
 
-const JOINT_MODELS: [JointModel; 2] = [JointModel::Multibody, JointModel::Impulse];
+const ENGINES: [Engine; 3] = [
+    Engine::Articulated,
+    Engine::RapierMultibody,
+    Engine::RapierImpulse,
+];
 
-/// The study's defaults with `joints`.
-fn defaults_with(joints: JointModel) -> HumanoidConfig {
+/// The study's defaults on `engine`.
+fn defaults_with(engine: Engine) -> HumanoidConfig {
     let mut config = HumanoidConfig::default();
-    config.sim.joints = joints;
+    config.sim.engine = engine;
     config
 }
 
@@ -305,12 +309,12 @@ fn exact_row(env: &HumanoidEnv, e: usize) -> Vec<f32> {
 
 #[test]
 fn signals_match_an_independent_reading_of_the_physics_state() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         signals_match(joints);
     }
 }
 
-fn signals_match(joints: JointModel) {
+fn signals_match(joints: Engine) {
     let mut env = HumanoidEnv::new(&defaults_with(joints), 6, 21).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for _ in 0..15 {
@@ -372,14 +376,14 @@ fn signals_match(joints: JointModel) {
 
 #[test]
 fn the_applied_torque_is_the_clipped_pd_law_of_the_last_substep() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         torque_law(joints);
     }
 }
 
-fn torque_law(joints: JointModel) {
+fn torque_law(joints: Engine) {
     let mut config = quiet();
-    config.sim.joints = joints;
+    config.sim.engine = joints;
     config.control.decimation = 1;
     let mut env = HumanoidEnv::new(&config, 1, 0).unwrap();
     let q0: Vec<f32> = (0..10).map(|j| value(&env, "q", j, 0)).collect();
@@ -401,18 +405,19 @@ fn torque_law(joints: JointModel) {
 
 #[test]
 fn no_nan_over_twenty_thousand_random_control_steps_with_resets() {
-    // 400 envs x 50 steps: extreme random actions, resets, pushes, noise, at
-    // the fast documented setting (500 Hz physics) to keep the test short.
-    let mut config = HumanoidConfig::default();
-    config.sim.dt = 0.002;
-    config.control.decimation = 5;
-    no_nan(config);
+    // 400 envs x 50 steps: extreme random actions, resets, pushes, noise,
+    // on the default engine at the study's physics.
+    no_nan(HumanoidConfig::default());
 }
 
 #[test]
-fn no_nan_with_impulse_joints_at_the_study_physics() {
-    // Impulse joints at 1 kHz cost less than the multibody at 500 Hz.
-    no_nan(defaults_with(JointModel::Impulse));
+fn no_nan_on_the_rapier_engines() {
+    // Impulse joints at 1 kHz; the slower multibody at 500 Hz, to keep the test short.
+    no_nan(defaults_with(Engine::RapierImpulse));
+    let mut config = defaults_with(Engine::RapierMultibody);
+    config.sim.dt = 0.002;
+    config.control.decimation = 5;
+    no_nan(config);
 }
 
 /// 400 envs x 50 control steps of extreme random actions under `config`.
@@ -444,7 +449,7 @@ fn no_nan(mut config: HumanoidConfig) {
 }
 
 /// A fingerprint of a run: every signal and observation after each step.
-fn run(joints: JointModel, threads: usize, steps: usize, per_world: usize) -> Vec<f32> {
+fn run(joints: Engine, threads: usize, steps: usize, per_world: usize) -> Vec<f32> {
     let mut config = defaults_with(joints);
     config.threads = threads;
     config.sim.robots_per_world = per_world;
@@ -464,7 +469,7 @@ fn run(joints: JointModel, threads: usize, steps: usize, per_world: usize) -> Ve
 
 #[test]
 fn the_same_seed_gives_identical_trajectories_on_one_and_two_threads() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         let one = run(joints, 1, 30, 3);
         let two = run(joints, 2, 30, 3);
         assert!(one == two, "{joints:?}: 1 and 2 threads differ");
@@ -473,12 +478,12 @@ fn the_same_seed_gives_identical_trajectories_on_one_and_two_threads() {
 
 #[test]
 fn a_resumed_run_equals_a_straight_one() {
-    for joints in JOINT_MODELS {
+    for joints in ENGINES {
         resumed_equals_straight(joints);
     }
 }
 
-fn resumed_equals_straight(joints: JointModel) {
+fn resumed_equals_straight(joints: Engine) {
     let mut config = defaults_with(joints);
     config.sim.robots_per_world = 3;
     config.pushes.interval_s = 0.05;
@@ -554,14 +559,14 @@ fn fixed_commands_and_switches_for_play() {
 #[test]
 fn config_files_reject_unknown_keys_and_out_of_range_values() {
     let ok = HumanoidConfig::from_toml_str(
-        "[control]\nkp = 40.0\n[sim]\nsolver_iterations = 2\njoints = \"impulse\"\n",
+        "[control]\nkp = 40.0\n[sim]\nsolver_iterations = 2\nengine = \"rapier-impulse\"\n",
     )
     .unwrap();
     assert_eq!(
         (ok.control.kp, ok.sim.solver_iterations, ok.control.kd),
         (40.0, 2, 5.0)
     );
-    assert_eq!(ok.sim.joints, JointModel::Impulse);
+    assert_eq!(ok.sim.engine, Engine::RapierImpulse);
     let cases = [
         ("[control]\nkpp = 3.0\n", "kpp"),
         ("[sim]\ndt = -0.001\n", "sim.dt"),
@@ -576,7 +581,9 @@ fn config_files_reject_unknown_keys_and_out_of_range_values() {
         ),
         ("threads = 1000\n", "threads"),
         ("[sim]\nsolver_iterations = 0\n", "sim.solver_iterations"),
-        ("[sim]\njoints = \"maximal\"\n", "`maximal`"),
+        ("[sim]\nengine = \"maximal\"\n", "`maximal`"),
+        // The old key names the new one.
+        ("[sim]\njoints = \"impulse\"\n", "sim.engine"),
     ];
     let missing = HumanoidConfig::load(std::path::Path::new("tests/data/no_such_env.toml"));
     assert!(

@@ -130,11 +130,9 @@ impl RunConfig {
 /// physics and learner settings chosen from measurements on a 2-core machine
 /// (README, "Training on a CPU", gives the figures behind each choice).
 fn cpu_profile() -> RunConfig {
+    // The study's physics (1 kHz, decimation 10) on the articulated engine,
+    // the default of `HumanoidConfig`.
     let mut env = HumanoidConfig::default();
-    // 500 Hz physics with decimation 5 keeps the 100 Hz control and the
-    // robot's behaviour (benches/env.rs, behaviour table) at half the cost.
-    env.sim.dt = 0.002;
-    env.control.decimation = 5;
     // Walking first: forward commands up to 2 m/s, as the anchor run did.
     env.commands.vx = [0.0, 2.0];
     let ppo = PpoConfig::default();

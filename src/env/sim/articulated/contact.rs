@@ -18,6 +18,9 @@ pub(super) const SPECULATIVE: f64 = 0.002;
 pub(super) const SLOP: f64 = 0.0005;
 /// Share of the penetration beyond the slop removed per step.
 pub(super) const CORRECTION: f64 = 0.2;
+/// The fastest (m/s) a penetration is pushed out: a deep one (a robot
+/// placed in the ground) comes out gently instead of being thrown.
+pub(super) const MAX_CORRECTION_SPEED: f64 = 1.0;
 /// Joint-limit rows start this close (rad or m) to a limit.
 const LIMIT_MARGIN: f64 = 0.01;
 /// The fastest approach (m/s) a shape's bounding sphere is checked for.
@@ -75,13 +78,13 @@ impl Rows {
 
 /// The velocity a one-sided row asks for at `gap` (m or rad, negative
 /// when violated): approach at most to the slop within this step, and
-/// leave deeper penetration at a fraction per step.
-fn target_velocity(gap: f64, slop: f64, dt: f64) -> f64 {
+/// leave deeper penetration at a fraction per step, at most `max_speed`.
+fn target_velocity(gap: f64, slop: f64, dt: f64, max_speed: f64) -> f64 {
     let beyond = gap + slop;
     if beyond >= 0.0 {
         -beyond / dt
     } else {
-        -CORRECTION * beyond / dt
+        (-CORRECTION * beyond / dt).min(max_speed)
     }
 }
 
@@ -171,7 +174,7 @@ pub(super) fn build_rows(
                 rows.body[row + d] = b;
                 rows.target[row + d] = 0.0;
             }
-            rows.target[row] = target_velocity(gap, SLOP, dt);
+            rows.target[row] = target_velocity(gap, SLOP, dt, MAX_CORRECTION_SPEED);
             rows.n_rows += 3;
         });
     }
@@ -188,7 +191,7 @@ pub(super) fn build_rows(
             jac.fill(0.0);
             jac[joint.dof] = if lower { 1.0 } else { -1.0 };
             rows.body[row] = joint.child;
-            rows.target[row] = target_velocity(gap, 0.0, dt);
+            rows.target[row] = target_velocity(gap, 0.0, dt, f64::INFINITY);
             rows.n_rows += 1;
         }
     }
@@ -199,7 +202,7 @@ pub(super) fn build_rows(
 fn project(model: &Model, fixed: bool, ws: &Workspace, v_free: &[f64], rows: &mut Rows) {
     let n = model.n_dofs;
     let m = rows.n_rows;
-    let (first, parent) = model.dofs(fixed);
+    let first = if fixed { super::model::BASE_DOFS } else { 0 };
     for k in first..n {
         rows.inverse_d[k] = 1.0 / ws.mass[k * n + k];
     }
@@ -209,7 +212,7 @@ fn project(model: &Model, fixed: bool, ws: &Workspace, v_free: &[f64], rows: &mu
         rows.velocity[i] = support.iter().map(|&k| jac[k] * v_free[k]).sum();
         let w = &mut rows.w[i * n..(i + 1) * n];
         w.copy_from_slice(jac);
-        solve_lt(n, parent, &ws.mass, support, w);
+        solve_lt(model, fixed, &ws.mass, support, w);
     }
     for i in 0..m {
         let support = model.support(rows.body[i], fixed);

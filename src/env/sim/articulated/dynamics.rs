@@ -8,8 +8,9 @@
 //! The mass matrix is stored dense (`n_dofs x n_dofs`, row-major) but only
 //! entries `(k, i)` with `i` an ancestor of `k` (or `k` itself) are written
 //! or read: the factorisation keeps that sparsity (Featherstone, RBDA 6.5).
+//! With a fixed base the base DoFs are left out of every loop.
 
-use super::model::{BASE_DOFS, Model, NONE, joint_motion};
+use super::model::{BASE_DOFS, Model, joint_motion};
 use super::spatial::{Force, Inertia, M3, Motion, V3};
 use crate::env::urdf::JointKind;
 
@@ -127,7 +128,6 @@ pub(super) fn inertias(model: &Model, ws: &mut Workspace) {
 /// The joint-space mass matrix (lower triangle along the tree), armature included.
 pub(super) fn mass_matrix(model: &Model, fixed: bool, ws: &mut Workspace) {
     let n = model.n_dofs;
-    let (first, parent) = model.dofs(fixed);
     ws.composite.copy_from_slice(&ws.inertia);
     for b in (1..model.bodies.len()).rev() {
         let child = ws.composite[b];
@@ -137,13 +137,11 @@ pub(super) fn mass_matrix(model: &Model, fixed: bool, ws: &mut Workspace) {
         let k = model.body_dof[b];
         let f = ws.composite[b].apply(&ws.subspace[k]);
         ws.mass[k * n + k] = ws.subspace[k].dot(&f) + model.joints[body.joint].armature;
-        let mut i = parent[k];
-        while i != NONE {
+        for &i in model.ancestors(k, fixed) {
             ws.mass[k * n + i] = ws.subspace[i].dot(&f);
-            i = parent[i];
         }
     }
-    if first == 0 {
+    if !fixed {
         // The base block: the whole robot's inertia about the base origin.
         for k in 0..BASE_DOFS {
             let f = ws.composite[0].apply(&ws.subspace[k]);
@@ -154,24 +152,43 @@ pub(super) fn mass_matrix(model: &Model, fixed: bool, ws: &mut Workspace) {
     }
 }
 
-/// Bias forces `C(q, v)` (gravity, Coriolis, centrifugal) by recursive
-/// Newton-Euler with zero joint accelerations, gravity as an upward
-/// acceleration of the base.
+/// Bias forces `C(q, v)` (gravity, Coriolis, centrifugal) into `ws.bias`:
+/// inverse dynamics with zero accelerations.
 pub(super) fn bias_forces(model: &Model, config: &Configuration, gravity: f64, ws: &mut Workspace) {
+    inverse_dynamics(model, config, None, gravity, ws);
+}
+
+/// Recursive Newton-Euler: the generalised forces `M(q) a + C(q, v)`
+/// (armature excluded) that produce accelerations `a` (zero when `None`),
+/// into `ws.bias`. Gravity acts as an upward acceleration of the base.
+pub(super) fn inverse_dynamics(
+    model: &Model,
+    config: &Configuration,
+    accelerations: Option<&[f64]>,
+    gravity: f64,
+    ws: &mut Workspace,
+) {
+    let qdd = |k: usize| accelerations.map_or(0.0, |a| a[k]);
     let up = V3::new(0.0, 0.0, gravity);
     // The base DoFs are the origin's classical acceleration; its spatial
     // acceleration about the fixed step frame adds -w x v_o.
     let v0 = ws.velocity[0];
-    ws.acceleration[0] = Motion {
+    let mut a0 = Motion {
         angular: V3::zeros(),
         linear: up - v0.angular.cross(&v0.linear),
     };
+    if !config.fixed {
+        a0.angular += V3::new(qdd(0), qdd(1), qdd(2));
+        a0.linear += V3::new(qdd(3), qdd(4), qdd(5));
+    }
+    ws.acceleration[0] = a0;
     for (b, body) in model.bodies.iter().enumerate() {
         if b > 0 {
             let k = model.body_dof[b];
             let joint_velocity = ws.subspace[k].scaled(config.v[k]);
             let coriolis = ws.velocity[b].cross_motion(&joint_velocity);
-            ws.acceleration[b] = ws.acceleration[body.parent].add(&coriolis);
+            let driven = ws.subspace[k].scaled(qdd(k));
+            ws.acceleration[b] = ws.acceleration[body.parent].add(&coriolis).add(&driven);
         }
         let v = &ws.velocity[b];
         let inertia = &ws.inertia[b];
@@ -193,22 +210,20 @@ pub(super) fn bias_forces(model: &Model, config: &Configuration, gravity: f64, w
 }
 
 /// Factorises the mass matrix in place as `L^T D L` (L unit lower
-/// triangular along the tree): `D` on the diagonal, `L` below it.
+/// triangular along the tree): `D` on the diagonal, `L` below it. The
+/// ancestors of an ancestor `i` of `k` are the rest of `k`'s list after `i`.
 pub(super) fn factor(model: &Model, fixed: bool, m: &mut [f64]) {
     let n = model.n_dofs;
-    let (first, parent) = model.dofs(fixed);
+    let first = if fixed { BASE_DOFS } else { 0 };
     for k in (first..n).rev() {
         let dk = m[k * n + k];
-        let mut i = parent[k];
-        while i != NONE {
+        let list = model.ancestors(k, fixed);
+        for (p, &i) in list.iter().enumerate() {
             let a = m[k * n + i] / dk;
-            let mut j = i;
-            while j != NONE {
+            for &j in &list[p..] {
                 m[i * n + j] -= a * m[k * n + j];
-                j = parent[j];
             }
             m[k * n + i] = a;
-            i = parent[i];
         }
     }
 }
@@ -216,29 +231,28 @@ pub(super) fn factor(model: &Model, fixed: bool, m: &mut [f64]) {
 /// `x <- L^-T x` over the DoFs `dofs` (ascending, closed under parents;
 /// `x` zero elsewhere).
 #[inline]
-pub(super) fn solve_lt(n: usize, parent: &[usize], m: &[f64], dofs: &[usize], x: &mut [f64]) {
+pub(super) fn solve_lt(model: &Model, fixed: bool, m: &[f64], dofs: &[usize], x: &mut [f64]) {
+    let n = model.n_dofs;
     for &k in dofs.iter().rev() {
         let xk = x[k];
         if xk == 0.0 {
             continue;
         }
-        let mut i = parent[k];
-        while i != NONE {
+        for &i in model.ancestors(k, fixed) {
             x[i] -= m[k * n + i] * xk;
-            i = parent[i];
         }
     }
 }
 
-/// `x <- L^-1 x` over the DoFs from `first`.
+/// `x <- L^-1 x` over the DoFs in use.
 #[inline]
-pub(super) fn solve_l(n: usize, first: usize, parent: &[usize], m: &[f64], x: &mut [f64]) {
+pub(super) fn solve_l(model: &Model, fixed: bool, m: &[f64], x: &mut [f64]) {
+    let n = model.n_dofs;
+    let first = if fixed { BASE_DOFS } else { 0 };
     for k in first..n {
-        let mut i = parent[k];
         let mut xk = x[k];
-        while i != NONE {
+        for &i in model.ancestors(k, fixed) {
             xk -= m[k * n + i] * x[i];
-            i = parent[i];
         }
         x[k] = xk;
     }
@@ -247,17 +261,15 @@ pub(super) fn solve_l(n: usize, first: usize, parent: &[usize], m: &[f64], x: &m
 /// `x <- M^-1 x` with the factorised mass matrix.
 pub(super) fn solve(model: &Model, fixed: bool, m: &[f64], x: &mut [f64]) {
     let n = model.n_dofs;
-    let (first, parent) = model.dofs(fixed);
+    let first = if fixed { BASE_DOFS } else { 0 };
     for k in (first..n).rev() {
         let xk = x[k];
-        let mut i = parent[k];
-        while i != NONE {
+        for &i in model.ancestors(k, fixed) {
             x[i] -= m[k * n + i] * xk;
-            i = parent[i];
         }
     }
     for k in first..n {
         x[k] /= m[k * n + k];
     }
-    solve_l(n, first, parent, m, x);
+    solve_l(model, fixed, m, x);
 }

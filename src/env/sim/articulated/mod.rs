@@ -32,6 +32,8 @@ mod dynamics;
 mod model;
 mod solver;
 mod spatial;
+#[cfg(test)]
+mod tests;
 
 use nalgebra::{Isometry3, UnitQuaternion};
 use rapier3d::prelude::{Pose, Rotation, Vector};
@@ -191,8 +193,7 @@ fn step_robot(model: &Model, c: &Constants, robot: &mut Robot, tau: &[f64], s: &
     for k in first..n {
         s.dv[k] *= rows.inverse_d[k];
     }
-    let (_, parent) = model.dofs(fixed);
-    dynamics::solve_l(n, first, parent, &s.ws.mass, &mut s.dv);
+    dynamics::solve_l(model, fixed, &s.ws.mass, &mut s.dv);
     let config = &mut robot.config;
     for k in first..n {
         config.v[k] = s.v_free[k] + s.dv[k];

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::spatial::{M3, V3};
 use crate::env::urdf::{Geometry, JointKind, RobotModel};
 
-/// No parent DoF.
+/// No parent.
 pub(super) const NONE: usize = usize::MAX;
 /// DoFs of the floating base.
 pub(super) const BASE_DOFS: usize = 6;
@@ -95,10 +95,11 @@ pub(super) struct Model {
     pub candidate_body: Vec<usize>,
     /// Number of DoFs with a free base (`6 + n_joints`).
     pub n_dofs: usize,
-    /// Parent of each DoF with a free base; with a fixed base, the base
-    /// DoFs are dropped and the root's children have no parent.
-    pub dof_parent_free: Vec<usize>,
-    pub dof_parent_fixed: Vec<usize>,
+    /// Per DoF: its ancestors with a free base, nearest first (a list, so
+    /// the factorisation's loops run over contiguous indices), and how many
+    /// of them remain with a fixed base (the base DoFs come last).
+    pub ancestors: Vec<Vec<usize>>,
+    pub fixed_ancestors: Vec<usize>,
     /// Per body: the DoFs that move it, ascending (the base's first).
     pub support: Vec<Vec<usize>>,
     /// DoF of each body (the base's last DoF for the root).
@@ -188,16 +189,28 @@ impl Model {
             .collect();
         let mut dof_parent_free: Vec<usize> = (0..n_dofs).map(|k| k.wrapping_sub(1)).collect();
         dof_parent_free[0] = NONE;
-        let mut dof_parent_fixed = vec![NONE; n_dofs];
         let mut support = vec![(0..BASE_DOFS).collect::<Vec<usize>>(); n_bodies];
         for b in 1..n_bodies {
             let parent = bodies[b].parent;
             dof_parent_free[body_dof[b]] = body_dof[parent];
-            dof_parent_fixed[body_dof[b]] = if parent == 0 { NONE } else { body_dof[parent] };
             let mut s = support[parent].clone();
             s.push(body_dof[b]);
             support[b] = s;
         }
+        let ancestors: Vec<Vec<usize>> = (0..n_dofs)
+            .map(|k| {
+                let mut list = Vec::new();
+                let mut i = dof_parent_free[k];
+                while i != NONE {
+                    list.push(i);
+                    i = dof_parent_free[i];
+                }
+                list
+            })
+            .collect();
+        let fixed_ancestors = (ancestors.iter())
+            .map(|list| list.iter().filter(|&&i| i >= BASE_DOFS).count())
+            .collect();
         let mut shapes = Vec::new();
         let mut n_candidates = 0;
         let mut candidate_body = Vec::new();
@@ -217,8 +230,8 @@ impl Model {
             n_candidates,
             candidate_body,
             n_dofs,
-            dof_parent_free,
-            dof_parent_fixed,
+            ancestors,
+            fixed_ancestors,
             support,
             body_dof,
         }
@@ -228,13 +241,11 @@ impl Model {
         self.joints.len()
     }
 
-    /// The DoF range in use and the parent of each DoF.
-    pub fn dofs(&self, fixed: bool) -> (usize, &[usize]) {
-        if fixed {
-            (BASE_DOFS, &self.dof_parent_fixed)
-        } else {
-            (0, &self.dof_parent_free)
-        }
+    /// The ancestors of DoF `k`, nearest first, without the base's when it is fixed.
+    #[inline]
+    pub fn ancestors(&self, k: usize, fixed: bool) -> &[usize] {
+        let list = &self.ancestors[k];
+        if fixed { &list[..self.fixed_ancestors[k]] } else { list }
     }
 
     /// The DoFs that move body `b`, without the base's when it is fixed.
