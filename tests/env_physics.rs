@@ -154,7 +154,11 @@ fn every_engine_tracks_the_reference_step_response() {
     let reference = pinned_response(&reference(), &TARGETS, 0.5);
     let settings = [
         ("articulated (default)", SimSettings::default(), 0.02),
-        ("rapier multibody, 1 iteration", with(Engine::RapierMultibody), 0.02),
+        (
+            "rapier multibody, 1 iteration",
+            with(Engine::RapierMultibody),
+            0.02,
+        ),
         (
             "rapier multibody at 500 Hz",
             SimSettings {
@@ -222,7 +226,10 @@ fn held_up_by_contacts(joints: Engine) {
     let drift = (base.position - settled).length();
     assert!(drift < 0.001, "{joints:?}: drifted {drift} m in 0.5 s");
     let depth = deepest_corner(&world, &model);
-    eprintln!("{joints:?}: deepest point {:.2} mm below the ground", depth * 1000.0);
+    eprintln!(
+        "{joints:?}: deepest point {:.2} mm below the ground",
+        depth * 1000.0
+    );
     assert!(depth < 0.001, "{joints:?}: sank {depth} m into the ground");
     assert!(
         base.linvel.length() < 0.05,
@@ -258,7 +265,8 @@ fn deepest_corner(world: &RobotWorld, model: &RobotModel) -> f32 {
             };
             for corner in 0..8 {
                 let sign = |bit: usize| if corner & (1 << bit) == 0 { -0.5 } else { 0.5 };
-                let local = nalgebra::Point3::new(sign(0) * size[0], sign(1) * size[1], sign(2) * size[2]);
+                let local =
+                    nalgebra::Point3::new(sign(0) * size[0], sign(1) * size[1], sign(2) * size[2]);
                 let p = shape.pose * local;
                 let world_point = poses[b] * Vector::new(p.x as f32, p.y as f32, p.z as f32);
                 depth = depth.max(-world_point.z);
@@ -459,7 +467,10 @@ fn prismatic_and_revolute_joints_track_pd_targets_and_take_states() {
 
 /// Total linear momentum and angular momentum about the world origin of a
 /// robot, from its bodies' velocities and the model's masses alone.
-fn momentum(world: &RobotWorld, model: &RobotModel) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+fn momentum(
+    world: &RobotWorld,
+    model: &RobotModel,
+) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
     let (mut poses, mut velocities) = (Vec::new(), Vec::new());
     world.body_poses(0, &mut poses);
     world.body_velocities(0, &mut velocities);
@@ -536,10 +547,18 @@ fn a_free_floating_robot_keeps_its_momentum_under_random_joint_torques() {
     // conservation would not shrink).
     let (linear, angular) = momentum_drift(0.001);
     let (linear_fine, angular_fine) = momentum_drift(0.00025);
-    eprintln!("momentum drift at 1 ms: {linear:.2e} {angular:.2e}; 0.25 ms: {linear_fine:.2e} {angular_fine:.2e}");
+    eprintln!(
+        "momentum drift at 1 ms: {linear:.2e} {angular:.2e}; 0.25 ms: {linear_fine:.2e} {angular_fine:.2e}"
+    );
     assert!(linear < 0.01 && angular < 0.01, "{linear} {angular}");
-    assert!(linear_fine < linear / 2.5, "linear {linear} -> {linear_fine}");
-    assert!(angular_fine < angular / 2.5, "angular {angular} -> {angular_fine}");
+    assert!(
+        linear_fine < linear / 2.5,
+        "linear {linear} -> {linear_fine}"
+    );
+    assert!(
+        angular_fine < angular / 2.5,
+        "angular {angular} -> {angular_fine}"
+    );
 }
 
 /// A box lying on the ground with a carriage on a slider along x inside it:
@@ -597,9 +616,15 @@ fn friction_holds_a_push_below_mu_n_and_lets_it_slide_above() {
     for engine in ENGINES {
         let mu = 0.5;
         let held = slide_under_push(engine, mu, (0.5 * mu * weight) as f32);
-        assert!(held.abs() < 0.001, "{engine:?}: slid {held} m under half of mu N");
+        assert!(
+            held.abs() < 0.001,
+            "{engine:?}: slid {held} m under half of mu N"
+        );
         let slid = slide_under_push(engine, mu, (2.0 * mu * weight) as f32);
         // Above mu N the box accelerates at (F - mu N) / m = 9.8 m/s^2: ~0.2 m in 0.2 s.
-        assert!(slid > 0.1 && slid < 0.3, "{engine:?}: slid {slid} m under twice mu N");
+        assert!(
+            slid > 0.1 && slid < 0.3,
+            "{engine:?}: slid {slid} m under twice mu N"
+        );
     }
 }

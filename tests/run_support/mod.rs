@@ -40,13 +40,14 @@ pub fn str_of(path: &Path) -> &str {
     path.to_str().expect("a UTF-8 temp path")
 }
 
-/// Trains a tiny run (4 robots, 2 iterations, a checkpoint after each) in `out`.
+/// Trains a tiny run (8 robots, 2 iterations, a checkpoint after each) in
+/// `out`: enough robots that some fall within the two iterations.
 pub fn train_tiny(out: &Path, extra: &[&str]) {
     let mut args = vec![
         "train",
         "specs/pbrs.reward",
         "--envs",
-        "4",
+        "8",
         "--iterations",
         "2",
         "--set",

@@ -20,8 +20,8 @@ pub use settings::{Engine, RetiredKey, SimSettings};
 
 pub(crate) use rapier::to_pose;
 
-use nalgebra::Isometry3;
 use ::rapier3d::prelude::{Pose, Rotation, Vector};
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::env::urdf::RobotModel;

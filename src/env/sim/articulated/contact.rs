@@ -32,7 +32,11 @@ pub(super) enum Constraint {
     /// A contact candidate: rows `row` (normal), `row + 1` (x), `row + 2` (y).
     Contact { candidate: usize, row: usize },
     /// A joint limit: one row pushing the joint away from `lower` or upper.
-    Limit { joint: usize, row: usize, lower: bool },
+    Limit {
+        joint: usize,
+        row: usize,
+        lower: bool,
+    },
 }
 
 /// The rows of one robot's step, in a buffer sized once for the most rows
@@ -162,7 +166,8 @@ pub(super) fn build_rows(
                 return;
             }
             let row = rows.n_rows;
-            rows.constraints.push(Constraint::Contact { candidate, row });
+            rows.constraints
+                .push(Constraint::Contact { candidate, row });
             let directions = [V3::z(), V3::x(), V3::y()];
             for (d, dir) in directions.iter().enumerate() {
                 let force = Force::at_point(&point, dir);
@@ -186,7 +191,11 @@ pub(super) fn build_rows(
                 continue; // also skips infinite limits
             }
             let row = rows.n_rows;
-            rows.constraints.push(Constraint::Limit { joint: j, row, lower });
+            rows.constraints.push(Constraint::Limit {
+                joint: j,
+                row,
+                lower,
+            });
             let jac = &mut rows.jacobian[row * n..(row + 1) * n];
             jac.fill(0.0);
             jac[joint.dof] = if lower { 1.0 } else { -1.0 };
@@ -219,7 +228,10 @@ fn project(model: &Model, fixed: bool, ws: &Workspace, v_free: &[f64], rows: &mu
         let wi = &rows.w[i * n..(i + 1) * n];
         for j in 0..=i {
             let wj = &rows.w[j * n..(j + 1) * n];
-            let a: f64 = support.iter().map(|&k| wi[k] * wj[k] * rows.inverse_d[k]).sum();
+            let a: f64 = support
+                .iter()
+                .map(|&k| wi[k] * wj[k] * rows.inverse_d[k])
+                .sum();
             rows.delassus[i * m + j] = a;
             rows.delassus[j * m + i] = a;
         }

@@ -119,7 +119,11 @@ fn quaternion(r: Rotation) -> UnitQuaternion<f64> {
 }
 
 impl ArticulatedWorld {
-    pub(crate) fn new(model: &RobotModel, bases: &[Isometry3<f64>], settings: &SimSettings) -> Self {
+    pub(crate) fn new(
+        model: &RobotModel,
+        bases: &[Isometry3<f64>],
+        settings: &SimSettings,
+    ) -> Self {
         let model = Model::new(model);
         let robots = bases
             .iter()
@@ -202,7 +206,13 @@ fn step_robot(model: &Model, c: &Constants, robot: &mut Robot, tau: &[f64], s: &
 }
 
 /// `v_free = v + dt M^-1 (tau - damping qd - C)`, base DoFs unforced.
-fn free_velocity(model: &Model, c: &Constants, config: &Configuration, tau: &[f64], s: &mut Scratch) {
+fn free_velocity(
+    model: &Model,
+    c: &Constants,
+    config: &Configuration,
+    tau: &[f64],
+    s: &mut Scratch,
+) {
     let n = model.n_dofs;
     let fixed = config.fixed;
     let a = &mut s.acceleration;
@@ -322,10 +332,15 @@ impl Physics for ArticulatedWorld {
     fn body_velocities(&self, robot: usize, out: &mut Vec<BodyVelocity>) {
         let ws = self.frames(robot);
         out.clear();
-        out.extend(ws.velocity.iter().zip(&ws.position).map(|(v, p)| BodyVelocity {
-            linear: vector(&v.point_velocity(p)),
-            angular: vector(&v.angular),
-        }));
+        out.extend(
+            ws.velocity
+                .iter()
+                .zip(&ws.position)
+                .map(|(v, p)| BodyVelocity {
+                    linear: vector(&v.point_velocity(p)),
+                    angular: vector(&v.angular),
+                }),
+        );
     }
 
     fn set_state(&mut self, robot: usize, state: &RobotState) {
@@ -367,7 +382,9 @@ impl Physics for ArticulatedWorld {
 
     fn step_pd(&mut self, targets: &[f32], gains: &PdGains, torques: &mut [f32]) {
         let model = &self.model;
-        let scratch = self.scratch.get_or_insert_with(|| Box::new(Scratch::new(model)));
+        let scratch = self
+            .scratch
+            .get_or_insert_with(|| Box::new(Scratch::new(model)));
         let n_joints = model.n_joints();
         let mut tau = [0.0f64; 64];
         assert!(n_joints <= tau.len(), "at most 64 joints per robot");

@@ -60,7 +60,11 @@ pub(super) enum ShapeKind {
     /// rim its lowest point and the points a quarter, a half and three
     /// quarters round from it, so a cylinder standing on an end rests on
     /// four points and a lying one on its two lowest rim points.
-    Cylinder { rims: [V3; 2], axis: V3, radius: f64 },
+    Cylinder {
+        rims: [V3; 2],
+        axis: V3,
+        radius: f64,
+    },
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -123,7 +127,13 @@ fn shape_model(body: usize, pose: &Isometry3<f64>, geometry: &Geometry) -> Shape
                 points.push(p.coords);
             }
             let bound = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-            (ShapeKind::Points { points, radius: 0.0 }, bound)
+            (
+                ShapeKind::Points {
+                    points,
+                    radius: 0.0,
+                },
+                bound,
+            )
         }
         Geometry::Sphere { radius } => (
             ShapeKind::Points {
@@ -133,11 +143,17 @@ fn shape_model(body: usize, pose: &Isometry3<f64>, geometry: &Geometry) -> Shape
             radius,
         ),
         Geometry::Capsule { radius, length } => {
-            let points = vec![at(0.0, 0.0, -length / 2.0).coords, at(0.0, 0.0, length / 2.0).coords];
+            let points = vec![
+                at(0.0, 0.0, -length / 2.0).coords,
+                at(0.0, 0.0, length / 2.0).coords,
+            ];
             (ShapeKind::Points { points, radius }, length / 2.0 + radius)
         }
         Geometry::Cylinder { radius, length } => {
-            let rims = [at(0.0, 0.0, -length / 2.0).coords, at(0.0, 0.0, length / 2.0).coords];
+            let rims = [
+                at(0.0, 0.0, -length / 2.0).coords,
+                at(0.0, 0.0, length / 2.0).coords,
+            ];
             let axis = pose.rotation * nalgebra::Vector3::z();
             let bound = (length * length / 4.0 + radius * radius).sqrt();
             (ShapeKind::Cylinder { rims, axis, radius }, bound)
@@ -182,7 +198,11 @@ impl Model {
                     mass: b.mass,
                     com: b.com,
                     inertia: b.inertia,
-                    parent: if joint == NONE { NONE } else { robot.joints[joint].parent },
+                    parent: if joint == NONE {
+                        NONE
+                    } else {
+                        robot.joints[joint].parent
+                    },
                     joint,
                 }
             })
@@ -245,7 +265,11 @@ impl Model {
     #[inline]
     pub fn ancestors(&self, k: usize, fixed: bool) -> &[usize] {
         let list = &self.ancestors[k];
-        if fixed { &list[..self.fixed_ancestors[k]] } else { list }
+        if fixed {
+            &list[..self.fixed_ancestors[k]]
+        } else {
+            list
+        }
     }
 
     /// The DoFs that move body `b`, without the base's when it is fixed.

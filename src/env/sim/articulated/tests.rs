@@ -21,7 +21,9 @@ fn random_state(model: &Model, rng: &mut ChaCha8Rng, fixed: bool) -> Configurati
     Configuration {
         position: V3::new(0.3, -0.2, 0.9),
         rotation: nalgebra::UnitQuaternion::from_scaled_axis(axis * 2.0),
-        q: (0..model.n_joints()).map(|_| rng.random_range(-1.0..1.0)).collect(),
+        q: (0..model.n_joints())
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect(),
         v: (0..model.n_dofs)
             .map(|k| {
                 if fixed && k < BASE_DOFS {
@@ -138,7 +140,13 @@ fn the_mass_matrix_is_symmetric_positive_definite_and_its_factors_solve_it() {
             assert!(ws.mass[k * n + k] > 0.0, "D[{k}] = {}", ws.mass[k * n + k]);
         }
         let b: Vec<f64> = (0..n)
-            .map(|k| if k < first { 0.0 } else { rng.random_range(-1.0..1.0) })
+            .map(|k| {
+                if k < first {
+                    0.0
+                } else {
+                    rng.random_range(-1.0..1.0)
+                }
+            })
             .collect();
         let mut x = b.clone();
         dynamics::solve(&model, fixed, &ws.mass, &mut x);

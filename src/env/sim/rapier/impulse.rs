@@ -24,7 +24,11 @@ pub(crate) struct ImpulseWorld {
 }
 
 impl ImpulseWorld {
-    pub(crate) fn new(model: &RobotModel, bases: &[Isometry3<f64>], settings: &SimSettings) -> Self {
+    pub(crate) fn new(
+        model: &RobotModel,
+        bases: &[Isometry3<f64>],
+        settings: &SimSettings,
+    ) -> Self {
         let mut rapier = RapierWorld::new(model, bases, settings);
         let joints = (rapier.robots.iter())
             .map(|robot| build::add_impulse_joints(&mut rapier.world, model, &robot.bodies))

@@ -21,7 +21,11 @@ pub(crate) struct MultibodyWorld {
 }
 
 impl MultibodyWorld {
-    pub(crate) fn new(model: &RobotModel, bases: &[Isometry3<f64>], settings: &SimSettings) -> Self {
+    pub(crate) fn new(
+        model: &RobotModel,
+        bases: &[Isometry3<f64>],
+        settings: &SimSettings,
+    ) -> Self {
         let mut rapier = RapierWorld::new(model, bases, settings);
         let links = (rapier.robots.iter())
             .map(|robot| build::add_multibody(&mut rapier.world, model, &robot.bodies))
@@ -47,7 +51,10 @@ impl MultibodyWorld {
     fn joint_dofs(&self, robot: usize, out: &mut [usize]) {
         let (mb, body_links) = self.multibody(robot);
         for (j, joint) in self.rapier.kinematics.joints.iter().enumerate() {
-            out[j] = mb.link(body_links[joint.child]).expect("link").assembly_id();
+            out[j] = mb
+                .link(body_links[joint.child])
+                .expect("link")
+                .assembly_id();
         }
     }
 }
@@ -112,9 +119,7 @@ impl Physics for MultibodyWorld {
     fn body_poses(&self, robot: usize, out: &mut Vec<Pose>) {
         let (mb, body_links) = self.multibody(robot);
         out.clear();
-        out.extend(
-            (body_links.iter()).map(|&link| *mb.link(link).expect("link").local_to_world()),
-        );
+        out.extend((body_links.iter()).map(|&link| *mb.link(link).expect("link").local_to_world()));
     }
 
     fn body_velocities(&self, robot: usize, out: &mut Vec<BodyVelocity>) {
