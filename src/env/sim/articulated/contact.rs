@@ -187,8 +187,9 @@ pub(super) fn build_rows(
         let (q, qd) = (config.q[j], config.v[joint.dof]);
         let reach = LIMIT_MARGIN + dt * qd.abs();
         for (lower, gap) in [(true, q - joint.lower), (false, joint.upper - q)] {
-            if !(gap < reach) {
-                continue; // also skips infinite limits
+            // Infinite limits have an infinite gap and never get a row.
+            if gap >= reach || gap.is_nan() {
+                continue;
             }
             let row = rows.n_rows;
             rows.constraints.push(Constraint::Limit {

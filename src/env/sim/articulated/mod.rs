@@ -213,11 +213,10 @@ fn free_velocity(
     tau: &[f64],
     s: &mut Scratch,
 ) {
-    let n = model.n_dofs;
     let fixed = config.fixed;
     let a = &mut s.acceleration;
-    for k in 0..n {
-        a[k] = -s.ws.bias[k];
+    for (a, bias) in a.iter_mut().zip(&s.ws.bias) {
+        *a = -bias;
     }
     for (j, joint) in model.joints.iter().enumerate() {
         a[joint.dof] += tau[j] - joint.damping * config.v[joint.dof];
@@ -226,8 +225,8 @@ fn free_velocity(
         a[..BASE_DOFS].fill(0.0);
     }
     dynamics::solve(model, fixed, &s.ws.mass, a);
-    for k in 0..n {
-        s.v_free[k] = config.v[k] + c.dt * a[k];
+    for ((free, v), a) in s.v_free.iter_mut().zip(&config.v).zip(a.iter()) {
+        *free = v + c.dt * a;
     }
 }
 
