@@ -578,8 +578,9 @@ const BOX_SLIDER_URDF: &str = r#"<robot name="box_slider">
   </joint>
 </robot>"#;
 
-/// How far (m) the box slides while the slider pushes with `force` for 0.2 s,
-/// after it settled on ground of friction `mu`.
+/// How far (m) the box slides while the slider pushes with `force` for 0.1 s
+/// (before the carriage is far enough out to tip the box), after it settled
+/// on ground of friction `mu`.
 fn slide_under_push(engine: Engine, mu: f64, force: f32) -> f32 {
     let model = parse_urdf(BOX_SLIDER_URDF).unwrap();
     let settings = SimSettings {
@@ -603,16 +604,34 @@ fn slide_under_push(engine: Engine, mu: f64, force: f32) -> f32 {
         kd: vec![0.0],
         effort: vec![force],
     };
-    for _ in 0..200 {
+    for _ in 0..100 {
         world.step_pd(&[1.5], &push, &mut torques);
     }
     assert_eq!(torques[0], force);
-    start - world.base_state(0).position.x
+    let slid = start - world.base_state(0).position.x;
+    // The ground's force on the box: the weight up, and friction along +x
+    // against the slider's reaction (all of it while held, mu N while sliding).
+    let mut forces = vec![Vector::ZERO; 2];
+    world.contact_forces(0, &mut forces);
+    let weight = 20.0 * 9.81;
+    let friction = force.min(mu as f32 * weight);
+    assert!(
+        (forces[0].z - weight).abs() < 0.05 * weight,
+        "{engine:?}: normal force {}",
+        forces[0].z
+    );
+    assert!(
+        (forces[0].x - friction).abs() < 0.1 * friction && forces[0].y.abs() < 0.05 * friction,
+        "{engine:?}: friction force {:?}, expected {friction} along x",
+        forces[0]
+    );
+    slid
 }
 
 #[test]
 fn friction_holds_a_push_below_mu_n_and_lets_it_slide_above() {
     let weight = 20.0 * 9.81;
+    // The contact forces include friction, world frame (checked inside).
     for engine in ENGINES {
         let mu = 0.5;
         let held = slide_under_push(engine, mu, (0.5 * mu * weight) as f32);
@@ -621,9 +640,9 @@ fn friction_holds_a_push_below_mu_n_and_lets_it_slide_above() {
             "{engine:?}: slid {held} m under half of mu N"
         );
         let slid = slide_under_push(engine, mu, (2.0 * mu * weight) as f32);
-        // Above mu N the box accelerates at (F - mu N) / m = 9.8 m/s^2: ~0.2 m in 0.2 s.
+        // Above mu N the box accelerates at (F - mu N) / m = 9.8 m/s^2: 0.049 m in 0.1 s.
         assert!(
-            slid > 0.1 && slid < 0.3,
+            slid > 0.04 && slid < 0.06,
             "{engine:?}: slid {slid} m under twice mu N"
         );
     }

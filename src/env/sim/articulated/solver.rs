@@ -3,8 +3,8 @@
 //! projected on the Coulomb disc `|lambda_t| <= mu lambda_n`), then joint
 //! limits (one-sided), warm started from the previous step's impulses.
 //!
-//! Rows are visited in a fixed order (shapes, then joints, as built), so
-//! the result depends on the state alone.
+//! Rows are visited in a fixed order (shapes, then joints, as built, then
+//! back), so the result depends on the state alone.
 
 use super::contact::{Constraint, Rows};
 
@@ -27,8 +27,17 @@ pub(super) fn solve(rows: &mut Rows, friction: f64, iterations: usize) {
     for i in 0..m {
         rows.delassus[i * m + i] *= 1.0 + REGULARISATION;
     }
-    for _ in 0..iterations {
-        for c in 0..rows.constraints.len() {
+    let n = rows.constraints.len();
+    for iteration in 0..iterations {
+        for visit in 0..n {
+            // Sweeps alternate direction (symmetric Gauss-Seidel), so no
+            // contact is always solved first: a fixed order biases sliding
+            // friction towards the last points and turns a sliding box.
+            let c = if iteration % 2 == 0 {
+                visit
+            } else {
+                n - 1 - visit
+            };
             match rows.constraints[c] {
                 Constraint::Contact { row, .. } => contact(rows, row, friction),
                 Constraint::Limit { row, .. } => one_sided(rows, row),
@@ -58,15 +67,20 @@ fn contact(rows: &mut Rows, row: usize, friction: f64) {
         rows.impulse[row + 2] = 0.0;
         return;
     }
-    for t in [row + 1, row + 2] {
-        let residual = rows.target[t] - row_velocity(rows, t);
-        rows.impulse[t] += residual / rows.delassus[t * m + t];
-    }
-    let (tx, ty) = (rows.impulse[row + 1], rows.impulse[row + 2]);
-    let norm = (tx * tx + ty * ty).sqrt();
+    // One step length for both directions: then a sliding contact's fixed
+    // point has its friction exactly against its slip (maximal
+    // dissipation); per-direction steps would skew it towards the lighter
+    // direction and turn a sliding body.
+    let (tx, ty) = (row + 1, row + 2);
+    let step = 1.0 / rows.delassus[tx * m + tx].max(rows.delassus[ty * m + ty]);
+    let slip = [row_velocity(rows, tx), row_velocity(rows, ty)];
+    rows.impulse[tx] -= slip[0] * step;
+    rows.impulse[ty] -= slip[1] * step;
+    let (ix, iy) = (rows.impulse[tx], rows.impulse[ty]);
+    let norm = (ix * ix + iy * iy).sqrt();
     if norm > limit {
         let scale = limit / norm;
-        rows.impulse[row + 1] = tx * scale;
-        rows.impulse[row + 2] = ty * scale;
+        rows.impulse[tx] = ix * scale;
+        rows.impulse[ty] = iy * scale;
     }
 }

@@ -76,6 +76,27 @@ impl Kinematics {
     }
 }
 
+/// The friction impulse (world frame, on collider1) of a contact manifold's
+/// last substep. rapier's multibody constraints keep one per point; its
+/// rigid-body solver solves friction once per manifold (twist friction)
+/// and writes that same vector to every point, so it counts once.
+fn manifold_friction(manifold: &ContactManifold) -> Vector {
+    let points = &manifold.points;
+    let Some(first) = points.first() else {
+        return Vector::ZERO;
+    };
+    let shared = first.data.warmstart_tangent_world;
+    if points.len() > 1
+        && points
+            .iter()
+            .all(|p| p.data.warmstart_tangent_world == shared)
+    {
+        shared
+    } else {
+        points.iter().map(|p| p.data.warmstart_tangent_world).sum()
+    }
+}
+
 /// Several robots in one rapier world; the joints are added by the engine.
 #[derive(Serialize, Deserialize)]
 struct RapierWorld {
@@ -247,9 +268,7 @@ impl RapierWorld {
                 // Both impulses push collider2 away from collider1.
                 let mut impulse = pair.total_impulse();
                 for manifold in pair.solver_manifolds() {
-                    for point in &manifold.points {
-                        impulse -= point.data.warmstart_tangent_world * substeps;
-                    }
+                    impulse -= manifold_friction(manifold) * substeps;
                 }
                 let on_this = if pair.collider2 == collider {
                     impulse
