@@ -1,20 +1,30 @@
-//! The evaluator allocates nothing per call: `eval` and `reset` run under a
-//! counting allocator without a single allocation.
+//! The hot paths allocate nothing per call: the evaluator's `eval` and
+//! `reset`, and a physics step of the articulated engine, run under a
+//! counting allocator (per thread, so tests running side by side do not
+//! count each other) without a single allocation.
 
 use pbrsc::eval::Evaluator;
 use pbrsc::schema::{SignalBatch, humanoid};
 use pbrsc::{CompileOptions, Shaping, compile_file};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Allocations made so far by this thread.
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // `try_with`: the thread's counter may already be gone at its exit.
+        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
         unsafe { System.alloc(layout) }
     }
 
@@ -39,11 +49,42 @@ fn eval_and_reset_do_not_allocate() {
     let batch = SignalBatch::new(&schema, n_envs);
     let ended: Vec<usize> = (0..n_envs).step_by(7).collect();
     evaluator.reset_all(&batch);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for _ in 0..3 {
         std::hint::black_box(evaluator.eval(&batch).total[0]);
         evaluator.reset(&ended, &batch);
     }
     evaluator.reset_all(&batch);
-    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), before);
+    assert_eq!(allocations(), before);
+}
+
+#[test]
+fn a_physics_step_of_the_articulated_engine_does_not_allocate() {
+    use nalgebra::{Isometry3, Translation3};
+    use pbrsc::env::humanoid::MIT_HUMANOID_URDF;
+    use pbrsc::env::sim::{PdGains, RobotWorld, SimSettings};
+    let model = pbrsc::env::urdf::parse_urdf(MIT_HUMANOID_URDF).unwrap();
+    let bases: Vec<Isometry3<f64>> = (0..4)
+        .map(|k| {
+            Isometry3::from_parts(
+                Translation3::new(3.0 * k as f64, 0.0, 0.7),
+                Default::default(),
+            )
+        })
+        .collect();
+    let mut world = RobotWorld::new(&model, &bases, &SimSettings::default());
+    let gains = PdGains {
+        kp: vec![30.0; 10],
+        kd: vec![5.0; 10],
+        effort: model.joints.iter().map(|j| j.effort as f32).collect(),
+    };
+    let targets = vec![0.3f32; 40];
+    let mut torques = vec![0.0f32; 40];
+    // The first step sizes the buffers; then robots land, make contacts, fall.
+    world.step_pd(&targets, &gains, &mut torques);
+    let before = allocations();
+    for _ in 0..300 {
+        world.step_pd(&targets, &gains, &mut torques);
+    }
+    assert_eq!(allocations(), before);
 }

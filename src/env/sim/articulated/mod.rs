@@ -71,6 +71,8 @@ struct Constants {
 struct Scratch {
     ws: Workspace,
     rows: Rows,
+    /// Per joint: the torque applied.
+    tau: Vec<f64>,
     /// Per DoF: free acceleration, free velocity, impulse velocity change.
     acceleration: Vec<f64>,
     v_free: Vec<f64>,
@@ -82,6 +84,7 @@ impl Scratch {
         Scratch {
             ws: Workspace::new(model),
             rows: Rows::new(model),
+            tau: vec![0.0; model.n_joints()],
             acceleration: vec![0.0; model.n_dofs],
             v_free: vec![0.0; model.n_dofs],
             dv: vec![0.0; model.n_dofs],
@@ -385,8 +388,8 @@ impl Physics for ArticulatedWorld {
             .scratch
             .get_or_insert_with(|| Box::new(Scratch::new(model)));
         let n_joints = model.n_joints();
-        let mut tau = [0.0f64; 64];
-        assert!(n_joints <= tau.len(), "at most 64 joints per robot");
+        let mut tau = std::mem::take(&mut scratch.tau);
+        tau.resize(n_joints, 0.0);
         for (r, robot) in self.robots.iter_mut().enumerate() {
             let row = r * n_joints..(r + 1) * n_joints;
             let config = &robot.config;
@@ -396,8 +399,9 @@ impl Physics for ArticulatedWorld {
                 torques[row.start + j] = applied;
                 tau[j] = applied as f64;
             }
-            step_robot(model, &self.constants, robot, &tau[..n_joints], scratch);
+            step_robot(model, &self.constants, robot, &tau, scratch);
         }
+        scratch.tau = tau;
     }
 
     fn contact_forces(&self, robot: usize, out: &mut [Vector]) {
