@@ -225,12 +225,12 @@ impl CheckedSpec {
     }
 
     /// Whether `name` is a `shape` term: one whose form the variant chooses.
-    pub fn is_shape_term(&self, name: &str) -> bool {
+    pub(crate) fn is_shape_term(&self, name: &str) -> bool {
         (self.terms.iter()).any(|t| t.name == name && t.kind == TermKind::Shape)
     }
 
     /// Whether the spec has any `shape` term, so that its variants differ.
-    pub fn has_shape_terms(&self) -> bool {
+    pub(crate) fn has_shape_terms(&self) -> bool {
         self.terms.iter().any(|t| t.kind == TermKind::Shape)
     }
 
