@@ -73,7 +73,7 @@ pub struct Code {
 /// Compiles the nodes that `roots` need. With `zero_history`, every `prev`
 /// reads 0 (the state right after a reset) and nothing is recorded.
 pub(crate) fn generate(program: &Program, roots: &[Handle], zero_history: bool) -> Code {
-    let column_of = signal_columns(program);
+    let column_of = program.first_columns().iter().map(|&k| k as u32).collect();
     let mut generator = Gen {
         program,
         locs: HashMap::new(),
@@ -103,20 +103,6 @@ pub(crate) fn generate(program: &Program, roots: &[Handle], zero_history: bool) 
         slots: generator.slots,
         tracked,
     }
-}
-
-/// Column index of the first component of each signal.
-fn signal_columns(program: &Program) -> Vec<u32> {
-    let mut next = 0;
-    program
-        .signals()
-        .iter()
-        .map(|s| {
-            let this = next;
-            next += s.width as u32;
-            this
-        })
-        .collect()
 }
 
 struct Gen<'p> {

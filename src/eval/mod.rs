@@ -111,11 +111,7 @@ fn signal_columns_read(code: &Code) -> Vec<u32> {
 }
 
 fn signal_column(program: &Program, signal: SignalId) -> Col {
-    let k: usize = program.signals()[..signal.index()]
-        .iter()
-        .map(|s| s.width)
-        .sum();
-    Col::Signal(k as u32)
+    Col::Signal(program.first_columns()[signal.index()] as u32)
 }
 
 fn check_schema(program: &Program, schema: &Schema) -> Result<Vec<usize>, EvalError> {

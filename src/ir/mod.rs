@@ -128,6 +128,12 @@ impl Program {
         &self.signals
     }
 
+    /// The column of each signal's first component (see [`crate::schema::first_columns`]).
+    pub fn first_columns(&self) -> Vec<usize> {
+        let widths: Vec<usize> = self.signals.iter().map(|s| s.width).collect();
+        crate::schema::first_columns(&widths)
+    }
+
     pub fn shaping(&self) -> Shaping {
         self.shaping
     }

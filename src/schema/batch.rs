@@ -7,6 +7,22 @@
 
 use super::{Schema, SignalId};
 
+/// The column of each signal's first component when signals of these
+/// widths are laid end to end: component `c` of signal `s` is column
+/// `first[s] + c`. The one home of the column numbering that the batch, the
+/// evaluator's code and its gathers share.
+pub fn first_columns(widths: &[usize]) -> Vec<usize> {
+    let mut next = 0;
+    widths
+        .iter()
+        .map(|&w| {
+            let this = next;
+            next += w;
+            this
+        })
+        .collect()
+}
+
 /// Signals of `n_envs` environments in structure-of-arrays form.
 #[derive(Clone, Debug)]
 pub struct SignalBatch {
@@ -24,17 +40,13 @@ impl SignalBatch {
         let widths: Vec<usize> = (0..schema.signals.len())
             .map(|i| schema.width(SignalId(i as u32)))
             .collect();
-        let mut offsets = Vec::with_capacity(widths.len());
-        let mut next = 0;
-        for &w in &widths {
-            offsets.push(next);
-            next += w * n_envs;
-        }
+        let first = first_columns(&widths);
+        let n_columns: usize = widths.iter().sum();
         SignalBatch {
             n_envs,
-            offsets,
+            offsets: first.iter().map(|&k| k * n_envs).collect(),
             widths,
-            data: vec![0.0; next],
+            data: vec![0.0; n_columns * n_envs],
         }
     }
 

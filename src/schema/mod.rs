@@ -12,7 +12,7 @@
 mod batch;
 mod humanoid;
 
-pub use batch::SignalBatch;
+pub use batch::{SignalBatch, first_columns};
 pub use humanoid::{HUMANOID_JOINTS, humanoid};
 
 /// Index of a signal in its schema's table.

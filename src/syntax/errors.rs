@@ -149,23 +149,11 @@ fn expected_words(positives: &[Rule]) -> Vec<Expected> {
 /// The innermost bracket of `text` that is still open at its end, if any.
 fn unclosed_bracket(text: &str) -> Option<(usize, char)> {
     let mut open = Vec::new();
-    let mut in_comment = false;
-    let mut in_string = false;
-    for (i, c) in text.char_indices() {
-        match c {
-            '\n' => {
-                in_comment = false;
-                in_string = false;
-            }
-            _ if in_comment => {}
-            '"' => in_string = !in_string,
-            _ if in_string => {}
-            '#' => in_comment = true,
-            '(' | '[' => open.push((i, c)),
-            ')' | ']' => {
-                open.pop();
-            }
-            _ => {}
+    for (i, c) in super::scan::brackets(text) {
+        if super::scan::opens(c) {
+            open.push((i, c));
+        } else {
+            open.pop();
         }
     }
     open.pop()

@@ -8,6 +8,7 @@
 pub(crate) mod ast;
 mod errors;
 mod parser;
+mod scan;
 
 use crate::diag::{Code, Diagnostic};
 use crate::source::{SourceId, Span};
@@ -90,26 +91,14 @@ fn parse_chunk(
 /// outside comments and strings.
 fn too_deep_bracket(text: &str) -> Option<usize> {
     let mut depth = 0usize;
-    let mut in_comment = false;
-    let mut in_string = false;
-    for (i, c) in text.char_indices() {
-        match c {
-            '\n' => {
-                in_comment = false;
-                in_string = false;
+    for (i, c) in scan::brackets(text) {
+        if scan::opens(c) {
+            depth += 1;
+            if depth > MAX_BRACKET_DEPTH {
+                return Some(i);
             }
-            _ if in_comment => {}
-            '"' => in_string = !in_string,
-            _ if in_string => {}
-            '#' => in_comment = true,
-            '(' | '[' => {
-                depth += 1;
-                if depth > MAX_BRACKET_DEPTH {
-                    return Some(i);
-                }
-            }
-            ')' | ']' => depth = depth.saturating_sub(1),
-            _ => {}
+        } else {
+            depth = depth.saturating_sub(1);
         }
     }
     None
