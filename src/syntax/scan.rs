@@ -40,7 +40,7 @@ mod tests {
         let text = "f(a) # (x\ninclude \"[q\" [b]";
         let found: Vec<(usize, char)> = brackets(text).collect();
         let offsets: Vec<usize> = found.iter().map(|&(i, _)| i).collect();
-        assert_eq!(offsets, [1, 3, 24, 26]);
+        assert_eq!(offsets, [1, 3, 23, 25]);
         assert!(opens('(') && opens('[') && !opens(')'));
     }
 }
