@@ -19,6 +19,10 @@ pub enum Builtin {
     Tan,
     Tanh,
     Floor,
+    /// The error function.
+    Erf,
+    /// An angle wrapped into (-pi, pi].
+    Wrap,
     // elementwise, broadcasting several arguments
     /// `sqexp(x, σ) = exp(-x^2 / σ)`
     Sqexp,
@@ -26,6 +30,8 @@ pub enum Builtin {
     Clamp,
     /// `select(c, a, b)`: `a` where `c != 0`, else `b`
     Select,
+    /// `atan2(y, x)`: the angle of the point `(x, y)`, in (-pi, pi]
+    Atan2,
     /// `min(a, b, ...)` of two or more arguments
     MinOf,
     MaxOf,
@@ -38,6 +44,10 @@ pub enum Builtin {
     /// Euclidean norm
     Norm,
     Prod,
+    /// 1 if any component is non-zero, else 0
+    Any,
+    /// 1 if every component is non-zero, else 0
+    All,
 }
 
 /// How a function is called.
@@ -91,6 +101,9 @@ pub const FUNCTIONS: &[FunctionDef] = &[
     def("tan", Signature::Map, "x", Some(Builtin::Tan)),
     def("tanh", Signature::Map, "x", Some(Builtin::Tanh)),
     def("floor", Signature::Map, "x", Some(Builtin::Floor)),
+    def("erf", Signature::Map, "x", Some(Builtin::Erf)),
+    def("wrap", Signature::Map, "angle", Some(Builtin::Wrap)),
+    def("atan2", Signature::Broadcast(2), "y, x", Some(Builtin::Atan2)),
     def("sqexp", Signature::Broadcast(2), "x, σ", Some(Builtin::Sqexp)),
     def("clamp", Signature::Broadcast(3), "x, lo, hi", Some(Builtin::Clamp)),
     def("select", Signature::Broadcast(3), "condition, a, b", Some(Builtin::Select)),
@@ -100,6 +113,8 @@ pub const FUNCTIONS: &[FunctionDef] = &[
     def("mean", Signature::Reduce, "x, ...", Some(Builtin::Mean)),
     def("norm", Signature::Reduce, "x, ...", Some(Builtin::Norm)),
     def("prod", Signature::Reduce, "x, ...", Some(Builtin::Prod)),
+    def("any", Signature::Reduce, "x, ...", Some(Builtin::Any)),
+    def("all", Signature::Reduce, "x, ...", Some(Builtin::All)),
     def("prev", Signature::Prev, "x, or x, k", None),
 ];
 
@@ -122,6 +137,36 @@ impl FunctionDef {
 }
 
 impl Builtin {
+    /// The name as written in specs and in the IR dump.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Builtin::Exp => "exp",
+            Builtin::Log => "log",
+            Builtin::Sqrt => "sqrt",
+            Builtin::Abs => "abs",
+            Builtin::Sign => "sign",
+            Builtin::Sin => "sin",
+            Builtin::Cos => "cos",
+            Builtin::Tan => "tan",
+            Builtin::Tanh => "tanh",
+            Builtin::Floor => "floor",
+            Builtin::Erf => "erf",
+            Builtin::Wrap => "wrap",
+            Builtin::Atan2 => "atan2",
+            Builtin::Sqexp => "sqexp",
+            Builtin::Clamp => "clamp",
+            Builtin::Select => "select",
+            Builtin::MinOf | Builtin::Min => "min",
+            Builtin::MaxOf | Builtin::Max => "max",
+            Builtin::Sum => "sum",
+            Builtin::Mean => "mean",
+            Builtin::Norm => "norm",
+            Builtin::Prod => "prod",
+            Builtin::Any => "any",
+            Builtin::All => "all",
+        }
+    }
+
     /// The one-argument elementwise function, if this is one.
     pub fn map(self, x: f64) -> Option<f64> {
         Some(match self {
@@ -135,6 +180,8 @@ impl Builtin {
             Builtin::Tan => x.tan(),
             Builtin::Tanh => x.tanh(),
             Builtin::Floor => x.floor(),
+            Builtin::Erf => erf(x),
+            Builtin::Wrap => wrap(x),
             _ => return None,
         })
     }
@@ -191,4 +238,74 @@ pub fn sqexp(x: f64, sigma: f64) -> f64 {
 
 pub fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
     x.max(lo).min(hi)
+}
+
+/// The error function, to within about 1e-15 (f64): a series near 0 and
+/// a continued fraction of the complement further out.
+pub fn erf(x: f64) -> f64 {
+    if x.is_nan() {
+        return x;
+    }
+    let a = x.abs();
+    let value = if a < 2.5 {
+        // erf(x) = 2/sqrt(pi) * sum (-1)^n x^(2n+1) / (n! (2n+1))
+        let mut term = a;
+        let mut sum = a;
+        let x2 = a * a;
+        let mut n = 0.0;
+        while term.abs() > 1e-17 * sum.abs() {
+            n += 1.0;
+            term *= -x2 / n;
+            sum += term / (2.0 * n + 1.0);
+        }
+        sum * std::f64::consts::FRAC_2_SQRT_PI
+    } else if a < 27.0 {
+        // erfc(x) = exp(-x^2)/sqrt(pi) / (x + 1/2/(x + 1/(x + 3/2/(x + ...))))
+        let mut fraction = 0.0;
+        for k in (1..60).rev() {
+            fraction = (k as f64 / 2.0) / (a + fraction);
+        }
+        let erfc = (-a * a).exp() / std::f64::consts::PI.sqrt() / (a + fraction);
+        1.0 - erfc
+    } else {
+        1.0
+    };
+    value.copysign(x)
+}
+
+/// `x` wrapped into (-pi, pi] by whole turns.
+pub fn wrap(x: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let turned = x - TAU * ((x + PI) / TAU).floor();
+    // `floor` puts -pi in [-pi, pi); the interval is closed at +pi.
+    if turned <= -PI { turned + TAU } else { turned }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_matches_known_values() {
+        for (x, want) in [
+            (0.0, 0.0),
+            (0.5, 0.520_499_877_813_046_5),
+            (1.0, 0.842_700_792_949_714_9),
+            (2.0, 0.995_322_265_018_952_7),
+            (3.0, 0.999_977_909_503_001_4),
+            (-1.0, -0.842_700_792_949_714_9),
+        ] {
+            assert!((erf(x) - want).abs() < 1e-14, "erf({x}) = {}", erf(x));
+        }
+        assert_eq!(erf(40.0), 1.0);
+    }
+
+    #[test]
+    fn wrap_lands_in_the_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((wrap(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap(-PI) - PI).abs() < 1e-12);
+        assert!((wrap(0.5) - 0.5).abs() < 1e-15);
+        assert!((wrap(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-12);
+    }
 }

@@ -1,6 +1,7 @@
 //! The checker's working state: the arena being built, what is known about each node, the scope.
 
 use super::hir::{ExprId, HExpr, HKind, Hir, LetId, Ty};
+use super::units::Unit;
 use super::value::{self, Value};
 use crate::diag::{Code, Diagnostic};
 use crate::schema::{Schema, SignalId, SignalKind};
@@ -12,10 +13,16 @@ use std::collections::{HashMap, HashSet};
 pub(crate) enum Labels {
     /// Numbers only.
     None,
-    /// One component per joint of the robot.
-    Joints,
+    /// One component per joint, these joints (indices into the schema's joints) in this order.
+    Joints(Vec<u16>),
     /// Named components (`x y z`, `x y yaw`, `L R`).
     Components(Vec<&'static str>),
+    /// Rows of bodies (indices into the schema's bodies), each with these
+    /// named components, body-major.
+    Bodies {
+        bodies: Vec<u16>,
+        axes: Vec<&'static str>,
+    },
 }
 
 /// A read of the action or the episode flags, which a potential may not make.
@@ -38,6 +45,8 @@ pub(crate) struct Facts {
     pub reads_episode: bool,
     /// How many steps of history the node needs.
     pub max_lag: u32,
+    /// The unit of each component (one entry per component).
+    pub units: Vec<Unit>,
 }
 
 pub(crate) struct LetInfo {
@@ -45,6 +54,8 @@ pub(crate) struct LetInfo {
     pub name_span: Span,
     pub expr: ExprId,
     pub used: bool,
+    /// A `state`: its definition may read its own past through `prev`.
+    pub state: bool,
 }
 
 pub(crate) enum Binding {
@@ -52,6 +63,25 @@ pub(crate) enum Binding {
     Constant(f64),
     /// A `let` whose definition had errors: uses of it report nothing more.
     Poisoned,
+    /// A parameter of the user function being inlined: its argument.
+    Param(ExprId),
+    /// The name of the `let` or `state` being defined, inside its own definition.
+    Defining { state: Option<LetId> },
+}
+
+/// A user function: checked once where it is defined, inlined where it is called.
+pub struct FnInfo {
+    pub def: crate::syntax::ast::FnDef,
+    pub used: bool,
+}
+
+/// What `prev(NAME)` of the state being defined reads: its assumed type,
+/// labels and units (see `Checker::check_state`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateShape {
+    pub ty: Ty,
+    pub labels: Labels,
+    pub units: Vec<Unit>,
 }
 
 pub(crate) struct Checker<'s> {
@@ -68,6 +98,12 @@ pub(crate) struct Checker<'s> {
     /// Names used (and reported) before their `let`.
     pub used_before_definition: HashSet<String>,
     pub diagnostics: Vec<Diagnostic>,
+    /// User functions, by canonical name.
+    pub functions: HashMap<String, FnInfo>,
+    /// Functions being inlined, innermost last (to refuse recursion).
+    pub inlining: Vec<String>,
+    /// The assumed shape of the state being defined, while its definition is checked.
+    pub state_shape: Option<StateShape>,
 }
 
 /// Built-in constants, by canonical name.
@@ -89,6 +125,9 @@ impl<'s> Checker<'s> {
             poisoned: HashSet::new(),
             used_before_definition: HashSet::new(),
             diagnostics: Vec::new(),
+            functions: HashMap::new(),
+            inlining: Vec::new(),
+            state_shape: None,
         }
     }
 
@@ -115,7 +154,21 @@ impl<'s> Checker<'s> {
     /// Adds a node, working out its facts from its operands. Constants are
     /// folded here; one that is not finite is reported where it first appears.
     pub(crate) fn add(&mut self, kind: HKind, ty: Ty, span: Span, labels: Labels) -> ExprId {
-        let facts = self.derive_facts(&kind, ty, span, labels);
+        let units = self.derive_units(&kind, ty, span);
+        self.add_with_units(kind, ty, span, labels, units)
+    }
+
+    /// Like [`Checker::add`], with the units given (a number with a unit).
+    pub(crate) fn add_with_units(
+        &mut self,
+        kind: HKind,
+        ty: Ty,
+        span: Span,
+        labels: Labels,
+        units: Vec<Unit>,
+    ) -> ExprId {
+        let mut facts = self.derive_facts(&kind, ty, span, labels);
+        facts.units = units;
         let newly_infinite = facts.value.as_ref().is_some_and(|v| !v.is_finite())
             && !matches!(kind, HKind::Let(_))
             && value::children(&kind)
@@ -151,6 +204,7 @@ impl<'s> Checker<'s> {
             forbidden,
             reads_episode: kind == SignalKind::Episode,
             max_lag: 0,
+            units: Vec::new(),
         }
     }
 
@@ -162,6 +216,15 @@ impl<'s> Checker<'s> {
                 forbidden: None,
                 reads_episode: false,
                 max_lag: 0,
+                units: Vec::new(),
+            },
+            HKind::Recur(_, lag) => Facts {
+                labels,
+                value: None,
+                forbidden: None,
+                reads_episode: false,
+                max_lag: *lag,
+                units: Vec::new(),
             },
             HKind::Signal { signal, .. } => self.signal_facts(*signal, span, labels),
             HKind::Let(l) => {
@@ -197,6 +260,7 @@ impl<'s> Checker<'s> {
                     forbidden: child_facts.iter().find_map(|f| f.forbidden.clone()),
                     reads_episode: child_facts.iter().any(|f| f.reads_episode),
                     max_lag: lag + child_facts.iter().map(|f| f.max_lag).max().unwrap_or(0),
+                    units: Vec::new(),
                 }
             }
         }

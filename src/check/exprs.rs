@@ -31,6 +31,7 @@ impl Checker<'_> {
             ExprKind::Number(v) => {
                 Some(self.add(HKind::Const(*v), Ty::Scalar, e.span, Labels::None))
             }
+            ExprKind::Quantity { value, unit } => self.quantity(*value, unit, e.span),
             ExprKind::Name(name) => self.name(name, e.span),
             ExprKind::Unary(op, x) => {
                 let x = self.expr(x)?;
@@ -82,7 +83,17 @@ impl Checker<'_> {
         let (ty, labels) = match &self.schema.signal(signal).layout {
             Layout::Scalar => (Ty::Scalar, Labels::None),
             Layout::Named(names) => (Ty::Vector(width as u16), Labels::Components(names.clone())),
-            Layout::Joints => (Ty::Vector(width as u16), Labels::Joints),
+            Layout::Joints => (
+                Ty::Vector(width as u16),
+                Labels::Joints((0..width as u16).collect()),
+            ),
+            Layout::Bodies { bodies, axes } => (
+                Ty::Vector(width as u16),
+                Labels::Bodies {
+                    bodies: bodies.clone(),
+                    axes: axes.clone(),
+                },
+            ),
         };
         let components = (0..width as u16).collect();
         self.add(HKind::Signal { signal, components }, ty, span, labels)
@@ -100,6 +111,12 @@ impl Checker<'_> {
                 return Some(self.add(HKind::Const(v), Ty::Scalar, span, Labels::None));
             }
             Some(Binding::Poisoned) => return None,
+            Some(Binding::Param(id)) => return Some(*id),
+            Some(Binding::Defining { state }) => {
+                let state = *state;
+                self.reads_itself(name, state.is_some(), span);
+                return None;
+            }
             None => {}
         }
         if let Some(signal) = self.lookup_signal(name) {
@@ -143,7 +160,9 @@ impl Checker<'_> {
                 "joint names select components of per-joint signals, as in `q[{name}]`"
             ));
         } else {
-            let help = did_you_mean(name, candidates).or_else(|| self.signal_by_meaning(name));
+            let help = super::names::foreign_name(name)
+                .or_else(|| did_you_mean(name, candidates))
+                .or_else(|| self.signal_by_meaning(name));
             d = d.maybe_help(help);
         }
         self.report(d);
@@ -202,6 +221,11 @@ impl Checker<'_> {
             return Some((Ty::Scalar, Labels::None));
         };
         let labels = self.facts(first).labels.clone();
+        for &op in operands {
+            if self.ty(op) != Ty::Scalar && !self.labels_line_up(first, op) {
+                return None;
+            }
+        }
         let same_labels = operands
             .iter()
             .filter(|&&op| self.ty(op) != Ty::Scalar)
@@ -210,6 +234,53 @@ impl Checker<'_> {
             self.ty(first),
             if same_labels { labels } else { Labels::None },
         ))
+    }
+
+    /// Joint- or body-labelled vectors combine component by component only
+    /// when each position holds the same part, or its mirror on the other
+    /// side (`q[L] - q[R]`); anything else would mix parts silently.
+    fn labels_line_up(&mut self, a: ExprId, b: ExprId) -> bool {
+        let schema = self.schema;
+        let parts = |labels: &Labels| -> Option<(Vec<u16>, bool)> {
+            match labels {
+                Labels::Joints(j) => Some((j.clone(), true)),
+                Labels::Bodies { bodies, axes } => Some((
+                    bodies
+                        .iter()
+                        .flat_map(|&r| std::iter::repeat_n(r, axes.len()))
+                        .collect(),
+                    false,
+                )),
+                _ => None,
+            }
+        };
+        let (Some((pa, ja)), Some((pb, jb))) = (
+            parts(&self.facts(a).labels),
+            parts(&self.facts(b).labels),
+        ) else {
+            return true;
+        };
+        let name = |joints: bool, i: u16| {
+            let list = if joints { &schema.joints } else { &schema.bodies };
+            &list[i as usize]
+        };
+        let mismatch = pa
+            .iter()
+            .zip(&pb)
+            .position(|(&x, &y)| ja != jb || name(ja, x).base != name(jb, y).base);
+        let Some(at) = mismatch else { return true };
+        let show = |joints: bool, i: u16| crate::schema::Schema::part_label(name(joints, i));
+        let (x, y) = (show(ja, pa[at]), show(jb, pb[at]));
+        self.report(
+            Diagnostic::new(
+                Code::LabelMismatch,
+                format!("these vectors pair `{x}` with `{y}` at component {at}"),
+            )
+            .label(self.span(b), format!("`{y}` here"))
+            .label(self.span(a), format!("`{x}` here"))
+            .help("select the same joints or bodies in the same order on both sides, or name them one by one"),
+        );
+        false
     }
 
     fn binary(&mut self, op: BinaryOp, a: ExprId, b: ExprId, span: Span) -> Option<ExprId> {
@@ -253,6 +324,9 @@ impl Checker<'_> {
     }
 
     fn call(&mut self, func: &ast::Ident, args: &[ast::Expr], span: Span) -> Option<ExprId> {
+        if self.functions.contains_key(canonical(&func.name).as_ref()) {
+            return self.inline_call(func, args, span);
+        }
         let Some(def) = builtins::function(&func.name) else {
             self.unknown_function(func, args);
             return None;
@@ -277,6 +351,8 @@ impl Checker<'_> {
                 | Builtin::Mean
                 | Builtin::Norm
                 | Builtin::Prod
+                | Builtin::Any
+                | Builtin::All
         );
         let width: usize = args.iter().map(|&a| self.ty(a).width()).sum();
         if reduces && width > u16::MAX as usize {
@@ -306,8 +382,13 @@ impl Checker<'_> {
             Some(format!(
                 "`{name}` is a value, not a function: to multiply, write `{name} * (...)`"
             ))
+        } else if let Some(ours) = super::names::foreign_function(name) {
+            Some(ours.to_string())
         } else {
-            did_you_mean(name, builtins::FUNCTIONS.iter().map(|f| f.name))
+            let mut known: Vec<&str> = builtins::FUNCTIONS.iter().map(|f| f.name).collect();
+            known.extend(self.functions.values().map(|f| f.def.name.name.as_str()));
+            super::names::nearest(name, &known, 3)
+                .map(|near| format!("the nearest functions: {near}"))
         };
         // Check the arguments anyway, for their own errors.
         for a in args {
@@ -342,6 +423,13 @@ impl Checker<'_> {
     }
 
     fn prev(&mut self, args: &[ast::Expr], span: Span) -> Option<ExprId> {
+        if let ExprKind::Name(name) = &args[0].kind
+            && let Some(Binding::Defining { state: Some(id) }) =
+                self.scope.get(canonical(name).as_ref())
+        {
+            let id = *id;
+            return self.recur(id, args, span);
+        }
         let x = self.expr(&args[0]);
         let lag = match args.get(1) {
             None => Some(1),
@@ -369,6 +457,62 @@ impl Checker<'_> {
         }
         let labels = self.facts(x).labels.clone();
         Some(self.add(HKind::Prev(x, lag), self.ty(x), span, labels))
+    }
+
+    /// `prev(NAME, k)` inside the definition of `state NAME`: its own past.
+    fn recur(&mut self, id: LetId, args: &[ast::Expr], span: Span) -> Option<ExprId> {
+        let lag = match args.get(1) {
+            None => 1,
+            Some(k) => {
+                let k_id = self.expr(k)?;
+                self.lag_value(k_id)?
+            }
+        };
+        let shape = self.state_shape.clone()?;
+        Some(self.add_with_units(
+            HKind::Recur(id, lag),
+            shape.ty,
+            span,
+            shape.labels,
+            shape.units,
+        ))
+    }
+
+    fn quantity(&mut self, value: f64, unit: &ast::Ident, span: Span) -> Option<ExprId> {
+        match super::units::parse(&unit.name) {
+            Ok(dim) => Some(self.add_with_units(
+                HKind::Const(value),
+                Ty::Scalar,
+                span,
+                Labels::None,
+                vec![super::units::Unit::Of(dim)],
+            )),
+            Err(why) => {
+                self.report(
+                    Diagnostic::new(Code::UnitMismatch, format!("`{}` is not a unit", unit.name))
+                        .label(unit.span, why)
+                        .help("write units as `m`, `m/s`, `rad/s^2`, `N m`"),
+                );
+                None
+            }
+        }
+    }
+
+    /// A `let` or `state` that reads its own current value.
+    fn reads_itself(&mut self, name: &str, is_state: bool, span: Span) {
+        let help = if is_state {
+            format!("a state reads its last value as `prev({name})`; its current value is being defined here")
+        } else {
+            format!(
+                "to carry a value from step to step, write `state {name} = ... prev({name}) ...`: \
+                 a state reads its own last value, zero when an episode starts"
+            )
+        };
+        self.report(
+            Diagnostic::new(Code::SelfReference, format!("`{name}` reads itself"))
+                .label(span, "used inside its own definition")
+                .help(help),
+        );
     }
 
     /// The lag argument of `prev`: a constant whole number from 1 to [`MAX_LAG`].

@@ -70,6 +70,10 @@ pub(crate) enum HKind {
     Vector(Vec<ExprId>),
     /// The value of the expression `lag` steps ago (0 before the episode had that many steps).
     Prev(ExprId, u32),
+    /// Inside the definition of `state` `LetId`: its own value `lag` steps
+    /// ago (0 before the episode had that many steps). A leaf: the
+    /// recurrence goes through the history.
+    Recur(LetId, u32),
 }
 
 #[derive(Clone, Debug)]
@@ -97,6 +101,11 @@ impl Hir {
 
     pub fn len(&self) -> usize {
         self.exprs.len()
+    }
+
+    /// Drops the nodes from `len` on (a trial check's, which nothing refers to).
+    pub(crate) fn truncate(&mut self, len: usize) {
+        self.exprs.truncate(len);
     }
 
     /// Every node, in creation order (children before parents).

@@ -1,6 +1,7 @@
 //! Checking items: the `env` line, `let`s, terms and their weights, and the spec as a whole.
 
-use super::context::{Binding, Checker, Forbidden};
+use super::context::{Binding, Checker, Forbidden, Labels, StateShape};
+use super::units::Unit;
 use super::hir::{ExprId, LetId, Ty};
 use super::names::{canonical, did_you_mean};
 use super::value::Value;
@@ -78,23 +79,18 @@ fn unknown_env(name: &Ident) -> Diagnostic {
 }
 
 impl Checker<'_> {
-    pub(crate) fn check_let(&mut self, l: &ast::Let) {
-        let key = canonical(&l.name.name).into_owned();
-        self.later_lets.remove(&key);
-        // A use before the definition was reported; the `let` is not unused.
-        let used_early = self.used_before_definition.contains(&key);
-        let conflict = match self.scope.get(&key) {
+    /// Why `name` cannot be defined, and where it was defined first, if it cannot.
+    fn definition_conflict(&self, name: &Ident, key: &str) -> Option<(String, Option<Span>)> {
+        match self.scope.get(key) {
             Some(Binding::Let(id)) => Some((
-                format!("`{}` is already defined", l.name.name),
+                format!("`{}` is already defined", name.name),
                 Some(self.lets[id.0 as usize].name_span),
             )),
             Some(Binding::Constant(_)) => {
-                Some((format!("`{}` is a built-in constant", l.name.name), None))
+                Some((format!("`{}` is a built-in constant", name.name), None))
             }
-            Some(Binding::Poisoned) => {
-                Some((format!("`{}` is already defined", l.name.name), None))
-            }
-            None => self.lookup_signal(&l.name.name).map(|s| {
+            Some(_) => Some((format!("`{}` is already defined", name.name), None)),
+            None => self.lookup_signal(&name.name).map(|s| {
                 (
                     format!(
                         "`{}` is a signal of `{}`",
@@ -104,27 +100,64 @@ impl Checker<'_> {
                     None,
                 )
             }),
-        };
-        let value = self.expr(&l.value);
-        if let Some((why, previous)) = conflict {
-            let mut d = Diagnostic::new(
-                Code::DuplicateDefinition,
-                format!("`{}` cannot be defined here", l.name.name),
-            )
-            .label(l.name.span, why);
-            if let Some(previous) = previous {
-                d = d.label(previous, "first defined here");
-            }
-            self.report(d.help("choose another name"));
+        }
+    }
+
+    fn report_conflict(&mut self, name: &Ident, why: String, previous: Option<Span>) {
+        let mut d = Diagnostic::new(
+            Code::DuplicateDefinition,
+            format!("`{}` cannot be defined here", name.name),
+        )
+        .label(name.span, why);
+        if let Some(previous) = previous {
+            d = d.label(previous, "first defined here");
+        }
+        self.report(d.help("choose another name"));
+    }
+
+    pub fn check_let(&mut self, l: &ast::Let) {
+        let key = canonical(&l.name.name).into_owned();
+        self.later_lets.remove(&key);
+        if let Some(params) = l.params {
+            self.report(
+                Diagnostic::new(
+                    Code::LetParameters,
+                    format!("`let {}` takes no parameters", l.name.name),
+                )
+                .label(params, "parameters of a `let`")
+                .help(format!(
+                    "a function is written `fn {}(...) = ...`; a `let` names one value",
+                    l.name.name
+                )),
+            );
+            self.scope.insert(key, Binding::Poisoned);
             return;
         }
+        // A use before the definition was reported; the `let` is not unused.
+        let used_early = self.used_before_definition.contains(&key);
+        let conflict = self.definition_conflict(&l.name, &key);
+        if conflict.is_none() {
+            self.scope
+                .insert(key.clone(), Binding::Defining { state: None });
+        }
+        let value = self.expr(&l.value);
+        if let Some((why, previous)) = conflict {
+            self.report_conflict(&l.name, why, previous);
+            return;
+        }
+        self.bind(key, &l.name, value, used_early, false);
+    }
+
+    /// Puts a checked `let` or `state` in scope (or poisons its name).
+    fn bind(&mut self, key: String, name: &Ident, value: Option<ExprId>, used: bool, state: bool) {
         let binding = match value {
             Some(expr) => {
                 self.lets.push(super::context::LetInfo {
-                    name: l.name.name.clone(),
-                    name_span: l.name.span,
+                    name: name.name.clone(),
+                    name_span: name.span,
                     expr,
-                    used: used_early,
+                    used,
+                    state,
                 });
                 Binding::Let(LetId(self.lets.len() as u32 - 1))
             }
@@ -133,9 +166,71 @@ impl Checker<'_> {
         self.scope.insert(key, binding);
     }
 
+    /// `state NAME = EXPR`, where `prev(NAME)` reads NAME's last value. Its
+    /// shape, labels and units are what EXPR makes of them, so EXPR is
+    /// checked with a guess for `prev(NAME)` (a bare scalar), then again
+    /// with what came out, until the two agree.
+    pub fn check_state(&mut self, l: &ast::Let) {
+        let key = canonical(&l.name.name).into_owned();
+        self.later_lets.remove(&key);
+        let used_early = self.used_before_definition.contains(&key);
+        if let Some((why, previous)) = self.definition_conflict(&l.name, &key) {
+            self.report_conflict(&l.name, why, previous);
+            return;
+        }
+        let id = LetId(self.lets.len() as u32);
+        self.scope
+            .insert(key.clone(), Binding::Defining { state: Some(id) });
+        let mut shape = StateShape {
+            ty: Ty::Scalar,
+            labels: Labels::None,
+            units: vec![Unit::Bare],
+        };
+        let mut value = None;
+        for pass in 0..3 {
+            let marks = (self.hir.len(), self.facts.len(), self.diagnostics.len());
+            self.state_shape = Some(shape.clone());
+            let Some(v) = self.expr(&l.value) else { break };
+            let got = StateShape {
+                ty: self.ty(v),
+                labels: self.facts(v).labels.clone(),
+                units: self.facts(v).units.clone(),
+            };
+            if got == shape {
+                value = Some(v);
+                break;
+            }
+            if pass == 2 {
+                self.report(
+                    Diagnostic::new(
+                        Code::StateShape,
+                        format!("the shape of `{}` depends on itself", l.name.name),
+                    )
+                    .label(l.value.span, format!("this is {}", got.ty.describe()))
+                    .help("make the value's shape clear without `prev`, e.g. by adding a vector of zeros"),
+                );
+                break;
+            }
+            self.hir.truncate(marks.0);
+            self.facts.truncate(marks.1);
+            self.diagnostics.truncate(marks.2);
+            shape = got;
+        }
+        self.state_shape = None;
+        self.bind(key, &l.name, value, used_early, true);
+    }
+
     /// A weight: a constant, finite scalar.
     fn weight_value(&mut self, e: &ast::Expr) -> Option<f64> {
         let id = self.expr(e)?;
+        if let Some(unit) = self.facts(id).units.iter().find(|u| !u.is_one()) {
+            self.report(
+                Diagnostic::new(Code::BadWeight, "a weight must be a pure number")
+                    .label(e.span, format!("this is in {unit}"))
+                    .help("units belong to the term's expression; the weight only scales it"),
+            );
+            return None;
+        }
         let problem = match self.value(id) {
             None => "this depends on signals".to_string(),
             Some(Value::Vector(_)) => "this is a vector".to_string(),
@@ -385,7 +480,7 @@ pub(crate) fn check_items(
         }
     }
     for item in items {
-        if let Item::Let(l) = item {
+        if let Item::Let(l) | Item::State(l) = item {
             checker
                 .later_lets
                 .entry(canonical(&l.name.name).into_owned())
@@ -399,6 +494,8 @@ pub(crate) fn check_items(
     for item in items {
         match item {
             Item::Let(l) => checker.check_let(l),
+            Item::State(l) => checker.check_state(l),
+            Item::Fn(f) => checker.check_fn(f),
             Item::Term(t) => {
                 any_term = true;
                 if let Some(term) = checker.check_term(t, &mut term_names) {
@@ -429,6 +526,10 @@ pub(crate) fn let_defs(checker: &Checker) -> Vec<LetDef> {
     checker
         .lets
         .iter()
-        .map(|l| LetDef { expr: l.expr })
+        .map(|l| LetDef {
+            name: l.name.clone(),
+            expr: l.expr,
+            state: l.state,
+        })
         .collect()
 }

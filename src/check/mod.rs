@@ -9,11 +9,14 @@
 pub(crate) mod builtins;
 mod context;
 mod exprs;
+mod functions;
 pub(crate) mod hir;
 mod items;
 mod names;
 mod select;
 mod settings;
+mod unit_rules;
+pub mod units;
 pub mod value;
 mod whole;
 
@@ -158,7 +161,10 @@ pub(crate) fn check_against(
 
 #[derive(Clone, Debug)]
 pub(crate) struct LetDef {
+    pub name: String,
     pub expr: ExprId,
+    /// A `state`: its definition reads its own past (`HKind::Recur`).
+    pub state: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

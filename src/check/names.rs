@@ -78,6 +78,80 @@ pub(crate) fn suggest<'a>(
         .map(|(_, c)| c)
 }
 
+/// Up to `n` candidates close to `name`, nearest first, as "`a`, `b`".
+pub fn nearest(name: &str, candidates: &[&str], n: usize) -> Option<String> {
+    let key = canonical(name).to_lowercase();
+    let mut scored: Vec<(usize, &str)> = candidates
+        .iter()
+        .map(|c| (distance(&key, &canonical(c).to_lowercase()), *c))
+        .filter(|&(d, c)| d <= (key.chars().count().max(c.chars().count()) / 2).max(1))
+        .collect();
+    scored.sort();
+    scored.dedup();
+    let picked: Vec<String> = scored.iter().take(n).map(|(_, c)| format!("`{c}`")).collect();
+    (!picked.is_empty()).then(|| picked.join(", "))
+}
+
+/// Names people bring from legged_gym and Isaac Lab, and what to write here.
+#[rustfmt::skip]
+const FOREIGN_NAMES: &[(&str, &str)] = &[
+    ("projected_gravity", "`g`, gravity in the base frame"),
+    ("base_lin_vel", "`v` (base frame); `v_world`, `v_yaw` in the world and yaw frames"),
+    ("root_lin_vel_b", "`v` (base frame)"),
+    ("root_lin_vel_w", "`v_world`"),
+    ("base_ang_vel", "`omega` (`ω`, base frame); `omega_world`, `omega_yaw`"),
+    ("root_ang_vel_b", "`omega` (`ω`, base frame)"),
+    ("root_ang_vel_w", "`omega_world`"),
+    ("dof_pos", "`q`"),
+    ("joint_pos", "`q`"),
+    ("dof_vel", "`qd`"),
+    ("joint_vel", "`qd`"),
+    ("torques", "`tau` (`τ`)"),
+    ("applied_torque", "`tau` (`τ`)"),
+    ("actions", "`a`"),
+    ("last_actions", "`prev(a)`"),
+    ("last_dof_vel", "`prev(qd)`"),
+    ("default_dof_pos", "`q_default`"),
+    ("default_joint_pos", "`q_default`"),
+    ("dof_pos_limits", "`q_lo` and `q_hi`"),
+    ("dof_vel_limits", "`qd_max`"),
+    ("torque_limits", "`tau_max`"),
+    ("commands", "`cmd` (`cmd.xy`, `cmd.yaw`)"),
+    ("contact_forces", "`force` (per body, world frame)"),
+    ("net_forces_w", "`force` (per body, world frame)"),
+    ("feet_air_time", "a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("current_air_time", "a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("base_height", "`z`"),
+    ("reset_buf", "`done`"),
+    ("time_out_buf", "`timeout`"),
+];
+
+/// Functions of torch that people write, and ours.
+const FOREIGN_FUNCTIONS: &[(&str, &str)] = &[
+    ("square", "write a square as `x^2`"),
+    ("clip", "`clamp(x, lo, hi)` (or `max(x, lo)`, `min(x, hi)`)"),
+    ("where", "`select(condition, a, b)` or `if condition then a else b`"),
+    ("minimum", "`min(a, b)`"),
+    ("maximum", "`max(a, b)`"),
+    ("wrap_to_pi", "`wrap(angle)`"),
+    ("arctan2", "`atan2(y, x)`"),
+];
+
+/// What to write for a name from legged_gym or Isaac Lab.
+pub fn foreign_name(name: &str) -> Option<String> {
+    FOREIGN_NAMES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(n, ours)| format!("`{n}` is written {ours} here"))
+}
+
+pub fn foreign_function(name: &str) -> Option<String> {
+    FOREIGN_FUNCTIONS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, ours)| format!("no `{name}` here: {ours}"))
+}
+
 /// `did you mean `x`?` when there is a close candidate.
 pub fn did_you_mean<'a>(
     name: &str,

@@ -1,13 +1,17 @@
-//! Selecting components: `v.x`, `cmd.xy`, `q[3]`, `q[L.knee]`, `q[knee]`, `q[L]`, `q[0..5]`.
+//! Selecting components: `v.x`, `cmd.xy`, `q[3]`, `q[L.knee]`, `q[knee]`, `q[L]`, `q[0..5]`,
+//! and rows and axes of per-body values: `force[L.foot]`, `force[foot].z`.
 //!
 //! A selection of a signal stays a signal read (of fewer components); a
-//! selection of a computed vector becomes a `Pick` node.
+//! selection of a computed vector becomes a `Pick` node. Selected joints and
+//! bodies keep their labels, so that the checker can tell which part each
+//! component is when vectors combine.
 
 use super::context::{Checker, Labels};
 use super::hir::{ExprId, HKind, Ty};
 use super::names::{canonical, did_you_mean};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
+use crate::schema::PartName;
 use crate::syntax::ast::{Ident, IndexItem};
 
 /// The components `.member` names: one whole name (`yaw`), or one-letter
@@ -33,10 +37,27 @@ struct Selection {
     single: bool,
 }
 
+
+/// Joints or bodies: what a part name selects.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Parts {
+    Joints,
+    Bodies,
+}
+
+impl Parts {
+    fn noun(self) -> &'static str {
+        match self {
+            Parts::Joints => "joint",
+            Parts::Bodies => "body",
+        }
+    }
+}
+
 impl Checker<'_> {
     pub(crate) fn member(&mut self, base: ExprId, member: &Ident, span: Span) -> Option<ExprId> {
         let names = self.component_names(base, member)?;
-        let Some(components) = swizzle(&names, &member.name) else {
+        let Some(picked) = swizzle(&names, &member.name) else {
             let help = did_you_mean(&member.name, names.iter().copied())
                 .unwrap_or_else(|| format!("its components are {}", names.join(", ")));
             self.report(
@@ -49,9 +70,19 @@ impl Checker<'_> {
             );
             return None;
         };
-        let picked: Vec<&'static str> = components.iter().map(|&c| names[c as usize]).collect();
-        let single = components.len() == 1;
-        Some(self.select(base, components, single, span, Labels::Components(picked)))
+        let axes: Vec<&'static str> = picked.iter().map(|&c| names[c as usize]).collect();
+        if let Labels::Bodies { bodies, axes: have } = self.facts(base).labels.clone() {
+            // The same axes of every row.
+            let width = have.len() as u16;
+            let components = (0..bodies.len() as u16)
+                .flat_map(|r| picked.iter().map(move |&a| r * width + a))
+                .collect();
+            let single = bodies.len() == 1 && axes.len() == 1;
+            let labels = Labels::Bodies { bodies, axes };
+            return Some(self.select(base, components, single, span, labels));
+        }
+        let single = picked.len() == 1;
+        Some(self.select(base, picked, single, span, Labels::Components(axes)))
     }
 
     /// The names of `base`'s components, or why `.member` cannot apply to it.
@@ -59,13 +90,14 @@ impl Checker<'_> {
         let name = &member.name;
         let d = match (self.ty(base), self.facts(base).labels.clone()) {
             (Ty::Vector(_), Labels::Components(names)) => return Some(names),
+            (Ty::Vector(_), Labels::Bodies { axes, .. }) => return Some(axes),
             (Ty::Scalar, _) => Diagnostic::new(
                 Code::NotAVector,
                 format!("a scalar has no component `{name}`"),
             )
             .label(self.span(base), "this is a scalar")
             .help("components belong to vectors, like `v.x` or `cmd.xy`"),
-            (_, Labels::Joints) => Diagnostic::new(
+            (_, Labels::Joints(_)) => Diagnostic::new(
                 Code::UnknownComponent,
                 format!("a per-joint vector has no component `{name}`"),
             )
@@ -94,18 +126,42 @@ impl Checker<'_> {
             return None;
         };
         let labels = self.facts(base).labels.clone();
+        // A per-body value is indexed by rows (bodies), each row whole.
+        let (rows, row_width) = match &labels {
+            Labels::Bodies { bodies, axes } => (bodies.len() as u16, axes.len() as u16),
+            _ => (len, 1),
+        };
         let selections: Vec<Option<Selection>> = items
             .iter()
-            .map(|item| self.index_item(item, len, &labels))
+            .map(|item| self.index_item(item, rows, &labels))
             .collect();
         let selections: Vec<Selection> = selections.into_iter().collect::<Option<_>>()?;
         let single = selections.len() == 1 && selections[0].single;
-        let components: Vec<u16> = selections.into_iter().flat_map(|s| s.components).collect();
-        let picked_labels = match &labels {
-            Labels::Components(names) => {
-                Labels::Components(components.iter().map(|&c| names[c as usize]).collect())
+        let positions: Vec<u16> = selections.into_iter().flat_map(|s| s.components).collect();
+        let components: Vec<u16> = positions
+            .iter()
+            .flat_map(|&r| (0..row_width).map(move |a| r * row_width + a))
+            .collect();
+        let (single, picked_labels) = match &labels {
+            Labels::Components(names) => (
+                single,
+                Labels::Components(positions.iter().map(|&c| names[c as usize]).collect()),
+            ),
+            Labels::Joints(joints) => (
+                single,
+                Labels::Joints(positions.iter().map(|&c| joints[c as usize]).collect()),
+            ),
+            Labels::Bodies { bodies, axes } if single => {
+                (axes.len() == 1, Labels::Components(axes.clone()))
             }
-            _ => Labels::None,
+            Labels::Bodies { bodies, axes } => (
+                false,
+                Labels::Bodies {
+                    bodies: positions.iter().map(|&r| bodies[r as usize]).collect(),
+                    axes: axes.clone(),
+                },
+            ),
+            Labels::None => (single, Labels::None),
         };
         Some(self.select(base, components, single, span, picked_labels))
     }
@@ -139,6 +195,7 @@ impl Checker<'_> {
         self.add(kind, ty, span, labels)
     }
 
+    /// The rows (or components) one index item selects, as positions in `base`.
     fn index_item(&mut self, item: &IndexItem, len: u16, labels: &Labels) -> Option<Selection> {
         let span = item.span();
         let out_of_range = |what: String| {
@@ -175,122 +232,154 @@ impl Checker<'_> {
                     single: false,
                 })
             }
-            IndexItem::Qualified { side, name } => self.qualified_joint(side, name, labels, span),
-            IndexItem::Name(name) => self.named_index(name, labels),
+            IndexItem::Qualified { side, name } => {
+                let written = format!("{}.{}", side.name, name.name);
+                let key = canonical(&name.name).into_owned();
+                self.named_parts(&written, Some(&side.name), &key, span, labels)
+            }
+            IndexItem::Name(name) => {
+                if let Labels::Components(names) = labels {
+                    return self.named_component(name, names);
+                }
+                let key = canonical(&name.name).into_owned();
+                self.named_parts(&name.name, None, &key, name.span, labels)
+            }
         }
     }
 
-    fn require_joints(&mut self, labels: &Labels, span: Span, what: &str) -> bool {
-        if *labels == Labels::Joints {
-            return true;
-        }
-        self.report(
-            Diagnostic::new(
-                Code::BadIndex,
-                format!("{what} selects joints, but this is not a per-joint vector"),
-            )
-            .label(span, "a joint name")
-            .help("joint names index per-joint signals such as `q`, `qd`, `tau`, `a`"),
-        );
-        false
-    }
-
-    fn qualified_joint(
-        &mut self,
-        side: &Ident,
-        name: &Ident,
-        labels: &Labels,
-        span: Span,
-    ) -> Option<Selection> {
-        let written = format!("{}.{}", side.name, name.name);
-        if !self.require_joints(labels, span, &format!("`{written}`")) {
-            return None;
-        }
-        if let Some(i) = self
-            .schema
-            .joint_index(Some(&side.name), &canonical(&name.name))
-        {
+    fn named_component(&mut self, name: &Ident, names: &[&'static str]) -> Option<Selection> {
+        if let Some(i) = names.iter().position(|n| *n == name.name) {
             return Some(Selection {
                 components: vec![i as u16],
                 single: true,
             });
         }
-        let qualified: Vec<String> = self
-            .schema
-            .joints
-            .iter()
-            .filter_map(|j| j.side.map(|s| format!("{s}.{}", j.base)))
-            .collect();
         self.report(
-            Diagnostic::new(
-                Code::BadIndex,
-                format!("the robot has no joint `{written}`"),
-            )
-            .label(span, "unknown joint")
-            .maybe_help(did_you_mean(&written, qualified.iter().map(String::as_str))),
+            Diagnostic::new(Code::BadIndex, format!("no component `{}`", name.name))
+                .label(name.span, format!("not one of {}", names.join(", ")))
+                .maybe_help(did_you_mean(&name.name, names.iter().copied())),
         );
         None
     }
 
-    fn named_index(&mut self, name: &Ident, labels: &Labels) -> Option<Selection> {
-        if let Labels::Components(names) = labels {
-            if let Some(i) = names.iter().position(|n| *n == name.name) {
-                return Some(Selection {
-                    components: vec![i as u16],
-                    single: true,
-                });
+    /// Joints or bodies by name: `L.knee` (side and name), `left_knee` (full
+    /// name), `knee` (every side), `L` (every part of one side); as positions
+    /// among the parts that `labels` lists.
+    fn named_parts(
+        &mut self,
+        written: &str,
+        side: Option<&str>,
+        key: &str,
+        span: Span,
+        labels: &Labels,
+    ) -> Option<Selection> {
+        let schema = self.schema;
+        let (parts_kind, parts, present): (Parts, &[PartName], Vec<u16>) = match labels {
+            Labels::Joints(present) => (Parts::Joints, &schema.joints, present.clone()),
+            Labels::Bodies { bodies, .. } => (Parts::Bodies, &schema.bodies, bodies.clone()),
+            _ => {
+                let is_body = find_parts(&schema.bodies, side, key).is_some()
+                    && find_parts(&schema.joints, side, key).is_none();
+                let (noun, examples) = if is_body {
+                    ("bodies", "`force`, `foot_pos`, `foot_vel`")
+                } else {
+                    ("joints", "`q`, `qd`, `tau`, `a`")
+                };
+                let part = if is_body { "body" } else { "joint" };
+                self.report(
+                    Diagnostic::new(
+                        Code::BadIndex,
+                        format!(
+                            "`{written}` selects {noun}, but this is not a per-{part} vector"
+                        ),
+                    )
+                    .label(span, format!("a {part} name"))
+                    .help(format!(
+                        "{part} names index per-{part} signals such as {examples}"
+                    )),
+                );
+                return None;
             }
+        };
+        let Some((found, single)) = find_parts(parts, side, key) else {
+            self.unknown_part(parts_kind, parts, written, side.is_some(), span);
+            return None;
+        };
+        let positions: Vec<u16> = found
+            .iter()
+            .filter_map(|&g| present.iter().position(|&p| p as usize == g))
+            .map(|p| p as u16)
+            .collect();
+        if positions.len() != found.len() {
+            let noun = parts_kind.noun();
             self.report(
-                Diagnostic::new(Code::BadIndex, format!("no component `{}`", name.name))
-                    .label(name.span, format!("not one of {}", names.join(", ")))
-                    .maybe_help(did_you_mean(&name.name, names.iter().copied())),
+                Diagnostic::new(
+                    Code::BadIndex,
+                    format!("`{written}` is not among this vector's {noun} components"),
+                )
+                .label(span, format!("this {noun} was not selected"))
+                .help("select from the whole signal, or include it in the first selection"),
             );
             return None;
         }
-        if !self.require_joints(labels, name.span, &format!("`{}`", name.name)) {
-            return None;
-        }
-        let schema = self.schema;
-        let key = canonical(&name.name);
-        if let Some(i) = schema.joint_index(None, &key) {
-            return Some(Selection {
-                components: vec![i as u16],
-                single: true,
-            });
-        }
-        let by_base = schema.joints_named(&key);
-        if !by_base.is_empty() {
-            return Some(Selection {
-                components: by_base.into_iter().map(|i| i as u16).collect(),
-                single: false,
-            });
-        }
-        let by_side: Vec<u16> = (0..schema.joints.len())
-            .filter(|&i| schema.joints[i].side == Some(key.as_ref()))
-            .map(|i| i as u16)
-            .collect();
-        if !by_side.is_empty() {
-            return Some(Selection {
-                components: by_side,
-                single: false,
-            });
-        }
-        let mut candidates: Vec<&str> = schema
-            .joints
-            .iter()
-            .flat_map(|j| [j.full, j.base])
-            .collect();
-        candidates.extend(schema.joints.iter().filter_map(|j| j.side));
+        Some(Selection {
+            components: positions,
+            single,
+        })
+    }
+
+    fn unknown_part(
+        &mut self,
+        kind: Parts,
+        parts: &[PartName],
+        written: &str,
+        qualified: bool,
+        span: Span,
+    ) {
+        let mut candidates: Vec<String> = if qualified {
+            parts
+                .iter()
+                .filter_map(|j| j.side.map(|s| format!("{s}.{}", j.base)))
+                .collect()
+        } else {
+            let mut all: Vec<String> = parts
+                .iter()
+                .flat_map(|j| [j.full.to_string(), j.base.to_string()])
+                .collect();
+            all.extend(parts.iter().filter_map(|j| j.side.map(str::to_string)));
+            all
+        };
         candidates.sort();
         candidates.dedup();
+        let noun = kind.noun();
         self.report(
             Diagnostic::new(
                 Code::BadIndex,
-                format!("the robot has no joint `{}`", name.name),
+                format!("the robot has no {noun} `{written}`"),
             )
-            .label(name.span, "unknown joint")
-            .maybe_help(did_you_mean(&name.name, candidates)),
+            .label(span, format!("unknown {noun}"))
+            .maybe_help(did_you_mean(written, candidates.iter().map(String::as_str))),
         );
-        None
     }
+}
+
+/// Indices into `parts` that a name selects, and whether it names exactly one.
+fn find_parts(parts: &[PartName], side: Option<&str>, key: &str) -> Option<(Vec<usize>, bool)> {
+    if let Some(side) = side {
+        let i = parts
+            .iter()
+            .position(|p| p.side == Some(side) && p.base == key)?;
+        return Some((vec![i], true));
+    }
+    if let Some(i) = parts.iter().position(|p| p.full == key) {
+        return Some((vec![i], true));
+    }
+    let by_base: Vec<usize> = (0..parts.len()).filter(|&i| parts[i].base == key).collect();
+    if !by_base.is_empty() {
+        return Some((by_base, false));
+    }
+    let by_side: Vec<usize> = (0..parts.len())
+        .filter(|&i| parts[i].side == Some(key))
+        .collect();
+    (!by_side.is_empty()).then_some((by_side, false))
 }

@@ -33,7 +33,8 @@ fn spec(text: &str) -> CheckedSpec {
 
 /// The type of `let x = EXPR`.
 fn type_of(expr: &str) -> Ty {
-    let s = spec(&format!("env humanoid\nlet x = {expr}\nreward r 1 sum(x)"));
+    // `prod` multiplies units, so any mix of them is fine here.
+    let s = spec(&format!("env humanoid\nlet x = {expr}\nreward r 1 prod(x)"));
     s.hir.get(s.lets[0].expr).ty
 }
 
@@ -67,7 +68,7 @@ fn selections_have_the_shapes_they_name() {
 fn greek_and_ascii_spellings_name_the_same_thing() {
     assert!(
         codes(
-            "env humanoid\nlet σ = 0.5\nreward r 1 sum(tau^2) / sigma + sum(τ) + omega.z + ω.x + π"
+            "env humanoid\nlet σ = 0.5\nreward r 1 sum(tau^2) / sigma + sum(τ)^2\nreward s 1 omega.z + ω.x + π"
         )
         .is_empty()
     );
@@ -152,6 +153,7 @@ fn a_schema_without_dt_or_done_rejects_what_needs_them() {
             meaning: "a state",
             kind: SignalKind::State,
         }],
+        bodies: vec![],
         joints: vec![],
     };
     let found = |text: &str| -> Vec<&str> {
@@ -187,9 +189,9 @@ fn errors_do_not_cascade() {
 #[test]
 fn potentials_may_read_state_task_and_history_but_not_actions() {
     assert!(
-        codes("env humanoid\npotential p 1 z + cmd.x + phase + sum(prev(q)) + sum(qd)").is_empty()
+        codes("env humanoid\npotential p 1 z\npotential c 1 cmd.x\npotential h 1 phase\npotential q 1 sum(prev(q)) + sum(qd) * 1 s").is_empty()
     );
     assert_eq!(codes("env humanoid\npotential p 1 sum(prev(a))"), ["E0018"]);
     assert_eq!(codes("env humanoid\npotential p 1 done"), ["E0018"]);
-    assert!(codes("env humanoid\nreward p 1 sum(a) + done").is_empty());
+    assert!(codes("env humanoid\nreward p 1 sum(a) * done").is_empty());
 }

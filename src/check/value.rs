@@ -6,6 +6,10 @@
 //! rewards env by env, as the oracle the compiled evaluator is tested against.
 
 use super::builtins::{self, Builtin, truth};
+
+fn flag(b: bool) -> f64 {
+    if b { 1.0 } else { 0.0 }
+}
 use super::hir::{ExprId, HKind, Hir, LetId, Ty};
 use crate::schema::SignalId;
 
@@ -58,6 +62,8 @@ pub trait Leaves {
     fn let_value(&mut self, id: LetId) -> Value;
     /// The value that the `Prev` node `node`'s operand had `lag` steps ago.
     fn prev(&mut self, node: ExprId, lag: u32, ty: Ty) -> Value;
+    /// The value `state` had `lag` steps ago.
+    fn recur(&mut self, state: LetId, lag: u32, ty: Ty) -> Value;
 }
 
 /// Evaluates `id` and everything below it.
@@ -67,6 +73,7 @@ pub fn evaluate(hir: &Hir, id: ExprId, leaves: &mut dyn Leaves) -> Value {
         HKind::Signal { signal, components } => leaves.signal(*signal, components, expr.ty),
         HKind::Let(l) => leaves.let_value(*l),
         HKind::Prev(_, lag) => leaves.prev(id, *lag, expr.ty),
+        HKind::Recur(state, lag) => leaves.recur(*state, *lag, expr.ty),
         kind => {
             let args: Vec<Value> = children(kind)
                 .iter()
@@ -80,7 +87,7 @@ pub fn evaluate(hir: &Hir, id: ExprId, leaves: &mut dyn Leaves) -> Value {
 /// The operands of a node, in the order [`apply`] takes their values.
 pub(crate) fn children(kind: &HKind) -> Vec<ExprId> {
     match kind {
-        HKind::Const(_) | HKind::Signal { .. } | HKind::Let(_) => vec![],
+        HKind::Const(_) | HKind::Signal { .. } | HKind::Let(_) | HKind::Recur(..) => vec![],
         HKind::Pick { base, .. } => vec![*base],
         HKind::Unary(_, x) | HKind::Prev(x, _) => vec![*x],
         HKind::Binary(_, a, b) => vec![*a, *b],
@@ -115,7 +122,7 @@ pub(crate) fn apply(kind: &HKind, ty: Ty, args: &[Value]) -> Value {
         }),
         HKind::Vector(_) => Value::Vector(concat(args)),
         HKind::Call(builtin, _) => call(*builtin, ty, args),
-        HKind::Signal { .. } | HKind::Let(_) | HKind::Prev(..) => {
+        HKind::Signal { .. } | HKind::Let(_) | HKind::Prev(..) | HKind::Recur(..) => {
             unreachable!("leaves are evaluated by the caller")
         }
     }
@@ -155,6 +162,9 @@ fn call(builtin: Builtin, ty: Ty, args: &[Value]) -> Value {
             Value::Scalar(all.iter().sum::<f64>() / all.len() as f64)
         }
         Builtin::Norm => Value::Scalar(concat(args).iter().map(|x| x * x).sum::<f64>().sqrt()),
+        Builtin::Atan2 => elementwise(ty, |i| at(0, i).atan2(at(1, i))),
+        Builtin::Any => Value::Scalar(flag(concat(args).into_iter().any(truth))),
+        Builtin::All => Value::Scalar(flag(concat(args).into_iter().all(truth))),
         map => elementwise(ty, |i| map.map(at(0, i)).expect("a one-argument function")),
     }
 }

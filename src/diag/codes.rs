@@ -64,12 +64,20 @@ codes! {
     UnknownTerm         "E0027" Error   "a setting names a term the spec does not have",
     TooDeep             "E0028" Error   "brackets or expressions nested deeper than the limit",
     MissingSignal       "E0029" Error   "the environment lacks a signal the spec's settings need",
+    UnitMismatch        "E0030" Error   "quantities of different units are added, compared or chosen between",
+    LabelMismatch       "E0031" Error   "joint- or body-labelled vectors whose parts do not line up",
+    SelfReference       "E0032" Error   "a `let` or `state` reads its own current value",
+    LetParameters       "E0033" Error   "a `let` with parameters (functions are `fn`)",
+    BadFunction         "E0034" Error   "a user function defined twice, with a repeated parameter, or recursive",
+    StateShape          "E0035" Error   "a `state` whose shape depends on itself",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
     UnusedLet           "W0003" Warning "a `let` that nothing uses",
     ClippedEpisodeTerm  "W0004" Warning "an episode-end term is clipped with the total",
     DivisionByZero      "W0005" Warning "a division by a constant zero",
     SettingNoEffect     "W0006" Warning "a setting that has no effect on this spec",
+    UnitArgument        "W0007" Warning "a function's argument has a unit it does not take (`exp` of metres)",
+    UnusedFunction      "W0008" Warning "a user function that nothing calls",
 }
 
 #[cfg(test)]

@@ -155,7 +155,7 @@ impl Gen<'_> {
             // A `prev` reads history: its operand is needed only when the
             // step's values are recorded (see `generate`).
             let operands = match self.program.node(h).node {
-                Node::Prev { .. } => vec![],
+                Node::Prev { .. } | Node::Recur { .. } => vec![],
                 ref node => node.operands(),
             };
             let pending: Vec<Handle> = operands
@@ -190,6 +190,10 @@ impl Gen<'_> {
             }
             Node::Pack(parts) => parts.iter().flat_map(|&p| self.value(p)).collect(),
             Node::Prev { of, lag } => self.prev(*of, *lag, width),
+            Node::Recur { state, lag } => {
+                let of = self.program.states()[*state as usize].value;
+                self.prev(of, *lag, width)
+            }
             Node::Unary(op, x) => {
                 let x = self.value(*x);
                 self.emit(OpKind::Unary(*op), width, vec![x])

@@ -1,4 +1,4 @@
-//! A branch-free `exp` for f32 that the compiler vectorises (libm's `expf` is a call per element).
+//! Branch-free f32 `exp`, `erf` and angle wrapping that the compiler vectorises (libm's `expf` is a call per element).
 //!
 //! Cody-Waite range reduction `x = n ln2 + r`, `|r| <= ln2/2`, a degree-7
 //! Taylor polynomial for `e^r`, and `2^n` built from exponent bits in two
@@ -38,9 +38,55 @@ pub fn exp(x: f32) -> f32 {
     if x.is_nan() { x } else { y }
 }
 
+/// The error function: its Taylor series to x^15 below 0.8 (relative error
+/// below 1e-7) and Abramowitz and Stegun 7.1.26 above (absolute error below
+/// 1.5e-7 on values above 0.74), on [`exp`]; both are computed and one is
+/// chosen, so the loop has no branch.
+#[inline(always)]
+pub fn erf(x: f32) -> f32 {
+    let a = x.abs();
+    let a2 = a * a;
+    let series = std::f32::consts::FRAC_2_SQRT_PI
+        * a
+        * (1.0
+            + a2 * (-1.0 / 3.0
+                + a2 * (1.0 / 10.0
+                    + a2 * (-1.0 / 42.0
+                        + a2 * (1.0 / 216.0
+                            + a2 * (-1.0 / 1320.0 + a2 * (1.0 / 9360.0 - a2 / 75600.0)))))));
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    let poly = t
+        * (0.254_829_6
+            + t * (-0.284_496_74 + t * (1.421_413_7 + t * (-1.453_152 + t * 1.061_405_4))));
+    let tail = 1.0 - poly * exp(-a2);
+    let y = if a < 0.8 { series } else { tail };
+    if x.is_nan() { x } else { y.copysign(x) }
+}
+
+/// `x` wrapped into (-pi, pi] by whole turns.
+#[inline(always)]
+pub fn wrap(x: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    let turned = x - TAU * ((x + PI) / TAU).floor();
+    if turned <= -PI { turned + TAU } else { turned }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn erf_and_wrap_match_f64() {
+        let mut x = -4.0f32;
+        while x < 4.0 {
+            let want = crate::check::builtins::erf(x as f64);
+            let error = (erf(x) as f64 - want).abs();
+            assert!(error < 4e-7 * want.abs().max(0.5), "erf({x}): error {error}");
+            let w = crate::check::builtins::wrap(x as f64 * 3.0);
+            assert!((wrap(x * 3.0) as f64 - w).abs() < 2e-6, "wrap({})", x * 3.0);
+            x += 0.001_37;
+        }
+    }
 
     #[test]
     fn matches_f64_exp_across_the_range() {

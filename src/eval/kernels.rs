@@ -174,6 +174,8 @@ fn unary(op: UnOp, out: &mut [f32], a: Src) {
         UnOp::Tan => map(out, a, f32::tan),
         UnOp::Tanh => map(out, a, f32::tanh),
         UnOp::Floor => map(out, a, f32::floor),
+        UnOp::Erf => map(out, a, fastmath::erf),
+        UnOp::Wrap => map(out, a, fastmath::wrap),
         UnOp::Square => map(out, a, |x| x * x),
     }
 }
@@ -193,6 +195,7 @@ fn binary(op: BinOp, out: &mut [f32], a: Src, b: Src) {
         BinOp::Ne => zip(out, a, b, |x, y| flag(x != y)),
         BinOp::And => zip(out, a, b, |x, y| flag(x != 0.0 && y != 0.0)),
         BinOp::Or => zip(out, a, b, |x, y| flag(x != 0.0 || y != 0.0)),
+        BinOp::Atan2 => zip(out, a, b, f32::atan2),
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! It shares nothing with the compiled path but the checked spec and the
 //! language's scalar semantics: no IR, no folding, no registers, its own
-//! history and potentials. Tests use it as the oracle for the optimiser and
+//! history, states and potentials. Tests use it as the oracle for the optimiser and
 //! the evaluator; the benchmark uses it as the slow baseline.
 
 use crate::check::{
@@ -27,6 +27,8 @@ pub struct TreeWalker<'s> {
     prev_nodes: Vec<ExprId>,
     prev_index: HashMap<ExprId, usize>,
     history: Vec<Vec<VecDeque<Value>>>,
+    /// Per `state` let (by let index), per env, its past values (newest first).
+    state_history: HashMap<LetId, Vec<VecDeque<Value>>>,
     /// `[term][env]`, used by potential terms only.
     potentials: Vec<f64>,
 }
@@ -38,6 +40,7 @@ struct EnvLeaves<'w> {
     lets: Vec<Option<Value>>,
     prev_index: &'w HashMap<ExprId, usize>,
     history: &'w [Vec<VecDeque<Value>>],
+    state_history: &'w HashMap<LetId, Vec<VecDeque<Value>>>,
 }
 
 impl Leaves for EnvLeaves<'_> {
@@ -61,6 +64,13 @@ impl Leaves for EnvLeaves<'_> {
             .cloned()
             .unwrap_or_else(|| Value::zero(ty))
     }
+
+    fn recur(&mut self, state: LetId, lag: u32, ty: Ty) -> Value {
+        self.state_history[&state][self.env]
+            .get(lag as usize - 1)
+            .cloned()
+            .unwrap_or_else(|| Value::zero(ty))
+    }
 }
 
 impl<'s> TreeWalker<'s> {
@@ -77,9 +87,17 @@ impl<'s> TreeWalker<'s> {
             .enumerate()
             .map(|(i, &id)| (id, i))
             .collect();
+        let state_history = spec
+            .lets
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.state)
+            .map(|(i, _)| (LetId(i as u32), vec![VecDeque::new(); n_envs]))
+            .collect();
         TreeWalker {
             spec,
             n_envs,
+            state_history,
             history: vec![vec![VecDeque::new(); n_envs]; prev_nodes.len()],
             prev_nodes,
             prev_index,
@@ -95,6 +113,7 @@ impl<'s> TreeWalker<'s> {
             lets: vec![None; self.spec.lets.len()],
             prev_index: &self.prev_index,
             history: &self.history,
+            state_history: &self.state_history,
         };
         for (i, l) in self.spec.lets.iter().enumerate() {
             let v = evaluate(&self.spec.hir, l.expr, &mut leaves);
@@ -163,8 +182,18 @@ impl<'s> TreeWalker<'s> {
                     _ => unreachable!("prev nodes only"),
                 })
                 .collect();
+            let states: Vec<(LetId, Value)> = self
+                .state_history
+                .keys()
+                .map(|&id| (id, leaves.lets[id.0 as usize].clone().expect("evaluated")))
+                .collect();
             for (t, v) in new_potentials {
                 self.potentials[t * n + env] = v;
+            }
+            for (id, v) in states {
+                let past = &mut self.state_history.get_mut(&id).expect("a state")[env];
+                past.push_front(v);
+                past.truncate(crate::check::MAX_LAG as usize);
             }
             for (i, v) in pushed.into_iter().enumerate() {
                 let past = &mut self.history[i][env];
@@ -180,6 +209,9 @@ impl<'s> TreeWalker<'s> {
         let n = self.n_envs;
         for &env in env_ids {
             for past in &mut self.history {
+                past[env].clear();
+            }
+            for past in self.state_history.values_mut() {
                 past[env].clear();
             }
             let mut leaves = self.leaves(signals, env);

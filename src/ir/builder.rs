@@ -15,6 +15,8 @@ use std::collections::HashMap;
 pub(crate) struct Builder {
     pub nodes: Vec<NodeData>,
     memo: HashMap<(Node, Ty), Handle>,
+    /// The value node of each state, so that `prev` of it reads it back as `Recur`.
+    pub state_values: HashMap<Handle, u16>,
 }
 
 fn broadcast(a: Ty, b: Ty) -> Ty {
@@ -335,9 +337,20 @@ impl Builder {
     /// `prev(prev(x, j), k)` is `prev(x, j + k)`: both are 0 until the episode is `j + k` steps old.
     pub fn prev(&mut self, x: Handle, lag: u8) -> Handle {
         let ty = self.ty(x);
-        if let Node::Prev { of, lag: inner } = self.node(x).clone() {
-            return self.prev(of, inner + lag);
+        match self.node(x).clone() {
+            Node::Prev { of, lag: inner } => return self.prev(of, inner + lag),
+            Node::Recur { state, lag: inner } => return self.recur(state, inner + lag, ty),
+            _ => {}
+        }
+        // A state's own value `lag` steps ago is what its `Recur` reads.
+        if let Some(&state) = self.state_values.get(&x) {
+            return self.recur(state, lag, ty);
         }
         self.intern(Node::Prev { of: x, lag }, ty)
+    }
+
+    /// State `state`'s value `lag` steps ago.
+    pub fn recur(&mut self, state: u16, lag: u8, ty: Ty) -> Handle {
+        self.intern(Node::Recur { state, lag }, ty)
     }
 }

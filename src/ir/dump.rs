@@ -107,6 +107,9 @@ fn node_text(program: &Program, names: &Names, data: &NodeData) -> Option<String
         Node::Select(c, a, b) => format!("select {}, {}, {}", op(*c), op(*a), op(*b)),
         Node::Reduce(r, x) => format!("{} {}", r.name(), op(*x)),
         Node::Prev { of, lag } => format!("prev {}, {lag}", op(*of)),
+        Node::Recur { state, lag } => {
+            format!("recur {}, {lag}", program.states[*state as usize].name)
+        }
     })
 }
 
@@ -153,6 +156,9 @@ pub fn dump(program: &Program) -> String {
         if let Some(text) = node_text(program, &names, data) {
             let _ = writeln!(out, "%{} = {text} : {}", names.display[i], ty(data.ty));
         }
+    }
+    for state in &program.states {
+        let _ = writeln!(out, "state {} = {}", state.name, names.operand(state.value));
     }
     out.push('\n');
     let name_width = program

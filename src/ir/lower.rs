@@ -1,9 +1,11 @@
 //! Lowering a checked spec to the IR: one variant's terms, builtins desugared, dead nodes removed.
 
 use super::builder::Builder;
-use super::node::{BinOp, Handle, NodeData, ReduceOp, UnOp};
-use super::{Program, SignalInfo, TermDef, TermMeta, WeightScale};
-use crate::check::{BinaryOp, Builtin, CheckedSpec, ExprId, Form, HKind, Shaping, Ty, UnaryOp};
+use super::node::{BinOp, Handle, Node, NodeData, ReduceOp, UnOp};
+use super::{Program, SignalInfo, StateInfo, TermDef, TermMeta, WeightScale};
+use crate::check::{
+    BinaryOp, Builtin, CheckedSpec, ExprId, Form, HKind, LetId, Shaping, Ty, UnaryOp,
+};
 use crate::schema::Layout;
 use std::collections::HashMap;
 
@@ -13,6 +15,8 @@ struct Lowerer<'a> {
     /// Each HIR node is lowered once.
     memo: HashMap<ExprId, Handle>,
     lets: Vec<Handle>,
+    /// The state index of each `state` let.
+    state_index: HashMap<LetId, u16>,
 }
 
 impl Lowerer<'_> {
@@ -58,6 +62,10 @@ impl Lowerer<'_> {
                 let x = self.expr(*x);
                 self.b.prev(x, *lag as u8)
             }
+            HKind::Recur(l, lag) => {
+                let state = self.state_index[l];
+                self.b.recur(state, *lag as u8, ty)
+            }
         };
         self.memo.insert(id, h);
         h
@@ -99,6 +107,19 @@ impl Lowerer<'_> {
                 self.b.binary(BinOp::Min, low, args[2])
             }
             Builtin::Select => self.b.select(args[0], args[1], args[2]),
+            Builtin::Atan2 => self.b.binary(BinOp::Atan2, args[0], args[1]),
+            Builtin::Any | Builtin::All => {
+                // The truth of each component (`x != 0`), then its max or min.
+                let all = self.b.pack(args.to_vec());
+                let zero = self.b.constant(0.0);
+                let truth = self.b.binary(BinOp::Ne, all, zero);
+                let op = if builtin == Builtin::Any {
+                    ReduceOp::Max
+                } else {
+                    ReduceOp::Min
+                };
+                self.b.reduce(op, truth)
+            }
             Builtin::MinOf | Builtin::MaxOf => {
                 let op = if builtin == Builtin::MinOf {
                     BinOp::Min
@@ -165,15 +186,27 @@ pub fn lower_scaled(
         b: Builder::default(),
         memo: HashMap::new(),
         lets: Vec::new(),
+        state_index: HashMap::new(),
     };
     // In order, so that a `let` refers to the handles of earlier ones and
     // lowering never recurses from one `let` into another.
-    for def in &spec.lets {
+    let mut states = Vec::new();
+    for (i, def) in spec.lets.iter().enumerate() {
+        if def.state {
+            l.state_index.insert(LetId(i as u32), states.len() as u16);
+        }
         let h = l.expr(def.expr);
         l.lets.push(h);
+        if def.state {
+            l.b.state_values.insert(h, states.len() as u16);
+            states.push(StateInfo {
+                name: def.name.clone(),
+                value: h,
+            });
+        }
     }
     let values: Vec<Handle> = variant.terms.iter().map(|t| l.expr(t.expr)).collect();
-    let (nodes, values) = compact(l.b.nodes, &values);
+    let (nodes, values, states) = compact(l.b.nodes, &values, states);
     let terms = variant
         .terms
         .iter()
@@ -211,6 +244,7 @@ pub fn lower_scaled(
         nodes,
         terms,
         defs,
+        states,
         shaping: variant.shaping,
         shaping_origin: variant.origin,
         gamma_s: spec.settings.gamma_s,
@@ -221,33 +255,65 @@ pub fn lower_scaled(
 }
 
 fn component_names(schema: &crate::schema::Schema, layout: &Layout) -> Option<Vec<String>> {
+    use crate::schema::Schema;
     match layout {
         Layout::Scalar => None,
         Layout::Named(names) => Some(names.iter().map(|n| n.to_string()).collect()),
-        Layout::Joints => Some(
-            schema
-                .joints
+        Layout::Joints => Some(schema.joints.iter().map(Schema::part_label).collect()),
+        Layout::Bodies { bodies, axes } => Some(
+            bodies
                 .iter()
-                .map(|j| match j.side {
-                    Some(side) => format!("{side}.{}", j.base),
-                    None => j.full.to_string(),
+                .flat_map(|&b| {
+                    let body = Schema::part_label(&schema.bodies[b as usize]);
+                    axes.iter().map(move |a| format!("{body}.{a}"))
                 })
                 .collect(),
         ),
     }
 }
 
-/// Keeps only the nodes that the roots use, renumbered in their original order.
-fn compact(nodes: Vec<NodeData>, roots: &[Handle]) -> (Vec<NodeData>, Vec<Handle>) {
+/// Keeps only the nodes that the roots use (and the value nodes of the
+/// states whose past they read), renumbered in their original order; states
+/// nothing reads back are dropped and the rest renumbered.
+fn compact(
+    nodes: Vec<NodeData>,
+    roots: &[Handle],
+    states: Vec<StateInfo>,
+) -> (Vec<NodeData>, Vec<Handle>, Vec<StateInfo>) {
     let mut live = vec![false; nodes.len()];
+    let mut state_live = vec![false; states.len()];
     for r in roots {
         live[r.index()] = true;
     }
-    for i in (0..nodes.len()).rev() {
-        if live[i] {
-            for op in nodes[i].node.operands() {
-                live[op.index()] = true;
+    // A state read back keeps its value node alive, which may read other
+    // states: repeat until nothing new is live.
+    loop {
+        for i in (0..nodes.len()).rev() {
+            if live[i] {
+                for op in nodes[i].node.operands() {
+                    live[op.index()] = true;
+                }
+                if let Node::Recur { state, .. } = nodes[i].node {
+                    state_live[state as usize] = true;
+                }
             }
+        }
+        let newly: Vec<usize> = (0..states.len())
+            .filter(|&s| state_live[s] && !live[states[s].value.index()])
+            .collect();
+        if newly.is_empty() {
+            break;
+        }
+        for s in newly {
+            live[states[s].value.index()] = true;
+        }
+    }
+    let mut state_number = vec![u16::MAX; states.len()];
+    let mut kept_states = Vec::new();
+    for (s, info) in states.into_iter().enumerate() {
+        if state_live[s] {
+            state_number[s] = kept_states.len() as u16;
+            kept_states.push(info);
         }
     }
     let mut renumber = vec![Handle(u32::MAX); nodes.len()];
@@ -255,10 +321,19 @@ fn compact(nodes: Vec<NodeData>, roots: &[Handle]) -> (Vec<NodeData>, Vec<Handle
     for (i, data) in nodes.into_iter().enumerate() {
         if live[i] {
             renumber[i] = Handle(kept.len() as u32);
-            let node = data.node.map_operands(|h| renumber[h.index()]);
+            let node = match data.node.map_operands(|h| renumber[h.index()]) {
+                Node::Recur { state, lag } => Node::Recur {
+                    state: state_number[state as usize],
+                    lag,
+                },
+                other => other,
+            };
             kept.push(NodeData { node, ty: data.ty });
         }
     }
     let roots = roots.iter().map(|r| renumber[r.index()]).collect();
-    (kept, roots)
+    for info in &mut kept_states {
+        info.value = renumber[info.value.index()];
+    }
+    (kept, roots, kept_states)
 }

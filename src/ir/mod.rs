@@ -78,6 +78,14 @@ impl std::str::FromStr for WeightScale {
     }
 }
 
+/// A `state` of the spec: its value node, recorded after every step so that
+/// `Node::Recur` can read it back.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct StateInfo {
+    pub name: String,
+    pub value: Handle,
+}
+
 /// A signal of the schema the program was compiled against.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SignalInfo {
@@ -95,6 +103,7 @@ pub struct Program {
     pub(crate) nodes: Vec<NodeData>,
     pub(crate) terms: Vec<TermMeta>,
     pub(crate) defs: Vec<TermDef>,
+    pub(crate) states: Vec<StateInfo>,
     pub(crate) shaping: Shaping,
     pub(crate) shaping_origin: ShapingOrigin,
     pub(crate) gamma_s: f64,
@@ -117,6 +126,11 @@ impl Program {
     /// How each term (same order as [`Program::terms`]) turns its value into reward.
     pub fn term_defs(&self) -> &[TermDef] {
         &self.defs
+    }
+
+    /// The spec's states that some node reads back, by `Node::Recur`'s index.
+    pub(crate) fn states(&self) -> &[StateInfo] {
+        &self.states
     }
 
     pub(crate) fn node(&self, h: Handle) -> &NodeData {

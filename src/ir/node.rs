@@ -45,6 +45,9 @@ pub(crate) enum UnOp {
     Tan,
     Tanh,
     Floor,
+    Erf,
+    /// An angle wrapped into (-pi, pi].
+    Wrap,
     Square,
 }
 
@@ -64,6 +67,8 @@ pub(crate) enum BinOp {
     Ne,
     And,
     Or,
+    /// `atan2(a, b)`: the angle of the point `(b, a)`.
+    Atan2,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -102,13 +107,22 @@ pub(crate) enum Node {
         of: Handle,
         lag: u8,
     },
+    /// The value state variable `state` had `lag` steps ago (0 before the
+    /// episode was that old). The variable's value node is
+    /// `Program::states[state]`, which may read this node: the recurrence
+    /// goes through the history, not through an operand, so the arena stays
+    /// ordered.
+    Recur {
+        state: u16,
+        lag: u8,
+    },
 }
 
 impl Node {
     /// The operands, in order.
     pub fn operands(&self) -> Vec<Handle> {
         match self {
-            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } => vec![],
+            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } | Node::Recur { .. } => vec![],
             Node::Pick { src, .. } => vec![*src],
             Node::Pack(parts) => parts.clone(),
             Node::Unary(_, x) | Node::Reduce(_, x) | Node::Prev { of: x, .. } => vec![*x],
@@ -120,7 +134,9 @@ impl Node {
     /// The same node with its operands renumbered.
     pub(crate) fn map_operands(&self, f: impl Fn(Handle) -> Handle) -> Node {
         match self {
-            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } => self.clone(),
+            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } | Node::Recur { .. } => {
+                self.clone()
+            }
             Node::Pick { src, components } => Node::Pick {
                 src: f(*src),
                 components: components.clone(),
@@ -160,6 +176,8 @@ impl UnOp {
             UnOp::Tan => "tan",
             UnOp::Tanh => "tanh",
             UnOp::Floor => "floor",
+            UnOp::Erf => "erf",
+            UnOp::Wrap => "wrap",
             UnOp::Square => "square",
         }
     }
@@ -176,6 +194,8 @@ impl UnOp {
             Builtin::Tan => UnOp::Tan,
             Builtin::Tanh => UnOp::Tanh,
             Builtin::Floor => UnOp::Floor,
+            Builtin::Erf => UnOp::Erf,
+            Builtin::Wrap => UnOp::Wrap,
             _ => return None,
         })
     }
@@ -196,6 +216,8 @@ impl UnOp {
             UnOp::Tan => Builtin::Tan.map(x).expect("tan"),
             UnOp::Tanh => Builtin::Tanh.map(x).expect("tanh"),
             UnOp::Floor => Builtin::Floor.map(x).expect("floor"),
+            UnOp::Erf => Builtin::Erf.map(x).expect("erf"),
+            UnOp::Wrap => Builtin::Wrap.map(x).expect("wrap"),
         }
     }
 }
@@ -216,6 +238,7 @@ impl BinOp {
             BinOp::Ne => "ne",
             BinOp::And => "and",
             BinOp::Or => "or",
+            BinOp::Atan2 => "atan2",
         }
     }
 
@@ -249,6 +272,7 @@ impl BinOp {
             BinOp::Ne => hir(HirBinary::Ne),
             BinOp::And => hir(HirBinary::And),
             BinOp::Or => hir(HirBinary::Or),
+            BinOp::Atan2 => a.atan2(b),
         }
     }
 }

@@ -59,9 +59,9 @@ fn constants_fold_and_simplify() {
                 "%3 = exp %2 : scalar",
             ],
         ),
-        ("if 1 > 0 then z else v.x", vec!["%0 = load z : scalar"]),
-        ("z * 1 + 0 * v.x", vec!["%0 = load z : scalar"]),
-        ("sum(q[0..2] * 0) + z", vec!["%0 = load z : scalar"]),
+        ("if 1 > 0 then z else v.x * 1 s", vec!["%0 = load z : scalar"]),
+        ("z * 1 + 0 * v.x * 1 s", vec!["%0 = load z : scalar"]),
+        ("sum(q[0..2] * 0 m/rad) + z", vec!["%0 = load z : scalar"]),
     ];
     for (expr, want) in cases {
         let p = program(&format!("reward r 1 {expr}"));
@@ -78,7 +78,7 @@ fn a_constant_let_is_folded_into_its_uses() {
 #[test]
 fn subexpressions_are_shared_across_terms() {
     let p = program(
-        "reward a 1 sum(tau^2)\nreward b 2 sqrt(sum(τ^2)) + z\nreward c 3 q[L.knee] + q[3]",
+        "reward a 1 sum(tau^2)\nreward b 2 sqrt(sum(τ^2)) + z * 1 N\nreward c 3 q[L.knee] + q[3]",
     );
     let dump = p.dump();
     assert_eq!(dump.matches("load tau").count(), 1, "{dump}");
@@ -149,7 +149,7 @@ fn a_long_chain_of_lets_compiles_and_runs_without_deep_recursion() {
     // Each `let` is shallow, but together they make one deep IR chain.
     let mut body = String::from("let x0 = z\n");
     for i in 1..20_000 {
-        body += &format!("let x{i} = x{} * 0.5 + v.x\n", i - 1);
+        body += &format!("let x{i} = x{} * 0.5 + v.x * 1 s\n", i - 1);
     }
     body += "reward r 1 x19999\n";
     let p = program(&body);

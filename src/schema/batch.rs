@@ -124,7 +124,8 @@ mod tests {
         }
         assert_eq!(batch.as_slice().len(), expected_len);
         let q = schema.lookup("q").unwrap();
-        assert_eq!(batch.column(q, 3), &[5030.0, 5031.0, 5032.0]);
+        let at = (q.index() * 1000 + 30) as f32;
+        assert_eq!(batch.column(q, 3), &[at, at + 1.0, at + 2.0]);
         assert_eq!(batch.signal(q).len(), 30);
     }
 }

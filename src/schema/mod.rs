@@ -13,7 +13,7 @@ mod batch;
 mod humanoid;
 
 pub use batch::{SignalBatch, first_columns};
-pub use humanoid::{HUMANOID_JOINTS, humanoid};
+pub use humanoid::{HUMANOID_BODIES, HUMANOID_JOINTS, humanoid};
 
 /// Index of a signal in its schema's table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -36,6 +36,14 @@ pub enum Layout {
     /// One component per actuated joint, indexed by number or by joint name
     /// (`q[3]`, `q[L.knee]`, `q[knee]` for both sides).
     Joints,
+    /// One row of named components per body of `bodies` (indices into
+    /// [`Schema::bodies`]), body-major: component `a` of row `r` is
+    /// `r * axes.len() + a`. Rows are selected like joints (`force[L.foot]`,
+    /// `force[foot]`), components like a vector's (`force.z`).
+    Bodies {
+        bodies: Vec<u16>,
+        axes: Vec<&'static str>,
+    },
 }
 
 /// What a signal is, as far as the checker's rules are concerned.
@@ -67,9 +75,10 @@ pub struct SignalDef {
     pub kind: SignalKind,
 }
 
-/// One actuated joint, as the language sees it: `left_knee` is also `L.knee`.
+/// A joint or a body, as the language names it: `left_knee` is also
+/// `L.knee`, the body `left_lower_leg` also `L.shin`.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct JointName {
+pub struct PartName {
     /// The name in the robot model, e.g. `left_knee`.
     pub full: &'static str,
     /// The side, `L` or `R`, when the robot has one.
@@ -85,7 +94,9 @@ pub struct Schema {
     pub env: &'static str,
     pub signals: Vec<SignalDef>,
     /// Actuated joints in the order of every per-joint signal.
-    pub joints: Vec<JointName>,
+    pub joints: Vec<PartName>,
+    /// The robot's bodies (rigid after fixed joints are merged), in model order.
+    pub bodies: Vec<PartName>,
 }
 
 impl Schema {
@@ -107,6 +118,7 @@ impl Schema {
             Layout::Scalar => 1,
             Layout::Named(names) => names.len(),
             Layout::Joints => self.joints.len(),
+            Layout::Bodies { bodies, axes } => bodies.len() * axes.len(),
         }
     }
 
@@ -124,6 +136,14 @@ impl Schema {
             Some(side) => j.side == Some(side) && j.base == name,
             None => j.full == name,
         })
+    }
+
+    /// The name of one part (joint or body) as the dump and CSV headers write it: `L.knee`.
+    pub fn part_label(part: &PartName) -> String {
+        match part.side {
+            Some(side) => format!("{side}.{}", part.base),
+            None => part.full.to_string(),
+        }
     }
 
     /// Indices of every joint whose side-less name is `base` (`knee` -> both knees),

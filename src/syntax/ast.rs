@@ -34,8 +34,19 @@ pub enum Item {
     Env(Ident),
     Include(Include),
     Let(Let),
+    /// `state NAME = EXPR`: a value carried from step to step.
+    State(Let),
+    Fn(FnDef),
     Setting(Setting),
     Term(Term),
+}
+
+/// `fn NAME(PARAMS) = BODY`.
+#[derive(Clone, Debug)]
+pub struct FnDef {
+    pub name: Ident,
+    pub params: Vec<Ident>,
+    pub body: Expr,
 }
 
 #[derive(Clone, Debug)]
@@ -50,6 +61,8 @@ pub(crate) struct Include {
 pub struct Let {
     pub name: Ident,
     pub value: Expr,
+    /// `let f(x) = ...` was written: parameters belong to `fn` (reported by the checker).
+    pub params: Option<Span>,
 }
 
 /// `name = value [except a, b]`.
@@ -170,6 +183,11 @@ impl BinaryOp {
 #[derive(Clone, Debug)]
 pub(crate) enum ExprKind {
     Number(f64),
+    /// A number with a unit written after it: `0.6 m`.
+    Quantity {
+        value: f64,
+        unit: Ident,
+    },
     Name(String),
     Unary(UnaryOp, Box<Expr>),
     Binary(BinaryOp, Box<Expr>, Box<Expr>),

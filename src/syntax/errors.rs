@@ -13,6 +13,8 @@ const KEYWORDS: &[&str] = &[
     "env",
     "include",
     "let",
+    "state",
+    "fn",
     "reward",
     "potential",
     "shape",
@@ -54,7 +56,9 @@ impl Expected {
             Expected::Path => "a quoted file name".into(),
             Expected::SettingValue => "a value (a number or a word)".into(),
             Expected::Except => "`except`".into(),
-            Expected::Item => "a new item (`let`, `reward`, `potential`, `shape`, ...)".into(),
+            Expected::Item => {
+                "a new item (`let`, `state`, `fn`, `reward`, `potential`, `shape`, ...)".into()
+            }
             Expected::End => "the end of the file".into(),
             Expected::Token(t) => t.to_string(),
         }
@@ -64,9 +68,9 @@ impl Expected {
 fn classify(rule: Rule) -> Expected {
     use Rule::*;
     match rule {
-        expr | operand | number | call | vector | paren_expr | neg | not | kw_not | kw_if => {
-            Expected::Expression
-        }
+        expr | operand | number | quantity | call | vector | paren_expr | neg | not | kw_not
+        | kw_if => Expected::Expression,
+        unit => Expected::Token("a unit (m, s, kg, N, rad)"),
         add | sub | mul | div | pow | le | ge | ne | eq | lt | gt | and | or | kw_and | kw_or
         | kw_then | kw_else | member | index => Expected::Operator,
         name | word => Expected::Name,
@@ -76,10 +80,10 @@ fn classify(rule: Rule) -> Expected {
         string | string_inner => Expected::Path,
         setting_value => Expected::SettingValue,
         except_list | kw_except => Expected::Except,
-        env_decl | include_decl | let_decl | term_decl | setting | term_kind | kw_env
-        | kw_include | kw_let | kw_reward | kw_potential | kw_shape | chunk | keyword => {
-            Expected::Item
-        }
+        env_decl | include_decl | let_decl | state_decl | fn_decl | term_decl | setting
+        | term_kind | kw_env | kw_include | kw_let | kw_state | kw_fn | kw_reward
+        | kw_potential | kw_shape | chunk | keyword => Expected::Item,
+        params => Expected::Token("parameters `(a, b)`"),
         EOI => Expected::End,
         _ => Expected::Token("a token"),
     }

@@ -138,7 +138,16 @@ fn broken_item(source: SourceId, chunk: &str, offset: usize) -> Option<ast::Brok
     Some(ast::Broken { keyword, name })
 }
 
-const ITEM_KEYWORDS: &[&str] = &["env", "include", "let", "reward", "potential", "shape"];
+const ITEM_KEYWORDS: &[&str] = &[
+    "env",
+    "include",
+    "let",
+    "state",
+    "fn",
+    "reward",
+    "potential",
+    "shape",
+];
 
 fn is_word_char(c: char) -> bool {
     !c.is_whitespace() && !"#\"()[],.+-*/^<>=!≤≥≠".contains(c)

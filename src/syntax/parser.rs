@@ -41,6 +41,11 @@ impl Builder<'_> {
                 Rule::env_decl => Item::Env(self.ident(first_inner(pair, Rule::name))),
                 Rule::include_decl => self.include(pair),
                 Rule::let_decl => self.let_decl(pair),
+                Rule::state_decl => match self.let_decl(pair) {
+                    Item::Let(l) => Item::State(l),
+                    other => other,
+                },
+                Rule::fn_decl => self.fn_decl(pair),
                 Rule::setting => self.setting(pair),
                 Rule::term_decl => self.term(pair),
                 _ => continue, // EOI
@@ -60,11 +65,37 @@ impl Builder<'_> {
         Item::Include(Include { path, span })
     }
 
+    /// `let` and `state`: a name, maybe (wrongly) parameters, a value.
     fn let_decl(&mut self, pair: Pair<Rule>) -> Item {
-        let mut inner = pair.into_inner().filter(|p| p.as_rule() != Rule::kw_let);
+        let mut inner = pair
+            .into_inner()
+            .filter(|p| !matches!(p.as_rule(), Rule::kw_let | Rule::kw_state));
         let name = self.ident(inner.next().expect("let has a name"));
-        let value = self.expr(inner.next().expect("let has a value"));
-        Item::Let(Let { name, value })
+        let mut next = inner.next().expect("let has a value");
+        let mut params = None;
+        if next.as_rule() == Rule::params {
+            params = Some(self.span(&next));
+            next = inner.next().expect("let has a value");
+        }
+        let value = self.expr(next);
+        Item::Let(Let {
+            name,
+            value,
+            params,
+        })
+    }
+
+    fn fn_decl(&mut self, pair: Pair<Rule>) -> Item {
+        let mut inner = pair.into_inner().filter(|p| p.as_rule() != Rule::kw_fn);
+        let name = self.ident(inner.next().expect("fn has a name"));
+        let params = inner
+            .next()
+            .expect("fn has parameters")
+            .into_inner()
+            .map(|p| self.ident(p))
+            .collect();
+        let body = self.expr(inner.next().expect("fn has a body"));
+        Item::Fn(FnDef { name, params, body })
     }
 
     fn setting(&mut self, pair: Pair<Rule>) -> Item {
@@ -228,7 +259,19 @@ impl Builder<'_> {
     fn primary(&mut self, pair: Pair<Rule>) -> (Expr, u32) {
         let span = self.span(&pair);
         match pair.as_rule() {
-            Rule::number => (self.number(pair.as_str(), span), 1),
+            Rule::quantity => {
+                let mut inner = pair.into_inner();
+                let number = inner.next().expect("a quantity has a number");
+                let number_span = self.span(&number);
+                let value = self.number(number.as_str(), number_span);
+                match (inner.next(), value.kind) {
+                    (Some(unit), ExprKind::Number(value)) => {
+                        let unit = self.ident(unit);
+                        (node(ExprKind::Quantity { value, unit }, span), 1)
+                    }
+                    (_, kind) => (node(kind, number_span), 1),
+                }
+            }
             Rule::name => (
                 Expr {
                     kind: ExprKind::Name(pair.as_str().to_string()),

@@ -39,6 +39,7 @@ fn show(e: &Expr) -> String {
                 show(otherwise)
             )
         }
+        ExprKind::Quantity { value, unit } => format!("{value} {}", unit.name),
         ExprKind::Error => "<error>".into(),
     }
 }
@@ -103,6 +104,8 @@ fn items_of_every_kind() {
             Item::Env(_) => "env",
             Item::Include(_) => "include",
             Item::Let(_) => "let",
+            Item::State(_) => "state",
+            Item::Fn(_) => "fn",
             Item::Setting(_) => "setting",
             Item::Term(_) => "term",
         })
@@ -187,4 +190,26 @@ fn huge_numbers_are_errors_not_infinities() {
 fn empty_and_comment_only_files_parse_to_nothing() {
     assert!(parse_ok("").items.is_empty());
     assert!(parse_ok("# nothing here\n   \n# at all").items.is_empty());
+}
+
+#[test]
+fn units_states_and_functions_parse() {
+    assert_eq!(expr_of("0.6 m + 2"), "(0.6 m + 2)");
+    assert_eq!(expr_of("0.5 m^2 / x"), "(0.5 m^2 / x)");
+    assert_eq!(expr_of("2 rad/s * t"), "(2 rad/s * t)");
+    assert_eq!(expr_of("3 N m"), "3 N m");
+    // A unit name after a `/` only continues the unit when it is a unit.
+    assert_eq!(expr_of("2 m / s_max"), "(2 m / s_max)");
+    let file = parse_ok("state air = prev(air) + dt\nfn half(x) = x / 2\nlet f(x) = x");
+    let kinds: Vec<String> = file
+        .items
+        .iter()
+        .map(|i| match i {
+            Item::State(l) => format!("state {}", l.name.name),
+            Item::Fn(f) => format!("fn {}/{}", f.name.name, f.params.len()),
+            Item::Let(l) => format!("let {} {}", l.name.name, l.params.is_some()),
+            _ => "other".into(),
+        })
+        .collect();
+    assert_eq!(kinds, ["state air", "fn half/1", "let f true"]);
 }

@@ -1,0 +1,181 @@
+//! User functions: `fn NAME(PARAMS) = BODY`, checked once where defined and
+//! inlined where called, so a call costs what its body costs and the IR
+//! never sees a function.
+//!
+//! Where it is defined, the body's names are resolved (an unknown name is
+//! reported once, there); shapes and units depend on the arguments, so they
+//! are checked at each call, with the body's parameters bound to the
+//! checked arguments.
+
+use super::context::{Binding, Checker, FnInfo};
+use super::hir::{ExprId, Ty};
+use super::names::canonical;
+use crate::diag::{Code, Diagnostic};
+use crate::source::Span;
+use crate::syntax::ast::{self, FnDef};
+
+/// Deepest chain of user-function calls inside user functions.
+pub const MAX_INLINE_DEPTH: usize = 16;
+
+/// Codes that do not depend on the arguments' shapes or units: the ones a
+/// definition is checked for.
+const NAME_CODES: &[Code] = &[
+    Code::UnknownName,
+    Code::UnknownFunction,
+    Code::WrongArity,
+    Code::SelfReference,
+];
+
+impl Checker<'_> {
+    pub fn check_fn(&mut self, def: &FnDef) {
+        let key = canonical(&def.name.name).into_owned();
+        let clash = if self.functions.contains_key(&key) {
+            Some("a function of this name is already defined".to_string())
+        } else if super::builtins::function(&def.name.name).is_some() {
+            Some(format!("`{}` is a built-in function", def.name.name))
+        } else {
+            None
+        };
+        if let Some(why) = clash {
+            self.report(
+                Diagnostic::new(
+                    Code::BadFunction,
+                    format!("`{}` cannot be defined here", def.name.name),
+                )
+                .label(def.name.span, why)
+                .help("choose another name"),
+            );
+            return;
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for p in &def.params {
+            if seen.contains(&p.name.as_str()) {
+                self.report(
+                    Diagnostic::new(
+                        Code::BadFunction,
+                        format!("the parameter `{}` is given twice", p.name),
+                    )
+                    .label(p.span, "again here")
+                    .help("give each parameter its own name"),
+                );
+                return;
+            }
+            seen.push(&p.name);
+        }
+        // Resolve the body's names once, with scalar stand-ins for the
+        // parameters; keep only the diagnostics that do not depend on them.
+        let (hir_len, facts_len, diag_len) =
+            (self.hir.len(), self.facts.len(), self.diagnostics.len());
+        let stand_ins: Vec<ExprId> = def
+            .params
+            .iter()
+            .map(|p| {
+                self.add(
+                    super::hir::HKind::Const(0.0),
+                    Ty::Scalar,
+                    p.span,
+                    super::context::Labels::None,
+                )
+            })
+            .collect();
+        self.with_params(def, &stand_ins, |c| {
+            c.expr(&def.body);
+        });
+        self.hir.truncate(hir_len);
+        self.facts.truncate(facts_len);
+        let found: Vec<Diagnostic> = self.diagnostics.drain(diag_len..).collect();
+        self.diagnostics
+            .extend(found.into_iter().filter(|d| NAME_CODES.contains(&d.code)));
+        self.functions.insert(
+            key,
+            FnInfo {
+                def: def.clone(),
+                used: false,
+            },
+        );
+    }
+
+    /// Runs `f` with the parameters of `def` bound to `args`, then unbinds them.
+    fn with_params<T>(
+        &mut self,
+        def: &FnDef,
+        args: &[ExprId],
+        f: impl FnOnce(&mut Self) -> T,
+    ) -> T {
+        let mut shadowed = Vec::new();
+        for (p, &a) in def.params.iter().zip(args) {
+            let key = canonical(&p.name).into_owned();
+            let old = self.scope.insert(key.clone(), Binding::Param(a));
+            shadowed.push((key, old));
+        }
+        let out = f(self);
+        for (key, old) in shadowed.into_iter().rev() {
+            match old {
+                Some(b) => self.scope.insert(key, b),
+                None => self.scope.remove(&key),
+            };
+        }
+        out
+    }
+
+    /// A call of a user function: its body, checked with these arguments.
+    pub fn inline_call(
+        &mut self,
+        func: &ast::Ident,
+        args: &[ast::Expr],
+        span: Span,
+    ) -> Option<ExprId> {
+        let key = canonical(&func.name).into_owned();
+        let info = self.functions.get_mut(&key)?;
+        info.used = true;
+        let def = info.def.clone();
+        let checked: Vec<Option<ExprId>> = args.iter().map(|a| self.expr(a)).collect();
+        if args.len() != def.params.len() {
+            let names: Vec<&str> = def.params.iter().map(|p| p.name.as_str()).collect();
+            self.report(
+                Diagnostic::new(
+                    Code::WrongArity,
+                    format!(
+                        "`{}` takes {} argument{} ({}), but {} {} given",
+                        def.name.name,
+                        names.len(),
+                        if names.len() == 1 { "" } else { "s" },
+                        names.join(", "),
+                        args.len(),
+                        if args.len() == 1 { "was" } else { "were" }
+                    ),
+                )
+                .label(span, format!("{} arguments", args.len()))
+                .label(def.name.span, "defined here"),
+            );
+            return None;
+        }
+        let args: Vec<ExprId> = checked.into_iter().collect::<Option<_>>()?;
+        if self.inlining.contains(&key) || self.inlining.len() >= MAX_INLINE_DEPTH {
+            self.report(
+                Diagnostic::new(
+                    Code::BadFunction,
+                    format!("`{}` calls itself", def.name.name),
+                )
+                .label(span, "this call goes back into a function being expanded")
+                .help("functions are inlined, so they cannot be recursive; write the steps out"),
+            );
+            return None;
+        }
+        self.inlining.push(key);
+        let diag_len = self.diagnostics.len();
+        let out = self.with_params(&def, &args, |c| c.expr(&def.body));
+        self.inlining.pop();
+        // Errors inside the body say which call they came from.
+        for d in &mut self.diagnostics[diag_len..] {
+            if !d.labels.iter().any(|l| l.span == span) {
+                d.labels
+                    .push(crate::diag::Label {
+                        span,
+                        message: format!("in this call of `{}`", def.name.name),
+                    });
+            }
+        }
+        out
+    }
+}
