@@ -105,12 +105,25 @@ impl SourceLoader for FsLoader {
             )));
         }
         let bytes = std::fs::read(path)?;
-        String::from_utf8(bytes).map_err(|_| io::Error::other("it is not valid UTF-8"))
+        String::from_utf8(bytes).map_err(|e| {
+            let (line, column) = line_column(e.as_bytes(), e.utf8_error().valid_up_to());
+            io::Error::other(format!(
+                "it is not valid UTF-8: the first bad byte is at line {line}, column {column}"
+            ))
+        })
     }
 
     fn identity(&self, path: &Path) -> PathBuf {
         std::fs::canonicalize(path).unwrap_or_else(|_| normalize(path))
     }
+}
+
+/// The 1-based line and column (in characters) of byte `at`, whose prefix is valid UTF-8.
+fn line_column(bytes: &[u8], at: usize) -> (usize, usize) {
+    let before = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
 }
 
 /// Spec files held in memory, by path.
@@ -511,6 +524,18 @@ mod tests {
         );
         let failure = compile(&loader, "nowhere.reward").unwrap_err();
         assert_eq!(failure.diagnostics[0].code, Code::UnreadableFile);
+    }
+
+    #[test]
+    fn invalid_utf8_names_the_line_and_column_of_the_first_bad_byte() {
+        let dir = std::env::temp_dir().join(format!("pbrsc-utf8-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.reward");
+        std::fs::write(&path, b"env humanoid\nreward a 1 \xcf\x83 + \xff z\n").unwrap();
+        let failure = compile_file(&path, &CompileOptions::default()).unwrap_err();
+        let text = failure.render_plain();
+        assert!(text.contains("line 2, column 16"), "{text}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -32,6 +32,20 @@ pub(crate) fn finish(
         );
     }
     let (dt_signal, done_signal) = required_signals(&mut checker, &terms, &settings);
+    let mut unused_fns: Vec<(Span, String)> = checker
+        .functions
+        .values()
+        .filter(|f| !f.used)
+        .map(|f| (f.def.name.span, f.def.name.name.clone()))
+        .collect();
+    unused_fns.sort_by_key(|(span, _)| (span.source, span.start));
+    for (span, name) in unused_fns {
+        checker.diagnostics.push(
+            Diagnostic::new(Code::UnusedFunction, format!("`{name}` is never called"))
+                .label(span, "defined here")
+                .help("remove it, or call it in a term"),
+        );
+    }
     for l in &checker.lets {
         if !l.used {
             let d = Diagnostic::new(Code::UnusedLet, format!("`{}` is never used", l.name))

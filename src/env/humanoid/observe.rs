@@ -48,7 +48,20 @@ pub(crate) struct SignalIds {
     failed: SignalId,
     timeout: SignalId,
     done: SignalId,
+    q_default: SignalId,
+    qd_max: SignalId,
+    v_world: SignalId,
+    omega_world: SignalId,
+    v_yaw: SignalId,
+    omega_yaw: SignalId,
+    heading: SignalId,
+    force: SignalId,
+    foot_pos: SignalId,
+    foot_vel: SignalId,
 }
+
+/// How many signals the env fills (every one of the schema).
+const N_SIGNALS: usize = 28;
 
 impl SignalIds {
     /// Resolves every signal the env fills; `None` names a missing one.
@@ -77,10 +90,20 @@ impl SignalIds {
             failed: id("failed")?,
             timeout: id("timeout")?,
             done: id("done")?,
+            q_default: id("q_default")?,
+            qd_max: id("qd_max")?,
+            v_world: id("v_world")?,
+            omega_world: id("omega_world")?,
+            v_yaw: id("v_yaw")?,
+            omega_yaw: id("omega_yaw")?,
+            heading: id("heading")?,
+            force: id("force")?,
+            foot_pos: id("foot_pos")?,
+            foot_vel: id("foot_vel")?,
         };
-        if schema.signals.len() != 18 {
+        if schema.signals.len() != N_SIGNALS {
             return Err(format!(
-                "the env fills 18 signals, the schema has {}",
+                "the env fills {N_SIGNALS} signals, the schema has {}",
                 schema.signals.len()
             ));
         }
@@ -104,7 +127,21 @@ pub(crate) fn write_signals(
         batch.set(ids.omega, k, i, r.omega[k]);
         batch.set(ids.g, k, i, r.g[k]);
         batch.set(ids.cmd, k, i, env.command[k]);
+        batch.set(ids.v_world, k, i, r.v_world[k]);
+        batch.set(ids.omega_world, k, i, r.omega_world[k]);
+        batch.set(ids.v_yaw, k, i, r.v_yaw[k]);
+        batch.set(ids.omega_yaw, k, i, r.omega_yaw[k]);
+        for foot in 0..2 {
+            batch.set(ids.foot_pos, foot * 3 + k, i, r.foot_pos[foot][k]);
+            batch.set(ids.foot_vel, foot * 3 + k, i, r.foot_vel[foot][k]);
+        }
     }
+    for (b, f) in r.forces.iter().enumerate() {
+        for (k, &value) in f.iter().enumerate() {
+            batch.set(ids.force, b * 3 + k, i, value);
+        }
+    }
+    batch.set(ids.heading, 0, i, r.heading);
     for j in 0..robot.n_joints() {
         batch.set(ids.q, j, i, r.q[j]);
         batch.set(ids.qd, j, i, r.qd[j]);
@@ -113,6 +150,8 @@ pub(crate) fn write_signals(
         batch.set(ids.tau, j, i, env.torque[j]);
         batch.set(ids.tau_max, j, i, robot.gains.effort[j]);
         batch.set(ids.a, j, i, env.action[j]);
+        batch.set(ids.q_default, j, i, robot.q_default[j]);
+        batch.set(ids.qd_max, j, i, robot.qd_max[j]);
     }
     batch.set(ids.contact, 0, i, r.contact[0]);
     batch.set(ids.contact, 1, i, r.contact[1]);

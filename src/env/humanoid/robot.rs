@@ -24,6 +24,8 @@ pub(crate) struct RobotSpec {
     pub feet: [usize; 2],
     /// Bodies whose contact is a failure.
     pub termination_bodies: Vec<usize>,
+    /// Joint velocity limits of the model (rad/s).
+    pub qd_max: Vec<f32>,
     pub n_bodies: usize,
 }
 
@@ -87,6 +89,14 @@ impl RobotSpec {
                 schema.env
             )));
         }
+        let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+        let expected_bodies: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
+        if bodies != expected_bodies {
+            return Err(EnvError::Schema(format!(
+                "the robot's bodies are {bodies:?}, the `{}` schema expects {expected_bodies:?}",
+                schema.env
+            )));
+        }
         let q_default: Vec<f64> = per_joint(
             &config.control.default_pose,
             "control.default_pose",
@@ -119,6 +129,7 @@ impl RobotSpec {
             },
             q_lo: f32s(&|j| model.joints[j].lower),
             q_hi: f32s(&|j| model.joints[j].upper),
+            qd_max: f32s(&|j| model.joints[j].velocity),
             q_default: q_default.iter().map(|&v| v as f32).collect(),
             reset_ranges: reset_ranges
                 .iter()

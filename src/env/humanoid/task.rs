@@ -59,6 +59,18 @@ pub(crate) struct Readout {
     pub q: Vec<f32>,
     pub qd: Vec<f32>,
     pub contact: [f32; 2],
+    /// Base velocities in the world frame and in the yaw-aligned frame.
+    pub v_world: [f32; 3],
+    pub omega_world: [f32; 3],
+    pub v_yaw: [f32; 3],
+    pub omega_yaw: [f32; 3],
+    /// Base yaw in the world frame, in (-pi, pi].
+    pub heading: f32,
+    /// Contact force on each body (N, world frame); zero after a reset.
+    pub forces: Vec<[f32; 3]>,
+    /// Centre of mass of each foot, and its velocity (world frame).
+    pub foot_pos: [[f32; 3]; 2],
+    pub foot_vel: [[f32; 3]; 2],
     pub failed: bool,
     pub timeout: bool,
 }
@@ -279,10 +291,12 @@ pub(crate) fn readout(
         ..Readout::default()
     };
     world.joint_state(i, &mut out.q, &mut out.qd);
+    read_world_frame(&mut out, &base);
+    read_feet(&mut out, world, i, robot);
     let mut contact_failure = false;
+    let mut forces = [Vector::ZERO; 64];
+    let forces = &mut forces[..robot.n_bodies];
     if after_step {
-        let mut forces = [Vector::ZERO; 64];
-        let forces = &mut forces[..robot.n_bodies];
         world.contact_forces(i, forces);
         for (side, &body) in robot.feet.iter().enumerate() {
             out.contact[side] = f32::from(forces[body].z.abs() > task.foot_contact_force);
@@ -292,6 +306,7 @@ pub(crate) fn readout(
             .iter()
             .any(|&b| forces[b].length() > task.contact_force);
     }
+    out.forces = forces.iter().map(|f| f.to_array()).collect();
     out.failed = contact_failure
         || v.length() > task.max_lin_vel
         || omega.length() > task.max_ang_vel
@@ -300,6 +315,31 @@ pub(crate) fn readout(
         || base.position.z < task.min_height
         || !(v.is_finite() && omega.is_finite() && base.position.is_finite());
     out
+}
+
+/// Heading and the base's world- and yaw-frame velocities.
+fn read_world_frame(out: &mut Readout, base: &crate::env::sim::BaseState) {
+    // The heading of the base's forward axis, as legged_gym and Isaac Lab take it.
+    let forward = base.rotation * Vector::X;
+    let heading = forward.y.atan2(forward.x);
+    let unyaw = rapier3d::prelude::Rotation::from_rotation_z(-heading);
+    out.heading = heading;
+    out.v_world = base.linvel.to_array();
+    out.omega_world = base.angvel.to_array();
+    out.v_yaw = (unyaw * base.linvel).to_array();
+    out.omega_yaw = (unyaw * base.angvel).to_array();
+}
+
+/// The feet's centres of mass and their velocities.
+fn read_feet(out: &mut Readout, world: &RobotWorld, i: usize, robot: &RobotSpec) {
+    let mut positions = [Vector::ZERO; 64];
+    let mut velocities = [Vector::ZERO; 64];
+    let n = robot.n_bodies;
+    world.body_centres(i, &mut positions[..n], &mut velocities[..n]);
+    for (side, &body) in robot.feet.iter().enumerate() {
+        out.foot_pos[side] = positions[body].to_array();
+        out.foot_vel[side] = velocities[body].to_array();
+    }
 }
 
 /// The gait clock's smooth square wave, `sin(p) / (2 sqrt(sin(p)^2 + eps^2)) + 1/2`.

@@ -440,6 +440,17 @@ impl RobotWorld {
         self.poses = poses;
     }
 
+    /// Centre-of-mass position and linear velocity (world frame) of each body
+    /// of a robot, in model order. (The engine seam's `body_velocities`
+    /// serves the same reading.)
+    pub fn body_centres(&self, robot: usize, positions: &mut [Vector], velocities: &mut [Vector]) {
+        for (b, &handle) in self.robots[robot].bodies.iter().enumerate() {
+            let body = &self.world.bodies[handle];
+            positions[b] = body.position() * self.kinematics.coms[b];
+            velocities[b] = body.linvel();
+        }
+    }
+
     /// Net contact force (N, world frame) on each body of a robot during the last
     /// physics step, from the normal impulses of its contacts. Written to `out`.
     pub fn contact_forces(&self, robot: usize, out: &mut [Vector]) {
