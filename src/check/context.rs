@@ -73,6 +73,8 @@ pub(crate) enum Binding {
 pub struct FnInfo {
     pub def: crate::syntax::ast::FnDef,
     pub used: bool,
+    /// Its definition had errors: calls of it report nothing more.
+    pub broken: bool,
 }
 
 /// What `prev(NAME)` of the state being defined reads: its assumed type,

@@ -24,6 +24,7 @@ const NAME_CODES: &[Code] = &[
     Code::UnknownFunction,
     Code::WrongArity,
     Code::SelfReference,
+    Code::BadFunction,
 ];
 
 impl Checker<'_> {
@@ -64,6 +65,17 @@ impl Checker<'_> {
         }
         // Resolve the body's names once, with scalar stand-ins for the
         // parameters; keep only the diagnostics that do not depend on them.
+        // The function is known inside its own body, so that a call of
+        // itself is reported as recursion.
+        self.functions.insert(
+            key.clone(),
+            FnInfo {
+                def: def.clone(),
+                used: false,
+                broken: false,
+            },
+        );
+        self.inlining.push(key.clone());
         let (hir_len, facts_len, diag_len) =
             (self.hir.len(), self.facts.len(), self.diagnostics.len());
         let stand_ins: Vec<ExprId> = def
@@ -81,18 +93,18 @@ impl Checker<'_> {
         self.with_params(def, &stand_ins, |c| {
             c.expr(&def.body);
         });
+        self.inlining.pop();
         self.hir.truncate(hir_len);
         self.facts.truncate(facts_len);
         let found: Vec<Diagnostic> = self.diagnostics.drain(diag_len..).collect();
-        self.diagnostics
-            .extend(found.into_iter().filter(|d| NAME_CODES.contains(&d.code)));
-        self.functions.insert(
-            key,
-            FnInfo {
-                def: def.clone(),
-                used: false,
-            },
-        );
+        let kept: Vec<Diagnostic> = found
+            .into_iter()
+            .filter(|d| NAME_CODES.contains(&d.code))
+            .collect();
+        let info = self.functions.get_mut(&key).expect("inserted above");
+        info.broken = kept.iter().any(Diagnostic::is_error);
+        info.used = false;
+        self.diagnostics.extend(kept);
     }
 
     /// Runs `f` with the parameters of `def` bound to `args`, then unbinds them.
@@ -128,7 +140,7 @@ impl Checker<'_> {
         let key = canonical(&func.name).into_owned();
         let info = self.functions.get_mut(&key)?;
         info.used = true;
-        let def = info.def.clone();
+        let (def, broken) = (info.def.clone(), info.broken);
         let checked: Vec<Option<ExprId>> = args.iter().map(|a| self.expr(a)).collect();
         if args.len() != def.params.len() {
             let names: Vec<&str> = def.params.iter().map(|p| p.name.as_str()).collect();
@@ -146,11 +158,15 @@ impl Checker<'_> {
                     ),
                 )
                 .label(span, format!("{} arguments", args.len()))
-                .label(def.name.span, "defined here"),
+                .label(def.name.span, "defined here")
+                .help(format!("call it as `{}({})`", def.name.name, names.join(", "))),
             );
             return None;
         }
         let args: Vec<ExprId> = checked.into_iter().collect::<Option<_>>()?;
+        if broken {
+            return None;
+        }
         if self.inlining.contains(&key) || self.inlining.len() >= MAX_INLINE_DEPTH {
             self.report(
                 Diagnostic::new(

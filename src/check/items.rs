@@ -223,7 +223,10 @@ impl Checker<'_> {
     /// A weight: a constant, finite scalar.
     fn weight_value(&mut self, e: &ast::Expr) -> Option<f64> {
         let id = self.expr(e)?;
-        if let Some(unit) = self.facts(id).units.iter().find(|u| !u.is_one()) {
+        let constant = self.value(id).is_some();
+        if let Some(unit) = self.facts(id).units.iter().find(|u| !u.is_one())
+            && constant
+        {
             self.report(
                 Diagnostic::new(Code::BadWeight, "a weight must be a pure number")
                     .label(e.span, format!("this is in {unit}"))

@@ -95,35 +95,35 @@ pub fn nearest(name: &str, candidates: &[&str], n: usize) -> Option<String> {
 /// Names people bring from legged_gym and Isaac Lab, and what to write here.
 #[rustfmt::skip]
 const FOREIGN_NAMES: &[(&str, &str)] = &[
-    ("projected_gravity", "`g`, gravity in the base frame"),
-    ("base_lin_vel", "`v` (base frame); `v_world`, `v_yaw` in the world and yaw frames"),
-    ("root_lin_vel_b", "`v` (base frame)"),
-    ("root_lin_vel_w", "`v_world`"),
-    ("base_ang_vel", "`omega` (`ω`, base frame); `omega_world`, `omega_yaw`"),
-    ("root_ang_vel_b", "`omega` (`ω`, base frame)"),
-    ("root_ang_vel_w", "`omega_world`"),
-    ("dof_pos", "`q`"),
-    ("joint_pos", "`q`"),
-    ("dof_vel", "`qd`"),
-    ("joint_vel", "`qd`"),
-    ("torques", "`tau` (`τ`)"),
-    ("applied_torque", "`tau` (`τ`)"),
-    ("actions", "`a`"),
-    ("last_actions", "`prev(a)`"),
-    ("last_dof_vel", "`prev(qd)`"),
-    ("default_dof_pos", "`q_default`"),
-    ("default_joint_pos", "`q_default`"),
-    ("dof_pos_limits", "`q_lo` and `q_hi`"),
-    ("dof_vel_limits", "`qd_max`"),
-    ("torque_limits", "`tau_max`"),
-    ("commands", "`cmd` (`cmd.xy`, `cmd.yaw`)"),
-    ("contact_forces", "`force` (per body, world frame)"),
-    ("net_forces_w", "`force` (per body, world frame)"),
-    ("feet_air_time", "a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
-    ("current_air_time", "a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
-    ("base_height", "`z`"),
-    ("reset_buf", "`done`"),
-    ("time_out_buf", "`timeout`"),
+    ("projected_gravity", "write `g`, gravity in the base frame"),
+    ("base_lin_vel", "write `v` (base frame); `v_world`, `v_yaw` in the world and yaw frames"),
+    ("root_lin_vel_b", "write `v` (base frame)"),
+    ("root_lin_vel_w", "write `v_world`"),
+    ("base_ang_vel", "write `omega` (`ω`, base frame); `omega_world`, `omega_yaw`"),
+    ("root_ang_vel_b", "write `omega` (`ω`, base frame)"),
+    ("root_ang_vel_w", "write `omega_world`"),
+    ("dof_pos", "write `q`"),
+    ("joint_pos", "write `q`"),
+    ("dof_vel", "write `qd`"),
+    ("joint_vel", "write `qd`"),
+    ("torques", "write `tau` (`τ`)"),
+    ("applied_torque", "write `tau` (`τ`)"),
+    ("actions", "write `a`"),
+    ("last_actions", "write `prev(a)`"),
+    ("last_dof_vel", "write `prev(qd)`"),
+    ("default_dof_pos", "write `q_default`"),
+    ("default_joint_pos", "write `q_default`"),
+    ("dof_pos_limits", "write `q_lo` and `q_hi`"),
+    ("dof_vel_limits", "write `qd_max`"),
+    ("torque_limits", "write `tau_max`"),
+    ("commands", "write `cmd` (`cmd.xy`, `cmd.yaw`)"),
+    ("contact_forces", "write `force` (per body, world frame)"),
+    ("net_forces_w", "write `force` (per body, world frame)"),
+    ("feet_air_time", "keep a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("current_air_time", "keep a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("base_height", "write `z`"),
+    ("reset_buf", "write `done`"),
+    ("time_out_buf", "write `timeout`"),
 ];
 
 /// Functions of torch that people write, and ours.
@@ -142,7 +142,7 @@ pub fn foreign_name(name: &str) -> Option<String> {
     FOREIGN_NAMES
         .iter()
         .find(|(n, _)| *n == name)
-        .map(|(n, ours)| format!("`{n}` is written {ours} here"))
+        .map(|(n, ours)| format!("`{n}` is legged_gym's or Isaac Lab's name: {ours}"))
 }
 
 pub fn foreign_function(name: &str) -> Option<String> {

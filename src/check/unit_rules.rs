@@ -10,6 +10,24 @@ use super::value::Value;
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 
+/// A dimension in a message: `in m/s`, or `a pure number`.
+fn show(d: Dim) -> String {
+    if d.is_one() {
+        "a pure number".to_string()
+    } else {
+        format!("in {d}")
+    }
+}
+
+/// A dimension in a sentence: `m/s`, or `no unit`.
+fn name(d: Dim) -> String {
+    if d.is_one() {
+        "no unit".to_string()
+    } else {
+        d.to_string()
+    }
+}
+
 /// Component `i` of a unit list (one entry broadcasts).
 fn at(units: &[Unit], i: usize) -> Unit {
     match units {
@@ -101,12 +119,14 @@ impl Checker<'_> {
         span: Span,
         what: &str,
     ) {
-        let d = Diagnostic::new(
-            Code::UnitMismatch,
-            format!("{what} have different units: {have} and {theirs}"),
-        )
-        .label(self.span(other), format!("in {theirs}"))
-        .label(self.span(first), format!("in {have}"))
+        let message = format!(
+            "{what} have different units: {} and {}",
+            name(have),
+            name(theirs)
+        );
+        let d = Diagnostic::new(Code::UnitMismatch, message)
+            .label(self.span(other), show(theirs))
+            .label(self.span(first), show(have))
         .label(span, "combined here")
         .help(
             "only quantities of one unit add, compare or stand in for each other; \

@@ -43,7 +43,7 @@ fn check_exits_0_on_clean_specs_and_1_on_errors() {
         "tests/data/bad/many_errors.reward",
     ]);
     assert_eq!(bad.status.code(), Some(1));
-    assert!(text(&bad.stdout).contains("tests/data/bad/many_errors.reward: 5 errors"));
+    assert!(text(&bad.stdout).contains("tests/data/bad/many_errors.reward: 6 errors"));
     let stderr = text(&bad.stderr);
     assert!(
         stderr.contains("[E0009] Error: shapes do not match"),

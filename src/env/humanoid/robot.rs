@@ -26,6 +26,8 @@ pub(crate) struct RobotSpec {
     pub termination_bodies: Vec<usize>,
     /// Joint velocity limits of the model (rad/s).
     pub qd_max: Vec<f32>,
+    /// The model body of each of the schema's bodies, in schema order.
+    pub schema_bodies: Vec<usize>,
     pub n_bodies: usize,
 }
 
@@ -90,13 +92,19 @@ impl RobotSpec {
             )));
         }
         let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
-        let expected_bodies: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
-        if bodies != expected_bodies {
-            return Err(EnvError::Schema(format!(
-                "the robot's bodies are {bodies:?}, the `{}` schema expects {expected_bodies:?}",
-                schema.env
-            )));
-        }
+        let schema_bodies = schema
+            .bodies
+            .iter()
+            .map(|b| bodies.iter().position(|n| *n == b.full))
+            .collect::<Option<Vec<usize>>>()
+            .filter(|found| found.len() == bodies.len())
+            .ok_or_else(|| {
+                let expected: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
+                EnvError::Schema(format!(
+                    "the robot's bodies are {bodies:?}, the `{}` schema expects {expected:?}",
+                    schema.env
+                ))
+            })?;
         let q_default: Vec<f64> = per_joint(
             &config.control.default_pose,
             "control.default_pose",
@@ -130,6 +138,7 @@ impl RobotSpec {
             q_lo: f32s(&|j| model.joints[j].lower),
             q_hi: f32s(&|j| model.joints[j].upper),
             qd_max: f32s(&|j| model.joints[j].velocity),
+            schema_bodies,
             q_default: q_default.iter().map(|&v| v as f32).collect(),
             reset_ranges: reset_ranges
                 .iter()

@@ -66,7 +66,8 @@ pub(crate) struct Readout {
     pub omega_yaw: [f32; 3],
     /// Base yaw in the world frame, in (-pi, pi].
     pub heading: f32,
-    /// Contact force on each body (N, world frame); zero after a reset.
+    /// Contact force on each body (N, world frame), in the schema's body
+    /// order; zero after a reset.
     pub forces: Vec<[f32; 3]>,
     /// Centre of mass of each foot, and its velocity (world frame).
     pub foot_pos: [[f32; 3]; 2],
@@ -306,7 +307,11 @@ pub(crate) fn readout(
             .iter()
             .any(|&b| forces[b].length() > task.contact_force);
     }
-    out.forces = forces.iter().map(|f| f.to_array()).collect();
+    out.forces = robot
+        .schema_bodies
+        .iter()
+        .map(|&b| forces[b].to_array())
+        .collect();
     out.failed = contact_failure
         || v.length() > task.max_lin_vel
         || omega.length() > task.max_ang_vel
