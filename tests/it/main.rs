@@ -11,6 +11,7 @@ mod env_model;
 mod env_physics;
 mod env_task;
 mod no_alloc;
+mod ports;
 mod props;
 mod spec_env;
 mod specs;

@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests.
 
+pub mod batch;
 pub mod binary;
 pub mod scratch;
 pub mod trainer;
