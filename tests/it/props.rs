@@ -4,11 +4,11 @@
 
 use pbrsc::eval::Evaluator;
 use pbrsc::eval::reference::TreeWalker;
-use pbrsc::schema::{SignalBatch, SignalId, humanoid};
+use pbrsc::schema::{SignalBatch, humanoid};
 use pbrsc::{CompileOptions, compile_source};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 fn config(cases: u32) -> Config {
@@ -95,25 +95,37 @@ const TOKENS: &[&str] = &[
     "x",
     "failed",
     "done",
+    "state",
+    "fn",
+    "m",
+    "s",
+    "rad",
+    "N",
+    "m/s",
+    "^2",
+    "0.5 m",
+    "force",
+    "foot_vel",
+    "foot_pos",
+    "heading",
+    "L.foot",
+    "foot",
+    "thigh",
+    ".z",
+    "q_default",
+    "atan2",
+    "erf",
+    "wrap",
+    "any",
+    "all",
+    "acc",
+    "prev(acc)",
+    "f(x)",
+    "x",
 ];
 
 fn random_batch(rng: &mut ChaCha8Rng, n_envs: usize) -> SignalBatch {
-    let schema = humanoid();
-    let mut b = SignalBatch::new(&schema, n_envs);
-    for (i, s) in schema.signals.iter().enumerate() {
-        let id = SignalId(i as u32);
-        for c in 0..schema.width(id) {
-            for e in 0..n_envs {
-                let v = match s.name {
-                    "failed" | "timeout" | "done" => 0.0,
-                    "dt" => 0.01,
-                    _ => rng.random_range(-2.0..2.0),
-                };
-                b.set(id, c, e, v);
-            }
-        }
-    }
-    b
+    crate::support::batch::random_batch(rng, n_envs, 0.0)
 }
 
 /// Compiles `text`; if it compiles, runs the evaluator and the reference on
@@ -205,31 +217,40 @@ proptest! {
 /// Scalar expressions over every kind of signal, operator and builtin, kept
 /// bounded (no division by values near 0, no logs) so f32 and f64 agree.
 fn scalar_expr() -> impl Strategy<Value = String> {
+    // Every leaf is a pure number, so that any combination checks clean.
     let leaf = prop::sample::select(vec![
-        "z",
-        "v.x",
-        "v.y",
-        "ω.z",
-        "cmd.yaw",
-        "q[L.knee]",
-        "q[3]",
-        "a[0]",
+        "z / 1 m",
+        "v.x * 1 s/m",
+        "v.y * 1 s/m",
+        "ω.z * 1 s/rad",
+        "cmd.yaw * 1 s/rad",
+        "q[L.knee] / 1 rad",
+        "q[3] / 1 rad",
+        "a[0] / 1 rad",
         "phase",
         "0.5",
         "2",
         "-1.5",
-        "prev(z)",
-        "prev(v.x, 2)",
-        "sum(q)",
-        "mean(a)",
-        "norm(v)",
-        "max(q)",
+        "prev(z) / 1 m",
+        "prev(v.x, 2) * 1 s/m",
+        "sum(q) / 1 rad",
+        "mean(a) / 1 rad",
+        "norm(v) * 1 s/m",
+        "max(q) / 1 rad",
         "min(g)",
-        "sum(prev(a) * 2)",
-        "sum(q[knee])",
-        "mean(cmd.xy)",
+        "sum(prev(a) * 2) / 1 rad",
+        "sum(q[knee]) / 1 rad",
+        "mean(cmd.xy) * 1 s/m",
         "sum(contact)",
         "pi",
+        "wrap(heading * 3) / 1 rad",
+        "atan2(v.y, v.x) / 1 rad",
+        "erf(g.x)",
+        "any(force[foot].z > 1 N)",
+        "sum(force[foot].z) / 100 N",
+        "max(foot_vel.z) * 1 s/m",
+        "sum(sqrt(force[L.foot].x^2 + force[L.foot].y^2)) / 1 N",
+        "all(contact)",
     ])
     .prop_map(str::to_string);
     leaf.prop_recursive(4, 24, 3, |inner| {
@@ -251,9 +272,9 @@ fn scalar_expr() -> impl Strategy<Value = String> {
             (inner.clone(), inner.clone(), inner.clone())
                 .prop_map(|(c, a, b)| format!("(if {c} < 0.25 then {a} else {b})")),
             inner.clone().prop_map(|a| format!("prev({a})")),
-            inner.clone().prop_map(|a| format!("sum(q * {a})")),
-            inner.clone().prop_map(|a| format!("mean(max(a - {a}, 0))")),
-            inner.prop_map(|a| format!("sum([{a}, v.z, {a} * 2])")),
+            inner.clone().prop_map(|a| format!("sum(q * {a}) / 1 rad")),
+            inner.clone().prop_map(|a| format!("mean(max(a / 1 rad - {a}, 0))")),
+            inner.prop_map(|a| format!("sum([{a}, v.z * 1 s/m, {a} * 2])")),
         ]
     })
 }
@@ -263,9 +284,14 @@ proptest! {
 
     #[test]
     fn optimised_evaluator_matches_the_reference(reward in scalar_expr(), potential in scalar_expr()) {
-        // The potential may not read the action: swap it for joint velocities.
-        let potential = potential.replace("a[0]", "qd[0]").replace("(a", "(qd").replace("prev(a)", "prev(qd)");
-        let text = format!("env humanoid\nreward r 1.5 {reward}\nreward s -2 {reward} * z\npotential p 3 {potential}\n");
+        // The potential may not read the action: swap it for joint positions.
+        let potential = potential.replace("a[0]", "q[0]").replace("mean(a)", "mean(q)").replace("prev(a)", "prev(q)").replace("max(a /", "max(q /");
+        // A user function and a state (a discounted sum of the reward) run too.
+        let text = format!(
+            "env humanoid\nfn twice(x) = 2 * x\nstate acc = 0.5 * prev(acc) + {reward}\n\
+             reward r 1.5 {reward}\nreward s -2 twice({reward}) * z\nreward t 1 acc + prev(acc, 2)\n\
+             potential p 3 {potential}\n"
+        );
         let compiled = compile_source("random.reward", &text, &CompileOptions::default());
         prop_assume!(compiled.is_ok(), "does not compile (prev deeper than the limit)");
         let compiled = compiled.unwrap();
