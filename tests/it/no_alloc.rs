@@ -38,11 +38,18 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn eval_and_reset_do_not_allocate() {
+    // The study's spec (potentials, history) and a port with states.
+    for spec in ["specs/shaped.reward", "examples/isaaclab_humanoid.reward"] {
+        no_allocation_in(spec);
+    }
+}
+
+fn no_allocation_in(spec: &str) {
     let options = CompileOptions {
         shaping: Some(Shaping::Potential),
         ..CompileOptions::default()
     };
-    let compiled = compile_file(Path::new("specs/shaped.reward"), &options).unwrap();
+    let compiled = compile_file(Path::new(spec), &options).unwrap();
     let schema = humanoid();
     let n_envs = 300;
     let mut evaluator = Evaluator::new(&compiled.program, &schema, n_envs).unwrap();

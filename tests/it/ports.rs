@@ -381,3 +381,27 @@ fn the_air_time_reward_pays_on_first_contact_after_a_flight() {
         assert!((got - want).abs() < 1e-5, "{paid:?}");
     }
 }
+
+#[test]
+fn a_saved_state_resumes_the_timers_exactly() {
+    let compiled = compile_file(
+        Path::new("examples/isaaclab_humanoid.reward"),
+        &CompileOptions::default(),
+    )
+    .unwrap();
+    let schema = humanoid();
+    let n = 20;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let batches: Vec<SignalBatch> = (0..8).map(|_| random_batch(&mut rng, n, 0.0)).collect();
+    let mut a = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    a.reset_all(&batches[0]);
+    for batch in &batches[1..4] {
+        a.eval(batch);
+    }
+    let mut b = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    b.load_state(&a.save_state()).unwrap();
+    for batch in &batches[4..] {
+        let want: Vec<f32> = a.eval(batch).terms.to_vec();
+        assert_eq!(b.eval(batch).terms, &want[..]);
+    }
+}
