@@ -66,7 +66,9 @@ pub(crate) enum Binding {
     /// A parameter of the user function being inlined: its argument.
     Param(ExprId),
     /// The name of the `let` or `state` being defined, inside its own definition.
-    Defining { state: Option<LetId> },
+    Defining {
+        state: Option<LetId>,
+    },
 }
 
 /// A user function: checked once where it is defined, inlined where it is called.

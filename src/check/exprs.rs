@@ -254,14 +254,17 @@ impl Checker<'_> {
                 _ => None,
             }
         };
-        let (Some((pa, ja)), Some((pb, jb))) = (
-            parts(&self.facts(a).labels),
-            parts(&self.facts(b).labels),
-        ) else {
+        let (Some((pa, ja)), Some((pb, jb))) =
+            (parts(&self.facts(a).labels), parts(&self.facts(b).labels))
+        else {
             return true;
         };
         let name = |joints: bool, i: u16| {
-            let list = if joints { &schema.joints } else { &schema.bodies };
+            let list = if joints {
+                &schema.joints
+            } else {
+                &schema.bodies
+            };
             &list[i as usize]
         };
         let mismatch = pa
@@ -501,7 +504,9 @@ impl Checker<'_> {
     /// A `let` or `state` that reads its own current value.
     fn reads_itself(&mut self, name: &str, is_state: bool, span: Span) {
         let help = if is_state {
-            format!("a state reads its last value as `prev({name})`; its current value is being defined here")
+            format!(
+                "a state reads its last value as `prev({name})`; its current value is being defined here"
+            )
         } else {
             format!(
                 "to carry a value from step to step, write `state {name} = ... prev({name}) ...`: \

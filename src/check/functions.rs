@@ -159,7 +159,11 @@ impl Checker<'_> {
                 )
                 .label(span, format!("{} arguments", args.len()))
                 .label(def.name.span, "defined here")
-                .help(format!("call it as `{}({})`", def.name.name, names.join(", "))),
+                .help(format!(
+                    "call it as `{}({})`",
+                    def.name.name,
+                    names.join(", ")
+                )),
             );
             return None;
         }
@@ -185,11 +189,10 @@ impl Checker<'_> {
         // Errors inside the body say which call they came from.
         for d in &mut self.diagnostics[diag_len..] {
             if !d.labels.iter().any(|l| l.span == span) {
-                d.labels
-                    .push(crate::diag::Label {
-                        span,
-                        message: format!("in this call of `{}`", def.name.name),
-                    });
+                d.labels.push(crate::diag::Label {
+                    span,
+                    message: format!("in this call of `{}`", def.name.name),
+                });
             }
         }
         out

@@ -1,9 +1,9 @@
 //! Checking items: the `env` line, `let`s, terms and their weights, and the spec as a whole.
 
 use super::context::{Binding, Checker, Forbidden, Labels, StateShape};
-use super::units::Unit;
 use super::hir::{ExprId, LetId, Ty};
 use super::names::{canonical, did_you_mean};
+use super::units::Unit;
 use super::value::Value;
 use super::{CheckedSpec, CheckedTerm, Input, LetDef, TermWeights};
 use crate::diag::{Code, Diagnostic};

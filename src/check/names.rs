@@ -88,7 +88,11 @@ pub fn nearest(name: &str, candidates: &[&str], n: usize) -> Option<String> {
         .collect();
     scored.sort();
     scored.dedup();
-    let picked: Vec<String> = scored.iter().take(n).map(|(_, c)| format!("`{c}`")).collect();
+    let picked: Vec<String> = scored
+        .iter()
+        .take(n)
+        .map(|(_, c)| format!("`{c}`"))
+        .collect();
     (!picked.is_empty()).then(|| picked.join(", "))
 }
 
@@ -130,7 +134,10 @@ const FOREIGN_NAMES: &[(&str, &str)] = &[
 const FOREIGN_FUNCTIONS: &[(&str, &str)] = &[
     ("square", "write a square as `x^2`"),
     ("clip", "`clamp(x, lo, hi)` (or `max(x, lo)`, `min(x, hi)`)"),
-    ("where", "`select(condition, a, b)` or `if condition then a else b`"),
+    (
+        "where",
+        "`select(condition, a, b)` or `if condition then a else b`",
+    ),
     ("minimum", "`min(a, b)`"),
     ("maximum", "`max(a, b)`"),
     ("wrap_to_pi", "`wrap(angle)`"),

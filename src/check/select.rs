@@ -10,8 +10,8 @@ use super::context::{Checker, Labels};
 use super::hir::{ExprId, HKind, Ty};
 use super::names::{canonical, did_you_mean};
 use crate::diag::{Code, Diagnostic};
-use crate::source::Span;
 use crate::schema::PartName;
+use crate::source::Span;
 use crate::syntax::ast::{Ident, IndexItem};
 
 /// The components `.member` names: one whole name (`yaw`), or one-letter
@@ -36,7 +36,6 @@ struct Selection {
     components: Vec<u16>,
     single: bool,
 }
-
 
 /// Joints or bodies: what a part name selects.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -289,9 +288,7 @@ impl Checker<'_> {
                 self.report(
                     Diagnostic::new(
                         Code::BadIndex,
-                        format!(
-                            "`{written}` selects {noun}, but this is not a per-{part} vector"
-                        ),
+                        format!("`{written}` selects {noun}, but this is not a per-{part} vector"),
                     )
                     .label(span, format!("a {part} name"))
                     .help(format!(

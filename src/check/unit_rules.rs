@@ -127,11 +127,11 @@ impl Checker<'_> {
         let d = Diagnostic::new(Code::UnitMismatch, message)
             .label(self.span(other), show(theirs))
             .label(self.span(first), show(have))
-        .label(span, "combined here")
-        .help(
-            "only quantities of one unit add, compare or stand in for each other; \
+            .label(span, "combined here")
+            .help(
+                "only quantities of one unit add, compare or stand in for each other; \
              give a constant its unit (`0.6 m`), or scale by one that has the missing unit",
-        );
+            );
         self.report(d);
     }
 

@@ -100,10 +100,7 @@ impl Unit {
     pub fn times(a: Unit, b: Unit) -> Unit {
         match (a, b) {
             (Unit::Bare, Unit::Bare) => Unit::Bare,
-            _ => a
-                .dim()
-                .mul(b.dim())
-                .map_or(Unit::Bare, Unit::Of),
+            _ => a.dim().mul(b.dim()).map_or(Unit::Bare, Unit::Of),
         }
     }
 

@@ -28,6 +28,9 @@ pub struct EvalArgs {
     /// Where to write the rewards (standard output if left out).
     #[arg(long, value_name = "OUT.csv")]
     pub out: Option<PathBuf>,
+    /// Write the rewards even if some are NaN or infinite (each is still warned about).
+    #[arg(long)]
+    pub allow_nonfinite: bool,
 }
 
 pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
@@ -57,6 +60,18 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         .map_err(|e| CliError(format!("`{trajectory_name}`: {e}")))?;
     let mut evaluator = Evaluator::new(program, &schema, 1).map_err(|e| CliError(e.to_string()))?;
     let rows = rewards_along(&mut evaluator, &trajectory.rows, schema.lookup("done"));
+    let names: Vec<&str> = std::iter::once("total")
+        .chain(program.terms().iter().map(|t| t.name.as_str()))
+        .collect();
+    let nonfinite = warn_nonfinite(&rows, &names, io)?;
+    if nonfinite > 0 && !args.allow_nonfinite {
+        writeln!(
+            io.err,
+            "error: {nonfinite} reward value(s) are not finite; nothing was written \
+             (`--allow-nonfinite` writes them anyway)"
+        )?;
+        return Ok(ExitCode::FAILURE);
+    }
     let csv = to_csv(program.terms().iter().map(|t| t.name.as_str()), &rows)?;
     match &args.out {
         Some(path) => fsutil::write_atomic(path, &csv)
@@ -64,6 +79,21 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         None => io.out.write_all(&csv)?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Warns about every NaN or infinite value, naming its row (the step) and
+/// term; returns how many there were.
+fn warn_nonfinite(rows: &[Vec<f32>], names: &[&str], io: &mut Io) -> Result<usize, CliError> {
+    let mut count = 0;
+    for (step, values) in rows.iter().enumerate() {
+        for (value, name) in values.iter().zip(names) {
+            if !value.is_finite() {
+                count += 1;
+                writeln!(io.err, "warning: step {step}: `{name}` is {value}")?;
+            }
+        }
+    }
+    Ok(count)
 }
 
 fn to_csv<'a>(

@@ -10,6 +10,7 @@ mod compile;
 mod eval;
 mod play;
 mod plot;
+mod signals;
 mod sweep;
 mod train;
 
@@ -36,6 +37,8 @@ pub enum Command {
     Compile(compile::CompileArgs),
     /// Evaluate a spec along a logged trajectory (CSV) of one env.
     Eval(eval::EvalArgs),
+    /// The signals an environment offers specs: name, aliases, shape, unit, meaning.
+    Signals(signals::SignalsArgs),
     /// Train a policy on a reward spec (or continue a run with --resume).
     Train(train::TrainArgs),
     /// Play a trained policy: velocity tracking, falls, a tracking plot and an animation.
@@ -139,6 +142,7 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Check(args) => check::run(args, io),
         Command::Compile(args) => compile::run(args, io),
         Command::Eval(args) => eval::run(args, io),
+        Command::Signals(args) => signals::run(args, io),
         Command::Train(args) => train::run(args, io),
         Command::Play(args) => play::run(args, io),
         Command::Plot(args) => plot::run(args, io),

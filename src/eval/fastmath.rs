@@ -81,7 +81,10 @@ mod tests {
         while x < 4.0 {
             let want = crate::check::builtins::erf(x as f64);
             let error = (erf(x) as f64 - want).abs();
-            assert!(error < 4e-7 * want.abs().max(0.5), "erf({x}): error {error}");
+            assert!(
+                error < 4e-7 * want.abs().max(0.5),
+                "erf({x}): error {error}"
+            );
             let w = crate::check::builtins::wrap(x as f64 * 3.0);
             assert!((wrap(x * 3.0) as f64 - w).abs() < 2e-6, "wrap({})", x * 3.0);
             x += 0.001_37;

@@ -59,7 +59,10 @@ fn constants_fold_and_simplify() {
                 "%3 = exp %2 : scalar",
             ],
         ),
-        ("if 1 > 0 then z else v.x * 1 s", vec!["%0 = load z : scalar"]),
+        (
+            "if 1 > 0 then z else v.x * 1 s",
+            vec!["%0 = load z : scalar"],
+        ),
         ("z * 1 + 0 * v.x * 1 s", vec!["%0 = load z : scalar"]),
         ("sum(q[0..2] * 0 m/rad) + z", vec!["%0 = load z : scalar"]),
     ];

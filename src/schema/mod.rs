@@ -11,6 +11,7 @@
 
 mod batch;
 mod humanoid;
+mod table;
 
 pub use batch::{SignalBatch, first_columns};
 pub use humanoid::{HUMANOID_BODIES, HUMANOID_JOINTS, humanoid};

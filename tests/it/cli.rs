@@ -230,3 +230,52 @@ fn eval_errors_name_the_column_and_write_nothing() {
     assert!(run("unknown", &unknown).contains("column `hieght`: `hieght` is not a signal"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn eval_needs_only_the_columns_a_spec_reads_and_refuses_nonfinite_rewards() {
+    let dir = scratch("eval-nonfinite");
+    let spec = dir.join("log.reward");
+    std::fs::write(&spec, "env humanoid\nreward height 1 log(z / 1 m)\n").unwrap();
+    // Two columns suffice for a spec that reads `z` (and `dt`, `done`).
+    let input = dir.join("in.csv");
+    std::fs::write(&input, "z,dt,done\n0.6,0.01,0\n-0.5,0.01,0\n0.7,0.01,1\n").unwrap();
+    let output = dir.join("out.csv");
+    let args = |allow: bool| {
+        let mut a = vec![
+            "eval",
+            spec.to_str().unwrap(),
+            "--trajectory",
+            input.to_str().unwrap(),
+            "--out",
+            output.to_str().unwrap(),
+        ];
+        if allow {
+            a.push("--allow-nonfinite");
+        }
+        pbrsc(&a)
+    };
+    let refused = args(false);
+    assert_eq!(refused.status.code(), Some(1));
+    let err = text(&refused.stderr);
+    assert!(err.contains("step 1: `height` is NaN"), "{err}");
+    assert!(!output.exists(), "nothing is written");
+    let allowed = args(true);
+    assert_eq!(allowed.status.code(), Some(0), "{}", text(&allowed.stderr));
+    assert!(std::fs::read_to_string(&output).unwrap().contains("NaN"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn signals_lists_the_schema_with_units() {
+    let out = pbrsc(&["signals"]);
+    assert_eq!(out.status.code(), Some(0));
+    let table = text(&out.stdout);
+    assert!(
+        table.contains("| `force` |  | per body (11) x (x, y, z) | N |"),
+        "{table}"
+    );
+    assert!(table.contains("| `heading` |  | scalar | rad |"));
+    let bad = pbrsc(&["signals", "quadruped"]);
+    assert_ne!(bad.status.code(), Some(0));
+    assert!(text(&bad.stderr).contains("unknown environment `quadruped`"));
+}

@@ -90,9 +90,15 @@ fn legged_gym(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         let e = (cmd[0] - s.get("v", 0)).powi(2) + (cmd[1] - s.get("v", 1)).powi(2);
         (-e / 0.25).exp()
     });
-    r.insert("tracking_ang_vel", (-(cmd[2] - s.get("omega", 2)).powi(2) / 0.25).exp());
+    r.insert(
+        "tracking_ang_vel",
+        (-(cmd[2] - s.get("omega", 2)).powi(2) / 0.25).exp(),
+    );
     r.insert("lin_vel_z", s.get("v", 2).powi(2));
-    r.insert("ang_vel_xy", s.get("omega", 0).powi(2) + s.get("omega", 1).powi(2));
+    r.insert(
+        "ang_vel_xy",
+        s.get("omega", 0).powi(2) + s.get("omega", 1).powi(2),
+    );
     r.insert("orientation", s.get("g", 0).powi(2) + s.get("g", 1).powi(2));
     r.insert("base_height", (s.get("z", 0) - 1.0).powi(2));
     r.insert("torques", sq_sum(&tau));
@@ -141,10 +147,15 @@ fn legged_gym(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         norm(&f[..2]) > 5.0 * f[2].abs()
     });
     r.insert("stumble", f64::from(u8::from(stumble)));
-    let deviation: f64 = (0..10)
-        .map(|j| (q[j] - s.get("q_default", j)).abs())
-        .sum();
-    r.insert("stand_still", if norm(&cmd[..2]) < 0.1 { deviation } else { 0.0 });
+    let deviation: f64 = (0..10).map(|j| (q[j] - s.get("q_default", j)).abs()).sum();
+    r.insert(
+        "stand_still",
+        if norm(&cmd[..2]) < 0.1 {
+            deviation
+        } else {
+            0.0
+        },
+    );
     let excess: f64 = FEET
         .iter()
         .map(|&b| (norm(&s.force(b)) - 100.0).max(0.0))
@@ -167,7 +178,10 @@ fn isaaclab(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         "track_ang_vel_z_exp",
         (-(cmd[2] - s.get("omega_world", 2)).powi(2) / 0.25).exp(),
     );
-    r.insert("ang_vel_xy_l2", s.get("omega", 0).powi(2) + s.get("omega", 1).powi(2));
+    r.insert(
+        "ang_vel_xy_l2",
+        s.get("omega", 0).powi(2) + s.get("omega", 1).powi(2),
+    );
     let acc: Vec<f64> = (0..10).map(|j| (qd[j] - m.qd[j]) / dt).collect();
     r.insert("dof_acc_l2", sq_sum(&acc));
     let rate: Vec<f64> = (0..10).map(|j| a[j] - m.a[j]).collect();
@@ -181,7 +195,13 @@ fn isaaclab(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         in_contact[f] = m.contact[f] > 0.0;
     }
     let single_stance = in_contact.iter().filter(|&&c| c).count() == 1;
-    let in_mode = |f: usize| if in_contact[f] { m.contact[f] } else { m.air[f] };
+    let in_mode = |f: usize| {
+        if in_contact[f] {
+            m.contact[f]
+        } else {
+            m.air[f]
+        }
+    };
     let reward = if single_stance {
         in_mode(0).min(in_mode(1))
     } else {
@@ -192,7 +212,11 @@ fn isaaclab(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
     let slide: f64 = (0..2)
         .map(|f| {
             let speed = s.get("foot_vel", f * 3).hypot(s.get("foot_vel", f * 3 + 1));
-            if norm(&s.force(FEET[f])) > 1.0 { speed } else { 0.0 }
+            if norm(&s.force(FEET[f])) > 1.0 {
+                speed
+            } else {
+                0.0
+            }
         })
         .sum();
     r.insert("feet_slide", slide);
@@ -210,7 +234,10 @@ fn isaaclab(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         .map(|&j| (q[j] - s.get("q_default", j)).abs())
         .sum();
     r.insert("joint_deviation_hip", deviation);
-    r.insert("flat_orientation_l2", s.get("g", 0).powi(2) + s.get("g", 1).powi(2));
+    r.insert(
+        "flat_orientation_l2",
+        s.get("g", 0).powi(2) + s.get("g", 1).powi(2),
+    );
     r
 }
 
@@ -221,7 +248,11 @@ fn periodic(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         // The normal approximation of the von Mises CDF, on the wrapped angle.
         let d = x - mu;
         let wrapped = d - 2.0 * PI * ((d + PI) / (2.0 * PI)).floor();
-        let wrapped = if wrapped <= -PI { wrapped + 2.0 * PI } else { wrapped };
+        let wrapped = if wrapped <= -PI {
+            wrapped + 2.0 * PI
+        } else {
+            wrapped
+        };
         0.5 * (1.0 + erf(wrapped * (kappa / 2.0).sqrt()))
     };
     let phase = s.get("phase", 0);
@@ -243,7 +274,10 @@ fn periodic(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
     r.insert("stance_speed", stance_speed);
     let e = (cmd[0] - s.get("v", 0)).powi(2) + (cmd[1] - s.get("v", 1)).powi(2);
     r.insert("track_velocity", (-e / 0.25).exp());
-    r.insert("track_yaw", (-(cmd[2] - s.get("omega", 2)).powi(2) / 0.25).exp());
+    r.insert(
+        "track_yaw",
+        (-(cmd[2] - s.get("omega", 2)).powi(2) / 0.25).exp(),
+    );
     r.insert(
         "upright",
         (-(s.get("g", 0).powi(2) + s.get("g", 1).powi(2)) / 0.1).exp(),
@@ -280,9 +314,13 @@ type Formula = fn(&S, &mut Memory) -> HashMap<&'static str, f64>;
 /// Runs the spec's evaluator and the formulas side by side; every term of
 /// every env must agree at every step.
 fn compare(path: &str, formulas: Formula) {
-    let compiled = compile_file(Path::new(path), &CompileOptions::default())
-        .unwrap_or_else(|f| panic!("{f}"));
-    assert!(compiled.warnings.is_empty(), "{}", compiled.render_warnings(false));
+    let compiled =
+        compile_file(Path::new(path), &CompileOptions::default()).unwrap_or_else(|f| panic!("{f}"));
+    assert!(
+        compiled.warnings.is_empty(),
+        "{}",
+        compiled.render_warnings(false)
+    );
     let program = &compiled.program;
     let schema = humanoid();
     let mut evaluator = Evaluator::new(program, &schema, N_ENVS).unwrap();
@@ -316,7 +354,9 @@ fn compare(path: &str, formulas: Formula) {
             memory[e].qd = s.vec("qd");
         }
         // Ended episodes restart: the evaluator's state and the formulas' memory.
-        let ended: Vec<usize> = (0..N_ENVS).filter(|&e| batch.get(done, 0, e) != 0.0).collect();
+        let ended: Vec<usize> = (0..N_ENVS)
+            .filter(|&e| batch.get(done, 0, e) != 0.0)
+            .collect();
         for &e in &ended {
             memory[e] = Memory::fresh();
         }
@@ -346,8 +386,11 @@ fn the_air_time_reward_pays_on_first_contact_after_a_flight() {
     // A hand-made trajectory of one env: the left foot lifts for 3 steps and
     // lands; the right stays down. legged_gym pays (air time - 0.5 s) on
     // landing.
-    let compiled =
-        compile_file(Path::new("examples/legged_gym.reward"), &CompileOptions::default()).unwrap();
+    let compiled = compile_file(
+        Path::new("examples/legged_gym.reward"),
+        &CompileOptions::default(),
+    )
+    .unwrap();
     let program = &compiled.program;
     let schema = humanoid();
     let mut evaluator = Evaluator::new(program, &schema, 1).unwrap();

@@ -273,7 +273,9 @@ fn scalar_expr() -> impl Strategy<Value = String> {
                 .prop_map(|(c, a, b)| format!("(if {c} < 0.25 then {a} else {b})")),
             inner.clone().prop_map(|a| format!("prev({a})")),
             inner.clone().prop_map(|a| format!("sum(q * {a}) / 1 rad")),
-            inner.clone().prop_map(|a| format!("mean(max(a / 1 rad - {a}, 0))")),
+            inner
+                .clone()
+                .prop_map(|a| format!("mean(max(a / 1 rad - {a}, 0))")),
             inner.prop_map(|a| format!("sum([{a}, v.z * 1 s/m, {a} * 2])")),
         ]
     })

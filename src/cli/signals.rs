@@ -1,0 +1,24 @@
+//! `pbrsc signals [ENV]`: the signals a spec for ENV may read, as a table.
+
+use super::{CliError, Io};
+use clap::Args;
+use pbrsc::schema;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct SignalsArgs {
+    /// The environment (default: the first one, `humanoid`).
+    pub env: Option<String>,
+}
+
+pub fn run(args: &SignalsArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    let name = args.env.as_deref().unwrap_or(schema::ENV_NAMES[0]);
+    let Some(schema) = schema::by_name(name) else {
+        return Err(CliError(format!(
+            "unknown environment `{name}`; the environments are {}",
+            schema::ENV_NAMES.join(", ")
+        )));
+    };
+    write!(io.out, "{}", schema.table())?;
+    Ok(ExitCode::SUCCESS)
+}
