@@ -27,7 +27,7 @@ impl Dim {
         self == Dim::ONE
     }
 
-    pub fn mul(self, other: Dim) -> Option<Dim> {
+    pub fn times(self, other: Dim) -> Option<Dim> {
         let mut out = [0i8; 4];
         for (i, o) in out.iter_mut().enumerate() {
             *o = self.0[i].checked_add(other.0[i])?;
@@ -100,7 +100,7 @@ impl Unit {
     pub fn times(a: Unit, b: Unit) -> Unit {
         match (a, b) {
             (Unit::Bare, Unit::Bare) => Unit::Bare,
-            _ => a.dim().mul(b.dim()).map_or(Unit::Bare, Unit::Of),
+            _ => a.dim().times(b.dim()).map_or(Unit::Bare, Unit::Of),
         }
     }
 
@@ -110,7 +110,7 @@ impl Unit {
             _ => b
                 .dim()
                 .inverse()
-                .and_then(|inv| a.dim().mul(inv))
+                .and_then(|inv| a.dim().times(inv))
                 .map_or(Unit::Bare, Unit::Of),
         }
     }
@@ -236,7 +236,7 @@ pub fn parse(text: &str) -> Result<Dim, String> {
             factor = factor.inverse().ok_or("the unit is too large")?;
             divide = false;
         }
-        dim = dim.mul(factor).ok_or("the unit is too large")?;
+        dim = dim.times(factor).ok_or("the unit is too large")?;
         rest = rest.trim_start();
     }
     if divide {
