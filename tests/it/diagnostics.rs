@@ -63,3 +63,23 @@ fn the_corpus_uses_every_code() {
         .collect();
     assert!(missing.is_empty(), "no bad spec produces {missing:?}");
 }
+
+#[test]
+fn architecture_lists_every_code_with_its_summary() {
+    let doc = std::fs::read_to_string("ARCHITECTURE.md").unwrap();
+    let rows: Vec<&str> = doc
+        .lines()
+        .filter(|l| l.starts_with("| E0") || l.starts_with("| W0"))
+        .collect();
+    let want: Vec<String> = Code::ALL
+        .iter()
+        .map(|c| format!("| {} | {} |", c.id(), c.summary()))
+        .collect();
+    assert_eq!(rows, want);
+}
+
+#[test]
+fn the_readme_carries_the_humanoids_signal_table() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    assert!(readme.contains(&pbrsc::schema::humanoid().table()));
+}
