@@ -365,9 +365,68 @@ fn signals_match(joints: JointModel) {
                 !(failed == 1.0 && timeout == 1.0),
                 "failures and time-outs are apart"
             );
+            check_new_signals(&mut env, e, &base, &forces, &model);
         }
         env.reset_done();
     }
+}
+
+/// The per-body, world- and yaw-frame signals against a reading of the
+/// world: forces by body name, velocities turned by the heading, the feet's
+/// centres of mass from the body poses, the model's velocity limits.
+fn check_new_signals(
+    env: &mut HumanoidEnv,
+    e: usize,
+    base: &BaseState,
+    forces: &[Vector],
+    model: &pbrsc::env::urdf::RobotModel,
+) {
+    let mut poses = Vec::new();
+    let (world, slot) = env.world_mut(e);
+    world.body_poses(slot, &mut poses);
+    let env = &*env;
+    let near = |name: &str, k: usize, expected: f32, tolerance: f32| {
+        let got = value(env, name, k, e);
+        assert!(
+            (got - expected).abs() <= tolerance * (1.0 + expected.abs()),
+            "{name}[{k}] env {e}: {got} vs {expected}"
+        );
+    };
+    let schema = pbrsc::schema::humanoid();
+    for (row, body) in schema.bodies.iter().enumerate() {
+        let b = model.body_of_link(body.full).unwrap();
+        for k in 0..3 {
+            near("force", row * 3 + k, forces[b][k], 1e-5);
+        }
+    }
+    let forward = base.rotation * Vector::X;
+    let heading = forward.y.atan2(forward.x);
+    near("heading", 0, heading, 1e-5);
+    let unyaw = Rotation::from_rotation_z(-heading);
+    for k in 0..3 {
+        near("v_world", k, base.linvel[k], 1e-5);
+        near("omega_world", k, base.angvel[k], 1e-5);
+        near("v_yaw", k, (unyaw * base.linvel)[k], 1e-5);
+        near("omega_yaw", k, (unyaw * base.angvel)[k], 1e-5);
+    }
+    // The yaw frame keeps the vertical: the z components agree.
+    near("v_yaw", 2, value(env, "v_world", 2, e), 1e-6);
+    for (side, link) in ["left_foot", "right_foot"].iter().enumerate() {
+        let b = model.body_of_link(link).unwrap();
+        let com = model.bodies[b].com;
+        let centre = poses[b] * Vector::new(com.x as f32, com.y as f32, com.z as f32);
+        for k in 0..3 {
+            near("foot_pos", side * 3 + k, centre[k], 1e-5);
+            assert!(value(env, "foot_vel", side * 3 + k, e).is_finite());
+        }
+    }
+    for j in 0..10 {
+        near("qd_max", j, model.joints[j].velocity as f32, 0.0);
+    }
+    // The default pose: hip pitch -0.2, knee 0.25, others 0 (the study's).
+    near("q_default", 2, -0.2, 1e-6);
+    near("q_default", 3, 0.25, 1e-6);
+    near("q_default", 0, 0.0, 0.0);
 }
 
 #[test]
