@@ -165,7 +165,7 @@ pub fn by_name(env: &str) -> Option<Schema> {
 }
 
 /// Names accepted by [`by_name`], for suggestions.
-pub(crate) const ENV_NAMES: &[&str] = &["humanoid"];
+pub const ENV_NAMES: &[&str] = &["humanoid"];
 
 #[cfg(test)]
 mod tests {
