@@ -395,8 +395,8 @@ fn check_new_signals(
     let schema = pbrsc::schema::humanoid();
     for (row, body) in schema.bodies.iter().enumerate() {
         let b = model.body_of_link(body.full).unwrap();
-        for k in 0..3 {
-            near("force", row * 3 + k, forces[b][k], 1e-5);
+        for (k, &component) in forces[b].to_array().iter().enumerate() {
+            near("force", row * 3 + k, component, 1e-5);
         }
     }
     let forward = base.rotation * Vector::X;
