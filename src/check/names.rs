@@ -78,6 +78,87 @@ pub(crate) fn suggest<'a>(
         .map(|(_, c)| c)
 }
 
+/// Up to `n` candidates close to `name`, nearest first, as "`a`, `b`".
+pub(crate) fn nearest(name: &str, candidates: &[&str], n: usize) -> Option<String> {
+    let key = canonical(name).to_lowercase();
+    let mut scored: Vec<(usize, &str)> = candidates
+        .iter()
+        .map(|c| (distance(&key, &canonical(c).to_lowercase()), *c))
+        .filter(|&(d, c)| d <= (key.chars().count().max(c.chars().count()) / 2).max(1))
+        .collect();
+    scored.sort();
+    scored.dedup();
+    let picked: Vec<String> = scored
+        .iter()
+        .take(n)
+        .map(|(_, c)| format!("`{c}`"))
+        .collect();
+    (!picked.is_empty()).then(|| picked.join(", "))
+}
+
+/// Names people bring from legged_gym and Isaac Lab, and what to write here.
+#[rustfmt::skip]
+const FOREIGN_NAMES: &[(&str, &str)] = &[
+    ("projected_gravity", "write `g`, gravity in the base frame"),
+    ("base_lin_vel", "write `v` (base frame); `v_world`, `v_yaw` in the world and yaw frames"),
+    ("root_lin_vel_b", "write `v` (base frame)"),
+    ("root_lin_vel_w", "write `v_world`"),
+    ("base_ang_vel", "write `omega` (`ω`, base frame); `omega_world`, `omega_yaw`"),
+    ("root_ang_vel_b", "write `omega` (`ω`, base frame)"),
+    ("root_ang_vel_w", "write `omega_world`"),
+    ("dof_pos", "write `q`"),
+    ("joint_pos", "write `q`"),
+    ("dof_vel", "write `qd`"),
+    ("joint_vel", "write `qd`"),
+    ("torques", "write `tau` (`τ`)"),
+    ("applied_torque", "write `tau` (`τ`)"),
+    ("actions", "write `a`"),
+    ("last_actions", "write `prev(a)`"),
+    ("last_dof_vel", "write `prev(qd)`"),
+    ("default_dof_pos", "write `q_default`"),
+    ("default_joint_pos", "write `q_default`"),
+    ("dof_pos_limits", "write `q_lo` and `q_hi`"),
+    ("dof_vel_limits", "write `qd_max`"),
+    ("torque_limits", "write `tau_max`"),
+    ("commands", "write `cmd` (`cmd.xy`, `cmd.yaw`)"),
+    ("contact_forces", "write `force` (per body, world frame)"),
+    ("net_forces_w", "write `force` (per body, world frame)"),
+    ("feet_air_time", "keep a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("current_air_time", "keep a `state` timer, as in `state air = (prev(air) + dt) * (1 - contact)`"),
+    ("base_height", "write `z`"),
+    ("reset_buf", "write `done`"),
+    ("time_out_buf", "write `timeout`"),
+];
+
+/// Functions of torch that people write, and ours.
+const FOREIGN_FUNCTIONS: &[(&str, &str)] = &[
+    ("square", "write a square as `x^2`"),
+    ("clip", "`clamp(x, lo, hi)` (or `max(x, lo)`, `min(x, hi)`)"),
+    (
+        "where",
+        "`select(condition, a, b)` or `if condition then a else b`",
+    ),
+    ("minimum", "`min(a, b)`"),
+    ("maximum", "`max(a, b)`"),
+    ("wrap_to_pi", "`wrap(angle)`"),
+    ("arctan2", "`atan2(y, x)`"),
+];
+
+/// What to write for a name from legged_gym or Isaac Lab.
+pub(crate) fn foreign_name(name: &str) -> Option<String> {
+    FOREIGN_NAMES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(n, ours)| format!("`{n}` is legged_gym's or Isaac Lab's name: {ours}"))
+}
+
+pub(crate) fn foreign_function(name: &str) -> Option<String> {
+    FOREIGN_FUNCTIONS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, ours)| format!("no `{name}` here: {ours}"))
+}
+
 /// `did you mean `x`?` when there is a close candidate.
 pub fn did_you_mean<'a>(
     name: &str,

@@ -78,6 +78,14 @@ impl std::str::FromStr for WeightScale {
     }
 }
 
+/// A `state` of the spec: its value node, recorded after every step so that
+/// `Node::Recur` can read it back.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct StateInfo {
+    pub name: String,
+    pub value: Handle,
+}
+
 /// A signal of the schema the program was compiled against.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SignalInfo {
@@ -95,6 +103,7 @@ pub struct Program {
     pub(crate) nodes: Vec<NodeData>,
     pub(crate) terms: Vec<TermMeta>,
     pub(crate) defs: Vec<TermDef>,
+    pub(crate) states: Vec<StateInfo>,
     pub(crate) shaping: Shaping,
     pub(crate) shaping_origin: ShapingOrigin,
     pub(crate) gamma_s: f64,
@@ -119,6 +128,11 @@ impl Program {
         &self.defs
     }
 
+    /// The spec's states that some node reads back, by `Node::Recur`'s index.
+    pub(crate) fn states(&self) -> &[StateInfo] {
+        &self.states
+    }
+
     pub(crate) fn node(&self, h: Handle) -> &NodeData {
         &self.nodes[h.index()]
     }
@@ -126,6 +140,12 @@ impl Program {
     /// The layout of the signal batch the program reads.
     pub fn signals(&self) -> &[SignalInfo] {
         &self.signals
+    }
+
+    /// The column of each signal's first component (see [`crate::schema::first_columns`]).
+    pub(crate) fn first_columns(&self) -> Vec<usize> {
+        let widths: Vec<usize> = self.signals.iter().map(|s| s.width).collect();
+        crate::schema::first_columns(&widths)
     }
 
     pub fn shaping(&self) -> Shaping {

@@ -7,6 +7,22 @@
 
 use super::{Schema, SignalId};
 
+/// The column of each signal's first component when signals of these
+/// widths are laid end to end: component `c` of signal `s` is column
+/// `first[s] + c`. The one home of the column numbering that the batch, the
+/// evaluator's code and its gathers share.
+pub(crate) fn first_columns(widths: &[usize]) -> Vec<usize> {
+    let mut next = 0;
+    widths
+        .iter()
+        .map(|&w| {
+            let this = next;
+            next += w;
+            this
+        })
+        .collect()
+}
+
 /// Signals of `n_envs` environments in structure-of-arrays form.
 #[derive(Clone, Debug)]
 pub struct SignalBatch {
@@ -24,17 +40,13 @@ impl SignalBatch {
         let widths: Vec<usize> = (0..schema.signals.len())
             .map(|i| schema.width(SignalId(i as u32)))
             .collect();
-        let mut offsets = Vec::with_capacity(widths.len());
-        let mut next = 0;
-        for &w in &widths {
-            offsets.push(next);
-            next += w * n_envs;
-        }
+        let first = first_columns(&widths);
+        let n_columns: usize = widths.iter().sum();
         SignalBatch {
             n_envs,
-            offsets,
+            offsets: first.iter().map(|&k| k * n_envs).collect(),
             widths,
-            data: vec![0.0; next],
+            data: vec![0.0; n_columns * n_envs],
         }
     }
 
@@ -112,7 +124,8 @@ mod tests {
         }
         assert_eq!(batch.as_slice().len(), expected_len);
         let q = schema.lookup("q").unwrap();
-        assert_eq!(batch.column(q, 3), &[5030.0, 5031.0, 5032.0]);
+        let at = (q.index() * 1000 + 30) as f32;
+        assert_eq!(batch.column(q, 3), &[at, at + 1.0, at + 2.0]);
         assert_eq!(batch.signal(q).len(), 30);
     }
 }

@@ -11,8 +11,10 @@
 
 mod batch;
 mod humanoid;
+mod table;
 
 pub use batch::SignalBatch;
+pub(crate) use batch::first_columns;
 pub use humanoid::{HUMANOID_JOINTS, humanoid};
 
 /// Index of a signal in its schema's table.
@@ -36,6 +38,14 @@ pub enum Layout {
     /// One component per actuated joint, indexed by number or by joint name
     /// (`q[3]`, `q[L.knee]`, `q[knee]` for both sides).
     Joints,
+    /// One row of named components per body of `bodies` (indices into
+    /// [`Schema::bodies`]), body-major: component `a` of row `r` is
+    /// `r * axes.len() + a`. Rows are selected like joints (`force[L.foot]`,
+    /// `force[foot]`), components like a vector's (`force.z`).
+    Bodies {
+        bodies: Vec<u16>,
+        axes: Vec<&'static str>,
+    },
 }
 
 /// What a signal is, as far as the checker's rules are concerned.
@@ -67,9 +77,10 @@ pub struct SignalDef {
     pub kind: SignalKind,
 }
 
-/// One actuated joint, as the language sees it: `left_knee` is also `L.knee`.
+/// A joint or a body, as the language names it: `left_knee` is also
+/// `L.knee`, the body `left_lower_leg` also `L.shin`.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct JointName {
+pub struct PartName {
     /// The name in the robot model, e.g. `left_knee`.
     pub full: &'static str,
     /// The side, `L` or `R`, when the robot has one.
@@ -85,7 +96,9 @@ pub struct Schema {
     pub env: &'static str,
     pub signals: Vec<SignalDef>,
     /// Actuated joints in the order of every per-joint signal.
-    pub joints: Vec<JointName>,
+    pub joints: Vec<PartName>,
+    /// The robot's bodies (rigid after fixed joints are merged), in model order.
+    pub bodies: Vec<PartName>,
 }
 
 impl Schema {
@@ -107,6 +120,7 @@ impl Schema {
             Layout::Scalar => 1,
             Layout::Named(names) => names.len(),
             Layout::Joints => self.joints.len(),
+            Layout::Bodies { bodies, axes } => bodies.len() * axes.len(),
         }
     }
 
@@ -124,6 +138,14 @@ impl Schema {
             Some(side) => j.side == Some(side) && j.base == name,
             None => j.full == name,
         })
+    }
+
+    /// The name of one part (joint or body) as the dump and CSV headers write it: `L.knee`.
+    pub(crate) fn part_label(part: &PartName) -> String {
+        match part.side {
+            Some(side) => format!("{side}.{}", part.base),
+            None => part.full.to_string(),
+        }
     }
 
     /// Indices of every joint whose side-less name is `base` (`knee` -> both knees),
@@ -144,7 +166,7 @@ pub fn by_name(env: &str) -> Option<Schema> {
 }
 
 /// Names accepted by [`by_name`], for suggestions.
-pub(crate) const ENV_NAMES: &[&str] = &["humanoid"];
+pub const ENV_NAMES: &[&str] = &["humanoid"];
 
 #[cfg(test)]
 mod tests {

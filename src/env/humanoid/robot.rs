@@ -24,6 +24,10 @@ pub(crate) struct RobotSpec {
     pub feet: [usize; 2],
     /// Bodies whose contact is a failure.
     pub termination_bodies: Vec<usize>,
+    /// Joint velocity limits of the model (rad/s).
+    pub qd_max: Vec<f32>,
+    /// The model body of each of the schema's bodies, in schema order.
+    pub schema_bodies: Vec<usize>,
     pub n_bodies: usize,
 }
 
@@ -87,6 +91,20 @@ impl RobotSpec {
                 schema.env
             )));
         }
+        let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+        let schema_bodies = schema
+            .bodies
+            .iter()
+            .map(|b| bodies.iter().position(|n| *n == b.full))
+            .collect::<Option<Vec<usize>>>()
+            .filter(|found| found.len() == bodies.len())
+            .ok_or_else(|| {
+                let expected: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
+                EnvError::Schema(format!(
+                    "the robot's bodies are {bodies:?}, the `{}` schema expects {expected:?}",
+                    schema.env
+                ))
+            })?;
         let q_default: Vec<f64> = per_joint(
             &config.control.default_pose,
             "control.default_pose",
@@ -119,6 +137,8 @@ impl RobotSpec {
             },
             q_lo: f32s(&|j| model.joints[j].lower),
             q_hi: f32s(&|j| model.joints[j].upper),
+            qd_max: f32s(&|j| model.joints[j].velocity),
+            schema_bodies,
             q_default: q_default.iter().map(|&v| v as f32).collect(),
             reset_ranges: reset_ranges
                 .iter()

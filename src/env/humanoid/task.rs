@@ -59,6 +59,19 @@ pub(crate) struct Readout {
     pub q: Vec<f32>,
     pub qd: Vec<f32>,
     pub contact: [f32; 2],
+    /// Base velocities in the world frame and in the yaw-aligned frame.
+    pub v_world: [f32; 3],
+    pub omega_world: [f32; 3],
+    pub v_yaw: [f32; 3],
+    pub omega_yaw: [f32; 3],
+    /// Base yaw in the world frame, in (-pi, pi].
+    pub heading: f32,
+    /// Contact force on each body (N, world frame), in the schema's body
+    /// order; zero after a reset.
+    pub forces: Vec<[f32; 3]>,
+    /// Centre of mass of each foot, and its velocity (world frame).
+    pub foot_pos: [[f32; 3]; 2],
+    pub foot_vel: [[f32; 3]; 2],
     pub failed: bool,
     pub timeout: bool,
 }
@@ -279,10 +292,12 @@ pub(crate) fn readout(
         ..Readout::default()
     };
     world.joint_state(i, &mut out.q, &mut out.qd);
+    read_world_frame(&mut out, &base);
+    read_feet(&mut out, world, i, robot);
     let mut contact_failure = false;
+    let mut forces = [Vector::ZERO; 64];
+    let forces = &mut forces[..robot.n_bodies];
     if after_step {
-        let mut forces = [Vector::ZERO; 64];
-        let forces = &mut forces[..robot.n_bodies];
         world.contact_forces(i, forces);
         for (side, &body) in robot.feet.iter().enumerate() {
             out.contact[side] = f32::from(forces[body].z.abs() > task.foot_contact_force);
@@ -292,6 +307,11 @@ pub(crate) fn readout(
             .iter()
             .any(|&b| forces[b].length() > task.contact_force);
     }
+    out.forces = robot
+        .schema_bodies
+        .iter()
+        .map(|&b| forces[b].to_array())
+        .collect();
     out.failed = contact_failure
         || v.length() > task.max_lin_vel
         || omega.length() > task.max_ang_vel
@@ -300,6 +320,35 @@ pub(crate) fn readout(
         || base.position.z < task.min_height
         || !(v.is_finite() && omega.is_finite() && base.position.is_finite());
     out
+}
+
+/// Heading and the base's world- and yaw-frame velocities.
+fn read_world_frame(out: &mut Readout, base: &crate::env::sim::BaseState) {
+    // The heading of the base's forward axis, as legged_gym and Isaac Lab take it.
+    let forward = base.rotation * Vector::X;
+    let heading = forward.y.atan2(forward.x);
+    let unyaw = rapier3d::prelude::Rotation::from_rotation_z(-heading);
+    out.heading = heading;
+    out.v_world = base.linvel.to_array();
+    out.omega_world = base.angvel.to_array();
+    out.v_yaw = (unyaw * base.linvel).to_array();
+    out.omega_yaw = (unyaw * base.angvel).to_array();
+}
+
+/// The feet's centres of mass and their velocities, from the bodies' poses
+/// and velocities (of their frames' origins) and the model's centres of mass.
+fn read_feet(out: &mut Readout, world: &RobotWorld, i: usize, robot: &RobotSpec) {
+    let (mut poses, mut velocities) = (Vec::new(), Vec::new());
+    world.body_poses(i, &mut poses);
+    world.body_velocities(i, &mut velocities);
+    for (side, &body) in robot.feet.iter().enumerate() {
+        let c = robot.model.bodies[body].com;
+        let com = Vector::new(c.x as f32, c.y as f32, c.z as f32);
+        let lever = poses[body].rotation * com;
+        out.foot_pos[side] = (poses[body].translation + lever).to_array();
+        let v = velocities[body];
+        out.foot_vel[side] = (v.linear + v.angular.cross(lever)).to_array();
+    }
 }
 
 /// The gait clock's smooth square wave, `sin(p) / (2 sqrt(sin(p)^2 + eps^2)) + 1/2`.
