@@ -1,5 +1,6 @@
-//! `pbrsc sweep SPEC --term NAME --form direct|potential --scales ... --seeds N`:
-//! one term's weight times each scale, over seeds, then the sensitivity report.
+//! `pbrsc sweep SPEC --term NAME --form direct,potential --scales ... --seeds N`:
+//! one term's weight times each scale in each form, over seeds, then the
+//! sensitivity report.
 
 use super::bench::{StudyArgs, file_stem, run_study};
 use super::{CliError, Io, ShapingArg};
@@ -15,9 +16,10 @@ pub struct SweepArgs {
     /// The term whose weight is scaled.
     #[arg(long)]
     pub term: String,
-    /// The form the term is trained in (the variant of every run).
-    #[arg(long, value_enum)]
-    pub form: ShapingArg,
+    /// The forms the term is trained in (comma-separated; both to compare
+    /// their sensitivity, as the study's Fig. 6 does).
+    #[arg(long, value_enum, value_delimiter = ',', required = true)]
+    pub form: Vec<ShapingArg>,
     /// Factors on the term's weight in that form (comma-separated).
     #[arg(
         long,
@@ -41,21 +43,28 @@ pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         }
         scales.push(scale);
     }
-    let form = args.form.0;
-    if form == pbrsc::Shaping::Off {
-        return Err(anyhow!(
-            "--form off: a sweep scales a shaping term, so its form is direct or potential"
-        ));
+    let mut forms = Vec::new();
+    for form in args.form.iter().map(|f| f.0) {
+        if form == pbrsc::Shaping::Off {
+            return Err(anyhow!(
+                "--form off: a sweep scales a shaping term, so its form is direct or potential"
+            ));
+        }
+        if forms.contains(&form) {
+            return Err(anyhow!("--form: `{}` is given twice", form.keyword()));
+        }
+        forms.push(form);
     }
+    let tags: Vec<&str> = forms.iter().map(|f| f.tag()).collect();
     let default_out = format!(
         "{}-sweep-{}-{}",
         file_stem(&args.study.spec),
         args.term,
-        form.tag()
+        tags.join("-")
     );
     let kind = StudyKind::Sweep {
         term: args.term.clone(),
-        form,
+        forms,
         scales,
     };
     run_study(&args.study, kind, &default_out, io)

@@ -1,6 +1,7 @@
 //! What a report is computed from, read from each run's folder: its metrics,
-//! and its policies played back (base height, velocity tracking, falls, and
-//! the per-step values of every shaping function).
+//! and its policies played back (base height, velocity tracking, falls, the
+//! per-step values of every shaping function, and the commands at the
+//! limits of the ranges it trained on).
 //!
 //! The shaping functions are measured with a probe program: the run's own
 //! spec compiled with every `shape` term direct. A direct term's per-step
@@ -55,6 +56,33 @@ pub struct RunData {
     pub shaping: Vec<ShapingValues>,
     /// Each term's weight in the program the run trained on (scales applied).
     pub weights: Vec<(String, f64)>,
+    /// The final policy played at fixed commands at the limits of its ranges.
+    pub limits: Vec<LimitProbe>,
+}
+
+/// The final policy played at one fixed command at the edge of what it
+/// trained on (the study's Fig. 5: fast turns are where the baseline falls).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LimitProbe {
+    pub name: &'static str,
+    /// `[vx, vy, yaw rate]`.
+    pub command: [f32; 3],
+    pub summary: PlaySummary,
+}
+
+/// The names of the limit probes, in report order.
+pub const LIMIT_PROBES: [&str; 3] = ["top speed", "fast turn left", "fast turn right"];
+
+/// The commands of the limit probes: the top forward speed straight on, and
+/// the largest yaw rates each way at half that speed.
+fn limit_commands(config: &crate::run::RunConfig) -> [[f32; 3]; 3] {
+    let ranges = &config.env.commands;
+    let top = ranges.vx[1] as f32;
+    [
+        [top, 0.0, 0.0],
+        [top / 2.0, 0.0, ranges.yaw[1] as f32],
+        [top / 2.0, 0.0, ranges.yaw[0] as f32],
+    ]
 }
 
 /// Reads every run and plays its policies. `target` is the study's
@@ -87,11 +115,23 @@ fn collect_run(
     let (policy_iteration, final_checkpoint) = checkpoint(&loaded, target)?;
     let shaping_at = settings.shaping_iteration.unwrap_or(target).min(target);
     let (shaping_iteration, shaping_checkpoint) = checkpoint(&loaded, shaping_at)?;
-    let (policy, final_shaping) = probe(&loaded, &final_checkpoint, settings)?;
+    let (policy, final_shaping) = probe(&loaded, &final_checkpoint, settings, None)?;
+    let limits = LIMIT_PROBES
+        .iter()
+        .zip(limit_commands(&loaded.config))
+        .map(|(name, command)| {
+            let (summary, _) = probe(&loaded, &final_checkpoint, settings, Some(command))?;
+            Ok(LimitProbe {
+                name,
+                command,
+                summary,
+            })
+        })
+        .collect::<Result<Vec<_>, StudyError>>()?;
     let shaping = if shaping_checkpoint == final_checkpoint {
         final_shaping
     } else {
-        probe(&loaded, &shaping_checkpoint, settings)?.1
+        probe(&loaded, &shaping_checkpoint, settings, None)?.1
     };
     Ok(RunData {
         name: run.name.clone(),
@@ -112,6 +152,7 @@ fn collect_run(
             .zip(loaded.compiled.program.term_defs())
             .map(|(meta, def)| (meta.name.clone(), def.weight))
             .collect(),
+        limits,
     })
 }
 
@@ -129,18 +170,20 @@ fn checkpoint(loaded: &LoadedRun, iteration: u64) -> Result<(u64, PathBuf), Stud
         })
 }
 
-/// Plays the policy in `checkpoint` on the probe program.
+/// Plays the policy in `checkpoint` on the probe program, at `command` or
+/// (`None`) at commands drawn as in training.
 fn probe(
     loaded: &LoadedRun,
     checkpoint: &Path,
     settings: &ProbeSettings,
+    command: Option<[f32; 3]>,
 ) -> Result<(PlaySummary, Vec<ShapingValues>), StudyError> {
     let checked = &loaded.compiled.checked;
     let program = crate::ir::lower(checked, Some(Shaping::Direct));
     let play_settings = PlaySettings {
         n_envs: settings.n_envs,
         seconds: settings.seconds,
-        command: None,
+        command,
         deterministic: true,
         observation_noise: false,
         pushes: false,

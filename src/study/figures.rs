@@ -94,28 +94,44 @@ pub(crate) struct SweepPoint {
     pub spread: Option<Spread>,
 }
 
+/// One panel of the sweep figure: a line of points per form.
+pub(crate) struct SweepPanel<'a> {
+    pub name: &'a str,
+    pub y_label: &'a str,
+    pub lines: Vec<(String, Vec<SweepPoint>)>,
+}
+
 /// Markers at each scale (log axis) with error bars of one standard
-/// deviation over seeds: final baseline return, base height, fall rate.
-pub(crate) fn sweep_figure(title: &str, panels: &[(&str, &str, Vec<SweepPoint>)]) -> Figure {
+/// deviation over seeds, one colour per form: final baseline return, base
+/// height, fall rate.
+pub(crate) fn sweep_figure(title: &str, panels: &[SweepPanel]) -> Figure {
     let mut figure = Figure::new(title, panels.len().clamp(1, 3));
-    for (name, y_label, points) in panels {
-        let mut series = Series::new(*name, Vec::new());
-        for point in points {
-            let Some(spread) = point.spread else {
-                continue;
-            };
-            let std = spread.std().unwrap_or(0.0);
-            series.points.push((point.scale, spread.mean));
-            series
-                .band
-                .push((point.scale, spread.mean - std, spread.mean + std));
-        }
-        let panel = Panel {
+    for panel_data in panels {
+        let mut panel = Panel {
             kind: PanelKind::Markers,
             log_x: true,
-            ..Panel::lines(*name, "weight scale (x nominal)", *y_label)
+            ..Panel::lines(
+                panel_data.name,
+                "weight scale (x nominal)",
+                panel_data.y_label,
+            )
         };
-        figure = figure.with_panel(panel.with_series(series));
+        for (colour, (label, points)) in panel_data.lines.iter().enumerate() {
+            let mut series = Series::new(label.clone(), Vec::new());
+            series.colour = colour;
+            for point in points {
+                let Some(spread) = point.spread else {
+                    continue;
+                };
+                let std = spread.std().unwrap_or(0.0);
+                series.points.push((point.scale, spread.mean));
+                series
+                    .band
+                    .push((point.scale, spread.mean - std, spread.mean + std));
+            }
+            panel = panel.with_series(series);
+        }
+        figure = figure.with_panel(panel);
     }
     figure
 }

@@ -26,6 +26,7 @@ mod execute;
 mod figures;
 mod job;
 mod local;
+mod paper;
 mod plan;
 mod report;
 mod sections;

@@ -25,10 +25,11 @@ pub struct TrainSettings {
 pub enum StudyKind {
     /// The spec's shaping variants (baseline, DRS, PBRS).
     Bench { variants: Vec<Shaping> },
-    /// One term's weight in one form, times each scale.
+    /// One term's weight in each form, times each scale.
     Sweep {
         term: String,
-        form: Shaping,
+        /// Direct, potential or both (the study's Fig. 6 compares them).
+        forms: Vec<Shaping>,
         scales: Vec<f64>,
     },
 }
@@ -60,9 +61,19 @@ pub struct PlannedRun {
     pub fingerprint: String,
 }
 
-/// `x0.5`, `x10`: a sweep's group label.
+/// `x0.5`, `x10`: a sweep's scale label.
 pub fn scale_label(scale: f64) -> String {
     format!("x{scale}")
+}
+
+/// A sweep's group label: the scale alone when one form is swept, the
+/// form's tag and the scale (`drs-x10`) when both are.
+pub(crate) fn sweep_group(forms: &[Shaping], form: Shaping, scale: f64) -> String {
+    if forms.len() == 1 {
+        scale_label(scale)
+    } else {
+        format!("{}-{}", form.tag(), scale_label(scale))
+    }
 }
 
 impl Study {
@@ -78,8 +89,10 @@ impl Study {
     /// variant and resolves each run's settings, so that a bad spec, flag or
     /// setting is reported before anything starts.
     pub(crate) fn plan(&self, threads_per_job: usize) -> Result<Vec<PlannedRun>, StudyError> {
-        if let StudyKind::Sweep { term, form, .. } = &self.kind {
-            require_term(&self.train.spec, term, *form)?;
+        if let StudyKind::Sweep { term, forms, .. } = &self.kind {
+            for &form in forms {
+                require_term(&self.train.spec, term, form)?;
+            }
         }
         let mut runs = Vec::new();
         for (group, shaping, weight) in self.groups() {
@@ -94,7 +107,14 @@ impl Study {
             for &seed in &self.seeds {
                 let name = match &weight {
                     None => format!("{group}-seed{seed}"),
-                    Some(w) => format!("{}-{}-{group}-seed{seed}", shaping.tag(), w.term),
+                    // The same name whether the form is swept alone or beside
+                    // the other, so that a study of both picks up either's runs.
+                    Some(w) => format!(
+                        "{}-{}-{}-seed{seed}",
+                        shaping.tag(),
+                        w.term,
+                        scale_label(w.scale)
+                    ),
                 };
                 runs.push(PlannedRun {
                     folder: self.runs_dir().join(&name),
@@ -117,14 +137,19 @@ impl Study {
                 .iter()
                 .map(|&v| (v.tag().to_string(), v, None))
                 .collect(),
-            StudyKind::Sweep { term, form, scales } => scales
+            StudyKind::Sweep {
+                term,
+                forms,
+                scales,
+            } => forms
                 .iter()
-                .map(|&scale| {
+                .flat_map(|&form| scales.iter().map(move |&scale| (form, scale)))
+                .map(|(form, scale)| {
                     let weight = WeightScale {
                         term: term.clone(),
                         scale,
                     };
-                    (scale_label(scale), *form, Some(weight))
+                    (sweep_group(forms, form, scale), form, Some(weight))
                 })
                 .collect(),
         }
@@ -283,19 +308,42 @@ mod tests {
     fn a_sweep_plans_each_scale_and_names_the_term() {
         let s = study(StudyKind::Sweep {
             term: "height".into(),
-            form: Shaping::Direct,
+            forms: vec![Shaping::Direct],
             scales: vec![0.5, 10.0],
         });
         let runs = s.plan(2).unwrap();
         assert_eq!(runs[0].name, "drs-height-x0.5-seed1");
         assert_eq!(runs[3].group, "x10");
+        // Both forms: groups name the form, folders are named as before.
+        let both = study(StudyKind::Sweep {
+            term: "height".into(),
+            forms: vec![Shaping::Direct, Shaping::Potential],
+            scales: vec![0.5, 10.0],
+        });
+        let runs = both.plan(2).unwrap();
+        let groups: Vec<&str> = runs.iter().map(|r| r.group.as_str()).collect();
+        assert_eq!(
+            groups,
+            [
+                "drs-x0.5",
+                "drs-x0.5",
+                "drs-x10",
+                "drs-x10",
+                "pbrs-x0.5",
+                "pbrs-x0.5",
+                "pbrs-x10",
+                "pbrs-x10"
+            ]
+        );
+        assert_eq!(runs[7].name, "pbrs-height-x10-seed2");
+        assert_eq!(runs[7].shaping, Shaping::Potential);
         let args = s.train_args(&runs[0], 2).unwrap();
         let at = args.iter().position(|a| a == "--weight").unwrap();
         assert_eq!(args[at + 1], "height=0.5");
         // A term the variant lacks is the compiler's error, with its help.
         let bad = study(StudyKind::Sweep {
             term: "hieght".into(),
-            form: Shaping::Direct,
+            forms: vec![Shaping::Direct],
             scales: vec![2.0],
         });
         let err = bad.plan(1).unwrap_err().to_string();

@@ -43,8 +43,8 @@ pub(crate) fn write_report(input: &ReportInput) -> Result<PathBuf, StudyError> {
     let mut md = header(input, &groups);
     match &input.study.kind {
         StudyKind::Bench { .. } => super::sections::bench_body(input, &groups, &dir, &mut md)?,
-        StudyKind::Sweep { term, form, .. } => {
-            super::sections::sweep_body(input, &groups, term, *form, &dir, &mut md)?
+        StudyKind::Sweep { term, forms, .. } => {
+            super::sections::sweep_body(input, &groups, term, forms, &dir, &mut md)?
         }
     }
     runs_table(input, &mut md);
@@ -101,7 +101,10 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
     let config = &input.planned[0].config;
     let title = match &study.kind {
         StudyKind::Bench { .. } => "Bench".to_string(),
-        StudyKind::Sweep { term, form, .. } => format!("Sweep of `{term}` ({})", form.keyword()),
+        StudyKind::Sweep { term, forms, .. } => {
+            let keywords: Vec<&str> = forms.iter().map(|f| f.keyword()).collect();
+            format!("Sweep of `{term}` ({})", keywords.join(", "))
+        }
     };
     let mut md = format!("# {title}: `{}`\n\n", study.train.spec.display());
     let noun = match study.kind {

@@ -5,7 +5,8 @@ use std::fmt::Write;
 use std::path::Path;
 
 use super::StudyError;
-use super::figures::{Group, SweepPoint, sweep_figure};
+use super::collect::RunData;
+use super::figures::{Group, SweepPanel, SweepPoint, sweep_figure};
 use super::report::{
     ReportInput, curves_section, final_return_table, policy_table, save, shaping_section, spread,
 };
@@ -28,10 +29,14 @@ pub(crate) fn bench_body(
     final_return_table(input, groups, "variant", md);
     let _ = writeln!(md, "## Trained policies\n");
     policy_table(input, groups, "variant", md);
+    let _ = writeln!(md, "## Commands at the limits (Fig. 5)\n");
+    super::paper::limits_table(groups, md);
     let _ = writeln!(md, "## Learning curves (Fig. 3)\n");
     curves_section(input, groups, dir, md)?;
     let _ = writeln!(md, "## Shaping functions (Fig. 4)\n");
-    shaping_section(groups, input.runs, dir, md)
+    shaping_section(groups, input.runs, dir, md)?;
+    super::paper::bench_section(input, groups, md);
+    Ok(())
 }
 
 /// The sensitivity table and plot (Fig. 6), then the policies and curves per scale.
@@ -39,70 +44,81 @@ pub(crate) fn sweep_body(
     input: &ReportInput,
     groups: &[Group],
     term: &str,
-    form: Shaping,
+    forms: &[Shaping],
     dir: &Path,
     md: &mut String,
 ) -> Result<(), StudyError> {
-    let weight_of = |g: &Group| {
-        g.runs
-            .first()
-            .and_then(|r| r.weights.iter().find(|(n, _)| n == term))
-            .map(|(_, w)| *w)
-    };
+    let keywords: Vec<&str> = forms.iter().map(|f| f.keyword()).collect();
     let _ = writeln!(
         md,
         "The weight of `{term}` in its {} form times each scale; everything else as the \
          spec has it. The weight column is the weight the runs trained with.\n",
-        form.keyword()
+        keywords.join(" and ")
     );
     let _ = writeln!(md, "## Sensitivity (Fig. 6)\n");
     final_return_table(input, groups, "scale", md);
     let _ = writeln!(md, "| scale | weight of `{term}` |\n|---|---|");
     for group in groups {
-        let _ = writeln!(md, "| {} | {} |", group.label, fixed(weight_of(group), 4));
+        let weight = group
+            .runs
+            .first()
+            .and_then(|r| r.weights.iter().find(|(n, _)| n == term))
+            .map(|(_, w)| *w);
+        let _ = writeln!(md, "| {} | {} |", group.label, fixed(weight, 4));
     }
     md.push('\n');
-    let point = |f: fn(&super::collect::RunData) -> Option<f64>| -> Vec<SweepPoint> {
-        groups
-            .iter()
-            .map(|g| SweepPoint {
-                scale: scale_of(input, &g.label),
-                spread: spread(g, f),
-            })
-            .collect()
-    };
-    let panels = [
+    let values: [(&str, &str, RunValue); 3] = [
         (
             "final baseline return",
             "baseline return per episode",
-            point(|r| r.final_baseline),
+            |r| r.final_baseline,
         ),
-        ("base height", "m", point(|r| Some(r.policy.mean_height))),
-        (
-            "robots that fell",
-            "fraction",
-            point(|r| Some(r.policy.fall_rate)),
-        ),
+        ("base height", "m", |r| Some(r.policy.mean_height)),
+        ("robots that fell", "fraction", |r| Some(r.policy.fall_rate)),
     ];
-    let title = format!("Sweep of {term} ({})", form.keyword());
+    let panels: Vec<SweepPanel> = values
+        .iter()
+        .map(|&(name, y_label, value)| SweepPanel {
+            name,
+            y_label,
+            lines: forms
+                .iter()
+                .map(|&form| (form.label().to_string(), points(input, groups, form, value)))
+                .collect(),
+        })
+        .collect();
+    let title = format!("Sweep of {term} ({})", keywords.join(", "));
     save(&sweep_figure(&title, &panels), dir, "sweep")?;
     let _ = writeln!(
         md,
         "![Sweep](sweep.png)\n\nMean over seeds with error bars of one standard deviation, \
          the scale on a log axis. ([SVG](sweep.svg))\n"
     );
+    super::paper::sweep_section(input, groups, term, forms, md);
     let _ = writeln!(md, "## Trained policies\n");
     policy_table(input, groups, "scale", md);
     let _ = writeln!(md, "## Learning curves\n");
     curves_section(input, groups, dir, md)
 }
 
-/// The scale of a group, from the plan's weight scales.
-fn scale_of(input: &ReportInput, group: &str) -> f64 {
-    input
-        .planned
+/// A number read off a run.
+type RunValue = fn(&RunData) -> Option<f64>;
+
+/// One form's value at each of its scales, in the plan's order.
+pub(crate) fn points(
+    input: &ReportInput,
+    groups: &[Group],
+    form: Shaping,
+    value: RunValue,
+) -> Vec<SweepPoint> {
+    groups
         .iter()
-        .find(|r| r.group == group)
-        .and_then(|r| r.weight.as_ref())
-        .map_or(1.0, |w| w.scale)
+        .filter_map(|g| {
+            let planned = input.planned.iter().find(|r| r.group == g.label)?;
+            (planned.shaping == form).then(|| SweepPoint {
+                scale: planned.weight.as_ref().map_or(1.0, |w| w.scale),
+                spread: spread(g, value),
+            })
+        })
+        .collect()
 }

@@ -1,5 +1,6 @@
 //! The few statistics a study report needs: mean and variance over seeds,
-//! a run's final value over its last iterations, and smoothed curves.
+//! a bootstrap interval of a variance, a test of equal variances, a run's
+//! final value over its last iterations, and smoothed curves.
 
 use crate::run::MetricsRow;
 
@@ -36,6 +37,104 @@ impl Spread {
 
     pub fn std(&self) -> Option<f64> {
         self.variance.map(f64::sqrt)
+    }
+}
+
+/// A percentile bootstrap interval of the sample variance: `resamples`
+/// samples of the same size drawn with replacement, seeded so that a report
+/// rebuilt from the same runs gives the same interval. `None` below two
+/// finite values. With five seeds the interval is wide; it says how little
+/// five seeds pin a variance down, which is the point of printing it.
+pub fn variance_interval(
+    values: &[f64],
+    level: f64,
+    resamples: usize,
+    seed: u64,
+) -> Option<(f64, f64)> {
+    use rand::{Rng, SeedableRng};
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let n = finite.len();
+    if n < 2 || resamples == 0 {
+        return None;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut sample = vec![0.0; n];
+    let mut variances: Vec<f64> = (0..resamples)
+        .map(|_| {
+            for slot in sample.iter_mut() {
+                *slot = finite[rng.random_range(0..n)];
+            }
+            Spread::of(&sample).and_then(|s| s.variance).unwrap_or(0.0)
+        })
+        .collect();
+    variances.sort_by(f64::total_cmp);
+    let tail = (1.0 - level) / 2.0;
+    let at = |q: f64| variances[((q * resamples as f64).floor() as usize).min(resamples - 1)];
+    Some((at(tail), at(1.0 - tail)))
+}
+
+/// The Brown-Forsythe test of equal variances (Levene's test on absolute
+/// deviations from each group's median, robust to non-normal returns).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct EqualVariances {
+    /// The F statistic.
+    pub statistic: f64,
+    /// Degrees of freedom: groups - 1 and values - groups.
+    pub df: (usize, usize),
+    /// The probability of an F at least this large if the variances are equal.
+    pub p: f64,
+}
+
+/// `None` unless there are two groups or more, each of two finite values or
+/// more, and some spread within them (all deviations zero leaves F undefined).
+pub fn brown_forsythe(groups: &[Vec<f64>]) -> Option<EqualVariances> {
+    use statrs::distribution::{ContinuousCDF, FisherSnedecor};
+    let deviations: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|g| {
+            let mut finite: Vec<f64> = g.iter().copied().filter(|v| v.is_finite()).collect();
+            finite.sort_by(f64::total_cmp);
+            let median = median_of_sorted(&finite);
+            finite.iter().map(|v| (v - median).abs()).collect()
+        })
+        .collect();
+    let k = deviations.len();
+    if k < 2 || deviations.iter().any(|d| d.len() < 2) {
+        return None;
+    }
+    let total: usize = deviations.iter().map(Vec::len).sum();
+    let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
+    let grand = deviations.iter().flatten().sum::<f64>() / total as f64;
+    let between: f64 = deviations
+        .iter()
+        .map(|d| d.len() as f64 * (mean(d) - grand).powi(2))
+        .sum();
+    let within: f64 = deviations
+        .iter()
+        .map(|d| {
+            let m = mean(d);
+            d.iter().map(|z| (z - m).powi(2)).sum::<f64>()
+        })
+        .sum();
+    if within <= 0.0 {
+        return None;
+    }
+    let df = (k - 1, total - k);
+    let statistic = (between / df.0 as f64) / (within / df.1 as f64);
+    let f = FisherSnedecor::new(df.0 as f64, df.1 as f64).ok()?;
+    Some(EqualVariances {
+        statistic,
+        df,
+        p: f.sf(statistic),
+    })
+}
+
+fn median_of_sorted(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
     }
 }
 
@@ -175,5 +274,41 @@ mod tests {
         assert_eq!(fixed(Some(-1.23456), 3), "-1.235");
         assert_eq!(fixed(None, 3), "-");
         assert_eq!(fixed(Some(f64::NAN), 2), "-");
+    }
+
+    #[test]
+    fn brown_forsythe_matches_a_worked_example() {
+        // Deviations from the medians: [1, 0, 1] and [10, 0, 10]; F by hand:
+        // grand mean 11/3, between 3 (2/3 - 11/3)^2 + 3 (20/3 - 11/3)^2 = 54,
+        // within 2/3 + 200/3 = 202/3, F = 54 / (202/3 / 4) = 648/202.
+        let test = brown_forsythe(&[vec![1.0, 2.0, 3.0], vec![0.0, 10.0, 20.0]]).unwrap();
+        assert!((test.statistic - 648.0 / 202.0).abs() < 1e-12, "{test:?}");
+        assert_eq!(test.df, (1, 4));
+        // F(1, 4) is t(4) squared: p = 2 (1 - T4(sqrt F)), T4 in closed form,
+        // 0.1477669.
+        assert!((test.p - 0.147_766_9).abs() < 1e-6, "{test:?}");
+    }
+
+    #[test]
+    fn brown_forsythe_needs_two_groups_of_two_with_spread() {
+        assert!(brown_forsythe(&[vec![1.0, 2.0]]).is_none());
+        assert!(brown_forsythe(&[vec![1.0, 2.0], vec![3.0]]).is_none());
+        assert!(brown_forsythe(&[vec![1.0, 1.0], vec![2.0, 2.0]]).is_none());
+        // Equal spreads around different centres: F = 0, p = 1.
+        let same = brown_forsythe(&[vec![0.0, 1.0, 2.0], vec![10.0, 11.0, 12.0]]).unwrap();
+        assert!(same.statistic.abs() < 1e-12 && (same.p - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_variance_interval_holds_the_variance_and_is_reproducible() {
+        let values = [1.0, 2.0, 4.0, 8.0, 16.0];
+        let variance = Spread::of(&values).unwrap().variance.unwrap();
+        let (low, high) = variance_interval(&values, 0.95, 2000, 7).unwrap();
+        assert!(low < variance && variance < high, "{low} {variance} {high}");
+        assert!(low >= 0.0);
+        assert_eq!(variance_interval(&values, 0.95, 2000, 7), Some((low, high)));
+        assert!(variance_interval(&[1.0], 0.95, 100, 7).is_none());
+        // Equal values have no spread to resample.
+        assert_eq!(variance_interval(&[3.0; 4], 0.95, 100, 7), Some((0.0, 0.0)));
     }
 }

@@ -1,0 +1,531 @@
+//! The study's published figures as data, and the reports' "Against the
+//! paper" sections that set each next to the measured one with a verdict.
+//!
+//! Source of every figure here: Jeon et al., "Benchmarking Potential Based
+//! Rewards for Learning Humanoid Locomotion", ICRA 2023, as docs/study.md
+//! ("Findings") records them. A verdict is computed from the runs by a rule
+//! stated in the report, never written in by hand.
+
+use std::fmt::Write;
+
+use super::collect::{LIMIT_PROBES, RunData};
+use super::figures::Group;
+use super::report::{ReportInput, spread};
+use super::stats::{Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval};
+use crate::check::Shaping;
+
+/// The paper's scale: seeds per variant, robots, iterations, steps per iteration.
+const PAPER_SEEDS: usize = 10;
+const PAPER_ENVS: usize = 4096;
+const PAPER_ITERATIONS: u64 = 1000;
+const PAPER_STEPS: usize = 24;
+
+/// Variance over 10 seeds of the final baseline return (Fig. 3).
+const PAPER_VARIANCE: [(Shaping, f64); 3] = [
+    (Shaping::Potential, 0.946),
+    (Shaping::Direct, 1.905),
+    (Shaping::Off, 2.025),
+];
+
+/// Mean base height of the trained policies, m (DRS's target is 0.60 m).
+const PAPER_HEIGHT: [(Shaping, f64); 2] = [(Shaping::Direct, 0.596), (Shaping::Potential, 0.639)];
+
+/// A run has converged when its training failure rate over the final window
+/// is below this (the issue's criterion for a comparable study).
+pub(crate) const CONVERGED_FAILURE_RATE: f64 = 0.10;
+
+/// Resamples of the bootstrap interval of a variance; its seed.
+const RESAMPLES: usize = 10_000;
+const BOOTSTRAP_SEED: u64 = 2023;
+
+/// A plain verdict on one finding.
+enum Verdict {
+    Reproduced(String),
+    NotReproduced(String),
+    NotComparable(String),
+}
+
+impl Verdict {
+    fn cell(&self) -> String {
+        match self {
+            Verdict::Reproduced(why) => format!("**reproduced**: {why}"),
+            Verdict::NotReproduced(why) => format!("**not reproduced**: {why}"),
+            Verdict::NotComparable(why) => format!("**not comparable at this scale**: {why}"),
+        }
+    }
+}
+
+/// The variant a bench group stands for (its label is the variant's tag).
+fn variant(group: &Group) -> Option<Shaping> {
+    Shaping::ALL.into_iter().find(|s| s.tag() == group.label)
+}
+
+/// A run's training failure rate over its final window.
+pub(crate) fn final_failure_rate(run: &RunData, window: u64) -> Option<f64> {
+    final_mean(&run.rows, window, |r| r.failure_rate)
+}
+
+/// The first iteration at which a run's smoothed training failure rate is
+/// below the convergence threshold.
+fn converged_at(run: &RunData, smooth: usize) -> Option<u64> {
+    smoothed(&run.rows, smooth, |r| r.failure_rate)
+        .into_iter()
+        .find(|&(_, rate)| rate < CONVERGED_FAILURE_RATE)
+        .map(|(iteration, _)| iteration as u64)
+}
+
+fn scale_line(input: &ReportInput) -> String {
+    let config = &input.planned[0].config;
+    let steps = config.ppo.num_steps_per_env;
+    let per_run = |envs: usize, iterations: u64, steps: usize| {
+        envs as f64 * iterations as f64 * steps as f64 / 1e6
+    };
+    format!(
+        "Scale: the paper {PAPER_SEEDS} seeds per variant, {PAPER_ENVS} robots, \
+         {PAPER_ITERATIONS} iterations of {PAPER_STEPS} steps ({:.1}M steps per run); here {} \
+         seeds, {} robots, {} iterations of {steps} steps ({:.1}M steps per run).\n",
+        per_run(PAPER_ENVS, PAPER_ITERATIONS, PAPER_STEPS),
+        input.study.seeds.len(),
+        config.n_envs,
+        input.target,
+        per_run(config.n_envs, input.target, steps),
+    )
+}
+
+/// The bench's section: variance over seeds, convergence, base height, fast turns.
+pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut String) {
+    let _ = writeln!(md, "## Against the paper\n");
+    md.push_str(&scale_line(input));
+    let window = input.probe.final_window.max(1);
+    let unconverged: Vec<String> = input
+        .runs
+        .iter()
+        .filter(|r| final_failure_rate(r, window).is_none_or(|f| f >= CONVERGED_FAILURE_RATE))
+        .map(|r| format!("`{}`", r.name))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nA run counts as converged when its training failure rate over the final {window} \
+         iteration(s) is below {:.0} %. A finding is compared only if every run converged.\n",
+        CONVERGED_FAILURE_RATE * 100.0
+    );
+    let _ = writeln!(
+        md,
+        "| finding | paper | measured | verdict |\n|---|---|---|---|"
+    );
+    let gate = |verdict: Verdict| {
+        if unconverged.is_empty() {
+            verdict
+        } else {
+            Verdict::NotComparable(format!("not converged: {}", unconverged.join(", ")))
+        }
+    };
+    let rows = [
+        (
+            "variance of the final baseline return over seeds",
+            variance_row(groups),
+        ),
+        ("convergence", convergence_row(groups, input.smooth)),
+        ("mean base height", height_row(groups)),
+        ("falls in fast turns", turns_row(groups)),
+        ("shaping functions under the policies", shaping_row(groups)),
+    ];
+    for (finding, (paper, measured, verdict)) in rows {
+        let _ = writeln!(
+            md,
+            "| {finding} | {paper} | {measured} | {} |",
+            gate(verdict).cell()
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nRules: variance, reproduced when PBRS has the lowest sample variance (the test of \
+         equal variances is Brown-Forsythe's, intervals are 95 % percentile bootstraps of \
+         {RESAMPLES} resamples); convergence, when PBRS's mean first iteration below \
+         {:.0} % failures (curves smoothed as in the figure) is the earliest and its mean \
+         final baseline return the highest; height, when PBRS stands higher than DRS; fast \
+         turns, when the baseline falls more often than both shaped variants in the \
+         fast-turn probes; shaping functions, when under DRS every shaping function \
+         has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
+         PBRS leaves them free to move).\n",
+        CONVERGED_FAILURE_RATE * 100.0
+    );
+}
+
+type Row = (String, String, Verdict);
+
+fn by_variant<'a>(groups: &'a [Group<'a>]) -> Vec<(Shaping, &'a Group<'a>)> {
+    groups
+        .iter()
+        .filter_map(|g| variant(g).map(|v| (v, g)))
+        .collect()
+}
+
+fn variance_row(groups: &[Group]) -> Row {
+    let paper: Vec<String> = PAPER_VARIANCE
+        .iter()
+        .map(|(v, x)| format!("{} {x}", v.label()))
+        .collect();
+    let paper = format!("{} (PBRS least variable)", paper.join(", "));
+    let variants = by_variant(groups);
+    let finals =
+        |g: &Group| -> Vec<f64> { g.runs.iter().filter_map(|r| r.final_baseline).collect() };
+    let mut cells = Vec::new();
+    let mut variances = Vec::new();
+    for (v, g) in &variants {
+        let values = finals(g);
+        let variance = Spread::of(&values).and_then(|s| s.variance);
+        let interval = variance_interval(&values, 0.95, RESAMPLES, BOOTSTRAP_SEED);
+        let interval = interval.map_or(String::new(), |(lo, hi)| {
+            format!(" [{}, {}]", fixed(Some(lo), 3), fixed(Some(hi), 3))
+        });
+        cells.push(format!("{} {}{interval}", v.label(), fixed(variance, 3)));
+        if let Some(x) = variance {
+            variances.push((*v, x));
+        }
+    }
+    let samples: Vec<Vec<f64>> = variants.iter().map(|(_, g)| finals(g)).collect();
+    let test = brown_forsythe(&samples);
+    let test_text = test.map_or("too few seeds for a test".to_string(), |t| {
+        format!(
+            "Brown-Forsythe F({}, {}) = {:.2}, p = {:.3}",
+            t.df.0, t.df.1, t.statistic, t.p
+        )
+    });
+    let measured = format!("{}; {test_text}", cells.join(", "));
+    if variances.len() < 3 {
+        return (
+            paper,
+            measured,
+            Verdict::NotComparable("fewer than three variants with two seeds".into()),
+        );
+    }
+    variances.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
+    let significance = match test {
+        Some(t) if t.p < 0.05 => "the variances differ (p < 0.05)",
+        _ => "but the test does not tell the variances apart (p >= 0.05)",
+    };
+    let verdict = if variances[0].0 == Shaping::Potential {
+        Verdict::Reproduced(format!("order {}; {significance}", order.join(" < ")))
+    } else {
+        Verdict::NotReproduced(format!("order {}; {significance}", order.join(" < ")))
+    };
+    (paper, measured, verdict)
+}
+
+fn convergence_row(groups: &[Group], smooth: usize) -> Row {
+    let paper =
+        "PBRS converges marginally faster, to a slightly higher baseline return".to_string();
+    let mut cells = Vec::new();
+    let mut stats: Vec<(Shaping, Option<f64>, Option<f64>)> = Vec::new();
+    for (v, g) in by_variant(groups) {
+        let at: Vec<f64> = g
+            .runs
+            .iter()
+            .filter_map(|r| converged_at(r, smooth))
+            .map(|i| i as f64)
+            .collect();
+        let mean_at = (at.len() == g.runs.len())
+            .then(|| Spread::of(&at).map(|s| s.mean))
+            .flatten();
+        let mean_final = spread(g, |r| r.final_baseline).map(|s| s.mean);
+        cells.push(format!(
+            "{} from iteration {}, final {}",
+            v.label(),
+            fixed(mean_at, 0),
+            fixed(mean_final, 3)
+        ));
+        stats.push((v, mean_at, mean_final));
+    }
+    let measured = cells.join("; ");
+    let Some(pbrs) = stats.iter().find(|s| s.0 == Shaping::Potential) else {
+        return (
+            paper,
+            measured,
+            Verdict::NotComparable("no PBRS runs".into()),
+        );
+    };
+    let others: Vec<_> = stats.iter().filter(|s| s.0 != Shaping::Potential).collect();
+    let (Some(at), Some(value)) = (pbrs.1, pbrs.2) else {
+        return (
+            paper,
+            measured,
+            Verdict::NotComparable("a PBRS run never fell below the threshold".into()),
+        );
+    };
+    let first = others.iter().all(|o| o.1.is_none_or(|x| at <= x));
+    let highest = others.iter().all(|o| o.2.is_none_or(|x| value >= x));
+    let verdict = match (first, highest) {
+        (true, true) => Verdict::Reproduced("PBRS converges first and ends highest".into()),
+        (true, false) => {
+            Verdict::NotReproduced("PBRS converges first but does not end highest".into())
+        }
+        (false, true) => {
+            Verdict::NotReproduced("PBRS ends highest but does not converge first".into())
+        }
+        (false, false) => {
+            Verdict::NotReproduced("PBRS neither converges first nor ends highest".into())
+        }
+    };
+    (paper, measured, verdict)
+}
+
+fn height_row(groups: &[Group]) -> Row {
+    let paper: Vec<String> = PAPER_HEIGHT
+        .iter()
+        .map(|(v, x)| format!("{} {x} m", v.label()))
+        .collect();
+    let paper = format!("{} (PBRS higher)", paper.join(", "));
+    let heights: Vec<(Shaping, Option<f64>)> = by_variant(groups)
+        .into_iter()
+        .map(|(v, g)| (v, spread(g, |r| Some(r.policy.mean_height)).map(|s| s.mean)))
+        .collect();
+    let measured: Vec<String> = heights
+        .iter()
+        .map(|(v, h)| format!("{} {} m", v.label(), fixed(*h, 3)))
+        .collect();
+    let of = |s: Shaping| heights.iter().find(|h| h.0 == s).and_then(|h| h.1);
+    let verdict = match (of(Shaping::Potential), of(Shaping::Direct)) {
+        (Some(p), Some(d)) if p > d => {
+            Verdict::Reproduced(format!("PBRS {:.3} m above DRS", p - d))
+        }
+        (Some(p), Some(d)) => Verdict::NotReproduced(format!("PBRS {:.3} m below DRS", d - p)),
+        _ => Verdict::NotComparable("needs DRS and PBRS runs".into()),
+    };
+    (paper, measured.join(", "), verdict)
+}
+
+/// The share of robots that fell in the two fast-turn probes, per variant.
+fn turn_falls(group: &Group) -> Option<f64> {
+    let rates: Vec<f64> = group
+        .runs
+        .iter()
+        .flat_map(|r| r.limits.iter().filter(|l| l.name.starts_with("fast turn")))
+        .map(|l| l.summary.fall_rate)
+        .collect();
+    Spread::of(&rates).map(|s| s.mean)
+}
+
+fn turns_row(groups: &[Group]) -> Row {
+    let paper = "the baseline's policies often fall in fast turns".to_string();
+    let falls: Vec<(Shaping, Option<f64>)> = by_variant(groups)
+        .into_iter()
+        .map(|(v, g)| (v, turn_falls(g)))
+        .collect();
+    let measured: Vec<String> = falls
+        .iter()
+        .map(|(v, f)| format!("{} {} %", v.label(), fixed(f.map(|f| f * 100.0), 1)))
+        .collect();
+    let of = |s: Shaping| falls.iter().find(|h| h.0 == s).and_then(|h| h.1);
+    let verdict = match (
+        of(Shaping::Off),
+        of(Shaping::Direct),
+        of(Shaping::Potential),
+    ) {
+        (Some(b), Some(d), Some(p)) if b > d && b > p => {
+            Verdict::Reproduced("the baseline falls most in fast turns".into())
+        }
+        (Some(_), Some(_), Some(_)) => {
+            Verdict::NotReproduced("the baseline does not fall most in fast turns".into())
+        }
+        _ => Verdict::NotComparable("needs all three variants".into()),
+    };
+    (paper, measured.join(", "), verdict)
+}
+
+fn shaping_row(groups: &[Group]) -> Row {
+    let paper = "DRS terms quickly maximised; PBRS terms spread widely".to_string();
+    let terms: Vec<String> = groups
+        .iter()
+        .flat_map(|g| g.runs.first())
+        .flat_map(|r| r.shaping.iter().map(|v| v.term.clone()))
+        .fold(Vec::new(), |mut all, t| {
+            if !all.contains(&t) {
+                all.push(t);
+            }
+            all
+        });
+    let variants = by_variant(groups);
+    let of = |v: Shaping, term: &str| {
+        let g = variants.iter().find(|(s, _)| *s == v)?.1;
+        let values: Vec<f64> = super::figures::pooled(g, term)
+            .into_iter()
+            .map(f64::from)
+            .collect();
+        Spread::of(&values)
+    };
+    let mut cells = Vec::new();
+    let mut holds = true;
+    let mut compared = false;
+    for term in &terms {
+        let (Some(d), Some(p)) = (of(Shaping::Direct, term), of(Shaping::Potential, term)) else {
+            continue;
+        };
+        compared = true;
+        let (ds, ps) = (d.std().unwrap_or(0.0), p.std().unwrap_or(0.0));
+        holds &= d.mean >= p.mean && ds <= ps;
+        cells.push(format!(
+            "`{term}` DRS {:.3} ± {:.3}, PBRS {:.3} ± {:.3}",
+            d.mean, ds, p.mean, ps
+        ));
+    }
+    let verdict = match (compared, holds) {
+        (false, _) => Verdict::NotComparable("needs DRS and PBRS runs with shaping terms".into()),
+        (true, true) => Verdict::Reproduced("every term higher and tighter under DRS".into()),
+        (true, false) => {
+            Verdict::NotReproduced("some term is not higher and tighter under DRS".into())
+        }
+    };
+    (paper, cells.join("; "), verdict)
+}
+
+/// The commands at the limits of the training ranges: one row per group and probe.
+pub(crate) fn limits_table(groups: &[Group], md: &mut String) {
+    let _ = writeln!(
+        md,
+        "Each run's final policy played at fixed commands at the edges of the ranges it \
+         trained on (the top forward speed; the largest yaw rate each way at half that \
+         speed), on the robots and for the time above. Mean ± std over seeds:\n"
+    );
+    let _ = writeln!(
+        md,
+        "| group | probe | command (v_x, yaw) | v_x (m/s) | yaw rate (rad/s) | robots that fell |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for group in groups {
+        for name in LIMIT_PROBES {
+            let probes: Vec<_> = group
+                .runs
+                .iter()
+                .filter_map(|r| r.limits.iter().find(|l| l.name == name))
+                .collect();
+            let Some(first) = probes.first() else {
+                continue;
+            };
+            let of = |f: fn(&crate::run::PlaySummary) -> f64| {
+                let values: Vec<f64> = probes.iter().map(|p| f(&p.summary)).collect();
+                Spread::of(&values)
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {name} | {:.2} m/s, {:.2} rad/s | {} | {} | {} % |",
+                group.label,
+                first.command[0],
+                first.command[2],
+                super::report::mean_std(of(|s| s.mean_vx), 3),
+                super::report::mean_std(of(|s| s.mean_yaw_rate), 3),
+                super::report::mean_std(of(|s| s.fall_rate * 100.0), 1),
+            );
+        }
+    }
+    md.push('\n');
+}
+
+/// The sweep's section: how much each form's final return moves over the
+/// scales (Fig. 6), and for the orientation term, where the worst case is.
+pub(crate) fn sweep_section(
+    input: &ReportInput,
+    groups: &[Group],
+    term: &str,
+    forms: &[Shaping],
+    md: &mut String,
+) {
+    let _ = writeln!(md, "## Against the paper\n");
+    md.push_str(&scale_line(input));
+    let _ = writeln!(
+        md,
+        "\nThe sensitivity of a form is the range of its mean final baseline return over \
+         the scales, divided by the magnitude of its mean at the nominal weight (x1). \
+         Unconverged runs are kept: falling at some weights is what sensitivity means.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| finding | paper | measured | verdict |\n|---|---|---|---|"
+    );
+    let sensitivity: Vec<(Shaping, Option<f64>)> = forms
+        .iter()
+        .map(|&f| (f, form_sensitivity(input, groups, f)))
+        .collect();
+    let measured: Vec<String> = sensitivity
+        .iter()
+        .map(|(f, s)| format!("{} {}", f.label(), fixed(*s, 3)))
+        .collect();
+    let of = |s: Shaping| sensitivity.iter().find(|x| x.0 == s).and_then(|x| x.1);
+    let verdict = match (of(Shaping::Potential), of(Shaping::Direct)) {
+        (Some(p), Some(d)) if p < d => {
+            Verdict::Reproduced(format!("PBRS {:.1}x less sensitive", d / p.max(1e-12)))
+        }
+        (Some(_), Some(_)) => Verdict::NotReproduced("PBRS is not less sensitive than DRS".into()),
+        _ => Verdict::NotComparable(
+            "this sweep has one form; sweep both (`--form direct,potential`) to compare".into(),
+        ),
+    };
+    let _ = writeln!(
+        md,
+        "| weight sensitivity of `{term}` | PBRS terms far less sensitive than DRS terms | {} | {} |",
+        measured.join(", "),
+        verdict.cell()
+    );
+    if term == "orientation" {
+        let (measured, verdict) = worst_case(input, groups);
+        let _ = writeln!(
+            md,
+            "| worst case | DRS orientation at high weight | {measured} | {} |",
+            verdict.cell()
+        );
+    }
+    md.push('\n');
+}
+
+/// `(scale, mean final baseline return)` of one form's groups.
+fn form_means(input: &ReportInput, groups: &[Group], form: Shaping) -> Vec<(f64, f64)> {
+    super::sections::points(input, groups, form, |r| r.final_baseline)
+        .into_iter()
+        .filter_map(|p| p.spread.map(|s| (p.scale, s.mean)))
+        .collect()
+}
+
+fn form_sensitivity(input: &ReportInput, groups: &[Group], form: Shaping) -> Option<f64> {
+    let means = form_means(input, groups, form);
+    let nominal = means.iter().find(|(s, _)| *s == 1.0)?.1;
+    let max = means.iter().map(|m| m.1).fold(f64::NEG_INFINITY, f64::max);
+    let min = means.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);
+    (means.len() >= 2 && nominal != 0.0).then(|| (max - min) / nominal.abs())
+}
+
+/// Where the lowest mean final return is, over every form and scale.
+fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
+    let mut all: Vec<(Shaping, f64, f64)> = Vec::new();
+    for form in [Shaping::Direct, Shaping::Potential] {
+        for (scale, mean) in form_means(input, groups, form) {
+            all.push((form, scale, mean));
+        }
+    }
+    let Some(&(form, scale, mean)) = all.iter().min_by(|a, b| a.2.total_cmp(&b.2)) else {
+        return (
+            "-".into(),
+            Verdict::NotComparable("no finished runs".into()),
+        );
+    };
+    let top = all
+        .iter()
+        .filter(|a| a.0 == Shaping::Direct)
+        .map(|a| a.1)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let measured = format!(
+        "lowest: {} x{scale}, {}",
+        form.label(),
+        fixed(Some(mean), 3)
+    );
+    let verdict = if form == Shaping::Direct && scale == top {
+        Verdict::Reproduced("the lowest return is DRS at its highest weight".into())
+    } else if all.iter().any(|a| a.0 == Shaping::Direct)
+        && all.iter().any(|a| a.0 == Shaping::Potential)
+    {
+        Verdict::NotReproduced(format!("the lowest return is {} x{scale}", form.label()))
+    } else {
+        Verdict::NotComparable("needs both forms".into())
+    };
+    (measured, verdict)
+}
