@@ -12,7 +12,8 @@
 //! table compares what the robot does under `reference` (rapier multibody,
 //! 4 solver iterations) and each engine.
 //! Run: `cargo bench --bench env` (`-- --quick` for a short run,
-//! `-- --fidelity` for the behaviour table alone).
+//! `-- --fidelity` for the behaviour table alone); `cargo test` runs the
+//! binary without `--bench`, which only checks every setting (`check`).
 
 // Configs read best as edits of the study's defaults.
 #![allow(clippy::field_reassign_with_default)]
@@ -143,8 +144,35 @@ fn fidelity() {
     }
 }
 
+/// What `cargo test` runs (no `--bench` flag): every setting the benchmark
+/// times builds, steps and resets its robots with finite observations, so the
+/// benchmark cannot rot into timing a setting that no longer works.
+fn check() {
+    for setting in ["reference", "articulated", "multibody", "impulse"] {
+        let n_envs = 4;
+        let mut env = HumanoidEnv::new(&config(setting, 1), n_envs, 3).expect("valid config");
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut actions = vec![0.0f32; n_envs * env.action_dim()];
+        for step in 0..10 {
+            for a in actions.iter_mut() {
+                *a = rng.random_range(-1.0..1.0);
+            }
+            env.step(&actions);
+            assert!(
+                env.observations().iter().all(|o| o.is_finite()),
+                "{setting}: non-finite observation at step {step}"
+            );
+            env.reset_done();
+        }
+    }
+    println!("env bench check: every setting steps 4 robots for 10 control steps");
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if !args.iter().any(|a| a == "--bench") {
+        return check();
+    }
     if let Some(at) = args.iter().position(|a| a == "--steps") {
         return fixed_run(&args[at + 1..]);
     }

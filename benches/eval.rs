@@ -13,41 +13,22 @@ mod timing;
 #[path = "support/hand_reward.rs"]
 mod hand_reward;
 
+// The one random-batch helper, shared with the integration tests.
+#[path = "../tests/it/support/batch.rs"]
+mod batch;
+
 use hand_reward::{HandColumns, HandFused, Isa, Layout};
 use pbrsc::eval::Evaluator;
 use pbrsc::eval::reference::TreeWalker;
-use pbrsc::schema::{Schema, SignalBatch, SignalId, humanoid};
+use pbrsc::schema::{Schema, SignalBatch, humanoid};
 use pbrsc::{CompileOptions, Shaping, compile_file};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
 const N_ENVS: usize = 4096;
-
-fn random_batch(schema: &Schema, rng: &mut ChaCha8Rng) -> SignalBatch {
-    let mut batch = SignalBatch::new(schema, N_ENVS);
-    for (i, s) in schema.signals.iter().enumerate() {
-        let id = SignalId(i as u32);
-        for c in 0..schema.width(id) {
-            for e in 0..N_ENVS {
-                let v = match s.name {
-                    "dt" => 0.01,
-                    "q_lo" => -1.5,
-                    "q_hi" => 1.5,
-                    "tau_max" => 72.0,
-                    "failed" | "timeout" => 0.0,
-                    "done" => (rng.random::<f32>() < 0.01) as u8 as f32,
-                    "tau" => rng.random_range(-90.0..90.0),
-                    _ => rng.random_range(-1.5..1.5),
-                };
-                batch.set(id, c, e, v);
-            }
-        }
-    }
-    batch
-}
 
 /// Largest relative difference between two term arrays (values near 0 compared absolutely).
 fn max_difference(a: &[f32], b: &[f32]) -> f64 {
@@ -149,8 +130,15 @@ fn main() {
         compile_file(Path::new("specs/shaped.reward"), &options).unwrap_or_else(|f| panic!("{f}"));
     let layout = Layout::new(&schema).unwrap_or_else(|e| panic!("{e}"));
     let mut rng = ChaCha8Rng::seed_from_u64(2023);
-    let batches: Vec<SignalBatch> = (0..4).map(|_| random_batch(&schema, &mut rng)).collect();
+    let batches: Vec<SignalBatch> = (0..4)
+        .map(|_| batch::random_batch(&mut rng, N_ENVS, 0.01))
+        .collect();
     assert_agreement(&compiled.program, &schema, &layout, &batches);
+    // `cargo test` runs the binary without `--bench`: the agreement is the test.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("eval bench check: the compiled evaluator and the hand loops agree on 4 batches");
+        return;
+    }
     let (start, batch) = (&batches[0], &batches[1]);
 
     let min_sample = Duration::from_millis(200);

@@ -1,11 +1,12 @@
 //! Learner benchmark: one PPO gradient step on 24,576 rows and one policy forward on 4,096 rows,
 //! candle as shipped against the hand-written path, in the same run.
 //!
-//! `cargo bench --bench learner` (`-- --peers`: the hand-written path alone,
-//! printed as `peers update SECONDS` and `peers forward SECONDS`, for
-//! `benches/peers/run.py`). The shapes are the study's: 38 observations,
-//! 10 actions, actor and critic [256, 256, 256] ELU; 24,576 rows is one of the
-//! four minibatches of 4096 envs x 24 steps.
+//! `cargo bench --bench learner`; `-- --peers` times the hand-written path
+//! alone, printed as `peers update SECONDS` and `peers forward SECONDS`, for
+//! `benches/peers/run.py`. `cargo test` runs the binary without `--bench`,
+//! which only checks that the two learners agree (`check`). The shapes are
+//! the study's: 38 observations, 10 actions, actor and critic [256, 256, 256]
+//! ELU; 24,576 rows is one of the four minibatches of 4096 envs x 24 steps.
 
 #[path = "support/timing.rs"]
 mod timing;
@@ -122,7 +123,7 @@ impl VecEnv for FreeEnv {
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
         let bytes: [u8; 8] = state
             .try_into()
-            .map_err(|_| EnvStateError("8 bytes expected".into()))?;
+            .map_err(|_| EnvStateError::Invalid("8 bytes expected".into()))?;
         self.step = u64::from_le_bytes(bytes);
         Ok(())
     }
@@ -190,7 +191,40 @@ fn peers(model: &ActorCritic, config: &PpoConfig, batch: &Minibatch) {
     println!("peers forward {:.9}", forward.as_secs_f64());
 }
 
+/// What `cargo test` runs (no `--bench` flag): on the same parameters the
+/// hand-written learner and candle's autograd compute the same losses, on
+/// several minibatches, so the benchmark cannot time two learners that
+/// compute different things. (After a step they part: candle's AdamW
+/// decouples the weight decay that rsl_rl's Adam couples; the tests compare
+/// the optimizers with an f64 Adam instead.)
+fn check() {
+    let config = PpoConfig::default();
+    let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 0);
+    for seed in 0..3 {
+        let batch = minibatch(&model, 512, seed);
+        let mut candle = CandleLearner::new(&model, &config).expect("candle model");
+        let mut learner = Learner::from_model(model.clone(), &config);
+        let want = candle.gradient_step(&batch).expect("candle step");
+        let got = learner.gradient_step(&batch).expect("finite step").losses;
+        for (name, w, g) in [
+            ("surrogate", want.surrogate, got.surrogate),
+            ("value", want.value, got.value),
+            ("entropy", want.entropy, got.entropy),
+            ("kl", want.kl, got.kl),
+        ] {
+            assert!(
+                (w - g).abs() <= 1e-4 * (1.0 + w.abs()),
+                "minibatch {seed}: {name} loss {g} against candle's {w}"
+            );
+        }
+    }
+    println!("learner bench check: the two learners agree on 3 minibatches of 512 rows");
+}
+
 fn main() {
+    if !std::env::args().any(|a| a == "--bench") {
+        return check();
+    }
     let config = PpoConfig::default();
     let model = ActorCritic::new(OBS_DIM, ACTION_DIM, &config, 0);
     let batch = minibatch(&model, UPDATE_ROWS, 1);

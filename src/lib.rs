@@ -14,6 +14,11 @@
 //! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
 //! calls into these. See ARCHITECTURE.md for the code map and the invariants.
 
+// Lets test helpers shared with the integration tests (which name the crate
+// `pbrsc`) compile inside the crate's own unit tests too.
+#[cfg(test)]
+extern crate self as pbrsc;
+
 // Language: from `.reward` text to a batched evaluator.
 mod check;
 pub mod diag;

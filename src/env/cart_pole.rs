@@ -38,16 +38,13 @@ const TERM_UPRIGHT: usize = 3;
 const N_TERMS: usize = 4;
 
 /// A cart-pole that cannot be built as asked.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct CartPoleError(pub String);
-
-impl std::fmt::Display for CartPoleError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "cart-pole: {}", self.0)
-    }
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CartPoleError {
+    #[error("cart-pole: needs at least one env")]
+    NoEnvs,
+    #[error("cart-pole: an episode needs at least one step")]
+    NoSteps,
 }
-
-impl std::error::Error for CartPoleError {}
 
 /// `n_envs` cart-poles stepped together. State is kept as columns.
 #[derive(Clone, Debug)]
@@ -72,7 +69,7 @@ impl CartPole {
     /// `n_envs` envs whose resets draw from `seed`; episodes time out after 200 steps.
     pub fn new(n_envs: usize, seed: u64) -> Result<Self, CartPoleError> {
         if n_envs == 0 {
-            return Err(CartPoleError("needs at least one env".into()));
+            return Err(CartPoleError::NoEnvs);
         }
         let term = |name: &str, baseline| TermInfo {
             name: name.to_owned(),
@@ -106,7 +103,7 @@ impl CartPole {
     /// Sets the episode length in steps (at least 1).
     pub fn with_max_episode_steps(mut self, steps: u32) -> Result<Self, CartPoleError> {
         if steps == 0 {
-            return Err(CartPoleError("an episode needs at least one step".into()));
+            return Err(CartPoleError::NoSteps);
         }
         self.max_episode_steps = steps;
         Ok(self)
@@ -242,7 +239,7 @@ impl VecEnv for CartPole {
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
         let mut reader = self.check_saved_header(state)?;
         self.read_saved_body(&mut reader)
-            .ok_or_else(|| EnvStateError("saved state is truncated".into()))?;
+            .ok_or_else(|| EnvStateError::Invalid("saved state is truncated".into()))?;
         for env in 0..self.n_envs {
             self.write_obs(env);
         }
@@ -256,27 +253,27 @@ impl CartPole {
     fn check_saved_header<'a>(&self, state: &'a [u8]) -> Result<ByteReader<'a>, EnvStateError> {
         let n = self.n_envs;
         if state.len() < 16 || &state[..16] != STATE_MAGIC {
-            return Err(EnvStateError("not a saved cart-pole state".into()));
+            return Err(EnvStateError::Invalid("not a saved cart-pole state".into()));
         }
         let mut reader = ByteReader {
             bytes: &state[16..],
         };
         let saved_envs = reader.u64().unwrap_or(0);
         if saved_envs != n as u64 {
-            return Err(EnvStateError(format!(
+            return Err(EnvStateError::Invalid(format!(
                 "saved with {saved_envs} envs, this env has {n}"
             )));
         }
         let expected = 16 + 8 + 4 + n * 20 + 32 + 8 + 16;
         if state.len() != expected {
-            return Err(EnvStateError(format!(
+            return Err(EnvStateError::Invalid(format!(
                 "saved state is {} bytes, expected {expected}",
                 state.len()
             )));
         }
         let max_steps = reader.u32().unwrap_or(0);
         if max_steps != self.max_episode_steps {
-            return Err(EnvStateError(format!(
+            return Err(EnvStateError::Invalid(format!(
                 "saved with episodes of {max_steps} steps, this env has {}",
                 self.max_episode_steps
             )));
@@ -397,7 +394,7 @@ mod tests {
         assert!(env.load_state(b"garbage").is_err());
         let three = CartPole::new(3, 0).unwrap().save_state().unwrap();
         let err = env.load_state(&three).unwrap_err();
-        assert!(err.0.contains("3 envs"), "{err}");
+        assert!(err.to_string().contains("3 envs"), "{err}");
         let mut truncated = env.save_state().unwrap();
         truncated.pop();
         assert!(env.load_state(&truncated).is_err());

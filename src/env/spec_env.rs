@@ -174,7 +174,7 @@ impl VecEnv for SpecEnv {
         let env = self
             .env
             .save_state()
-            .map_err(|e| EnvStateError(e.to_string()))?;
+            .map_err(|e| EnvStateError::Humanoid(Box::new(e)))?;
         let evaluator = self.evaluator.save_state();
         let mut out = Vec::with_capacity(8 + env.len() + evaluator.len());
         out.extend_from_slice(&(env.len() as u64).to_le_bytes());
@@ -185,12 +185,12 @@ impl VecEnv for SpecEnv {
 
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
         let (env, evaluator) = split_state(state)
-            .ok_or_else(|| EnvStateError("the saved state is truncated".into()))?;
+            .ok_or_else(|| EnvStateError::Invalid("the saved state is truncated".into()))?;
         self.env
             .load_state(env)
-            .map_err(|e| EnvStateError(e.to_string()))?;
+            .map_err(|e| EnvStateError::Humanoid(Box::new(e)))?;
         self.evaluator
             .load_state(evaluator)
-            .map_err(|e| EnvStateError(format!("reward state: {e}")))
+            .map_err(EnvStateError::Reward)
     }
 }

@@ -55,13 +55,16 @@ pub trait VecEnv {
 }
 
 /// A saved env state that cannot be restored (or an env that cannot be saved).
-#[derive(Debug)]
-pub struct EnvStateError(pub String);
-
-impl std::fmt::Display for EnvStateError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "env state: {}", self.0)
-    }
+#[derive(Debug, thiserror::Error)]
+pub enum EnvStateError {
+    /// The bytes are not a state this env can take; says why (the variant
+    /// for `VecEnv`s of any kind).
+    #[error("env state: {0}")]
+    Invalid(String),
+    /// The humanoid's part of a `SpecEnv` state.
+    #[error("env state: the robots' part")]
+    Humanoid(#[source] Box<super::EnvError>),
+    /// The reward evaluator's part of a `SpecEnv` state.
+    #[error("env state: the reward's part")]
+    Reward(#[source] crate::eval::EvalError),
 }
-
-impl std::error::Error for EnvStateError {}

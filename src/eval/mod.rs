@@ -47,16 +47,16 @@ use kernels::Frame;
 use state::{History, Reader, Writer};
 
 /// A program that cannot run against a schema, or a saved state that cannot be restored.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EvalError(pub String);
-
-impl std::fmt::Display for EvalError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("the program was compiled for `{program}`, not `{schema}`")]
+    WrongEnv { program: String, schema: String },
+    #[error("the program's signal layout differs from the `{0}` schema's")]
+    Layout(String),
+    /// Saved bytes that are not this evaluator's state; says why.
+    #[error("cannot restore the reward state: {0}")]
+    State(String),
 }
-
-impl std::error::Error for EvalError {}
 
 /// The rewards of one step, borrowed from the evaluator.
 #[derive(Debug, Clone, Copy)]
@@ -125,11 +125,10 @@ fn signal_column(program: &Program, signal: SignalId) -> Col {
 
 fn check_schema(program: &Program, schema: &Schema) -> Result<Vec<usize>, EvalError> {
     if program.env() != schema.env {
-        return Err(EvalError(format!(
-            "the program was compiled for `{}`, not `{}`",
-            program.env(),
-            schema.env
-        )));
+        return Err(EvalError::WrongEnv {
+            program: program.env().to_string(),
+            schema: schema.env.to_string(),
+        });
     }
     let widths: Vec<usize> = (0..schema.signals.len())
         .map(|i| schema.width(SignalId(i as u32)))
@@ -141,10 +140,7 @@ fn check_schema(program: &Program, schema: &Schema) -> Result<Vec<usize>, EvalEr
             .zip(schema.signals.iter().zip(&widths))
             .all(|(p, (s, &w))| p.name == s.name && p.width == w);
     if !same {
-        return Err(EvalError(format!(
-            "the program's signal layout differs from the `{}` schema's",
-            schema.env
-        )));
+        return Err(EvalError::Layout(schema.env.to_string()));
     }
     Ok(widths)
 }
@@ -349,7 +345,7 @@ impl Evaluator {
     /// Restores what [`Evaluator::save_state`] saved, from an evaluator of the
     /// same program and number of envs. On error nothing changes.
     pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), EvalError> {
-        let fail = |m: String| EvalError(format!("cannot restore the reward state: {m}"));
+        let fail = EvalError::State;
         let mut r = Reader { bytes };
         if r.bytes().map_err(fail)? != STATE_MAGIC {
             return Err(fail("it is not a reward state".into()));

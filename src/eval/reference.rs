@@ -128,12 +128,6 @@ impl<'s> TreeWalker<'s> {
             .expect("terms are scalars")
     }
 
-    /// The variant's terms, in evaluation order.
-    #[cfg(test)]
-    pub(crate) fn terms(&self) -> &[VariantTerm] {
-        &self.terms
-    }
-
     pub fn eval(&mut self, signals: &SignalBatch) -> WalkRewards {
         let n = self.n_envs;
         let mut out = WalkRewards {

@@ -318,9 +318,9 @@ impl<E: VecEnv> Trainer<E> {
                 };
                 match restored {
                     Ok(()) => Err(error),
-                    Err(e) => Err(TrainError::EnvState(crate::env::EnvStateError(format!(
-                        "{error}; then restoring the env's state failed: {e}"
-                    )))),
+                    Err(e) => Err(TrainError::EnvState(crate::env::EnvStateError::Invalid(
+                        format!("{error}; then restoring the env's state failed: {e}"),
+                    ))),
                 }
             }
         }

@@ -7,13 +7,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 fn corpus() -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir("tests/data/bad")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "reward"))
-        .collect();
-    files.sort();
-    files
+    crate::support::files::reward_files("tests/data/bad")
 }
 
 /// Every diagnostic of a spec, rendered plain, and their codes.

@@ -10,6 +10,7 @@ mod diagnostics;
 mod env_model;
 mod env_physics;
 mod env_task;
+mod eval_reference;
 mod no_alloc;
 mod ports;
 mod props;

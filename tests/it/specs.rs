@@ -1,17 +1,8 @@
 //! The study's specs and the examples: they compile, and their IR under every variant is pinned.
 
 use pbrsc::{CompileOptions, Shaping, compile_file};
-use std::path::{Path, PathBuf};
-
-fn reward_files(dir: &str) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "reward"))
-        .collect();
-    files.sort();
-    files
-}
+use crate::support::files::reward_files;
+use std::path::Path;
 
 fn stem(path: &Path) -> String {
     path.file_stem().unwrap().to_string_lossy().into_owned()

@@ -3,9 +3,9 @@
 
 use pbrsc::driver::WeightScale;
 use pbrsc::eval::Evaluator;
-use pbrsc::schema::{SignalBatch, SignalId, humanoid};
+use pbrsc::schema::{SignalBatch, humanoid};
 use pbrsc::{CompileOptions, Shaping, compile_file};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
@@ -64,25 +64,9 @@ fn a_scaled_term_shows_its_factor_in_the_ir_and_nothing_else_changes() {
     assert_ne!(plain.program.fingerprint(), scaled.program.fingerprint());
 }
 
+/// A batch without resets, drawn from `seed`.
 fn random_batch(n_envs: usize, seed: u64) -> SignalBatch {
-    let schema = humanoid();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut batch = SignalBatch::new(&schema, n_envs);
-    for (i, s) in schema.signals.iter().enumerate() {
-        let id = SignalId(i as u32);
-        for c in 0..schema.width(id) {
-            for e in 0..n_envs {
-                let v = match s.name {
-                    "dt" => 0.01,
-                    "failed" | "timeout" | "done" => 0.0,
-                    "z" => rng.random_range(0.4..0.8),
-                    _ => rng.random_range(-1.0..1.0),
-                };
-                batch.set(id, c, e, v);
-            }
-        }
-    }
-    batch
+    crate::support::batch::random_batch(&mut ChaCha8Rng::seed_from_u64(seed), n_envs, 0.0)
 }
 
 #[test]

@@ -2,5 +2,6 @@
 
 pub mod batch;
 pub mod binary;
+pub mod files;
 pub mod scratch;
 pub mod trainer;

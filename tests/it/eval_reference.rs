@@ -1,0 +1,143 @@
+//! Evaluator tests: against the reference interpreter, across resets, chunk
+//! boundaries and saved states.
+
+use crate::support::batch::random_batch;
+use pbrsc::eval::Evaluator;
+use pbrsc::eval::reference::TreeWalker;
+use pbrsc::schema::{SignalBatch, humanoid};
+use pbrsc::{CompileOptions, compile_source};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn close(got: f32, want: f64, scale: f64) -> bool {
+    (got as f64 - want).abs() <= 2e-5 * (want.abs() + scale)
+}
+
+const SHAPED: &str = include_str!("../../specs/shaped.reward");
+
+/// Runs the compiled evaluator and the tree walker side by side over a
+/// random trajectory with resets, comparing every term of every env.
+fn compare_with_reference(
+    text: &str,
+    shaping: Option<pbrsc::Shaping>,
+    n_envs: usize,
+    steps: usize,
+) {
+    let options = CompileOptions {
+        shaping,
+        ..CompileOptions::default()
+    };
+    let compiled =
+        compile_source("specs/shaped.reward", text, &options).unwrap_or_else(|f| panic!("{f}"));
+    let schema = humanoid();
+    let mut evaluator = Evaluator::new(&compiled.program, &schema, n_envs).unwrap();
+    let mut walker = TreeWalker::new(&compiled.checked, shaping, n_envs);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let first = random_batch(&mut rng, n_envs, 0.0);
+    evaluator.reset_all(&first);
+    walker.reset_all(&first);
+    for step in 0..steps {
+        let batch = random_batch(&mut rng, n_envs, 0.15);
+        let want = walker.eval(&batch);
+        let got = evaluator.eval(&batch);
+        for e in 0..n_envs {
+            assert!(
+                close(got.total[e], want.total[e], 1.0),
+                "step {step} env {e}: total {} vs {}",
+                got.total[e],
+                want.total[e]
+            );
+        }
+        let program = &compiled.program;
+        for (t, (meta, def)) in program.terms().iter().zip(program.term_defs()).enumerate() {
+            for e in 0..n_envs {
+                let (g, w) = (got.terms[t * n_envs + e], want.terms[t * n_envs + e]);
+                assert!(
+                    close(g, w, def.weight.abs() * 1e-2),
+                    "step {step} env {e} term {}: {g} vs {w}",
+                    meta.name
+                );
+            }
+        }
+        let ended: Vec<usize> = (0..n_envs)
+            .filter(|&e| batch.get(schema.lookup("done").unwrap(), 0, e) != 0.0)
+            .collect();
+        let fresh = random_batch(&mut rng, n_envs, 0.0);
+        evaluator.reset(&ended, &fresh);
+        walker.reset(&ended, &fresh);
+    }
+}
+
+#[test]
+fn every_variant_of_the_study_matches_the_reference_across_chunks_and_resets() {
+    for shaping in [
+        pbrsc::Shaping::Direct,
+        pbrsc::Shaping::Potential,
+        pbrsc::Shaping::Off,
+    ] {
+        // 300 envs: two full chunks and a partial one.
+        compare_with_reference(SHAPED, Some(shaping), 300, 6);
+    }
+}
+
+#[test]
+fn saved_state_resumes_exactly() {
+    let compiled =
+        compile_source("specs/shaped.reward", SHAPED, &CompileOptions::default()).unwrap();
+    let schema = humanoid();
+    let n = 70;
+    let mut a = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let batches: Vec<SignalBatch> = (0..6).map(|_| random_batch(&mut rng, n, 0.1)).collect();
+    a.reset_all(&batches[0]);
+    a.eval(&batches[1]);
+    a.eval(&batches[2]);
+    let saved = a.save_state();
+    let mut b = Evaluator::new(&compiled.program, &schema, n).unwrap();
+    b.load_state(&saved).unwrap();
+    for batch in &batches[3..] {
+        let want: Vec<f32> = a.eval(batch).terms.to_vec();
+        assert_eq!(b.eval(batch).terms, &want[..]);
+    }
+}
+
+#[test]
+fn bad_states_are_errors_and_change_nothing() {
+    let compiled =
+        compile_source("specs/shaped.reward", SHAPED, &CompileOptions::default()).unwrap();
+    let schema = humanoid();
+    let mut a = Evaluator::new(&compiled.program, &schema, 4).unwrap();
+    let saved = a.save_state();
+    assert!(
+        a.load_state(&saved[..saved.len() - 3])
+            .unwrap_err()
+            .to_string()
+            .contains("truncated")
+    );
+    assert!(a.load_state(b"nonsense").is_err());
+    let mut other = Evaluator::new(&compiled.program, &schema, 5).unwrap();
+    assert!(
+        other
+            .load_state(&saved)
+            .unwrap_err()
+            .to_string()
+            .contains("4 envs")
+    );
+    let drs = compile_source(
+        "specs/shaped.reward",
+        SHAPED,
+        &CompileOptions {
+            shaping: Some(pbrsc::Shaping::Direct),
+            ..CompileOptions::default()
+        },
+    )
+    .unwrap();
+    let mut drs_eval = Evaluator::new(&drs.program, &schema, 4).unwrap();
+    assert!(
+        drs_eval
+            .load_state(&saved)
+            .unwrap_err()
+            .to_string()
+            .contains("different reward program")
+    );
+}
