@@ -9,6 +9,7 @@ use super::{CliError, Io};
 use anyhow::Context;
 use anyhow::anyhow;
 use clap::Args;
+use pbrsc::env::sim::Engine;
 use pbrsc::plot::{self, AnimationOptions, Frame, tracking};
 use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
 use pbrsc::{fsutil, schema};
@@ -60,6 +61,18 @@ pub struct PlayArgs {
     /// Skip the animation (robot.gif), the slowest output.
     #[arg(long)]
     pub no_animation: bool,
+    /// The engine to play on (default: the run's own if its joints are
+    /// exact, else `articulated`): `articulated`, `rapier-multibody` or
+    /// `rapier-impulse`.
+    #[arg(long, value_name = "ENGINE", value_parser = parse_engine)]
+    pub engine: Option<Engine>,
+}
+
+fn parse_engine(text: &str) -> Result<Engine, String> {
+    Engine::parse(text).ok_or_else(|| {
+        let names: Vec<&str> = Engine::ALL.iter().map(|e| e.name()).collect();
+        format!("not an engine; one of {}", names.join(", "))
+    })
 }
 
 fn parse_command(text: &str) -> Result<[f32; 3], String> {
@@ -144,6 +157,8 @@ struct PlayReport {
     seed: u64,
     control_dt: f64,
     steps: usize,
+    trained_engine: &'static str,
+    played_engine: &'static str,
     #[serde(flatten)]
     summary: PlaySummary,
     /// Mean over robots and steps.
@@ -238,6 +253,8 @@ fn build_outputs(
         seed: args.seed,
         control_dt: record.control_dt,
         steps: record.n_steps,
+        trained_engine: record.trained_engine.name(),
+        played_engine: record.played_engine.name(),
         summary: record.summary(),
         mean_reward_per_step,
         mean_term_reward_per_step,
@@ -332,6 +349,11 @@ fn print_summary(io: &mut Io, report: &PlayReport, mode: &str) -> Result<(), Cli
     )?;
     writeln!(
         out,
+        "  engine            trained on {}, played on {}",
+        report.trained_engine, report.played_engine
+    )?;
+    writeln!(
+        out,
         "  forward velocity  commanded {:+.3} m/s    actual {:+.3} m/s    mean |error| {:.3} m/s",
         s.mean_command_vx, s.mean_vx, s.mean_abs_vx_error
     )?;
@@ -390,6 +412,7 @@ pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         pushes: args.pushes,
         seed: args.seed,
         frames_of_env: Some(0),
+        engine: args.engine,
     };
     let record = run::play(
         &loaded.config,

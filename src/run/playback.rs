@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use super::{RunConfig, RunError, build_env};
+use crate::env::sim::Engine;
 use crate::env::urdf::RobotModel;
 use crate::env::{HumanoidEnv, SpecEnv, VecEnv};
 use crate::ir::Program;
@@ -29,6 +30,19 @@ pub struct PlaySettings {
     /// Trace this env: its robot's solids after every step (for an
     /// animation) and its every signal (for `pbrsc eval`).
     pub frames_of_env: Option<usize>,
+    /// The engine to play on; `None`: the one the run trained on if its
+    /// joints are exact, else the articulated engine ([`played_engine`]).
+    pub engine: Option<Engine>,
+}
+
+/// The engine a policy is played on: the one asked for, or the run's own
+/// when its joints are exact, or else the exact default (a policy trained on
+/// impulse joints is judged on the robot the study simulates).
+pub(crate) fn played_engine(trained: Engine, asked: Option<Engine>) -> Engine {
+    asked.unwrap_or(match trained {
+        Engine::RapierImpulse => Engine::default(),
+        exact => exact,
+    })
 }
 
 impl Default for PlaySettings {
@@ -42,6 +56,7 @@ impl Default for PlaySettings {
             pushes: false,
             seed: 1,
             frames_of_env: Some(0),
+            engine: None,
         }
     }
 }
@@ -50,6 +65,9 @@ impl Default for PlaySettings {
 /// `[step * n_envs + env]`; `terms` is `[(step * n_terms + term) * n_envs + env]`.
 #[derive(Clone, Debug, Default)]
 pub struct PlayRecord {
+    /// The engine the run trained on, and the one this playback ran on.
+    pub trained_engine: Engine,
+    pub played_engine: Engine,
     pub control_dt: f64,
     pub n_envs: usize,
     pub n_steps: usize,
@@ -305,6 +323,7 @@ fn play_env(
         )));
     }
     let mut config = config.clone();
+    config.env.sim.engine = played_engine(config.env.sim.engine, settings.engine);
     // No time-outs, no staggered starts.
     config.env.reset.episode_s = settings.seconds + 1.0;
     config.env.reset.randomize_initial_episode_length = false;
@@ -329,6 +348,8 @@ pub fn play(
     let schema = env.humanoid().schema().clone();
     let columns = Columns::resolve(&schema)?;
     let mut record = PlayRecord {
+        trained_engine: config.env.sim.engine,
+        played_engine: played_engine(config.env.sim.engine, settings.engine),
         control_dt: config.env.control_dt(),
         n_envs: settings.n_envs,
         term_names: env.terms().iter().map(|t| t.name.clone()).collect(),

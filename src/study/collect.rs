@@ -189,6 +189,7 @@ fn probe(
         pushes: false,
         seed: settings.seed,
         frames_of_env: None,
+        engine: None,
     };
     let record = play(&loaded.config, &program, checkpoint, &play_settings).map_err(|source| {
         StudyError::Run {

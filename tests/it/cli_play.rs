@@ -284,3 +284,45 @@ fn bad_input_is_a_clear_error_and_writes_nothing() {
         assert!(!out_dir.exists(), "{full:?} wrote {}", out_dir.display());
     }
 }
+
+#[test]
+fn play_says_which_engine_trained_and_which_played() {
+    let scratch = Scratch::new("play-engines");
+    let run = scratch.path("impulse");
+    train_tiny(&run, &["--set", "env.sim.engine=rapier-impulse"]);
+    let play = |extra: &[&str], out: &str| {
+        let out = scratch.path(out);
+        let mut args = vec![
+            "play",
+            str_of(&run),
+            "--seconds",
+            "0.1",
+            "--envs",
+            "2",
+            "--no-animation",
+            "--out",
+            str_of(&out),
+        ];
+        args.extend_from_slice(extra);
+        let printed = pbrsc_ok(&args);
+        (printed, read_json(&out.join("summary.json")))
+    };
+    // Impulse joints are not the study's robot: judged on the exact engine.
+    let (printed, summary) = play(&[], "exact");
+    assert!(
+        printed.contains("trained on rapier-impulse, played on articulated"),
+        "{printed}"
+    );
+    assert_eq!(summary["trained_engine"], "rapier-impulse");
+    assert_eq!(summary["played_engine"], "articulated");
+    let (printed, summary) = play(&["--engine", "rapier-impulse"], "asked");
+    assert!(printed.contains("played on rapier-impulse"), "{printed}");
+    assert_eq!(summary["played_engine"], "rapier-impulse");
+    let bad = pbrsc(&["play", str_of(&run), "--engine", "physx"]);
+    let err = text(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("not an engine; one of articulated, rapier-multibody, rapier-impulse"),
+        "{err}"
+    );
+}

@@ -127,6 +127,7 @@ fn check_policy_numbers(out: &Path, run_name: &str) {
         pushes: false,
         seed: 1,
         frames_of_env: None,
+        engine: None,
     };
     let played = play(&loaded.config, &probe, &checkpoint, &settings)
         .unwrap()

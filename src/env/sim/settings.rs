@@ -66,6 +66,27 @@ pub enum Engine {
     RapierImpulse,
 }
 
+impl Engine {
+    pub const ALL: [Engine; 3] = [
+        Engine::Articulated,
+        Engine::RapierMultibody,
+        Engine::RapierImpulse,
+    ];
+
+    /// Its name in `sim.engine` (and serde's kebab-case spelling of it).
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Articulated => "articulated",
+            Engine::RapierMultibody => "rapier-multibody",
+            Engine::RapierImpulse => "rapier-impulse",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Engine> {
+        Engine::ALL.into_iter().find(|e| e.name() == name)
+    }
+}
+
 /// A key that was renamed: present in a file only to be reported.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RetiredKey;
@@ -101,5 +122,24 @@ impl SimSettings {
             engine,
             ..self.clone()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn engine_names_are_the_settings_spelling() {
+        #[derive(Deserialize, Serialize)]
+        struct One {
+            engine: Engine,
+        }
+        for engine in Engine::ALL {
+            let text = toml::to_string(&One { engine }).unwrap();
+            assert_eq!(text.trim(), format!("engine = \"{}\"", engine.name()));
+            assert_eq!(Engine::parse(engine.name()), Some(engine));
+        }
+        assert_eq!(Engine::parse("impulse"), None);
     }
 }
