@@ -8,6 +8,7 @@ mod bench;
 mod check;
 mod compile;
 mod eval;
+mod explain;
 mod play;
 mod plot;
 mod signals;
@@ -40,6 +41,8 @@ pub enum Command {
     Compile(compile::CompileArgs),
     /// Evaluate a spec along a logged trajectory (CSV) of one env.
     Eval(eval::EvalArgs),
+    /// Explain a diagnostic code: what it means, a spec that triggers it, the fix.
+    Explain(explain::ExplainArgs),
     /// The signals an environment offers specs: name, aliases, shape, unit, meaning.
     Signals(signals::SignalsArgs),
     /// Train a policy on a reward spec (or continue a run with --resume).
@@ -133,6 +136,7 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Check(args) => check::run(args, io),
         Command::Compile(args) => compile::run(args, io),
         Command::Eval(args) => eval::run(args, io),
+        Command::Explain(args) => explain::run(args, io),
         Command::Signals(args) => signals::run(args, io),
         Command::Train(args) => train::run(args, io),
         Command::Play(args) => play::run(args, io),

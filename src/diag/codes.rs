@@ -2,7 +2,8 @@
 //!
 //! Codes are stable: tests, docs and users refer to them. A new diagnostic gets
 //! the next free number; a retired one keeps its number unused. ARCHITECTURE.md
-//! carries the same table.
+//! carries the same table. Each code's `pbrsc explain` page is the markdown file
+//! `docs/codes/<id>.md`, compiled in here, so a code without a page does not build.
 
 use super::Severity;
 
@@ -28,6 +29,14 @@ macro_rules! codes {
             /// What the code means, in a few words.
             pub fn summary(self) -> &'static str {
                 match self { $(Code::$variant => $summary,)* }
+            }
+
+            /// The code's page, as `pbrsc explain` prints it: what it means, a
+            /// spec that triggers it and the same spec fixed (markdown).
+            pub fn explanation(self) -> &'static str {
+                match self {
+                    $(Code::$variant => include_str!(concat!("../../docs/codes/", $id, ".md")),)*
+                }
             }
         }
     };
@@ -80,6 +89,21 @@ codes! {
     UnusedFunction      "W0008" Warning "a user function that nothing calls",
 }
 
+impl Code {
+    /// The code written `id` (`E0006`, in any case), if there is one.
+    pub fn from_id(id: &str) -> Option<Code> {
+        Code::ALL
+            .iter()
+            .copied()
+            .find(|c| c.id().eq_ignore_ascii_case(id))
+    }
+
+    /// The last line of every diagnostic's help: where to read more.
+    pub fn explain_hint(self) -> String {
+        format!("for more, run `pbrsc explain {}`", self.id())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,5 +121,17 @@ mod tests {
             };
             assert!(code.id().starts_with(letter), "{}", code.id());
         }
+    }
+
+    #[test]
+    fn ids_read_back_to_their_code_and_pages_open_with_their_id() {
+        for &code in Code::ALL {
+            assert_eq!(Code::from_id(code.id()), Some(code));
+            assert_eq!(Code::from_id(&code.id().to_lowercase()), Some(code));
+            let title = code.explanation().lines().next().unwrap_or_default();
+            assert!(title.starts_with(&format!("# {}: ", code.id())), "{title}");
+        }
+        assert_eq!(Code::from_id("E9999"), None);
+        assert_eq!(Code::from_id(""), None);
     }
 }

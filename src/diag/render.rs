@@ -74,9 +74,7 @@ pub fn render(diagnostic: &Diagnostic, sources: &Sources, color: bool) -> String
         }
         report = report.with_label(l);
     }
-    if let Some(help) = &diagnostic.help {
-        report = report.with_help(help);
-    }
+    report = report.with_help(help_text(diagnostic));
     for note in &diagnostic.notes {
         report = report.with_note(note);
     }
@@ -91,6 +89,17 @@ pub fn render(diagnostic: &Diagnostic, sources: &Sources, color: bool) -> String
     String::from_utf8_lossy(&out).into_owned()
 }
 
+/// The diagnostic's own help, if it has one, then on its own line the
+/// `pbrsc explain` command for its code: every rendered diagnostic says where
+/// to read more.
+fn help_text(diagnostic: &Diagnostic) -> String {
+    let hint = diagnostic.code.explain_hint();
+    match &diagnostic.help {
+        Some(help) => format!("{help}\n{hint}"),
+        None => hint,
+    }
+}
+
 /// The same header, help and notes for a diagnostic that points at no text
 /// (an unreadable file, for instance).
 fn render_without_source(diagnostic: &Diagnostic) -> String {
@@ -103,9 +112,8 @@ fn render_without_source(diagnostic: &Diagnostic) -> String {
         diagnostic.code.id(),
         diagnostic.message
     );
-    if let Some(help) = &diagnostic.help {
-        out.push_str(&format!("    Help: {help}\n"));
-    }
+    let help = help_text(diagnostic).replace('\n', "\n          ");
+    out.push_str(&format!("    Help: {help}\n"));
     for note in &diagnostic.notes {
         out.push_str(&format!("    Note: {note}\n"));
     }
@@ -146,6 +154,10 @@ mod tests {
         assert!(text.contains("a.reward:2:12"), "{text}");
         assert!(text.contains("not a signal of `humanoid`"), "{text}");
         assert!(text.contains("Help: did you mean `height`?"), "{text}");
+        assert!(
+            text.contains("      for more, run `pbrsc explain E0006`"),
+            "{text}"
+        );
         assert!(!text.contains('\u{1b}'), "{text}");
         assert!(render(&d, &sources, true).contains('\u{1b}'));
     }
@@ -157,7 +169,8 @@ mod tests {
         let text = render(&d, &Sources::new(), false);
         assert_eq!(
             text,
-            "[E0023] Error: cannot read `x.reward`\n    Help: check the path\n"
+            "[E0023] Error: cannot read `x.reward`\n    Help: check the path\n          \
+             for more, run `pbrsc explain E0023`\n"
         );
     }
 }

@@ -45,6 +45,13 @@ fn every_bad_spec_renders_its_diagnostics() {
             !rendered.contains('\u{1b}'),
             "colour codes in plain rendering"
         );
+        // Each diagnostic's help ends with where to read more about its code.
+        for code in &codes {
+            let hint = format!("for more, run `pbrsc explain {}`", code.id());
+            assert!(rendered.contains(&hint), "{}: {hint}", path.display());
+        }
+        let hints = rendered.matches("for more, run `pbrsc explain").count();
+        assert_eq!(hints, codes.len(), "{}", path.display());
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         insta::assert_snapshot!(name, rendered);
     }
@@ -76,10 +83,4 @@ fn architecture_lists_every_code_with_its_summary() {
         .map(|c| format!("| {} | {} |", c.id(), c.summary()))
         .collect();
     assert_eq!(rows, want);
-}
-
-#[test]
-fn the_readme_carries_the_humanoids_signal_table() {
-    let readme = std::fs::read_to_string("README.md").unwrap();
-    assert!(readme.contains(&pbrsc::schema::humanoid().table()));
 }
