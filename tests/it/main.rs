@@ -7,6 +7,7 @@ mod cli;
 mod cli_e2e;
 mod cli_play;
 mod diagnostics;
+mod docs;
 mod env_model;
 mod env_physics;
 mod env_task;
