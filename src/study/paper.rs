@@ -186,12 +186,17 @@ fn variance_row(groups: &[Group]) -> Row {
     }
     let samples: Vec<Vec<f64>> = variants.iter().map(|(_, g)| finals(g)).collect();
     let test = brown_forsythe(&samples);
-    let test_text = test.map_or("too few seeds for a test".to_string(), |t| {
-        format!(
-            "Brown-Forsythe F({}, {}) = {:.2}, p = {:.3}",
-            t.df.0, t.df.1, t.statistic, t.p
-        )
-    });
+    let test_text = test.map_or(
+        "no test of equal variances (it needs the deviations from each variant's \
+         median to spread, so three seeds or more)"
+            .to_string(),
+        |t| {
+            format!(
+                "Brown-Forsythe F({}, {}) = {:.2}, p = {:.3}",
+                t.df.0, t.df.1, t.statistic, t.p
+            )
+        },
+    );
     let measured = format!("{}; {test_text}", cells.join(", "));
     if variances.len() < 3 {
         return (
@@ -204,12 +209,16 @@ fn variance_row(groups: &[Group]) -> Row {
     let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
     let significance = match test {
         Some(t) if t.p < 0.05 => "the variances differ (p < 0.05)",
-        _ => "but the test does not tell the variances apart (p >= 0.05)",
+        Some(_) => "but the test does not tell the variances apart (p >= 0.05)",
+        None => "untested",
     };
-    let verdict = if variances[0].0 == Shaping::Potential {
-        Verdict::Reproduced(format!("order {}; {significance}", order.join(" < ")))
+    // Strictly lowest: a tie is not the paper's finding.
+    let lowest = variances[0].0 == Shaping::Potential && variances[1].1 > variances[0].1;
+    let why = format!("order {}; {significance}", order.join(" < "));
+    let verdict = if lowest {
+        Verdict::Reproduced(why)
     } else {
-        Verdict::NotReproduced(format!("order {}; {significance}", order.join(" < ")))
+        Verdict::NotReproduced(why)
     };
     (paper, measured, verdict)
 }
@@ -254,8 +263,9 @@ fn convergence_row(groups: &[Group], smooth: usize) -> Row {
             Verdict::NotComparable("a PBRS run never fell below the threshold".into()),
         );
     };
-    let first = others.iter().all(|o| o.1.is_none_or(|x| at <= x));
-    let highest = others.iter().all(|o| o.2.is_none_or(|x| value >= x));
+    // Strictly: a tie is neither faster nor higher.
+    let first = others.iter().all(|o| o.1.is_none_or(|x| at < x));
+    let highest = others.iter().all(|o| o.2.is_none_or(|x| value > x));
     let verdict = match (first, highest) {
         (true, true) => Verdict::Reproduced("PBRS converges first and ends highest".into()),
         (true, false) => {
@@ -452,13 +462,17 @@ pub(crate) fn sweep_section(
         .map(|(f, s)| format!("{} {}", f.label(), fixed(*s, 3)))
         .collect();
     let of = |s: Shaping| sensitivity.iter().find(|x| x.0 == s).and_then(|x| x.1);
+    let both = forms.contains(&Shaping::Direct) && forms.contains(&Shaping::Potential);
     let verdict = match (of(Shaping::Potential), of(Shaping::Direct)) {
         (Some(p), Some(d)) if p < d => {
             Verdict::Reproduced(format!("PBRS {:.1}x less sensitive", d / p.max(1e-12)))
         }
         (Some(_), Some(_)) => Verdict::NotReproduced("PBRS is not less sensitive than DRS".into()),
-        _ => Verdict::NotComparable(
+        _ if !both => Verdict::NotComparable(
             "this sweep has one form; sweep both (`--form direct,potential`) to compare".into(),
+        ),
+        _ => Verdict::NotComparable(
+            "a form lacks finished runs at the nominal weight (x1) and another scale".into(),
         ),
     };
     let _ = writeln!(

@@ -366,6 +366,7 @@ fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
                 "policy_iteration": r.policy_iteration,
                 "policy": r.policy,
                 "weights": r.weights,
+                "limits": r.limits,
             })
         })
         .collect();

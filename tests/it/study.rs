@@ -190,6 +190,78 @@ fn tiny_bench(backend: &str, out: &Path) {
             assert!((0.0..=1.0).contains(&mean), "{term}: {mean}");
         }
     }
+    check_against_the_paper(out);
+}
+
+/// The report's section against the paper: every finding with the paper's
+/// figure, a measured one and a verdict; the limits probes of every run.
+fn check_against_the_paper(out: &Path) {
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    let section = &report[report.find("## Against the paper").expect("the section")..];
+    assert!(
+        section.contains("Scale: the paper 10 seeds per variant, 4096 robots, 1000 iterations of 24 steps (98.3M steps per run); here 2 seeds, 4 robots, 2 iterations of 8 steps (0.0M steps per run)."),
+        "{section}"
+    );
+    for (finding, paper) in [
+        (
+            "variance of the final baseline return over seeds",
+            "PBRS 0.946, DRS 1.905, baseline 2.025 (PBRS least variable)",
+        ),
+        (
+            "convergence",
+            "PBRS converges marginally faster, to a slightly higher baseline return",
+        ),
+        (
+            "mean base height",
+            "DRS 0.596 m, PBRS 0.639 m (PBRS higher)",
+        ),
+        (
+            "falls in fast turns",
+            "the baseline's policies often fall in fast turns",
+        ),
+        (
+            "shaping functions under the policies",
+            "DRS terms quickly maximised; PBRS terms spread widely",
+        ),
+    ] {
+        let row = section
+            .lines()
+            .find(|l| l.starts_with(&format!("| {finding} | {paper} | ")))
+            .unwrap_or_else(|| panic!("no row for {finding} in\n{section}"));
+        assert!(
+            [
+                "**reproduced**",
+                "**not reproduced**",
+                "**not comparable at this scale**"
+            ]
+            .iter()
+            .any(|v| row.contains(v)),
+            "{row}"
+        );
+    }
+    // Two seeds are too few for the test; three or more get it (unit tests).
+    assert!(section.contains("no test of equal variances"), "{section}");
+    // Each run's final policy at three fixed commands at its ranges' edges
+    // (the cpu profile's: forward up to 2 m/s, yaw rate +-2 rad/s).
+    let summary = summary(out);
+    for run in summary["runs"].as_array().unwrap() {
+        let limits = run["limits"].as_array().unwrap();
+        let commands: Vec<&Value> = limits.iter().map(|l| &l["command"]).collect();
+        assert_eq!(
+            commands,
+            [
+                &serde_json::json!([2.0, 0.0, 0.0]),
+                &serde_json::json!([1.0, 0.0, 2.0]),
+                &serde_json::json!([1.0, 0.0, -2.0])
+            ],
+            "{run}"
+        );
+        assert!(limits.iter().all(|l| l["summary"]["n_envs"] == 2), "{run}");
+    }
+    assert!(
+        report.contains("| pbrs | fast turn left | 1.00 m/s, 2.00 rad/s | "),
+        "{report}"
+    );
 }
 
 #[test]
@@ -303,16 +375,35 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
         "specs/shaped.reward",
         out,
         &[
-            "--term", "height", "--form", "direct", "--scales", "0.5,4", "--seeds", "2",
+            "--term",
+            "height",
+            "--form",
+            "direct,potential",
+            "--scales",
+            "0.5,4",
+            "--seeds",
+            "2",
         ],
     );
     pbrsc_ok(&args);
-    check_final_returns(out, &["x0.5", "x4"], &[1, 2]);
+    let groups = ["drs-x0.5", "drs-x4", "pbrs-x0.5", "pbrs-x4"];
+    check_final_returns(out, &groups, &[1, 2]);
     check_figures(out, &["sweep", "learning_curves"]);
-    // The spec's direct weight of `height` is 2.0.
+    // The spec's direct weight of `height` is 2.0, its potential weight 1.0.
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
-    assert!(report.contains("| x0.5 | 1.0000 |"), "{report}");
-    assert!(report.contains("| x4 | 8.0000 |"), "{report}");
+    for row in [
+        "| drs-x0.5 | 1.0000 |",
+        "| drs-x4 | 8.0000 |",
+        "| pbrs-x0.5 | 0.5000 |",
+        "| pbrs-x4 | 4.0000 |",
+    ] {
+        assert!(report.contains(row), "missing `{row}` in\n{report}");
+    }
+    // Both forms are compared; without an x1 run neither has a sensitivity.
+    assert!(
+        report.contains("| weight sensitivity of `height` | PBRS terms far less sensitive than DRS terms | DRS -, PBRS - | **not comparable at this scale**"),
+        "{report}"
+    );
     let run = out.join("runs/drs-height-x4-seed1");
     let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
     assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
