@@ -26,9 +26,9 @@ REQUIREMENTS = HERE / "requirements.txt"
 N_ROBOTS, CONTROL_STEPS = 512, 50
 # pbrsc's physics: (env bench setting, what it is). Add a new engine's setting here.
 ENGINES = [
-    ("study", "multibody, 1 kHz (default robot: armature, exact joints)"),
-    ("impulse", "impulse joints, 1 kHz (no armature)"),
-    ("fast", "multibody, 500 Hz (the cpu profile's physics)"),
+    ("articulated", "pbrsc's articulated engine, 1 kHz (the default: armature, exact joints)"),
+    ("multibody", "rapier multibody, 1 kHz (armature, exact joints)"),
+    ("impulse", "rapier impulse joints, 1 kHz (no armature)"),
 ]
 
 
@@ -183,6 +183,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=2, help="side-by-side rounds per figure (default 2)")
     parser.add_argument("--quick", action="store_true", help="one round, the default engine only")
+    parser.add_argument("--only", choices=["reward", "learner", "physics"],
+                        help="measure one of the three only (physics needs mujoco and numpy alone)")
     parser.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rounds < 1:
@@ -195,9 +197,12 @@ def main():
         pbrsc = build_pbrsc()
         rounds = 1 if args.quick else args.rounds
         print(f"\n{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
-        reward(rounds, pbrsc)
-        learner(rounds)
-        physics(rounds, args.quick)
+        if args.only in (None, "reward"):
+            reward(rounds, pbrsc)
+        if args.only in (None, "learner"):
+            learner(rounds)
+        if args.only in (None, "physics"):
+            physics(rounds, args.quick)
         print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     except PeersError as e:
         sys.exit(f"peers: {e}")
