@@ -6,9 +6,13 @@
 //! running episode sums (`trainer.*`), and the env's own saved state
 //! (`env.state`, bytes). Metadata (string map): format and version, the
 //! config as JSON, seed, spec hash, sizes and term names, iteration and step
-//! counters, learning rate, Adam's step count, both RNG states, and a checksum
-//! over every tensor. One file, written atomically: a checkpoint is whole or
-//! absent, never half of an old one and half of a new one.
+//! counters, learning rate, Adam's step count, both RNG states, the run's
+//! whole config (`run_config`, TOML, when the caller gives one), and a
+//! checksum over everything else in the file: every tensor (name, dtype,
+//! shape, data) and every metadata entry, so that no edited or damaged byte
+//! that carries meaning goes unnoticed. Version 1 files (whose checksum
+//! covered the tensors only) are still read. One file, written atomically: a
+//! checkpoint is whole or absent, never half of an old one and half of a new one.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -27,7 +31,9 @@ use super::model::ActorCritic;
 use super::stats::EpisodeTracker;
 
 const FORMAT: &str = "pbrsc-ppo-checkpoint";
-const VERSION: &str = "1";
+/// 2: the checksum covers the metadata too. 1: the tensors only (read, not written).
+const VERSION: &str = "2";
+const VERSION_TENSORS_ONLY: &str = "1";
 
 /// Everything that determines how a run continues.
 #[derive(Clone, Debug)]
@@ -52,6 +58,8 @@ pub(crate) struct Checkpoint {
     pub spec_hash: String,
     pub n_envs: usize,
     pub terms: Vec<TermInfo>,
+    /// The whole run's config (the run layer's `config.toml`), if it gave one.
+    pub run_config: Option<String>,
     pub snapshot: Snapshot,
 }
 
@@ -75,24 +83,78 @@ fn u64_bytes(values: &[u64]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-/// FNV-style hash over 64-bit words of every tensor (name, shape and data),
-/// in name order. Each step is a bijection of the running hash, so changing
-/// any single word of the file's data always changes the result.
-fn checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>) -> String {
+/// FNV-style hash over 64-bit words. Each step is a bijection of the running
+/// hash, so changing any single word of the input always changes the result.
+struct Hasher(u64);
+
+impl Hasher {
+    fn new() -> Self {
+        Hasher(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn word(&mut self, word: u64) {
+        self.0 = (self.0 ^ word).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+
+    /// The bytes in words (the last padded with zeros), then their count.
+    fn bytes(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.word(u64::from_le_bytes(word));
+        }
+        self.word(bytes.len() as u64);
+    }
+
+    fn finish(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+}
+
+/// One tensor as the checksum sees it: name, dtype, shape, data.
+type TensorParts<'a> = (&'a str, Dtype, &'a [usize], &'a [u8]);
+
+/// Version 2: every tensor (name, dtype, shape, data) in name order, then
+/// every metadata entry but the checksum itself in key order.
+fn checksum<'a>(
+    tensors: impl IntoIterator<Item = TensorParts<'a>>,
+    metadata: &HashMap<String, String>,
+) -> String {
     let mut sorted: Vec<_> = tensors.into_iter().collect();
     sorted.sort_by(|a, b| a.0.cmp(b.0));
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut mix = |word: u64| hash = (hash ^ word).wrapping_mul(0x0000_0100_0000_01b3);
-    for (name, shape, data) in sorted {
+    let mut h = Hasher::new();
+    h.bytes(VERSION.as_bytes());
+    for (name, dtype, shape, data) in sorted {
+        h.bytes(name.as_bytes());
+        h.bytes(format!("{dtype:?}").as_bytes());
+        shape.iter().for_each(|&d| h.word(d as u64));
+        h.bytes(data);
+    }
+    let mut entries: Vec<(&String, &String)> =
+        metadata.iter().filter(|(k, _)| *k != "checksum").collect();
+    entries.sort();
+    for (key, value) in entries {
+        h.bytes(key.as_bytes());
+        h.bytes(value.as_bytes());
+    }
+    h.finish()
+}
+
+/// Version 1: the tensors alone (name, shape, data), in name order.
+fn checksum_tensors_only<'a>(tensors: impl IntoIterator<Item = TensorParts<'a>>) -> String {
+    let mut sorted: Vec<_> = tensors.into_iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(b.0));
+    let mut h = Hasher::new();
+    for (name, _, shape, data) in sorted {
         for chunk in name.as_bytes().chunks(8).chain(data.chunks(8)) {
             let mut word = [0u8; 8];
             word[..chunk.len()].copy_from_slice(chunk);
-            mix(u64::from_le_bytes(word));
+            h.word(u64::from_le_bytes(word));
         }
-        shape.iter().for_each(|&d| mix(d as u64));
-        mix(data.len() as u64);
+        shape.iter().for_each(|&d| h.word(d as u64));
+        h.word(data.len() as u64);
     }
-    format!("{hash:016x}")
+    h.finish()
 }
 
 fn rng_to_string(rng: &ChaCha8Rng) -> String {
@@ -181,13 +243,8 @@ fn metadata_of(checkpoint: &Checkpoint, blobs: &[Blob]) -> HashMap<String, Strin
         .iter()
         .map(|t| serde_json::json!({ "name": t.name, "baseline": t.baseline }))
         .collect();
-    let sum = checksum(
-        blobs
-            .iter()
-            .map(|b| (b.name.as_str(), b.shape.as_slice(), b.bytes.as_slice())),
-    );
     let config = serde_json::to_string(&checkpoint.config).expect("a config always serializes");
-    HashMap::from([
+    let mut metadata = HashMap::from([
         ("format".to_owned(), FORMAT.to_owned()),
         ("version".to_owned(), VERSION.to_owned()),
         ("config".to_owned(), config),
@@ -210,8 +267,18 @@ fn metadata_of(checkpoint: &Checkpoint, blobs: &[Blob]) -> HashMap<String, Strin
         ("adam_step".to_owned(), snap.adam.step.to_string()),
         ("rng.sample".to_owned(), rng_to_string(&snap.sample_rng)),
         ("rng.shuffle".to_owned(), rng_to_string(&snap.shuffle_rng)),
-        ("checksum".to_owned(), sum),
-    ])
+    ]);
+    if let Some(run_config) = &checkpoint.run_config {
+        metadata.insert("run_config".to_owned(), run_config.clone());
+    }
+    let sum = checksum(
+        blobs
+            .iter()
+            .map(|b| (b.name.as_str(), b.dtype, b.shape.as_slice(), b.bytes.as_slice())),
+        &metadata,
+    );
+    metadata.insert("checksum".to_owned(), sum);
+    metadata
 }
 
 /// Writes `checkpoint` to `path` atomically.
@@ -268,20 +335,24 @@ impl<'a> Reader<'a> {
             )));
         }
         let version = reader.meta("version")?;
-        if version != VERSION {
-            return Err(corrupt(format!(
-                "format version {version}; this build reads version {VERSION}"
-            )));
-        }
         let all = reader.tensors.tensors();
-        let sum = checksum(
-            all.iter()
-                .map(|(name, view)| (name.as_str(), view.shape(), view.data())),
-        );
+        let parts = all
+            .iter()
+            .map(|(name, view)| (name.as_str(), view.dtype(), view.shape(), view.data()));
+        let (sum, covers) = match version {
+            VERSION => (checksum(parts, &reader.metadata), "its contents"),
+            VERSION_TENSORS_ONLY => (checksum_tensors_only(parts), "its tensors"),
+            other => {
+                return Err(corrupt(format!(
+                    "format version {other}; this build reads versions \
+                     {VERSION_TENSORS_ONLY} and {VERSION} (a newer pbrsc wrote it?)"
+                )));
+            }
+        };
         if sum != reader.meta("checksum")? {
-            return Err(corrupt(
-                "its tensors do not match their checksum (the file was damaged or edited)".into(),
-            ));
+            return Err(corrupt(format!(
+                "{covers} do not match their checksum (the file was damaged or edited)"
+            )));
         }
         Ok(reader)
     }
@@ -469,7 +540,35 @@ pub(crate) fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         spec_hash: r.meta("spec_hash")?.to_owned(),
         n_envs,
         terms,
+        run_config: r.metadata.get("run_config").cloned(),
         snapshot,
+    })
+}
+
+/// What identifies a checkpoint's run, read without its tensors' values
+/// (the whole file is checked against its checksum all the same).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckpointInfo {
+    pub iteration: u64,
+    pub seed: u64,
+    pub n_envs: usize,
+    pub spec_hash: String,
+    pub config: PpoConfig,
+    /// The run's config as the run layer gave it (absent in version 1 files).
+    pub run_config: Option<String>,
+}
+
+/// Reads and checks the checkpoint at `path`; returns what identifies its run.
+pub fn read_info(path: &Path) -> Result<CheckpointInfo, CheckpointError> {
+    let bytes = read_bytes(path)?;
+    let r = Reader::open(path, &bytes)?;
+    Ok(CheckpointInfo {
+        iteration: r.meta_parse("iteration")?,
+        seed: r.meta_parse("seed")?,
+        n_envs: r.meta_parse("n_envs")?,
+        spec_hash: r.meta("spec_hash")?.to_owned(),
+        config: r.config()?,
+        run_config: r.metadata.get("run_config").cloned(),
     })
 }
 
@@ -493,14 +592,24 @@ mod tests {
     }
 
     #[test]
-    fn checksum_sees_a_single_changed_word() {
+    fn checksum_sees_a_single_changed_word_of_data_or_metadata() {
         let data = vec![7u8; 64];
         let mut changed = data.clone();
         changed[17] ^= 1;
         let shape = [64usize];
+        let meta = HashMap::from([("iteration".to_owned(), "2".to_owned())]);
+        let sum = |d: &[u8], m: &HashMap<String, String>| {
+            checksum([("x", Dtype::U8, &shape[..], d)], m)
+        };
+        assert_ne!(sum(&data, &meta), sum(&changed, &meta));
+        let edited = HashMap::from([("iteration".to_owned(), "3".to_owned())]);
+        assert_ne!(sum(&data, &meta), sum(&data, &edited));
+        let mut with_sum = meta.clone();
+        with_sum.insert("checksum".to_owned(), "anything".to_owned());
+        assert_eq!(sum(&data, &meta), sum(&data, &with_sum));
         assert_ne!(
-            checksum([("x", &shape[..], &data[..])]),
-            checksum([("x", &shape[..], &changed[..])])
+            checksum_tensors_only([("x", Dtype::U8, &shape[..], &data[..])]),
+            checksum_tensors_only([("x", Dtype::U8, &shape[..], &changed[..])])
         );
     }
 }

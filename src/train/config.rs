@@ -139,9 +139,9 @@ impl PpoConfig {
         check_dims("actor_hidden_dims", &self.actor_hidden_dims)?;
         check_dims("critic_hidden_dims", &self.critic_hidden_dims)?;
         check_positive("init_noise_std", f64::from(self.init_noise_std))?;
-        check_count("num_steps_per_env", self.num_steps_per_env)?;
-        check_count("num_learning_epochs", self.num_learning_epochs)?;
-        check_count("num_mini_batches", self.num_mini_batches)?;
+        check_count("num_steps_per_env", self.num_steps_per_env, MAX_STEPS_PER_ENV)?;
+        check_count("num_learning_epochs", self.num_learning_epochs, MAX_EPOCHS)?;
+        check_count("num_mini_batches", self.num_mini_batches, MAX_MINI_BATCHES)?;
         check_positive("clip_param", f64::from(self.clip_param))?;
         check_unit_interval("gamma", self.gamma)?;
         check_unit_interval("lam", self.lam)?;
@@ -173,6 +173,14 @@ impl PpoConfig {
     }
 }
 
+/// Upper bounds: every size is bounded so that products of sizes cannot
+/// wrap and a typo cannot ask for a machine's worth of memory.
+pub const MAX_LAYER_WIDTH: usize = 16_384;
+pub const MAX_LAYERS: usize = 16;
+pub const MAX_STEPS_PER_ENV: usize = 10_000;
+const MAX_EPOCHS: usize = 1_000;
+const MAX_MINI_BATCHES: usize = 65_536;
+
 fn invalid(key: &'static str, message: String) -> ConfigError {
     ConfigError::Invalid { key, message }
 }
@@ -181,15 +189,27 @@ fn check_dims(key: &'static str, dims: &[usize]) -> Result<(), ConfigError> {
     if dims.is_empty() {
         return Err(invalid(key, "needs at least one hidden layer".into()));
     }
+    if dims.len() > MAX_LAYERS {
+        return Err(invalid(
+            key,
+            format!("at most {MAX_LAYERS} hidden layers, got {}", dims.len()),
+        ));
+    }
     if let Some(at) = dims.iter().position(|&d| d == 0) {
         return Err(invalid(key, format!("layer {at} has width 0")));
+    }
+    if let Some(at) = dims.iter().position(|&d| d > MAX_LAYER_WIDTH) {
+        return Err(invalid(
+            key,
+            format!("layer {at} has width {}, at most {MAX_LAYER_WIDTH}", dims[at]),
+        ));
     }
     Ok(())
 }
 
-fn check_count(key: &'static str, value: usize) -> Result<(), ConfigError> {
-    if value == 0 {
-        return Err(invalid(key, "must be at least 1, got 0".into()));
+fn check_count(key: &'static str, value: usize, max: usize) -> Result<(), ConfigError> {
+    if value == 0 || value > max {
+        return Err(invalid(key, format!("must be in 1..={max}, got {value}")));
     }
     Ok(())
 }

@@ -123,7 +123,8 @@ impl fmt::Display for Site {
 /// A non-finite number stopped training.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NonFinite {
-    /// The iteration it happened in (0-based: iterations completed before it).
+    /// The iteration it happened in, counted from 1 as progress is (the
+    /// iterations completed before it, plus one).
     pub iteration: u64,
     pub site: Site,
     /// The offending value.

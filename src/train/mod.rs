@@ -32,6 +32,7 @@ mod rollout;
 mod stats;
 mod trainer;
 
+pub use checkpoint::{CheckpointInfo, read_info as read_checkpoint_info};
 pub use config::{ConfigError, NoiseStdType, PpoConfig, Schedule};
 pub use error::{CheckpointError, NonFinite, Site, TrainError};
 pub use learner::{Learner, StepFault, StepStats};

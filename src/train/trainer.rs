@@ -55,6 +55,8 @@ pub struct Trainer<E: VecEnv> {
     config: PpoConfig,
     seed: u64,
     spec_hash: String,
+    /// The run layer's whole config, kept in every checkpoint.
+    run_config: Option<String>,
     learner: Learner,
     rollout: Rollout,
     minibatch: Minibatch,
@@ -181,6 +183,7 @@ impl<E: VecEnv> Trainer<E> {
             config,
             seed,
             spec_hash,
+            run_config: None,
             env,
         };
         trainer.restore_own_state(snapshot);
@@ -190,6 +193,13 @@ impl<E: VecEnv> Trainer<E> {
     /// Records the hash of the reward spec this run trains on (saved in checkpoints).
     pub fn with_spec_hash(mut self, spec_hash: impl Into<String>) -> Self {
         self.spec_hash = spec_hash.into();
+        self
+    }
+
+    /// Records the run's whole config (the caller's text, saved in every
+    /// checkpoint and covered by its checksum).
+    pub fn with_run_config(mut self, run_config: impl Into<String>) -> Self {
+        self.run_config = Some(run_config.into());
         self
     }
 
@@ -204,13 +214,15 @@ impl<E: VecEnv> Trainer<E> {
                 path: path.to_owned(),
                 reason: format!("the env rejected its saved state ({e})"),
             })?;
-        Ok(Trainer::assemble(
+        let mut trainer = Trainer::assemble(
             env,
             saved.config,
             saved.seed,
             saved.spec_hash,
             saved.snapshot,
-        ))
+        );
+        trainer.run_config = saved.run_config;
+        Ok(trainer)
     }
 
     pub fn config(&self) -> &PpoConfig {
@@ -261,6 +273,7 @@ impl<E: VecEnv> Trainer<E> {
             spec_hash: self.spec_hash.clone(),
             n_envs: self.env.n_envs(),
             terms: self.terms.clone(),
+            run_config: self.run_config.clone(),
             snapshot: self.snapshot()?,
         };
         checkpoint::write(path, &checkpoint)?;
@@ -309,7 +322,7 @@ impl<E: VecEnv> Trainer<E> {
                 let restored = self.env.load_state(&env_state);
                 let error = match fault {
                     Fault::NonFinite(site, value) => TrainError::NonFinite(NonFinite {
-                        iteration: self.iteration,
+                        iteration: self.iteration + 1,
                         site,
                         value,
                         rolled_back: true,
