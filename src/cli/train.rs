@@ -28,9 +28,14 @@ pub struct TrainArgs {
     /// The run folder (default: runs/<spec>-<variant>-seed<seed>, e.g. runs/shaped-drs-seed1).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Continue the run in this folder from its newest checkpoint.
+    /// Continue the run in this folder from its newest checkpoint (from
+    /// iteration 0, with its saved settings, when it has none yet).
     #[arg(long, value_name = "RUN", conflicts_with_all = ["spec", "shaping", "weight", "config", "set", "seed", "n_envs", "out"])]
     pub resume: Option<PathBuf>,
+    /// With --resume: continue from the checkpoint of this iteration instead
+    /// of the newest (the later ones are set aside as *.discarded).
+    #[arg(long, value_name = "N", requires = "resume")]
+    pub checkpoint: Option<u64>,
     /// Print a line per few iterations instead of a progress bar.
     #[arg(long)]
     pub no_progress: bool,
@@ -71,13 +76,20 @@ impl From<ProfileArg> for Profile {
     }
 }
 
-/// Set by Ctrl-C; the training loop saves a checkpoint and stops when it sees it.
+/// Set by Ctrl-C or SIGTERM; the training loop saves a checkpoint and stops when it sees it.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
+/// SIGINT and SIGTERM (what `kill`, systemd and Slurm send) alike: the
+/// `termination` feature of `ctrlc`. The handler runs on its own thread and
+/// the main thread never holds the stderr lock for long, so the message
+/// appears at once and a second signal is seen.
 fn watch_for_interrupt() {
-    // A second Ctrl-C stops at once, for a user who will not wait for the iteration to end.
+    // A second signal stops at once, for a user who will not wait for the iteration to end.
     let _ = ctrlc::set_handler(|| {
         if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "\ninterrupt again: quitting now, without a checkpoint (the run resumes from its last one)"
+            );
             std::process::exit(130);
         }
         eprintln!(
@@ -91,6 +103,7 @@ pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         Some(folder) => TrainOptions::Resume {
             folder: folder.clone(),
             iterations: args.run.iterations,
+            checkpoint: args.checkpoint,
         },
         None => match new_run(args, io)? {
             Some(options) => options,
@@ -100,10 +113,19 @@ pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     watch_for_interrupt();
     let progress = !args.no_progress && std::io::stderr().is_terminal();
     match run::train(options, &INTERRUPTED, progress, io.out) {
-        Ok(TrainOutcome::Finished { folder, iterations }) => {
+        Ok(TrainOutcome::Finished { folder, from, to }) => {
+            let trained = if from == 0 {
+                format!("trained {to} iterations")
+            } else {
+                format!("trained iterations {}-{to} ({} this time)", from + 1, to - from)
+            };
+            writeln!(io.out, "{trained}; the run is in {}", folder.display())?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Ok(TrainOutcome::AlreadyFinished { folder, iterations }) => {
             writeln!(
                 io.out,
-                "trained {iterations} iterations; the run is in {}",
+                "{} is finished ({iterations} iterations); nothing to do (give more --iterations to continue it)",
                 folder.display()
             )?;
             Ok(ExitCode::SUCCESS)

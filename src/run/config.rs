@@ -84,22 +84,28 @@ impl RunConfig {
         }
     }
 
-    /// Checks every value against its range.
+    /// Checks every value against its range. Every size has an upper bound,
+    /// so that no product of sizes can wrap.
     pub fn validate(&self) -> Result<(), RunError> {
-        if self.n_envs == 0 {
-            return Err(RunError::config("n_envs", "must be at least 1"));
-        }
-        if self.iterations == 0 {
-            return Err(RunError::config("iterations", "must be at least 1"));
-        }
-        if self.checkpoint_every == 0 {
-            return Err(RunError::config("checkpoint_every", "must be at least 1"));
+        let counts = [
+            ("n_envs", self.n_envs as u64, MAX_ENVS as u64),
+            ("iterations", self.iterations, MAX_ITERATIONS),
+            ("checkpoint_every", self.checkpoint_every, MAX_ITERATIONS),
+        ];
+        for (key, value, max) in counts {
+            if !(1..=max).contains(&value) {
+                return Err(RunError::config(
+                    key,
+                    format!("must be in 1..={max}, found {value}"),
+                ));
+            }
         }
         self.env.validate().map_err(|source| RunError::Env {
             what: "invalid env setting".into(),
             source,
         })?;
         self.ppo.validate()?;
+        // Bounded above: n_envs <= 2^16, steps <= 10^4, iterations <= 10^8.
         let rows = self.n_envs * self.ppo.num_steps_per_env;
         if rows < self.ppo.num_mini_batches {
             return Err(RunError::config(
@@ -118,11 +124,164 @@ impl RunConfig {
         toml::to_string(self).expect("a run config is always representable in TOML")
     }
 
-    /// Reads a resolved config back (a run folder's `config.toml`).
-    pub(crate) fn from_toml(text: &str, origin: &str) -> Result<RunConfig, RunError> {
+    /// Reads a resolved config back (a run folder's `config.toml`, or the
+    /// copy in a checkpoint). Strict: such a file is complete when written,
+    /// so every key is required, and a missing one (a truncated or edited
+    /// file) is an error naming it, never a default.
+    pub fn from_toml(text: &str, origin: &str) -> Result<RunConfig, RunError> {
+        if text.trim().is_empty() {
+            return Err(RunError::settings(
+                origin,
+                "is empty; a run's config holds every one of its settings: restore it",
+            ));
+        }
+        let written: toml::Table = text.parse().map_err(|e| RunError::settings(origin, e))?;
         let config: RunConfig = toml::from_str(text).map_err(|e| RunError::settings(origin, e))?;
+        let complete = toml::Table::try_from(&config).expect("a run config serialises");
+        let mut missing = Vec::new();
+        missing_keys("", &complete, &written, &mut missing);
+        if !missing.is_empty() {
+            let shown: Vec<&str> = missing.iter().take(6).map(String::as_str).collect();
+            let more = missing.len() - shown.len();
+            return Err(RunError::settings(
+                origin,
+                format!(
+                    "lacks {}{}: a run's config is complete when written, so this one was \
+                     truncated or edited (or written by an older pbrsc that did not have the key: \
+                     then add it with the value the run used); restore it",
+                    shown.join(", "),
+                    if more > 0 { format!(" and {more} more") } else { String::new() }
+                ),
+            ));
+        }
         config.validate()?;
         Ok(config)
+    }
+
+    /// How `other` differs from `self`, key by key (`ppo.gamma: 0.99 here,
+    /// 0.5 there`), leaving out the iteration count (a run may be continued
+    /// past it) and the thread count (which never changes a result).
+    pub fn differences(&self, other: &RunConfig) -> Vec<(String, String, String)> {
+        let comparable = |c: &RunConfig| {
+            let mut c = c.clone();
+            c.iterations = 0;
+            c.env.threads = 0;
+            toml::Table::try_from(c).expect("a run config serialises")
+        };
+        let mut out = Vec::new();
+        diff_tables("", &comparable(self), &comparable(other), &mut out);
+        out
+    }
+
+    /// Bytes a run of this config needs, roughly (within a factor of about
+    /// 1.5 of the peak measured at 4 to 2048 envs on the humanoid):
+    /// per env its physics, saved states and rollout rows; per parameter the
+    /// model, its gradients (one copy per row group), Adam and snapshots.
+    pub fn memory_estimate(&self) -> u64 {
+        let per_env = ENV_BYTES + ROW_BYTES * self.ppo.num_steps_per_env as u64;
+        let params = |hidden: &[usize]| -> u64 {
+            let widths: Vec<u64> = std::iter::once(OBS_WIDTH)
+                .chain(hidden.iter().map(|&w| w as u64))
+                .chain(std::iter::once(ACTION_WIDTH))
+                .collect();
+            widths.windows(2).map(|w| (w[0] + 1) * w[1]).sum()
+        };
+        let params = params(&self.ppo.actor_hidden_dims) + params(&self.ppo.critic_hidden_dims);
+        BASE_BYTES + self.n_envs as u64 * per_env + params * PARAM_BYTES
+    }
+
+    /// Fails, before any work, when `copies` runs of this config at once
+    /// need more memory than the machine has available now.
+    pub fn check_memory(&self, copies: usize) -> Result<(), RunError> {
+        let Some(available) = available_memory() else {
+            return Ok(());
+        };
+        let need = self.memory_estimate().saturating_mul(copies.max(1) as u64);
+        if need <= available {
+            return Ok(());
+        }
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        let runs = if copies > 1 {
+            format!("{copies} runs at once of {} envs", self.n_envs)
+        } else {
+            format!("a run of {} envs", self.n_envs)
+        };
+        Err(RunError::invalid(format!(
+            "{runs} needs about {:.1} GiB of memory; this machine has {:.1} GiB available: \
+             use fewer --envs{}",
+            gib(need),
+            gib(available),
+            if copies > 1 { " or fewer --jobs" } else { "" }
+        )))
+    }
+}
+
+/// The most envs of a run (16x the study's 4096).
+pub const MAX_ENVS: usize = 65_536;
+/// The most iterations of a run.
+pub const MAX_ITERATIONS: u64 = 100_000_000;
+/// Memory model of [`RunConfig::memory_estimate`]: measured peak resident
+/// sizes of one-iteration runs (32 MB at 4 envs, 242 MB at 512, 738 MB at
+/// 2048: about 330 KB per env at 24 steps), rounded up.
+const BASE_BYTES: u64 = 64 << 20;
+const ENV_BYTES: u64 = 340 << 10;
+const ROW_BYTES: u64 = 2 << 10;
+const OBS_WIDTH: u64 = 64;
+const ACTION_WIDTH: u64 = 16;
+const PARAM_BYTES: u64 = 4 * 16;
+
+/// `MemAvailable` of `/proc/meminfo`; `None` where there is none (the check is skipped).
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// Keys of `complete` that `written` lacks, dotted.
+fn missing_keys(prefix: &str, complete: &toml::Table, written: &toml::Table, out: &mut Vec<String>) {
+    for (key, value) in complete {
+        let path = format!("{prefix}{key}");
+        match (value, written.get(key)) {
+            (_, None) => out.push(path),
+            (toml::Value::Table(c), Some(toml::Value::Table(w))) => {
+                missing_keys(&format!("{path}."), c, w, out)
+            }
+            _ => {}
+        }
+    }
+}
+
+fn diff_tables(
+    prefix: &str,
+    here: &toml::Table,
+    there: &toml::Table,
+    out: &mut Vec<(String, String, String)>,
+) {
+    let mut keys: Vec<&String> = here.keys().chain(there.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    for key in keys {
+        let path = format!("{prefix}{key}");
+        match (here.get(key), there.get(key)) {
+            (Some(toml::Value::Table(a)), Some(toml::Value::Table(b))) => {
+                diff_tables(&format!("{path}."), a, b, out)
+            }
+            (a, b) if a != b => {
+                let show = |v: Option<&toml::Value>| v.map_or("nothing".into(), show_value);
+                out.push((path, show(a), show(b)));
+            }
+            _ => {}
+        }
+    }
+}
+
+/// A setting as the user wrote it: an `f32` setting widened to a TOML float
+/// reads `0.99`, not `0.9900000095367432`.
+fn show_value(value: &toml::Value) -> String {
+    match value {
+        toml::Value::Float(f) if f64::from(*f as f32) == *f => (*f as f32).to_string(),
+        other => other.to_string(),
     }
 }
 
@@ -274,6 +433,41 @@ mod tests {
             config.validate().unwrap();
             let back = RunConfig::from_toml(&config.to_toml(), "test").unwrap();
             assert_eq!(back, config);
+        }
+    }
+
+    #[test]
+    fn a_run_config_is_read_strictly() {
+        let config = RunConfig::for_profile(Profile::Cpu);
+        let text = config.to_toml();
+        let err = RunConfig::from_toml("", "c.toml").unwrap_err().to_string();
+        assert!(err.contains("c.toml: is empty"), "{err}");
+        let cut = &text[..text.find("[env.commands]").unwrap()];
+        let err = RunConfig::from_toml(cut, "c.toml").unwrap_err().to_string();
+        assert!(err.contains("lacks env.commands, ") && err.contains("env.pushes"), "{err}");
+        let edited = text.replace("friction = 1.0\n", "");
+        let err = RunConfig::from_toml(&edited, "c.toml").unwrap_err().to_string();
+        assert!(err.contains("lacks env.sim.friction:"), "{err}");
+    }
+
+    #[test]
+    fn sizes_are_bounded_and_memory_is_estimated_before_any_work() {
+        let err = with_set(&["n_envs=100000000"]).unwrap_err().to_string();
+        assert!(err.contains("n_envs") && err.contains("1..=65536"), "{err}");
+        let err = with_set(&["ppo.actor_hidden_dims=[100000]"]).unwrap_err().to_string();
+        assert!(err.contains("at most 16384"), "{err}");
+        let mut config = RunConfig::for_profile(Profile::Cpu);
+        // The measured peaks (242 MB at 512 envs, 738 MB at 2048) lie under
+        // the estimate, and within 1.5x of it.
+        for (n_envs, measured) in [(512usize, 242u64 << 20), (2048, 738 << 20)] {
+            config.n_envs = n_envs;
+            let estimate = config.memory_estimate();
+            assert!(estimate >= measured && estimate <= measured * 3 / 2, "{n_envs}: {estimate}");
+        }
+        config.n_envs = MAX_ENVS;
+        if available_memory().is_some_and(|a| a < config.memory_estimate() * 100) {
+            let err = config.check_memory(100).unwrap_err().to_string();
+            assert!(err.contains("GiB of memory") && err.contains("--jobs"), "{err}");
         }
     }
 

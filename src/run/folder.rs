@@ -1,4 +1,4 @@
-//! The layout of a run folder, its checkpoints, and its log.
+//! The layout of a run folder, its lock, its checkpoints, and its log.
 
 use std::fs::{self, OpenOptions};
 use std::io::Write;
@@ -6,6 +6,20 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use super::RunError;
+use crate::fsutil::{self, FileLock};
+
+/// What a start writes before `config.toml`, the file that makes a folder a
+/// run folder (written last): a folder holding only these is a start that
+/// was killed, and is cleared by the next start.
+const START_FILES: [&str; 6] = [
+    "program.ir",
+    "metrics.csv",
+    "metrics.jsonl",
+    "log.txt",
+    "spec",
+    "checkpoints",
+];
+const LOCK_FILE: &str = ".lock";
 
 /// A run folder on disk.
 #[derive(Clone, Debug)]
@@ -54,34 +68,82 @@ pub enum Which {
 }
 
 impl RunFolder {
-    /// Makes a new run folder; an existing non-empty folder is an error, so a
-    /// run never overwrites another.
-    pub fn create(root: &Path) -> Result<RunFolder, RunError> {
-        if root.exists() {
-            let empty = fs::read_dir(root)
-                .map_err(|e| RunError::io(format!("cannot read {}", root.display()), e))?
-                .next()
-                .is_none();
-            if !empty {
-                return Err(RunError::invalid(format!(
-                    "the run folder {} already exists; continue it with `pbrsc train --resume {}` or choose another --out",
-                    root.display(),
-                    root.display()
-                )));
-            }
-        }
+    /// Makes a new run folder and locks it; an existing run folder is an
+    /// error, so a run never overwrites another. A folder left by a start
+    /// that was killed before it wrote `config.toml` is cleared first.
+    pub fn create(root: &Path) -> Result<(RunFolder, FileLock), RunError> {
+        fs::create_dir_all(root)
+            .map_err(|e| RunError::io(format!("cannot create {}", root.display()), e))?;
         let folder = RunFolder {
             root: root.to_path_buf(),
         };
-        for dir in [
-            folder.root.clone(),
-            folder.checkpoints_dir(),
-            folder.spec_dir(),
-        ] {
+        let lock = folder.lock()?;
+        if folder.config_path().exists() {
+            return Err(RunError::invalid(format!(
+                "the run folder {} already exists; continue it with `pbrsc train --resume {}` or choose another --out",
+                root.display(),
+                root.display()
+            )));
+        }
+        folder.clear_killed_start()?;
+        for dir in [folder.checkpoints_dir(), folder.spec_dir()] {
             fs::create_dir_all(&dir)
                 .map_err(|e| RunError::io(format!("cannot create {}", dir.display()), e))?;
         }
-        Ok(folder)
+        Ok((folder, lock))
+    }
+
+    /// Takes the folder's lock: one process writes a run folder at a time.
+    /// The kernel releases it when the process ends, however it ends.
+    pub fn lock(&self) -> Result<FileLock, RunError> {
+        let path = self.root.join(LOCK_FILE);
+        match FileLock::try_acquire(&path) {
+            Ok(Ok(lock)) => Ok(lock),
+            Ok(Err(holder)) => Err(RunError::Busy {
+                folder: self.root.clone(),
+                holder,
+            }),
+            Err(e) => Err(RunError::io(format!("cannot lock {}", path.display()), e)),
+        }
+    }
+
+    /// Removes what a killed start left (only [`START_FILES`] and
+    /// temporaries; anything else is an error, and nothing is removed).
+    /// The caller holds the lock.
+    fn clear_killed_start(&self) -> Result<(), RunError> {
+        let foreign = foreign_entries(&self.root)?;
+        if !foreign.is_empty() {
+            return Err(RunError::invalid(format!(
+                "{} exists and is not a run folder (it has no config.toml, and holds {}); \
+                 choose another --out, or move it away",
+                self.root.display(),
+                foreign.join(", ")
+            )));
+        }
+        let fail = |p: &Path, e| RunError::io(format!("cannot remove {}", p.display()), e);
+        for name in START_FILES {
+            let path = self.root.join(name);
+            if path.is_dir() {
+                fs::remove_dir_all(&path).map_err(|e| fail(&path, e))?;
+            } else if path.exists() {
+                fs::remove_file(&path).map_err(|e| fail(&path, e))?;
+            }
+        }
+        fsutil::remove_temporaries(&self.root).map_err(|e| fail(&self.root, e))?;
+        Ok(())
+    }
+
+    /// Removes the temporaries of writes that were killed before their
+    /// rename (in the folder and its checkpoints); returns how many. The
+    /// caller holds the lock.
+    pub(crate) fn remove_temporaries(&self) -> Result<usize, RunError> {
+        let mut removed = 0;
+        for dir in [self.root.clone(), self.checkpoints_dir(), self.spec_dir()] {
+            removed += fsutil::remove_temporaries(&dir)
+                .map_err(|e| RunError::io(format!("cannot clean {}", dir.display()), e))?
+                .len();
+        }
+        Ok(removed)
     }
 
     /// Opens an existing run folder (one with a `config.toml`).
@@ -221,6 +283,35 @@ impl RunFolder {
     }
 }
 
+/// What a folder without `config.toml` holds that no start of a run writes
+/// (a checkpoint counts: a start writes none); empty for a killed start.
+pub(crate) fn foreign_entries(root: &Path) -> Result<Vec<String>, RunError> {
+    let names = |dir: &Path| -> Result<Vec<String>, RunError> {
+        match fs::read_dir(dir) {
+            Ok(entries) => Ok(entries
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+            Err(e) => Err(RunError::io(format!("cannot read {}", dir.display()), e)),
+        }
+    };
+    let mut foreign: Vec<String> = names(root)?
+        .into_iter()
+        .filter(|n| n != LOCK_FILE && !START_FILES.contains(&n.as_str()))
+        .filter(|n| !fsutil::is_temporary(n))
+        .collect();
+    let checkpoints = root.join("checkpoints");
+    foreign.extend(
+        names(&checkpoints)?
+            .into_iter()
+            .filter(|n| !fsutil::is_temporary(n))
+            .map(|n| format!("checkpoints/{n}")),
+    );
+    foreign.sort();
+    Ok(foreign)
+}
+
 /// `2026-12-12T14:03:09Z`.
 pub(crate) fn utc_now() -> String {
     let secs = SystemTime::now()
@@ -273,7 +364,7 @@ mod tests {
     fn checkpoints_are_listed_in_order_and_pruned_oldest_first() {
         let dir = std::env::temp_dir().join(format!("pbrsc-folder-{}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
-        let folder = RunFolder::create(&dir).unwrap();
+        let (folder, _lock) = RunFolder::create(&dir).unwrap();
         for it in [100, 5, 50] {
             fs::write(folder.checkpoint_path(it), b"x").unwrap();
         }
@@ -284,7 +375,13 @@ mod tests {
         folder.prune_checkpoints(2).unwrap();
         let its: Vec<u64> = folder.checkpoints().into_iter().map(|c| c.0).collect();
         assert_eq!(its, vec![50, 100]);
-        // A run never writes into another run's folder.
+        // A run never writes into another run's folder, nor starts in a
+        // locked one.
+        assert!(matches!(
+            RunFolder::create(&dir).unwrap_err(),
+            RunError::Busy { .. }
+        ));
+        drop(_lock);
         fs::write(folder.config_path(), b"").unwrap();
         assert!(
             RunFolder::create(&dir)
@@ -292,6 +389,25 @@ mod tests {
                 .to_string()
                 .contains("--resume")
         );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_killed_start_is_cleared_and_a_foreign_folder_is_kept() {
+        let dir = std::env::temp_dir().join(format!("pbrsc-start-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        let (folder, lock) = RunFolder::create(&dir).unwrap();
+        fs::write(folder.log_path(), "start").unwrap();
+        fs::write(folder.checkpoints_dir().join(".iter_000001.ckpt.tmp-7"), "x").unwrap();
+        drop(lock);
+        let (folder, lock) = RunFolder::create(&dir).unwrap();
+        assert!(!folder.log_path().exists());
+        assert!(fs::read_dir(folder.checkpoints_dir()).unwrap().next().is_none());
+        drop(lock);
+        fs::write(dir.join("notes.md"), "mine").unwrap();
+        let err = RunFolder::create(&dir).unwrap_err().to_string();
+        assert!(err.contains("notes.md"), "{err}");
+        assert!(dir.join("notes.md").exists() && folder.spec_dir().exists());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,8 +1,10 @@
 //! Per-iteration metrics of a run: one CSV row and one JSON line per iteration.
 //!
-//! Both files are appended as the run goes (a crash loses at most the row
-//! being written); on resume they are cut back, atomically, to the
-//! checkpoint's iteration so that repeated iterations never appear twice.
+//! Both files are appended as the run goes (a crash tears at most the row
+//! being written, the last); a checkpoint commits the rows before it (they
+//! are synced first). On resume both are rewritten, atomically, from
+//! `metrics.jsonl`'s rows up to the checkpoint's iteration, so that no
+//! iteration appears twice or goes missing.
 
 use serde::{Deserialize, Serialize};
 use std::fs::OpenOptions;
@@ -154,24 +156,103 @@ impl MetricsRow {
     }
 }
 
-/// Reads a run's metrics (from `metrics.jsonl`).
+/// A run's `metrics.jsonl` as read: its rows, and what was wrong with its end.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MetricsLog {
+    /// Whether the file exists at all.
+    pub present: bool,
+    /// Its rows, iterations strictly increasing.
+    pub rows: Vec<MetricsRow>,
+    /// The line number of a last line that does not parse (a write cut
+    /// short by a crash, or one in progress), left out of `rows`.
+    pub torn_line: Option<usize>,
+}
+
+impl MetricsLog {
+    /// Iterations missing between 1 and the last row, as ranges (`4-6`).
+    pub fn gaps(&self) -> Vec<String> {
+        let mut gaps = Vec::new();
+        let mut next = 1;
+        for row in &self.rows {
+            if row.iteration > next {
+                gaps.push(match row.iteration - 1 {
+                    last if last == next => next.to_string(),
+                    last => format!("{next}-{last}"),
+                });
+            }
+            next = row.iteration + 1;
+        }
+        gaps
+    }
+}
+
+/// Reads a run's metrics (from `metrics.jsonl`), a torn last line left out.
 pub fn read_metrics(folder: &RunFolder) -> Result<Vec<MetricsRow>, RunError> {
+    Ok(read_metrics_log(folder)?.rows)
+}
+
+/// Reads a run's `metrics.jsonl`. A last line that does not parse is
+/// reported, not an error (a crash mid-write leaves one); any other bad line,
+/// and an iteration out of order or repeated, is an error naming file and line.
+pub fn read_metrics_log(folder: &RunFolder) -> Result<MetricsLog, RunError> {
     let path = folder.metrics_jsonl();
-    let text = match std::fs::read_to_string(&path) {
-        Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+    let text = match std::fs::read(&path) {
+        Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(MetricsLog::default()),
         Err(e) => return Err(RunError::io(format!("cannot read {}", path.display()), e)),
     };
-    text.lines()
+    let lines: Vec<(usize, &str)> = text
+        .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|source| RunError::Json {
-                what: format!("{}:{}: not a metrics row", path.display(), i + 1),
-                source,
-            })
-        })
-        .collect()
+        .map(|(i, l)| (i + 1, l))
+        .collect();
+    let mut log = MetricsLog {
+        present: true,
+        ..MetricsLog::default()
+    };
+    let mut lines_of: Vec<usize> = Vec::new();
+    for (k, &(number, line)) in lines.iter().enumerate() {
+        let row: MetricsRow = match serde_json::from_str(line) {
+            Ok(row) => row,
+            Err(_) if k + 1 == lines.len() => {
+                log.torn_line = Some(number);
+                break;
+            }
+            Err(source) => {
+                return Err(RunError::Json {
+                    what: format!(
+                        "{}:{number}: not a metrics row, and not the last line (a torn last line is \
+                         dropped; this one is damaged or edited)",
+                        path.display()
+                    ),
+                    source,
+                });
+            }
+        };
+        if let Some(last) = log.rows.last()
+            && row.iteration <= last.iteration
+        {
+            let earlier = log.rows.iter().position(|r| r.iteration == row.iteration);
+            let what = match earlier {
+                Some(at) => format!(
+                    "iteration {} again (also line {}): two processes wrote this run at once",
+                    row.iteration, lines_of[at]
+                ),
+                None => format!(
+                    "iteration {} after iteration {}: rows out of order",
+                    row.iteration, last.iteration
+                ),
+            };
+            return Err(RunError::invalid(format!(
+                "{}:{number}: {what}; remove the rows that do not belong",
+                path.display()
+            )));
+        }
+        lines_of.push(number);
+        log.rows.push(row);
+    }
+    Ok(log)
 }
 
 /// Appends rows to a run's metrics files.
@@ -181,31 +262,78 @@ pub(crate) struct MetricsWriter {
     term_names: Vec<String>,
 }
 
+/// The rows a resume keeps, and what it drops, in words.
+#[derive(Debug)]
+pub(crate) struct KeptMetrics {
+    pub rows: Vec<MetricsRow>,
+    pub notices: Vec<String>,
+}
+
 impl MetricsWriter {
-    /// Starts the files of a new run (headers only), or, resuming, cuts them
-    /// back to the rows up to `keep_through`.
-    pub fn open(
-        folder: &RunFolder,
-        term_names: &[String],
-        keep_through: Option<u64>,
-    ) -> Result<Self, RunError> {
-        let writer = MetricsWriter {
+    pub fn new(folder: &RunFolder, term_names: &[String]) -> Self {
+        MetricsWriter {
             csv: folder.metrics_csv(),
             jsonl: folder.metrics_jsonl(),
             term_names: term_names.to_vec(),
-        };
-        let rows = match keep_through {
-            None => Vec::new(),
-            Some(last) => read_metrics(folder)?
-                .into_iter()
-                .filter(|r| r.iteration <= last)
-                .collect(),
-        };
-        writer.rewrite(&rows)?;
-        Ok(writer)
+        }
     }
 
-    fn rewrite(&self, rows: &[MetricsRow]) -> Result<(), RunError> {
+    /// The rows a resume from iteration `through` keeps: exactly iterations
+    /// 1 to `through` (rows after it were never committed: a checkpoint
+    /// commits them). Reads only; the caller rewrites the files with
+    /// [`MetricsWriter::rewrite`] once the resume is sure to go ahead.
+    pub fn keep_through(folder: &RunFolder, through: u64) -> Result<KeptMetrics, RunError> {
+        let path = folder.metrics_jsonl();
+        let log = read_metrics_log(folder)?;
+        if !log.present && through > 0 {
+            return Err(RunError::invalid(format!(
+                "{} is missing, but the run has a checkpoint of iteration {through}: the rows of \
+                 iterations 1-{through} would be lost (metrics.csv, left as it is, is made from it); \
+                 restore it",
+                path.display()
+            )));
+        }
+        let mut notices = Vec::new();
+        let (rows, after): (Vec<MetricsRow>, Vec<MetricsRow>) =
+            log.rows.into_iter().partition(|r| r.iteration <= through);
+        let missing = !rows.iter().map(|r| r.iteration).eq(1..=through);
+        if missing {
+            let have = rows.last().map_or(0, |r| r.iteration);
+            let gaps = MetricsLog {
+                rows: rows.clone(),
+                ..MetricsLog::default()
+            }
+            .gaps();
+            let lost = if have < through {
+                format!("{}-{through}", have + 1)
+            } else {
+                String::new()
+            };
+            let all: Vec<String> = gaps.into_iter().chain([lost]).filter(|g| !g.is_empty()).collect();
+            return Err(RunError::invalid(format!(
+                "{} lacks the rows of iterations {} before the checkpoint of iteration {through}; \
+                 restore the file, or resume from a checkpoint its rows reach (`--checkpoint N`)",
+                path.display(),
+                all.join(", ")
+            )));
+        }
+        if let (Some(first), Some(last)) = (after.first(), after.last()) {
+            notices.push(format!(
+                "dropped the metrics of iterations {}-{} (after the checkpoint; they are trained again)",
+                first.iteration, last.iteration
+            ));
+        }
+        if let Some(line) = log.torn_line {
+            notices.push(format!(
+                "dropped a torn last line of {} (line {line}, a write cut short)",
+                path.display()
+            ));
+        }
+        Ok(KeptMetrics { rows, notices })
+    }
+
+    /// Writes both files afresh (atomically), holding `rows`.
+    pub fn rewrite(&self, rows: &[MetricsRow]) -> Result<(), RunError> {
         let mut csv = MetricsRow::csv_header(&self.term_names);
         csv.push('\n');
         let mut jsonl = String::new();
@@ -226,6 +354,17 @@ impl MetricsWriter {
             &serde_json::to_string(row).expect("metrics serialise"),
         )
     }
+
+    /// Makes the appended rows durable: called before a checkpoint, which
+    /// commits them, so that no power loss keeps a checkpoint and loses its rows.
+    pub(crate) fn sync(&self) -> Result<(), RunError> {
+        for path in [&self.csv, &self.jsonl] {
+            std::fs::File::open(path)
+                .and_then(|f| f.sync_all())
+                .map_err(|e| RunError::io(format!("cannot sync {}", path.display()), e))?;
+        }
+        Ok(())
+    }
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
@@ -233,13 +372,22 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
         .map_err(|e| RunError::io(format!("cannot write {}", path.display()), e))
 }
 
+/// One `write` per line, so that a crash leaves at most one torn line, the last.
 fn append(path: &Path, line: &str) -> Result<(), RunError> {
+    let fail = |e| RunError::io(format!("cannot write {}", path.display()), e);
     let mut file = OpenOptions::new()
         .append(true)
         .open(path)
         .map_err(|e| RunError::io(format!("cannot open {}", path.display()), e))?;
-    writeln!(file, "{line}")
-        .map_err(|e| RunError::io(format!("cannot write {}", path.display()), e))
+    let text = format!("{line}\n");
+    let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let hook = format!("mid-append:{name}");
+    if cfg!(debug_assertions) && std::env::var("PBRSC_TEST_HOOK").is_ok_and(|h| h == hook) {
+        let half = text.len() / 2;
+        file.write_all(&text.as_bytes()[..half]).map_err(fail)?;
+        fsutil::test_hook(&hook);
+    }
+    file.write_all(text.as_bytes()).map_err(fail)
 }
 
 #[cfg(test)]
@@ -279,16 +427,46 @@ mod tests {
     fn metrics_read_back_bit_for_bit_and_keep_their_bits_through_a_resume() {
         let root = std::env::temp_dir().join(format!("pbrsc-metrics-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
-        let folder = RunFolder::create(&root).unwrap();
+        let (folder, _lock) = RunFolder::create(&root).unwrap();
         let names = ["height".to_string(), "lin_vel".to_string()];
-        let writer = MetricsWriter::open(&folder, &names, None).unwrap();
+        let writer = MetricsWriter::new(&folder, &names);
+        writer.rewrite(&[]).unwrap();
         for i in 1..=3 {
             writer.append(&row(i)).unwrap();
         }
         assert_eq!(read_metrics(&folder).unwrap(), [row(1), row(2), row(3)]);
         // A resume from iteration 2 rewrites the rows it keeps from what it read.
-        MetricsWriter::open(&folder, &names, Some(2)).unwrap();
+        let kept = MetricsWriter::keep_through(&folder, 2).unwrap();
+        assert_eq!(kept.notices.len(), 1, "{:?}", kept.notices);
+        writer.rewrite(&kept.rows).unwrap();
         assert_eq!(read_metrics(&folder).unwrap(), [row(1), row(2)]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn a_torn_last_line_is_dropped_and_a_torn_middle_line_is_an_error() {
+        let root = std::env::temp_dir().join(format!("pbrsc-torn-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let (folder, _lock) = RunFolder::create(&root).unwrap();
+        let line = |i| serde_json::to_string(&row(i)).unwrap();
+        let torn = &line(3)[..40];
+        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n{torn}", line(1), line(2))).unwrap();
+        let log = read_metrics_log(&folder).unwrap();
+        assert_eq!((log.rows.len(), log.torn_line), (2, Some(3)));
+        let kept = MetricsWriter::keep_through(&folder, 2).unwrap();
+        assert!(kept.notices[0].contains("line 3"), "{:?}", kept.notices);
+        assert!(MetricsWriter::keep_through(&folder, 3).unwrap_err().to_string().contains("3-3"));
+        std::fs::write(folder.metrics_jsonl(), format!("{}\n{torn}\n{}\n", line(1), line(2))).unwrap();
+        let err = read_metrics_log(&folder).unwrap_err().to_string();
+        assert!(err.contains("metrics.jsonl:2"), "{err}");
+        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n{}\n", line(1), line(2), line(2))).unwrap();
+        let err = read_metrics_log(&folder).unwrap_err().to_string();
+        assert!(err.contains(":3: iteration 2 again (also line 2)"), "{err}");
+        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n", line(1), line(4))).unwrap();
+        assert_eq!(read_metrics_log(&folder).unwrap().gaps(), ["2-3"]);
+        std::fs::remove_file(folder.metrics_jsonl()).unwrap();
+        assert!(MetricsWriter::keep_through(&folder, 2).unwrap_err().to_string().contains("missing"));
+        assert!(MetricsWriter::keep_through(&folder, 0).unwrap().rows.is_empty());
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

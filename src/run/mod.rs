@@ -20,14 +20,16 @@ mod metrics;
 mod playback;
 mod spec;
 mod train;
+mod verify;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
-pub(crate) use folder::utc_now;
+pub(crate) use folder::{foreign_entries, utc_now};
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
-pub use metrics::{MetricsRow, read_metrics};
+pub use metrics::{MetricsLog, MetricsRow, read_metrics, read_metrics_log};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};
 pub use train::{TrainOptions, TrainOutcome, build_env, train};
+pub use verify::{intact_checkpoints_before, older_checkpoints_hint, verify_checkpoint};
 
 use crate::env::EnvError;
 use crate::train::{CheckpointError, ConfigError, PolicyError, TrainError};
@@ -82,6 +84,15 @@ pub enum RunError {
         what: String,
         #[source]
         source: serde_json::Error,
+    },
+    /// Another process writes the run folder (it holds its lock).
+    #[error(
+        "{} is being written by {holder}: a run folder has one writer at a time; wait for it to end, or stop it",
+        folder.display()
+    )]
+    Busy {
+        folder: std::path::PathBuf,
+        holder: crate::fsutil::LockHolder,
     },
     /// Anything else, said in full.
     #[error("{0}")]

@@ -10,9 +10,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::metrics::MetricsWriter;
 use super::spec::save_spec;
-use super::{MetricsRow, RunConfig, RunError, RunFolder, read_metrics};
+use super::verify::{older_checkpoints_hint, verify_checkpoint};
+use super::{MetricsRow, RunConfig, RunError, RunFolder, Which};
 use crate::driver::Compiled;
 use crate::env::{HumanoidEnv, SpecEnv};
+use crate::fsutil::FileLock;
 use crate::ir::Program;
 use crate::train::{TrainError, Trainer};
 use crate::{Shaping, fsutil};
@@ -27,17 +29,23 @@ pub enum TrainOptions {
         config: Box<RunConfig>,
         out: Option<PathBuf>,
     },
-    /// Continue the run in this folder; `iterations` raises its total.
+    /// Continue the run in this folder, from its newest checkpoint or the
+    /// one of iteration `checkpoint` (from iteration 0 when it has none);
+    /// `iterations` changes its total.
     Resume {
         folder: PathBuf,
         iterations: Option<u64>,
+        checkpoint: Option<u64>,
     },
 }
 
 /// How a run ended (errors aside).
 #[derive(Debug, PartialEq)]
 pub enum TrainOutcome {
-    Finished { folder: PathBuf, iterations: u64 },
+    /// Trained from iteration `from` (exclusive) to `to`, the run's total.
+    Finished { folder: PathBuf, from: u64, to: u64 },
+    /// Nothing to do: the run is at its total already.
+    AlreadyFinished { folder: PathBuf, iterations: u64 },
     Interrupted { folder: PathBuf, iteration: u64 },
 }
 
@@ -81,6 +89,8 @@ fn default_folder(spec_path: &Path, variant: Shaping, seed: u64) -> PathBuf {
 
 struct Session {
     folder: RunFolder,
+    /// Held while the session lives: one writer per run folder.
+    _lock: FileLock,
     config: RunConfig,
     trainer: Trainer<SpecEnv>,
     metrics: MetricsWriter,
@@ -97,9 +107,9 @@ fn start_new(
     out: Option<PathBuf>,
 ) -> Result<Session, RunError> {
     let program = &compiled.program;
+    config.check_memory(1)?;
     let root = out.unwrap_or_else(|| default_folder(spec_path, program.variant(), config.seed));
-    let folder = RunFolder::create(&root)?;
-    write(&folder.config_path(), config.to_toml().as_bytes())?;
+    let (folder, lock) = RunFolder::create(&root)?;
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
     write(&folder.program_path(), program.dump().as_bytes())?;
     let trainer = Trainer::new(run_env(&config, program)?, &config.ppo, config.seed)
@@ -107,7 +117,11 @@ fn start_new(
             what: "cannot start training".into(),
             source,
         })?
-        .with_spec_hash(record.fingerprint.clone());
+        .with_spec_hash(record.fingerprint.clone())
+        .with_run_config(config.to_toml());
+    let term_names = term_names(&trainer);
+    let metrics = MetricsWriter::new(&folder, &term_names);
+    metrics.rewrite(&[])?;
     folder.log(&format!(
         "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
         spec_path.display(),
@@ -118,43 +132,195 @@ fn start_new(
         config.iterations,
         config.seed
     ))?;
-    Session::open(folder, config, trainer, None, 0.0)
+    // Last: a folder is a run folder once its config.toml exists.
+    write(&folder.config_path(), config.to_toml().as_bytes())?;
+    Ok(Session {
+        folder,
+        _lock: lock,
+        config,
+        trainer,
+        metrics,
+        term_names,
+        wall_before: 0.0,
+    })
 }
 
-fn resume(root: &Path, iterations: Option<u64>) -> Result<Session, RunError> {
+fn term_names(trainer: &Trainer<SpecEnv>) -> Vec<String> {
+    trainer.terms().iter().map(|t| t.name.clone()).collect()
+}
+
+/// Where a resume starts: a checkpoint checked against the folder, or
+/// iteration 0 of a run that has none.
+struct Start {
+    iteration: u64,
+    checkpoint: Option<PathBuf>,
+}
+
+/// Picks and checks the checkpoint a resume starts from.
+fn resume_start(
+    folder: &RunFolder,
+    config: &RunConfig,
+    asked: Option<u64>,
+) -> Result<Start, RunError> {
+    let root = folder.root().display().to_string();
+    let (iteration, path) = match asked {
+        Some(n) => folder.checkpoint(Which::Exactly(n))?,
+        None => match folder.latest_checkpoint() {
+            Some(found) => found,
+            None => {
+                return Ok(Start {
+                    iteration: 0,
+                    checkpoint: None,
+                });
+            }
+        },
+    };
+    if let Err(e) = verify_checkpoint(folder, config, iteration, &path) {
+        let how = |n: u64| format!("pbrsc train --resume {root} --checkpoint {n}");
+        let hint = older_checkpoints_hint(folder, config, iteration, &how);
+        return Err(RunError::Invalid(format!(
+            "{}\n{hint}; the checkpoints after the one used are set aside (renamed *.discarded)",
+            crate::errors::chain(&e)
+        )));
+    }
+    Ok(Start {
+        iteration,
+        checkpoint: Some(path),
+    })
+}
+
+/// The run's new total: `asked`, or the one it has; `None` when there is
+/// nothing to do (the newest checkpoint is at the total); an error when the
+/// total does not lie past the start.
+fn resume_target(
+    root: &Path,
+    config: &RunConfig,
+    start: u64,
+    asked: Option<u64>,
+    checkpoint_asked: bool,
+) -> Result<Option<u64>, RunError> {
+    let total = asked.unwrap_or(config.iterations);
+    if total == start && total == config.iterations && !checkpoint_asked {
+        return Ok(None);
+    }
+    if total <= start {
+        let flag = match asked {
+            Some(n) => format!("--iterations {n}"),
+            None => format!("its config's {total} iterations"),
+        };
+        return Err(RunError::invalid(format!(
+            "{flag}: {} starts at iteration {start}; give more --iterations to continue it \
+             (nothing was changed)",
+            root.display()
+        )));
+    }
+    Ok(Some(total))
+}
+
+/// A resume that goes ahead, or the total of a run that is finished already.
+enum Resumed {
+    Session(Box<Session>),
+    Finished(u64),
+}
+
+/// Continues a run. Everything is read and checked first; the folder
+/// changes only once the resume is sure to go ahead.
+fn resume(
+    root: &Path,
+    iterations: Option<u64>,
+    checkpoint: Option<u64>,
+    out: &mut dyn Write,
+) -> Result<Resumed, RunError> {
+    let lock = RunFolder::open(root)?.lock()?;
     let super::LoadedRun {
         folder,
         mut config,
         compiled,
         spec: record,
     } = super::load_run(root)?;
-    if let Some(n) = iterations {
-        config.iterations = n;
-        write(&folder.config_path(), config.to_toml().as_bytes())?;
-    }
-    let (iteration, checkpoint) = folder.latest_checkpoint().ok_or_else(|| {
-        RunError::invalid(format!(
-            "{} has no checkpoint to resume from; start it again with `pbrsc train`",
-            root.display()
-        ))
-    })?;
+    let start = resume_start(&folder, &config, checkpoint)?;
+    let Some(total) = resume_target(
+        root,
+        &config,
+        start.iteration,
+        iterations,
+        checkpoint.is_some(),
+    )?
+    else {
+        return Ok(Resumed::Finished(config.iterations));
+    };
+    let before = config.iterations;
+    config.iterations = total;
+    config.validate()?;
+    config.check_memory(1)?;
+    let kept = MetricsWriter::keep_through(&folder, start.iteration)?;
     let env = run_env(&config, &compiled.program)?;
-    let trainer = Trainer::resume(env, &checkpoint, &record.fingerprint).map_err(|source| {
-        RunError::Train {
-            what: format!("cannot resume from {}", checkpoint.display()),
-            source,
+    let trainer = match &start.checkpoint {
+        Some(path) => Trainer::resume(env, path, &record.fingerprint).map_err(|source| {
+            RunError::Train {
+                what: format!("cannot resume from {}", path.display()),
+                source,
+            }
+        })?,
+        None => Trainer::new(env, &config.ppo, config.seed)
+            .map_err(|source| RunError::Train {
+                what: "cannot start training".into(),
+                source,
+            })?
+            .with_spec_hash(record.fingerprint.clone()),
+    }
+    .with_run_config(config.to_toml());
+    // Committed from here on.
+    let mut notices = kept.notices;
+    let cleaned = folder.remove_temporaries()?;
+    if cleaned > 0 {
+        notices.push(format!("removed {cleaned} temporary file(s) of writes that were cut short"));
+    }
+    for (it, path) in folder.checkpoints() {
+        if it > start.iteration {
+            set_aside(&path)?;
+            notices.push(format!("set aside the checkpoint of iteration {it} (after the start)"));
         }
-    })?;
-    let wall_before = read_metrics(&folder)?
-        .iter()
-        .rfind(|r| r.iteration <= iteration)
-        .map_or(0.0, |r| r.wall_seconds);
-    folder.log(&format!(
-        "resume: from {} (iteration {iteration}), to {} iterations",
-        checkpoint.display(),
-        config.iterations
-    ))?;
-    Session::open(folder, config, trainer, Some(iteration), wall_before)
+    }
+    if total != before {
+        write(&folder.config_path(), config.to_toml().as_bytes())?;
+        notices.push(format!("iterations: {before} -> {total} (config.toml updated)"));
+    }
+    let term_names = term_names(&trainer);
+    let metrics = MetricsWriter::new(&folder, &term_names);
+    metrics.rewrite(&kept.rows)?;
+    let from = match &start.checkpoint {
+        Some(path) => format!("{} (iteration {})", path.display(), start.iteration),
+        None => "iteration 0 (no checkpoint yet: a fresh start with the run's saved settings and spec)".into(),
+    };
+    let _ = writeln!(
+        out,
+        "resuming {} from {from} to {total} iterations, with the settings in its config.toml",
+        root.display()
+    );
+    for notice in &notices {
+        let _ = writeln!(out, "note: {notice}");
+        folder.log(&format!("note: {notice}"))?;
+    }
+    folder.log(&format!("resume: from {from}, to {total} iterations"))?;
+    Ok(Resumed::Session(Box::new(Session {
+        wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),
+        folder,
+        _lock: lock,
+        config,
+        trainer,
+        metrics,
+        term_names,
+    })))
+}
+
+/// `iter_000012.ckpt` -> `iter_000012.ckpt.discarded`: no longer a
+/// checkpoint of the run (it lies after where the run goes on), but kept.
+fn set_aside(path: &Path) -> Result<(), RunError> {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".discarded");
+    std::fs::rename(path, &name)
+        .map_err(|e| RunError::io(format!("cannot set aside {}", path.display()), e))
 }
 
 /// The run's env: its config, its program, its env seed.
@@ -168,27 +334,9 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
 }
 
 impl Session {
-    /// A trainer at work on `folder`, its metrics opened (and cut back to
-    /// `resumed_at`, the checkpoint's iteration, when resuming).
-    fn open(
-        folder: RunFolder,
-        config: RunConfig,
-        trainer: Trainer<SpecEnv>,
-        resumed_at: Option<u64>,
-        wall_before: f64,
-    ) -> Result<Session, RunError> {
-        let term_names: Vec<String> = trainer.terms().iter().map(|t| t.name.clone()).collect();
-        let metrics = MetricsWriter::open(&folder, &term_names, resumed_at)?;
-        Ok(Session {
-            folder,
-            config,
-            trainer,
-            metrics,
-            term_names,
-            wall_before,
-        })
-    }
+    /// Writes a checkpoint, which commits the metrics rows before it.
     fn checkpoint(&self) -> Result<PathBuf, RunError> {
+        self.metrics.sync()?;
         let path = self.folder.checkpoint_path(self.trainer.iterations_done());
         (self.trainer.save_checkpoint(&path)).map_err(|source| RunError::Train {
             what: format!("cannot write the checkpoint {}", path.display()),
@@ -245,9 +393,19 @@ pub fn train(
             config,
             out,
         } => start_new(&compiled, shaping, &spec_path, *config, out)?,
-        TrainOptions::Resume { folder, iterations } => resume(&folder, iterations)?,
+        TrainOptions::Resume {
+            folder,
+            iterations,
+            checkpoint,
+        } => match resume(&folder, iterations, checkpoint, out)? {
+            Resumed::Session(session) => *session,
+            Resumed::Finished(iterations) => {
+                return Ok(TrainOutcome::AlreadyFinished { folder, iterations });
+            }
+        },
     };
     let root = session.folder.root().to_path_buf();
+    let first = session.trainer.iterations_done();
     let _ = writeln!(out, "run folder: {}", root.display());
     let control_dt = session.trainer.env().humanoid().control_dt() as f64;
     let total = session.config.iterations;
@@ -300,7 +458,8 @@ pub fn train(
         .log(&format!("finished: checkpoint {}", path.display()))?;
     Ok(TrainOutcome::Finished {
         folder: root,
-        iterations: total,
+        from: first,
+        to: total,
     })
 }
 

@@ -80,7 +80,7 @@ fn bad_settings_are_errors_that_name_the_key() {
         ),
         (
             "num_mini_batches = 0",
-            "invalid PPO setting `num_mini_batches`: must be at least 1, got 0",
+            "invalid PPO setting `num_mini_batches`: must be in 1..=65536, got 0",
         ),
         (
             "min_learning_rate = 0.1",

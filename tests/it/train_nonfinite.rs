@@ -47,7 +47,8 @@ fn a_nan_reward_term_names_the_term_and_env_and_rolls_back() {
         }
     );
     assert!(error.value.is_nan());
-    assert_eq!(error.iteration, 1);
+    // The second iteration, counted from 1 as the progress bar counts.
+    assert_eq!(error.iteration, 2);
     assert!(error.rolled_back);
     assert!(
         message.contains("reward term `upright` of env 5 at rollout step 6"),
