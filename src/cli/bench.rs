@@ -129,15 +129,21 @@ pub(super) fn file_stem(path: &Path) -> String {
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-/// Ctrl-C reaches the jobs too (one process group): they save checkpoints;
-/// this process stops starting new ones and waits for them.
+/// Ctrl-C or SIGTERM: this process passes it on to the jobs once (each in a
+/// process group of its own), stops starting new ones and waits for them to
+/// save their checkpoints. A report being built when it comes is finished
+/// (it reads finished runs only). A second signal quits at once: the jobs die
+/// with this process, their `train` saving a checkpoint if it can.
 fn watch_for_interrupt() {
     let _ = ctrlc::set_handler(|| {
-        if !INTERRUPTED.swap(true, Ordering::SeqCst) {
-            eprintln!(
-                "\ninterrupt: the runs save a checkpoint and stop; run the same command to continue"
-            );
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            eprintln!("\ninterrupt again: quitting now; the runs stop too");
+            std::process::exit(130);
         }
+        eprintln!(
+            "\ninterrupt: running jobs save a checkpoint and stop, no new job starts (a report \
+             being built is finished); run the same command to continue (interrupt again to quit now)"
+        );
     });
 }
 

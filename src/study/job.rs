@@ -8,12 +8,14 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use super::StudyError;
-use super::state::{RunState, clear_unstarted};
-use crate::fsutil;
+use super::children::die_with_parent;
+use super::state::RunState;
+use crate::fsutil::{self, FileLock};
 
 /// What a job is asked to do.
 #[derive(Clone, Debug)]
@@ -84,6 +86,7 @@ pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
         std::fs::create_dir_all(dir)
             .map_err(|e| StudyError::io(format!("cannot create {}", dir.display()), e))?;
     }
+    wait_for_writer(&spec.run)?;
     let state = RunState::of(&spec.run, spec.iterations);
     let mut status = JobStatus {
         state: JobState::Running,
@@ -98,7 +101,9 @@ pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
     status.write(&spec.status)?;
     let args: Vec<String> = match state {
         RunState::Finished { .. } => Vec::new(),
-        RunState::Partial { .. } => vec![
+        // Without a checkpoint, a resume starts again from iteration 0 with
+        // the run's saved settings and spec.
+        RunState::Partial { .. } | RunState::Unstarted => vec![
             "train".into(),
             "--resume".into(),
             super::plan::utf8(&spec.run)?,
@@ -106,10 +111,6 @@ pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
             spec.iterations.to_string(),
             "--no-progress".into(),
         ],
-        RunState::Unstarted => {
-            clear_unstarted(&spec.run)?;
-            spec.train_args.clone()
-        }
         RunState::New => spec.train_args.clone(),
     };
     let code = if args.is_empty() {
@@ -133,8 +134,48 @@ pub fn run_job(spec: &JobSpec, exe: &Path) -> Result<i32, StudyError> {
     Ok(code)
 }
 
-/// Runs a child to its end; a child killed by a signal counts as exit 128 + signal.
+/// How long a job waits for another process to finish writing its run
+/// (a `pbrsc train` of a killed study saving its checkpoint).
+const WRITER_WAIT: Duration = Duration::from_secs(120);
+
+/// Waits until no process holds the run folder's lock, up to [`WRITER_WAIT`].
+/// The train process takes the lock itself; one that took it in between
+/// fails with a clear error, and the study's next run continues it.
+fn wait_for_writer(run: &Path) -> Result<(), StudyError> {
+    if !run.is_dir() {
+        return Ok(());
+    }
+    let path = run.join(".lock");
+    let started = Instant::now();
+    let mut said = false;
+    loop {
+        match FileLock::try_acquire(&path) {
+            Ok(Ok(_free)) => return Ok(()),
+            Ok(Err(holder)) if started.elapsed() < WRITER_WAIT => {
+                if !said {
+                    println!("pbrsc study-job: waiting for {holder} to finish writing {}", run.display());
+                    said = true;
+                }
+                std::thread::sleep(Duration::from_millis(200));
+            }
+            Ok(Err(holder)) => {
+                return Err(StudyError::invalid(format!(
+                    "{} is still being written by {holder} after {} s; stop it, or wait for it, \
+                     then run the same command again",
+                    run.display(),
+                    WRITER_WAIT.as_secs()
+                )));
+            }
+            Err(e) => return Err(StudyError::io(format!("cannot lock {}", path.display()), e)),
+        }
+    }
+}
+
+/// Runs a child to its end; a child killed by a signal counts as exit
+/// 128 + signal. The child gets SIGTERM if this process dies (it saves a
+/// checkpoint and stops).
 fn wait_for(command: &mut Command) -> Result<i32, StudyError> {
+    die_with_parent(command, libc::SIGTERM);
     let mut child = command
         .spawn()
         .map_err(|e| StudyError::io("cannot start `pbrsc train`", e))?;

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use super::StudyError;
 use super::backend::{JobCommand, JobOutcome, JobResult};
+use super::children::{die_with_parent, own_group, signal_group};
 use super::job::exit_code;
 
 struct Running {
@@ -20,8 +21,9 @@ struct Running {
 }
 
 /// Runs `jobs`, `parallel` at a time; returns one outcome per job, in order.
-/// After an interrupt no new job starts; running ones are waited for (they
-/// saw the Ctrl-C too and save a checkpoint).
+/// After an interrupt no new job starts; running ones get it once (each job
+/// runs in its own process group, which a terminal's Ctrl-C does not reach),
+/// save a checkpoint and are waited for.
 pub(crate) fn run_local(
     jobs: &[JobCommand],
     parallel: usize,
@@ -35,7 +37,14 @@ pub(crate) fn run_local(
     let mut pending: VecDeque<usize> = (0..jobs.len()).collect();
     let mut running: Vec<Running> = Vec::new();
     let mut done = 0;
+    let mut passed_on = false;
     loop {
+        if interrupt.load(Ordering::SeqCst) && !passed_on {
+            passed_on = true;
+            for job in &running {
+                signal_group(job.child.id(), libc::SIGINT);
+            }
+        }
         while running.len() < parallel.max(1) && !interrupt.load(Ordering::SeqCst) {
             let Some(index) = pending.pop_front() else {
                 break;
@@ -109,7 +118,13 @@ fn spawn(job: &JobCommand) -> Result<Child, StudyError> {
         .argv
         .split_first()
         .ok_or_else(|| StudyError::invalid(format!("the job of {} has no command", job.name)))?;
-    Command::new(program)
+    let mut command = Command::new(program);
+    // Its own group: signals reach the job once, through this process. The
+    // job dies with this process (SIGKILL; its `train` then gets SIGTERM
+    // and saves a checkpoint).
+    own_group(&mut command);
+    die_with_parent(&mut command, libc::SIGKILL);
+    command
         .args(args)
         .envs(job.env.iter().map(|(k, v)| (k, v)))
         .stdin(Stdio::null())

@@ -21,6 +21,7 @@
 //! ```
 
 mod backend;
+mod children;
 mod collect;
 mod execute;
 mod figures;

@@ -3,11 +3,12 @@
 //! an existing run is the one the study asks for; and the study folder's lock.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::StudyError;
 use super::plan::PlannedRun;
-use crate::run::{RunConfig, RunFolder, SpecRecord};
+use crate::fsutil::FileLock;
+use crate::run::{RunConfig, RunFolder, SpecRecord, foreign_entries};
 
 /// A run folder's progress towards `target` iterations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,10 +54,13 @@ impl RunState {
 pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     let config_path = run.folder.join("config.toml");
     if !config_path.exists() {
-        if run.folder.exists() && fs::read_dir(&run.folder).is_ok_and(|mut d| d.next().is_some()) {
+        // Empty, or a start that was killed (the job's start clears it).
+        let foreign = foreign_entries(&run.folder).map_err(StudyError::Settings)?;
+        if !foreign.is_empty() {
             return Err(StudyError::invalid(format!(
-                "{} exists but is not a run folder; move it away",
-                run.folder.display()
+                "{} exists but is not a run folder (it holds {}); move it away",
+                run.folder.display(),
+                foreign.join(", ")
             )));
         }
         return Ok(());
@@ -97,91 +101,18 @@ fn read(path: &Path) -> Result<String, StudyError> {
 
 /// `ppo.gamma: 0.99 asked, 0.98 found`, key by key.
 fn config_differences(asked: &RunConfig, found: &RunConfig) -> Vec<String> {
-    let comparable = |c: &RunConfig| {
-        let mut c = c.clone();
-        c.iterations = 0;
-        c.env.threads = 0;
-        toml::Table::try_from(c).expect("a run config serialises")
-    };
-    let mut out = Vec::new();
-    diff_tables("", &comparable(asked), &comparable(found), &mut out);
-    out
+    asked
+        .differences(found)
+        .into_iter()
+        .map(|(key, a, f)| format!("{key}: {a} asked, {f} found"))
+        .collect()
 }
 
-fn diff_tables(prefix: &str, asked: &toml::Table, found: &toml::Table, out: &mut Vec<String>) {
-    let mut keys: Vec<&String> = asked.keys().chain(found.keys()).collect();
-    keys.sort();
-    keys.dedup();
-    for key in keys {
-        let path = format!("{prefix}{key}");
-        match (asked.get(key), found.get(key)) {
-            (Some(toml::Value::Table(a)), Some(toml::Value::Table(f))) => {
-                diff_tables(&format!("{path}."), a, f, out)
-            }
-            (a, f) if a != f => {
-                let show = |v: Option<&toml::Value>| v.map_or("nothing".into(), show_value);
-                out.push(format!("{path}: {} asked, {} found", show(a), show(f)));
-            }
-            _ => {}
-        }
-    }
-}
-
-/// A setting as the user wrote it: an `f32` setting widened to a TOML float
-/// reads `0.99`, not `0.9900000095367432`.
-fn show_value(value: &toml::Value) -> String {
-    match value {
-        toml::Value::Float(f) if f64::from(*f as f32) == *f => (*f as f32).to_string(),
-        other => other.to_string(),
-    }
-}
-
-/// The files `pbrsc train` puts in a run folder before its first checkpoint.
-const RUN_FILES: [&str; 5] = [
-    "config.toml",
-    "program.ir",
-    "metrics.csv",
-    "metrics.jsonl",
-    "log.txt",
-];
-
-/// Empties a run folder that has no checkpoint, so the run can start again.
-/// Only what `pbrsc train` writes is removed; anything else is an error.
-pub(crate) fn clear_unstarted(folder: &Path) -> Result<(), StudyError> {
-    if RunState::of(folder, u64::MAX) != RunState::Unstarted {
-        return Err(StudyError::invalid(format!(
-            "{} is not a run folder without checkpoints; it is left as it is",
-            folder.display()
-        )));
-    }
-    let fail = |what: &Path, e| StudyError::io(format!("cannot remove {}", what.display()), e);
-    for name in RUN_FILES {
-        let path = folder.join(name);
-        if path.exists() {
-            fs::remove_file(&path).map_err(|e| fail(&path, e))?;
-        }
-    }
-    // `spec/` holds copies of the spec; `checkpoints/` no checkpoint (checked
-    // above), at most a temporary file of one being written.
-    for name in ["spec", "checkpoints"] {
-        let path = folder.join(name);
-        if path.is_dir() {
-            fs::remove_dir_all(&path).map_err(|e| fail(&path, e))?;
-        }
-    }
-    fs::remove_dir(folder).map_err(|e| {
-        let what = format!(
-            "cannot start {} again: it holds files pbrsc did not write",
-            folder.display()
-        );
-        StudyError::io(what, e)
-    })
-}
-
-/// One bench or sweep at a time per study folder: `OUT/.lock` holds the pid.
+/// One bench or sweep at a time per study folder: an OS lock on `OUT/.lock`
+/// (released by the kernel when the process ends, however it ends).
 #[derive(Debug)]
 pub(crate) struct StudyLock {
-    path: PathBuf,
+    _lock: FileLock,
 }
 
 impl StudyLock {
@@ -189,26 +120,14 @@ impl StudyLock {
         fs::create_dir_all(out)
             .map_err(|e| StudyError::io(format!("cannot create {}", out.display()), e))?;
         let path = out.join(".lock");
-        if let Ok(text) = fs::read_to_string(&path)
-            && let Ok(pid) = text.trim().parse::<u32>()
-            && pid != std::process::id()
-            && Path::new(&format!("/proc/{pid}")).exists()
-        {
-            return Err(StudyError::invalid(format!(
-                "another pbrsc (pid {pid}) is working on {}; wait for it, or stop it",
+        match FileLock::try_acquire(&path) {
+            Ok(Ok(lock)) => Ok(StudyLock { _lock: lock }),
+            Ok(Err(holder)) => Err(StudyError::invalid(format!(
+                "{holder} is working on {}; wait for it, or stop it",
                 out.display()
-            )));
+            ))),
+            Err(e) => Err(StudyError::io(format!("cannot lock {}", path.display()), e)),
         }
-        // Absent, or left by a process that is gone.
-        crate::fsutil::write_atomic(&path, std::process::id().to_string().as_bytes())
-            .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))?;
-        Ok(StudyLock { path })
-    }
-}
-
-impl Drop for StudyLock {
-    fn drop(&mut self) {
-        let _ = fs::remove_file(&self.path);
     }
 }
 
@@ -216,6 +135,7 @@ impl Drop for StudyLock {
 mod tests {
     use super::*;
     use crate::run::Profile;
+    use std::path::PathBuf;
 
     fn scratch(tag: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("pbrsc-state-{tag}-{}", std::process::id()));
@@ -227,35 +147,15 @@ mod tests {
     fn states_follow_the_checkpoints() {
         let dir = scratch("states");
         assert_eq!(RunState::of(&dir, 4), RunState::New);
-        let folder = RunFolder::create(&dir).unwrap();
-        fs::write(folder.config_path(), "").unwrap();
+        let (folder, _lock) = RunFolder::create(&dir).unwrap();
         fs::write(folder.log_path(), "started").unwrap();
+        assert_eq!(RunState::of(&dir, 4), RunState::New, "a start without config.toml");
+        fs::write(folder.config_path(), "").unwrap();
         assert_eq!(RunState::of(&dir, 4), RunState::Unstarted);
         fs::write(folder.checkpoint_path(2), b"x").unwrap();
         assert_eq!(RunState::of(&dir, 4), RunState::Partial { iteration: 2 });
         fs::write(folder.checkpoint_path(4), b"x").unwrap();
         assert_eq!(RunState::of(&dir, 4), RunState::Finished { iteration: 4 });
-        // A run with checkpoints is never cleared.
-        assert!(clear_unstarted(&dir).is_err());
-        fs::remove_file(folder.checkpoint_path(2)).unwrap();
-        fs::remove_file(folder.checkpoint_path(4)).unwrap();
-        clear_unstarted(&dir).unwrap();
-        assert!(!dir.exists());
-    }
-
-    #[test]
-    fn clearing_keeps_files_pbrsc_did_not_write() {
-        let dir = scratch("foreign");
-        let folder = RunFolder::create(&dir).unwrap();
-        fs::write(folder.config_path(), "").unwrap();
-        fs::write(dir.join("notes.md"), "mine").unwrap();
-        assert!(
-            clear_unstarted(&dir)
-                .unwrap_err()
-                .to_string()
-                .contains("did not write")
-        );
-        assert_eq!(fs::read_to_string(dir.join("notes.md")).unwrap(), "mine");
         fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -283,24 +183,14 @@ mod tests {
     }
 
     #[test]
-    fn a_live_lock_refuses_and_a_stale_one_is_taken_over() {
+    fn a_held_lock_refuses_and_is_free_once_dropped() {
         let dir = scratch("lock");
-        fs::create_dir_all(&dir).unwrap();
-        // pid 1 is always alive.
-        fs::write(dir.join(".lock"), "1").unwrap();
-        assert!(
-            StudyLock::acquire(&dir)
-                .unwrap_err()
-                .to_string()
-                .contains("pid 1")
-        );
-        fs::write(dir.join(".lock"), u32::MAX.to_string()).unwrap();
         {
-            let _lock = StudyLock::acquire(&dir).unwrap();
-            let held = fs::read_to_string(dir.join(".lock")).unwrap();
-            assert_eq!(held, std::process::id().to_string());
+            let _held = StudyLock::acquire(&dir).unwrap();
+            let err = StudyLock::acquire(&dir).unwrap_err().to_string();
+            assert!(err.contains(&format!("pid {}", std::process::id())), "{err}");
         }
-        assert!(!dir.join(".lock").exists());
+        StudyLock::acquire(&dir).unwrap();
         fs::remove_dir_all(&dir).unwrap();
     }
 }
