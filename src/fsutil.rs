@@ -146,20 +146,38 @@ impl FileLock {
 
 /// Debug and test builds only: `PBRSC_TEST_HOOK=<point>` makes the process
 /// stop at that point (it prints `pbrsc test hook: paused at <point>` and
-/// sleeps until killed), so that tests can kill it exactly there. Points:
+/// sleeps until killed), so that tests can kill it exactly there;
+/// `<point>@<seconds>` pauses that long and goes on. Points:
 /// `rename:<file name>` (an atomic write, synced, before its rename) and
 /// `mid-append:<file name>` (half a metrics line written). Release builds
 /// ignore the variable.
 pub fn test_hook(point: &str) {
     #[cfg(debug_assertions)]
-    if std::env::var("PBRSC_TEST_HOOK").is_ok_and(|p| p == point) {
+    if let Some(pause) = test_hook_pause(point) {
         eprintln!("pbrsc test hook: paused at {point}");
-        loop {
-            std::thread::sleep(std::time::Duration::from_secs(1));
+        match pause {
+            Some(seconds) => std::thread::sleep(std::time::Duration::from_secs(seconds)),
+            None => loop {
+                std::thread::sleep(std::time::Duration::from_secs(1));
+            },
         }
     }
     #[cfg(not(debug_assertions))]
     let _ = point;
+}
+
+/// Whether the test hook is set to `point`, and for how long it pauses
+/// (`None`: until killed). Always `None` in release builds.
+pub fn test_hook_pause(point: &str) -> Option<Option<u64>> {
+    if !cfg!(debug_assertions) {
+        return None;
+    }
+    let hook = std::env::var("PBRSC_TEST_HOOK").ok()?;
+    match hook.split_once('@') {
+        Some((at, seconds)) if at == point => Some(seconds.parse().ok()),
+        None if hook == point => Some(None),
+        _ => None,
+    }
 }
 
 #[cfg(test)]

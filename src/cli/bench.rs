@@ -280,8 +280,12 @@ pub fn run_job(args: &StudyJobArgs, _io: &mut Io) -> Result<ExitCode, CliError> 
     if args.train.first().map(String::as_str) != Some("train") {
         return Err(anyhow!("study-job runs `train ...` after `--`"));
     }
-    // Stay alive on Ctrl-C: the train process saves its checkpoint, and this waits for it.
-    let _ = ctrlc::set_handler(|| {});
+    // Stay alive on Ctrl-C and SIGTERM: the train process saves its
+    // checkpoint, and this waits for it. Ignored rather than handled, so
+    // that this process keeps one thread: a parent-death signal is sent on
+    // each thread of a dying parent the child is handed to, and `train`
+    // must see the death of this process as one signal, not two.
+    pbrsc::study::ignore_interrupts();
     let exe = std::env::current_exe().context("cannot find the pbrsc binary")?;
     let spec = JobSpec {
         run: args.run.clone(),

@@ -117,7 +117,11 @@ pub fn run(args: &TrainArgs, io: &mut Io) -> Result<ExitCode, CliError> {
             let trained = if from == 0 {
                 format!("trained {to} iterations")
             } else {
-                format!("trained iterations {}-{to} ({} this time)", from + 1, to - from)
+                format!(
+                    "trained iterations {}-{to} ({} this time)",
+                    from + 1,
+                    to - from
+                )
             };
             writeln!(io.out, "{trained}; the run is in {}", folder.display())?;
             Ok(ExitCode::SUCCESS)

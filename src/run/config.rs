@@ -150,7 +150,11 @@ impl RunConfig {
                      truncated or edited (or written by an older pbrsc that did not have the key: \
                      then add it with the value the run used); restore it",
                     shown.join(", "),
-                    if more > 0 { format!(" and {more} more") } else { String::new() }
+                    if more > 0 {
+                        format!(" and {more} more")
+                    } else {
+                        String::new()
+                    }
                 ),
             ));
         }
@@ -239,7 +243,12 @@ fn available_memory() -> Option<u64> {
 }
 
 /// Keys of `complete` that `written` lacks, dotted.
-fn missing_keys(prefix: &str, complete: &toml::Table, written: &toml::Table, out: &mut Vec<String>) {
+fn missing_keys(
+    prefix: &str,
+    complete: &toml::Table,
+    written: &toml::Table,
+    out: &mut Vec<String>,
+) {
     for (key, value) in complete {
         let path = format!("{prefix}{key}");
         match (value, written.get(key)) {
@@ -444,9 +453,14 @@ mod tests {
         assert!(err.contains("c.toml: is empty"), "{err}");
         let cut = &text[..text.find("[env.commands]").unwrap()];
         let err = RunConfig::from_toml(cut, "c.toml").unwrap_err().to_string();
-        assert!(err.contains("lacks env.commands, ") && err.contains("env.pushes"), "{err}");
+        assert!(
+            err.contains("lacks env.commands, ") && err.contains("env.pushes"),
+            "{err}"
+        );
         let edited = text.replace("friction = 1.0\n", "");
-        let err = RunConfig::from_toml(&edited, "c.toml").unwrap_err().to_string();
+        let err = RunConfig::from_toml(&edited, "c.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("lacks env.sim.friction:"), "{err}");
     }
 
@@ -454,7 +468,9 @@ mod tests {
     fn sizes_are_bounded_and_memory_is_estimated_before_any_work() {
         let err = with_set(&["n_envs=100000000"]).unwrap_err().to_string();
         assert!(err.contains("n_envs") && err.contains("1..=65536"), "{err}");
-        let err = with_set(&["ppo.actor_hidden_dims=[100000]"]).unwrap_err().to_string();
+        let err = with_set(&["ppo.actor_hidden_dims=[100000]"])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("at most 16384"), "{err}");
         let mut config = RunConfig::for_profile(Profile::Cpu);
         // The measured peaks (242 MB at 512 envs, 738 MB at 2048) lie under
@@ -462,12 +478,18 @@ mod tests {
         for (n_envs, measured) in [(512usize, 242u64 << 20), (2048, 738 << 20)] {
             config.n_envs = n_envs;
             let estimate = config.memory_estimate();
-            assert!(estimate >= measured && estimate <= measured * 3 / 2, "{n_envs}: {estimate}");
+            assert!(
+                estimate >= measured && estimate <= measured * 3 / 2,
+                "{n_envs}: {estimate}"
+            );
         }
         config.n_envs = MAX_ENVS;
         if available_memory().is_some_and(|a| a < config.memory_estimate() * 100) {
             let err = config.check_memory(100).unwrap_err().to_string();
-            assert!(err.contains("GiB of memory") && err.contains("--jobs"), "{err}");
+            assert!(
+                err.contains("GiB of memory") && err.contains("--jobs"),
+                "{err}"
+            );
         }
     }
 

@@ -398,11 +398,20 @@ mod tests {
         let _ = fs::remove_dir_all(&dir);
         let (folder, lock) = RunFolder::create(&dir).unwrap();
         fs::write(folder.log_path(), "start").unwrap();
-        fs::write(folder.checkpoints_dir().join(".iter_000001.ckpt.tmp-7"), "x").unwrap();
+        fs::write(
+            folder.checkpoints_dir().join(".iter_000001.ckpt.tmp-7"),
+            "x",
+        )
+        .unwrap();
         drop(lock);
         let (folder, lock) = RunFolder::create(&dir).unwrap();
         assert!(!folder.log_path().exists());
-        assert!(fs::read_dir(folder.checkpoints_dir()).unwrap().next().is_none());
+        assert!(
+            fs::read_dir(folder.checkpoints_dir())
+                .unwrap()
+                .next()
+                .is_none()
+        );
         drop(lock);
         fs::write(dir.join("notes.md"), "mine").unwrap();
         let err = RunFolder::create(&dir).unwrap_err().to_string();

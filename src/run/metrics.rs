@@ -309,7 +309,11 @@ impl MetricsWriter {
             } else {
                 String::new()
             };
-            let all: Vec<String> = gaps.into_iter().chain([lost]).filter(|g| !g.is_empty()).collect();
+            let all: Vec<String> = gaps
+                .into_iter()
+                .chain([lost])
+                .filter(|g| !g.is_empty())
+                .collect();
             return Err(RunError::invalid(format!(
                 "{} lacks the rows of iterations {} before the checkpoint of iteration {through}; \
                  restore the file, or resume from a checkpoint its rows reach (`--checkpoint N`)",
@@ -380,9 +384,11 @@ fn append(path: &Path, line: &str) -> Result<(), RunError> {
         .open(path)
         .map_err(|e| RunError::io(format!("cannot open {}", path.display()), e))?;
     let text = format!("{line}\n");
-    let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let name = path
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
     let hook = format!("mid-append:{name}");
-    if cfg!(debug_assertions) && std::env::var("PBRSC_TEST_HOOK").is_ok_and(|h| h == hook) {
+    if fsutil::test_hook_pause(&hook).is_some() {
         let half = text.len() / 2;
         file.write_all(&text.as_bytes()[..half]).map_err(fail)?;
         fsutil::test_hook(&hook);
@@ -450,23 +456,54 @@ mod tests {
         let (folder, _lock) = RunFolder::create(&root).unwrap();
         let line = |i| serde_json::to_string(&row(i)).unwrap();
         let torn = &line(3)[..40];
-        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n{torn}", line(1), line(2))).unwrap();
+        std::fs::write(
+            folder.metrics_jsonl(),
+            format!("{}\n{}\n{torn}", line(1), line(2)),
+        )
+        .unwrap();
         let log = read_metrics_log(&folder).unwrap();
         assert_eq!((log.rows.len(), log.torn_line), (2, Some(3)));
         let kept = MetricsWriter::keep_through(&folder, 2).unwrap();
         assert!(kept.notices[0].contains("line 3"), "{:?}", kept.notices);
-        assert!(MetricsWriter::keep_through(&folder, 3).unwrap_err().to_string().contains("3-3"));
-        std::fs::write(folder.metrics_jsonl(), format!("{}\n{torn}\n{}\n", line(1), line(2))).unwrap();
+        assert!(
+            MetricsWriter::keep_through(&folder, 3)
+                .unwrap_err()
+                .to_string()
+                .contains("3-3")
+        );
+        std::fs::write(
+            folder.metrics_jsonl(),
+            format!("{}\n{torn}\n{}\n", line(1), line(2)),
+        )
+        .unwrap();
         let err = read_metrics_log(&folder).unwrap_err().to_string();
         assert!(err.contains("metrics.jsonl:2"), "{err}");
-        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n{}\n", line(1), line(2), line(2))).unwrap();
+        std::fs::write(
+            folder.metrics_jsonl(),
+            format!("{}\n{}\n{}\n", line(1), line(2), line(2)),
+        )
+        .unwrap();
         let err = read_metrics_log(&folder).unwrap_err().to_string();
         assert!(err.contains(":3: iteration 2 again (also line 2)"), "{err}");
-        std::fs::write(folder.metrics_jsonl(), format!("{}\n{}\n", line(1), line(4))).unwrap();
+        std::fs::write(
+            folder.metrics_jsonl(),
+            format!("{}\n{}\n", line(1), line(4)),
+        )
+        .unwrap();
         assert_eq!(read_metrics_log(&folder).unwrap().gaps(), ["2-3"]);
         std::fs::remove_file(folder.metrics_jsonl()).unwrap();
-        assert!(MetricsWriter::keep_through(&folder, 2).unwrap_err().to_string().contains("missing"));
-        assert!(MetricsWriter::keep_through(&folder, 0).unwrap().rows.is_empty());
+        assert!(
+            MetricsWriter::keep_through(&folder, 2)
+                .unwrap_err()
+                .to_string()
+                .contains("missing")
+        );
+        assert!(
+            MetricsWriter::keep_through(&folder, 0)
+                .unwrap()
+                .rows
+                .is_empty()
+        );
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -23,8 +23,8 @@ mod train;
 mod verify;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
-pub(crate) use folder::{foreign_entries, utc_now};
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
+pub(crate) use folder::{foreign_entries, utc_now};
 pub use metrics::{MetricsLog, MetricsRow, read_metrics, read_metrics_log};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};

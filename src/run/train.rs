@@ -43,10 +43,20 @@ pub enum TrainOptions {
 #[derive(Debug, PartialEq)]
 pub enum TrainOutcome {
     /// Trained from iteration `from` (exclusive) to `to`, the run's total.
-    Finished { folder: PathBuf, from: u64, to: u64 },
+    Finished {
+        folder: PathBuf,
+        from: u64,
+        to: u64,
+    },
     /// Nothing to do: the run is at its total already.
-    AlreadyFinished { folder: PathBuf, iterations: u64 },
-    Interrupted { folder: PathBuf, iteration: u64 },
+    AlreadyFinished {
+        folder: PathBuf,
+        iterations: u64,
+    },
+    Interrupted {
+        folder: PathBuf,
+        iteration: u64,
+    },
 }
 
 /// The humanoid with `program` as its reward, as `config` describes it.
@@ -256,12 +266,12 @@ fn resume(
     let kept = MetricsWriter::keep_through(&folder, start.iteration)?;
     let env = run_env(&config, &compiled.program)?;
     let trainer = match &start.checkpoint {
-        Some(path) => Trainer::resume(env, path, &record.fingerprint).map_err(|source| {
-            RunError::Train {
+        Some(path) => {
+            Trainer::resume(env, path, &record.fingerprint).map_err(|source| RunError::Train {
                 what: format!("cannot resume from {}", path.display()),
                 source,
-            }
-        })?,
+            })?
+        }
         None => Trainer::new(env, &config.ppo, config.seed)
             .map_err(|source| RunError::Train {
                 what: "cannot start training".into(),
@@ -274,24 +284,33 @@ fn resume(
     let mut notices = kept.notices;
     let cleaned = folder.remove_temporaries()?;
     if cleaned > 0 {
-        notices.push(format!("removed {cleaned} temporary file(s) of writes that were cut short"));
+        notices.push(format!(
+            "removed {cleaned} temporary file(s) of writes that were cut short"
+        ));
     }
     for (it, path) in folder.checkpoints() {
         if it > start.iteration {
             set_aside(&path)?;
-            notices.push(format!("set aside the checkpoint of iteration {it} (after the start)"));
+            notices.push(format!(
+                "set aside the checkpoint of iteration {it} (after the start)"
+            ));
         }
     }
     if total != before {
         write(&folder.config_path(), config.to_toml().as_bytes())?;
-        notices.push(format!("iterations: {before} -> {total} (config.toml updated)"));
+        notices.push(format!(
+            "iterations: {before} -> {total} (config.toml updated)"
+        ));
     }
     let term_names = term_names(&trainer);
     let metrics = MetricsWriter::new(&folder, &term_names);
     metrics.rewrite(&kept.rows)?;
     let from = match &start.checkpoint {
         Some(path) => format!("{} (iteration {})", path.display(), start.iteration),
-        None => "iteration 0 (no checkpoint yet: a fresh start with the run's saved settings and spec)".into(),
+        None => {
+            "iteration 0 (no checkpoint yet: a fresh start with the run's saved settings and spec)"
+                .into()
+        }
     };
     let _ = writeln!(
         out,

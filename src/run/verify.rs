@@ -66,7 +66,11 @@ pub fn verify_checkpoint(
 
 /// The checkpoints before `iteration` that pass [`verify_checkpoint`],
 /// newest first.
-pub fn intact_checkpoints_before(folder: &RunFolder, config: &RunConfig, iteration: u64) -> Vec<u64> {
+pub fn intact_checkpoints_before(
+    folder: &RunFolder,
+    config: &RunConfig,
+    iteration: u64,
+) -> Vec<u64> {
     folder
         .checkpoints()
         .into_iter()

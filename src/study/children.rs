@@ -38,6 +38,17 @@ pub(crate) fn die_with_parent(command: &mut Command, signal: i32) {
     let _ = (command, signal);
 }
 
+/// Ignores SIGINT and SIGTERM in this process (a `pbrsc study-job`, which
+/// waits for its `train` to save a checkpoint). A child's own handlers
+/// replace the inherited disposition (`train` installs them).
+pub fn ignore_interrupts() {
+    // SAFETY: signal(2) with SIG_IGN installs no code of ours.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_IGN);
+        libc::signal(libc::SIGTERM, libc::SIG_IGN);
+    }
+}
+
 /// Starts `command` in a new process group (its pid is the group's id).
 pub(crate) fn own_group(command: &mut Command) {
     command.process_group(0);

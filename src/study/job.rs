@@ -153,7 +153,10 @@ fn wait_for_writer(run: &Path) -> Result<(), StudyError> {
             Ok(Ok(_free)) => return Ok(()),
             Ok(Err(holder)) if started.elapsed() < WRITER_WAIT => {
                 if !said {
-                    println!("pbrsc study-job: waiting for {holder} to finish writing {}", run.display());
+                    println!(
+                        "pbrsc study-job: waiting for {holder} to finish writing {}",
+                        run.display()
+                    );
                     said = true;
                 }
                 std::thread::sleep(Duration::from_millis(200));

@@ -36,6 +36,7 @@ mod state;
 mod stats;
 
 pub use backend::{JobResult, local_sizing};
+pub use children::ignore_interrupts;
 pub use collect::{ProbeSettings, RunData, ShapingValues};
 pub use execute::{Backend, ReportOptions, StudyOptions, StudyOutcome, run_study};
 pub use job::{JobSpec, JobState, JobStatus, run_job};

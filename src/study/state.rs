@@ -149,7 +149,11 @@ mod tests {
         assert_eq!(RunState::of(&dir, 4), RunState::New);
         let (folder, _lock) = RunFolder::create(&dir).unwrap();
         fs::write(folder.log_path(), "started").unwrap();
-        assert_eq!(RunState::of(&dir, 4), RunState::New, "a start without config.toml");
+        assert_eq!(
+            RunState::of(&dir, 4),
+            RunState::New,
+            "a start without config.toml"
+        );
         fs::write(folder.config_path(), "").unwrap();
         assert_eq!(RunState::of(&dir, 4), RunState::Unstarted);
         fs::write(folder.checkpoint_path(2), b"x").unwrap();
@@ -188,7 +192,10 @@ mod tests {
         {
             let _held = StudyLock::acquire(&dir).unwrap();
             let err = StudyLock::acquire(&dir).unwrap_err().to_string();
-            assert!(err.contains(&format!("pid {}", std::process::id())), "{err}");
+            assert!(
+                err.contains(&format!("pid {}", std::process::id())),
+                "{err}"
+            );
         }
         StudyLock::acquire(&dir).unwrap();
         fs::remove_dir_all(&dir).unwrap();

@@ -272,9 +272,14 @@ fn metadata_of(checkpoint: &Checkpoint, blobs: &[Blob]) -> HashMap<String, Strin
         metadata.insert("run_config".to_owned(), run_config.clone());
     }
     let sum = checksum(
-        blobs
-            .iter()
-            .map(|b| (b.name.as_str(), b.dtype, b.shape.as_slice(), b.bytes.as_slice())),
+        blobs.iter().map(|b| {
+            (
+                b.name.as_str(),
+                b.dtype,
+                b.shape.as_slice(),
+                b.bytes.as_slice(),
+            )
+        }),
         &metadata,
     );
     metadata.insert("checksum".to_owned(), sum);
@@ -598,9 +603,8 @@ mod tests {
         changed[17] ^= 1;
         let shape = [64usize];
         let meta = HashMap::from([("iteration".to_owned(), "2".to_owned())]);
-        let sum = |d: &[u8], m: &HashMap<String, String>| {
-            checksum([("x", Dtype::U8, &shape[..], d)], m)
-        };
+        let sum =
+            |d: &[u8], m: &HashMap<String, String>| checksum([("x", Dtype::U8, &shape[..], d)], m);
         assert_ne!(sum(&data, &meta), sum(&changed, &meta));
         let edited = HashMap::from([("iteration".to_owned(), "3".to_owned())]);
         assert_ne!(sum(&data, &meta), sum(&data, &edited));

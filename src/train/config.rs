@@ -139,7 +139,11 @@ impl PpoConfig {
         check_dims("actor_hidden_dims", &self.actor_hidden_dims)?;
         check_dims("critic_hidden_dims", &self.critic_hidden_dims)?;
         check_positive("init_noise_std", f64::from(self.init_noise_std))?;
-        check_count("num_steps_per_env", self.num_steps_per_env, MAX_STEPS_PER_ENV)?;
+        check_count(
+            "num_steps_per_env",
+            self.num_steps_per_env,
+            MAX_STEPS_PER_ENV,
+        )?;
         check_count("num_learning_epochs", self.num_learning_epochs, MAX_EPOCHS)?;
         check_count("num_mini_batches", self.num_mini_batches, MAX_MINI_BATCHES)?;
         check_positive("clip_param", f64::from(self.clip_param))?;
@@ -201,7 +205,10 @@ fn check_dims(key: &'static str, dims: &[usize]) -> Result<(), ConfigError> {
     if let Some(at) = dims.iter().position(|&d| d > MAX_LAYER_WIDTH) {
         return Err(invalid(
             key,
-            format!("layer {at} has width {}, at most {MAX_LAYER_WIDTH}", dims[at]),
+            format!(
+                "layer {at} has width {}, at most {MAX_LAYER_WIDTH}",
+                dims[at]
+            ),
         ));
     }
     Ok(())

@@ -8,6 +8,7 @@ mod cli_e2e;
 mod cli_play;
 mod diagnostics;
 mod docs;
+mod durability;
 mod env_model;
 mod env_physics;
 mod env_task;
