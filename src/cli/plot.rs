@@ -1,7 +1,10 @@
 //! `pbrsc plot RUN... [--out DIR]`: learning curves of training runs, grouped
-//! by variant (PBRS, DRS, baseline), as PNG and SVG.
+//! by variant (PBRS, DRS, baseline) and spec, as PNG and SVG.
 //!
-//! Every run is read and both figures drawn before anything is written.
+//! Every run is read and both figures drawn before anything is written. A run
+//! given twice is refused (it would count twice in a band); runs of one
+//! variant but different specs are told apart; gaps in a run's metrics are
+//! warned of.
 
 use super::{CliError, Io};
 use anyhow::Context;
@@ -13,7 +16,7 @@ use std::process::ExitCode;
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
-    /// Run folders (made by `pbrsc train`); runs of the same variant are averaged.
+    /// Run folders (made by `pbrsc train`); runs of the same variant and spec are averaged.
     #[arg(required = true, value_name = "RUN")]
     pub runs: Vec<PathBuf>,
     /// The output folder (default: `plots/` next to the first run).
@@ -21,27 +24,91 @@ pub struct PlotArgs {
     pub out: Option<PathBuf>,
 }
 
-/// A run's curves: its metrics and its spec's variant and terms.
-fn read_run(path: &Path) -> Result<runs::RunCurves, RunError> {
+/// A run's curves (its metrics and its spec's variant and terms), its
+/// spec's fingerprint, and what is wrong with its metrics, in words.
+fn read_run(path: &Path) -> Result<(runs::RunCurves, String, Vec<String>), RunError> {
     let loaded = run::load_run(path)?;
-    let rows = run::read_metrics(&loaded.folder)?;
-    if rows.is_empty() {
+    let log = run::read_metrics_log(&loaded.folder)?;
+    if log.rows.is_empty() {
         return Err(RunError::Invalid(format!(
             "{} has no iterations recorded yet (metrics.jsonl is empty)",
             path.display()
         )));
     }
+    let mut warnings = Vec::new();
+    let gaps = log.gaps();
+    if !gaps.is_empty() {
+        warnings.push(format!(
+            "{}: metrics.jsonl lacks iterations {} (the curves join across the gap)",
+            path.display(),
+            gaps.join(", ")
+        ));
+    }
+    if let Some(line) = log.torn_line {
+        warnings.push(format!(
+            "{}: the last line of metrics.jsonl (line {line}) is torn and left out; a resume drops it",
+            path.display()
+        ));
+    }
     let program = &loaded.compiled.program;
-    Ok(runs::RunCurves {
+    let curves = runs::RunCurves {
         name: run::run_label(path),
         variant: program.variant().label().to_string(),
-        rows,
+        rows: log.rows,
         terms: program
             .terms()
             .iter()
             .map(|t| (t.name.clone(), t.baseline))
             .collect(),
-    })
+    };
+    Ok((curves, loaded.spec.fingerprint, warnings))
+}
+
+/// Refuses a run folder given twice (by its canonical path; one that does
+/// not exist is left to `read_run` to name).
+fn refuse_duplicates(paths: &[PathBuf]) -> Result<(), CliError> {
+    let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
+    for path in paths {
+        let Ok(canonical) = path.canonicalize() else {
+            continue;
+        };
+        if let Some((_, first)) = seen.iter().find(|(c, _)| *c == canonical) {
+            return Err(anyhow::anyhow!(
+                "{} is given twice (also as {}): a run counts once in its variant's band",
+                path.display(),
+                first.display()
+            ));
+        }
+        seen.push((canonical, path));
+    }
+    Ok(())
+}
+
+/// Runs of one variant are averaged only when they share their spec: where
+/// a variant has runs of several specs, each group's name carries the
+/// spec's fingerprint (`PBRS (spec 978d5d62)`).
+fn group_by_spec(runs: Vec<(runs::RunCurves, String)>) -> Vec<runs::RunCurves> {
+    let specs_of = |variant: &str| {
+        let mut specs: Vec<&str> = runs
+            .iter()
+            .filter(|(c, _)| c.variant == variant)
+            .map(|(_, f)| f.as_str())
+            .collect();
+        specs.sort_unstable();
+        specs.dedup();
+        specs.len()
+    };
+    let several: Vec<bool> = runs.iter().map(|(c, _)| specs_of(&c.variant) > 1).collect();
+    runs.into_iter()
+        .zip(several)
+        .map(|((mut curves, fingerprint), several)| {
+            if several {
+                let short: String = fingerprint.chars().take(8).collect();
+                curves.variant = format!("{} (spec {short})", curves.variant);
+            }
+            curves
+        })
+        .collect()
 }
 
 fn default_out(first_run: &Path) -> PathBuf {
@@ -80,12 +147,16 @@ fn print_table(io: &mut Io, curves: &[runs::RunCurves]) -> Result<(), CliError> 
 }
 
 pub fn run(args: &PlotArgs, io: &mut Io) -> Result<ExitCode, CliError> {
-    let curves = args
-        .runs
-        .iter()
-        .map(|path| read_run(path))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(anyhow::Error::new)?;
+    refuse_duplicates(&args.runs)?;
+    let mut read = Vec::new();
+    for path in &args.runs {
+        let (curves, fingerprint, warnings) = read_run(path).map_err(anyhow::Error::new)?;
+        for warning in warnings {
+            writeln!(io.err, "warning: {warning}")?;
+        }
+        read.push((curves, fingerprint));
+    }
+    let curves = group_by_spec(read);
     let draw = |figure: &plot::Figure| plot::render(figure).map_err(anyhow::Error::new);
     let learning = draw(&runs::learning_figure(&curves))?;
     let terms = draw(&runs::term_figure(&curves))?;
