@@ -428,12 +428,76 @@ pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     if let Some(hint) = eval_hint(&loaded, &out.join("trajectory.csv")) {
         writeln!(io.out, "robot 0's rewards again: {hint}")?;
     }
+    if let Some(first) = first_nonfinite_reward(&record) {
+        writeln!(
+            io.err,
+            "error: a reward was not finite while playing ({first}); the numbers above that \
+             depend on it are not meaningful (files written for inspection)"
+        )?;
+        return Ok(ExitCode::FAILURE);
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The first non-finite reward of a play, by step, term and robot
+/// (`term height = NaN at step 12, robot 3`), or of the total.
+fn first_nonfinite_reward(record: &run::PlayRecord) -> Option<String> {
+    for step in 0..record.n_steps {
+        for env in 0..record.n_envs {
+            for (t, name) in record.term_names.iter().enumerate() {
+                let value = record.term(step, t, env);
+                if !value.is_finite() {
+                    return Some(format!("term {name} = {value} at step {step}, robot {env}"));
+                }
+            }
+            let total = record.reward[record.at(step, env)];
+            if !total.is_finite() {
+                return Some(format!("total = {total} at step {step}, robot {env}"));
+            }
+        }
+    }
+    None
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_nonfinite_reward_is_found_by_step_term_and_robot() {
+        let (n_steps, n_envs) = (3, 2);
+        let mut record = run::PlayRecord {
+            control_dt: 0.01,
+            n_envs,
+            n_steps,
+            term_names: vec!["height".into(), "lin_vel".into()],
+            command: vec![[0.0; 3]; n_steps * n_envs],
+            lin_vel: vec![[0.0; 3]; n_steps * n_envs],
+            yaw_rate: vec![0.0; n_steps * n_envs],
+            height: vec![0.6; n_steps * n_envs],
+            failed: vec![false; n_steps * n_envs],
+            terms: vec![0.5; n_steps * 2 * n_envs],
+            reward: vec![1.0; n_steps * n_envs],
+            traced_env: None,
+            poses: Vec::new(),
+            robot: None,
+            feet: [0, 1],
+            trace: Vec::new(),
+        };
+        assert_eq!(first_nonfinite_reward(&record), None);
+        let at = record.at(2, 0);
+        record.reward[at] = f32::INFINITY;
+        assert_eq!(
+            first_nonfinite_reward(&record).as_deref(),
+            Some("total = inf at step 2, robot 0")
+        );
+        record.terms[(2 * 2 + 1) * n_envs] = f32::NAN;
+        record.terms[(2 + 1) * n_envs + 1] = f32::NAN;
+        assert_eq!(
+            first_nonfinite_reward(&record).as_deref(),
+            Some("term lin_vel = NaN at step 1, robot 1")
+        );
+    }
 
     #[test]
     fn commands_are_three_finite_numbers() {
