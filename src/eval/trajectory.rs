@@ -135,6 +135,8 @@ pub fn read_trajectory(
             }
         }
     }
+    // `done` marks the end of an episode: 0 or 1, nothing else.
+    let done = schema.lookup("done");
     let mut rows = Vec::new();
     for record in reader.records() {
         let record = match record {
@@ -144,17 +146,34 @@ pub fn read_trajectory(
         let line = record.position().map_or(0, |p| p.line());
         let mut row = SignalBatch::new(schema, 1);
         for (cell, &(signal, component)) in record.iter().zip(&columns) {
+            let header = || component_name(schema, signal, component);
             match cell.parse::<f32>() {
+                Ok(v) if !v.is_finite() => {
+                    return error(format!(
+                        "line {line}, column `{}`: `{cell}` is not a finite number (a logged \
+                         signal is always finite)",
+                        header()
+                    ));
+                }
+                Ok(v) if Some(signal) == done && v != 0.0 && v != 1.0 => {
+                    return error(format!(
+                        "line {line}, column `{}`: `{cell}` is neither 0 nor 1 (1 ends an episode)",
+                        header()
+                    ));
+                }
                 Ok(v) => row.set(signal, component, 0, v),
                 Err(_) => {
-                    let header = component_name(schema, signal, component);
                     return error(format!(
-                        "line {line}, column `{header}`: `{cell}` is not a number"
+                        "line {line}, column `{}`: `{cell}` is not a number",
+                        header()
                     ));
                 }
             }
         }
         rows.push(row);
+    }
+    if rows.is_empty() {
+        return error("the file has a header but no rows: there is no step to evaluate".into());
     }
     Ok(Trajectory { rows })
 }
@@ -230,6 +249,29 @@ mod tests {
         assert_eq!(err.0, "line 3, column `dt`: `oops` is not a number");
         let err = read_trajectory("z,dt\n1,0.01,5\n", &schema, &[z]).unwrap_err();
         assert!(err.0.starts_with("malformed CSV"), "{}", err.0);
+        for (cell, why) in [
+            ("NaN", "`NaN` is not a finite number"),
+            ("inf", "`inf` is not a finite number"),
+            ("-inf", "`-inf` is not a finite number"),
+        ] {
+            let text = format!("z,dt\n1,0.01\n{cell},0.01\n");
+            let err = read_trajectory(&text, &schema, &[z, dt]).unwrap_err();
+            assert!(
+                err.0.starts_with(&format!("line 3, column `z`: {why}")),
+                "{}",
+                err.0
+            );
+        }
+        let err = read_trajectory("z,dt,done\n1,0.01,0\n1,0.01,0.5\n", &schema, &[z]).unwrap_err();
+        assert!(
+            err.0
+                .starts_with("line 3, column `done`: `0.5` is neither 0 nor 1"),
+            "{}",
+            err.0
+        );
+        assert!(read_trajectory("z,dt,done\n1,0.01,1\n", &schema, &[z]).is_ok());
+        let err = read_trajectory("z,dt\n", &schema, &[z, dt]).unwrap_err();
+        assert!(err.0.contains("header but no rows"), "{}", err.0);
         let ok = read_trajectory("z , dt\n 1.5 , 0.01\n", &schema, &[z, dt]).unwrap();
         assert_eq!(ok.rows[0].get(z, 0, 0), 1.5);
     }
