@@ -205,28 +205,42 @@ fn assert_metrics_complete(run: &Path, n: u64) -> MetricsLog {
     log
 }
 
-/// The values of a run that do not depend on timing: what was simulated and
-/// what the policy is.
-fn outcome(log: &MetricsLog) -> Vec<(u64, u64, usize, Option<f64>, f64, f64)> {
+/// A run's metrics without the timings (which differ run to run): every
+/// statistic of what was simulated and learned, bit for bit.
+fn outcome(log: &MetricsLog) -> Vec<serde_json::Value> {
+    let timings = [
+        "wall_seconds",
+        "env_steps_per_second",
+        "rollout_seconds",
+        "env_seconds",
+        "learn_seconds",
+    ];
     log.rows
         .iter()
         .map(|r| {
-            (
-                r.iteration,
-                r.env_steps,
-                r.episodes,
-                r.failure_rate,
-                r.learning_rate,
-                r.action_std,
-            )
+            let mut value = serde_json::to_value(r).unwrap();
+            let object = value.as_object_mut().unwrap();
+            object.retain(|k, _| !timings.contains(&k.as_str()));
+            assert!(object.contains_key("entropy") && object.contains_key("terms"));
+            value
         })
         .collect()
 }
 
-fn straight_run(scratch: &Scratch, n: u64) -> MetricsLog {
-    let run = scratch.path("straight");
-    pbrsc_ok(&refs(&start_args(&run, n)));
+fn straight_run(scratch: &Scratch, name: &str, n: u64, extra: &[&str]) -> MetricsLog {
+    let run = scratch.path(name);
+    let mut args = start_args(&run, n);
+    args.extend(extra.iter().map(|s| s.to_string()));
+    pbrsc_ok(&refs(&args));
     assert_metrics_complete(&run, n)
+}
+
+#[test]
+fn identical_runs_log_identical_statistics_whatever_the_thread_count() {
+    let scratch = Scratch::new("dur-same");
+    let one = straight_run(&scratch, "one", 2, &["--set", "env.threads=1"]);
+    let two = straight_run(&scratch, "two", 2, &["--set", "env.threads=2"]);
+    assert_eq!(outcome(&one), outcome(&two));
 }
 
 /// A seeded sequence of moments (xorshift), so a failure can be replayed.
@@ -254,7 +268,10 @@ fn sigkill_at_seeded_moments_loses_and_repeats_nothing() {
     }
     pbrsc_ok(&refs(&continue_args(&run, n)));
     let killed = assert_metrics_complete(&run, n);
-    assert_eq!(outcome(&killed), outcome(&straight_run(&scratch, n)));
+    assert_eq!(
+        outcome(&killed),
+        outcome(&straight_run(&scratch, "straight", n, &[]))
+    );
     // Finished: the next resume has nothing to do and changes nothing.
     let before = std::fs::read(run.join("metrics.jsonl")).unwrap();
     let again = pbrsc_ok(&refs(&resume_args(&run, None)));
@@ -597,4 +614,41 @@ fn an_oversized_run_is_refused_before_any_work() {
     // The next ordinary command works.
     pbrsc_ok(&refs(&start_args(&run, 1)));
     assert_metrics_complete(&run, 1);
+}
+
+#[test]
+fn plot_refuses_a_run_given_twice_tells_specs_apart_and_warns_of_gaps() {
+    let scratch = Scratch::new("dur-plot");
+    let run = scratch.path("run");
+    pbrsc_ok(&refs(&start_args(&run, 3)));
+    let plots = scratch.path("plots");
+    let twice = pbrsc(&["plot", str_of(&run), &format!("{}/.", str_of(&run))]);
+    assert_eq!(twice.status.code(), Some(1));
+    assert!(
+        text(&twice.stderr).contains("is given twice"),
+        "{}",
+        text(&twice.stderr)
+    );
+    // Another spec of the same variant (a term's weight doubled): two groups.
+    let other = scratch.path("other");
+    let mut args = start_args(&other, 3);
+    args.extend(["--weight".into(), "height=2".into()]);
+    pbrsc_ok(&refs(&args));
+    let table = pbrsc_ok(&[
+        "plot",
+        str_of(&run),
+        str_of(&other),
+        "--out",
+        str_of(&plots),
+    ]);
+    assert_eq!(table.matches("PBRS (spec ").count(), 2, "{table}");
+    // A row gone from the middle is warned of.
+    let path = run.join("metrics.jsonl");
+    let text_of = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text_of.lines().collect();
+    std::fs::write(&path, format!("{}\n{}\n", lines[0], lines[2])).unwrap();
+    let out = pbrsc(&["plot", str_of(&run), "--out", str_of(&plots)]);
+    assert_eq!(out.status.code(), Some(0));
+    let err = text(&out.stderr);
+    assert!(err.contains("metrics.jsonl lacks iterations 2"), "{err}");
 }
