@@ -336,7 +336,10 @@ impl MetricsWriter {
         Ok(KeptMetrics { rows, notices })
     }
 
-    /// Writes both files afresh (atomically), holding `rows`.
+    /// Writes both files afresh (atomically), holding `rows`. A resume calls
+    /// this with the rows up to its checkpoint: any other per-iteration file
+    /// written beside these (an events log for TensorBoard) must be cut back
+    /// to the same rows here, or a resumed run would show iterations twice.
     pub fn rewrite(&self, rows: &[MetricsRow]) -> Result<(), RunError> {
         let mut csv = MetricsRow::csv_header(&self.term_names);
         csv.push('\n');
