@@ -264,38 +264,10 @@ fn resume(
     config.validate()?;
     config.check_memory(1)?;
     let kept = MetricsWriter::keep_through(&folder, start.iteration)?;
-    let env = run_env(&config, &compiled.program)?;
-    let trainer = match &start.checkpoint {
-        Some(path) => {
-            Trainer::resume(env, path, &record.fingerprint).map_err(|source| RunError::Train {
-                what: format!("cannot resume from {}", path.display()),
-                source,
-            })?
-        }
-        None => Trainer::new(env, &config.ppo, config.seed)
-            .map_err(|source| RunError::Train {
-                what: "cannot start training".into(),
-                source,
-            })?
-            .with_spec_hash(record.fingerprint.clone()),
-    }
-    .with_run_config(config.to_toml());
+    let trainer = resumed_trainer(&config, &compiled.program, &start, &record.fingerprint)?;
     // Committed from here on.
     let mut notices = kept.notices;
-    let cleaned = folder.remove_temporaries()?;
-    if cleaned > 0 {
-        notices.push(format!(
-            "removed {cleaned} temporary file(s) of writes that were cut short"
-        ));
-    }
-    for (it, path) in folder.checkpoints() {
-        if it > start.iteration {
-            set_aside(&path)?;
-            notices.push(format!(
-                "set aside the checkpoint of iteration {it} (after the start)"
-            ));
-        }
-    }
+    notices.extend(tidy_for_resume(&folder, start.iteration)?);
     if total != before {
         write(&folder.config_path(), config.to_toml().as_bytes())?;
         notices.push(format!(
@@ -331,6 +303,53 @@ fn resume(
         metrics,
         term_names,
     })))
+}
+
+/// The trainer a resume goes on with: restored from its checkpoint, or a
+/// fresh one from the run's saved settings when it has none yet.
+fn resumed_trainer(
+    config: &RunConfig,
+    program: &Program,
+    start: &Start,
+    fingerprint: &str,
+) -> Result<Trainer<SpecEnv>, RunError> {
+    let env = run_env(config, program)?;
+    let trainer = match &start.checkpoint {
+        Some(path) => {
+            Trainer::resume(env, path, fingerprint).map_err(|source| RunError::Train {
+                what: format!("cannot resume from {}", path.display()),
+                source,
+            })?
+        }
+        None => Trainer::new(env, &config.ppo, config.seed)
+            .map_err(|source| RunError::Train {
+                what: "cannot start training".into(),
+                source,
+            })?
+            .with_spec_hash(fingerprint.to_owned()),
+    };
+    Ok(trainer.with_run_config(config.to_toml()))
+}
+
+/// Removes the temporaries of killed writes and sets aside the checkpoints
+/// after `start`; returns what it did, in words. The caller holds the lock.
+fn tidy_for_resume(folder: &RunFolder, start: u64) -> Result<Vec<String>, RunError> {
+    let mut notices = Vec::new();
+    let cleaned = folder.remove_temporaries()?;
+    if cleaned > 0 {
+        notices.push(format!(
+            "removed {cleaned} temporary file(s) of writes that were cut short"
+        ));
+    }
+    for (it, path) in folder.checkpoints() {
+        if it > start {
+            set_aside(&path)?;
+            notices.push(format!(
+                "set aside the checkpoint of iteration {it} (after the start)"
+            ));
+        }
+    }
+    Ok(notices)
 }
 
 /// `iter_000012.ckpt` -> `iter_000012.ckpt.discarded`: no longer a
@@ -395,6 +414,33 @@ fn progress_bar(show: bool, done: u64, total: u64) -> ProgressBar {
     bar
 }
 
+/// The session a training command works in, or the outcome of a resume
+/// that has nothing to do.
+fn open_session(
+    options: TrainOptions,
+    out: &mut dyn Write,
+) -> Result<Result<Session, TrainOutcome>, RunError> {
+    Ok(match options {
+        TrainOptions::New {
+            compiled,
+            shaping,
+            spec_path,
+            config,
+            out,
+        } => Ok(start_new(&compiled, shaping, &spec_path, *config, out)?),
+        TrainOptions::Resume {
+            folder,
+            iterations,
+            checkpoint,
+        } => match resume(&folder, iterations, checkpoint, out)? {
+            Resumed::Session(session) => Ok(*session),
+            Resumed::Finished(iterations) => {
+                Err(TrainOutcome::AlreadyFinished { folder, iterations })
+            }
+        },
+    })
+}
+
 /// Trains until the run's iteration count, an interrupt, or a fault.
 /// `progress` shows a bar (on a terminal); otherwise a line per `report_every`
 /// iterations goes to `out`.
@@ -404,24 +450,9 @@ pub fn train(
     progress: bool,
     out: &mut dyn Write,
 ) -> Result<TrainOutcome, RunError> {
-    let mut session = match options {
-        TrainOptions::New {
-            compiled,
-            shaping,
-            spec_path,
-            config,
-            out,
-        } => start_new(&compiled, shaping, &spec_path, *config, out)?,
-        TrainOptions::Resume {
-            folder,
-            iterations,
-            checkpoint,
-        } => match resume(&folder, iterations, checkpoint, out)? {
-            Resumed::Session(session) => *session,
-            Resumed::Finished(iterations) => {
-                return Ok(TrainOutcome::AlreadyFinished { folder, iterations });
-            }
-        },
+    let mut session = match open_session(options, out)? {
+        Ok(session) => session,
+        Err(finished) => return Ok(finished),
     };
     let root = session.folder.root().to_path_buf();
     let first = session.trainer.iterations_done();
