@@ -187,6 +187,27 @@ impl fmt::Display for TrainError {
             TrainError::Config(e) => e.fmt(f),
             TrainError::Env(message) => write!(f, "env: {message}"),
             TrainError::EnvState(e) => e.fmt(f),
+            TrainError::NonFinite(e)
+                if matches!(e.site, Site::RewardTerm { .. }) && e.value.is_finite() =>
+            {
+                // A reward term is checked against a bound too (`REWARD_LIMIT`).
+                write!(
+                    f,
+                    "value {:e} in {} during iteration {}: beyond ±{:e}, so large that returns \
+                     and the value loss would overflow (is a weight too large?)",
+                    e.value,
+                    e.site,
+                    e.iteration,
+                    super::trainer::REWARD_LIMIT
+                )?;
+                if e.rolled_back {
+                    write!(
+                        f,
+                        "; the trainer was rolled back to the start of that iteration"
+                    )?;
+                }
+                Ok(())
+            }
             TrainError::NonFinite(e) => {
                 write!(
                     f,

@@ -564,6 +564,11 @@ fn check_step_shape(out: &Step<'_>, n: usize, obs_dim: usize, n_terms: usize) ->
 
 /// Finds the first NaN or infinity of a step: observations first, then each
 /// env's reward terms (a term can vanish from a clipped total), then totals.
+/// The largest magnitude a reward term may reach in one step: returns sum
+/// about 1 / (1 - gamma) steps of it and the value loss squares them, so a
+/// larger one overflows `f32` there (and no sensible reward comes near it).
+pub const REWARD_LIMIT: f32 = 1e15;
+
 fn check_step_values(
     out: &Step<'_>,
     step: usize,
@@ -579,19 +584,18 @@ fn check_step_values(
         };
         return Err(Fault::NonFinite(site, value));
     }
-    if let Some((at, value)) = first_non_finite(out.terms) {
+    // A term beyond REWARD_LIMIT is blamed here, on the term that made it,
+    // rather than later on the value loss its square overflows.
+    let bad = |x: f32| !x.is_finite() || x.abs() > REWARD_LIMIT;
+    if let Some(at) = out.terms.iter().position(|&x| bad(x)) {
         // Report the first env with a bad term, and its first bad term.
         let env = (0..n)
-            .find(|&e| (0..terms.len()).any(|t| !out.terms[t * n + e].is_finite()))
+            .find(|&e| (0..terms.len()).any(|t| bad(out.terms[t * n + e])))
             .unwrap_or(at % n);
         let term = (0..terms.len())
-            .find(|&t| !out.terms[t * n + env].is_finite())
+            .find(|&t| bad(out.terms[t * n + env]))
             .unwrap_or(at / n);
-        let value = if out.terms[term * n + env].is_finite() {
-            value
-        } else {
-            out.terms[term * n + env]
-        };
+        let value = out.terms[term * n + env];
         return Err(Fault::NonFinite(
             Site::RewardTerm {
                 step,

@@ -652,3 +652,23 @@ fn plot_refuses_a_run_given_twice_tells_specs_apart_and_warns_of_gaps() {
     let err = text(&out.stderr);
     assert!(err.contains("metrics.jsonl lacks iterations 2"), "{err}");
 }
+
+#[test]
+fn a_huge_weight_is_blamed_on_its_term_in_the_iteration_counted_from_one() {
+    let scratch = Scratch::new("dur-huge");
+    let run = scratch.path("run");
+    let mut args = start_args(&run, 2);
+    args.extend(["--weight".into(), "height=1e30".into()]);
+    let out = pbrsc(&refs(&args));
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("reward term `height`") && err.contains("during iteration 1"),
+        "{err}"
+    );
+    assert!(
+        err.contains("is a weight too large?") && !err.contains("value loss in"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -1,4 +1,5 @@
-//! A NaN or infinity stops training with an error naming where it came from, after a rollback.
+//! A NaN or infinity (or a reward term so large that the update would
+//! overflow) stops training with an error naming where it came from, after a rollback.
 
 use crate::support::trainer::{Fault, Faulty, Scratch, small_config};
 use pbrsc::env::VecEnv;
@@ -105,26 +106,19 @@ fn a_nan_total_with_finite_terms_is_reported_as_the_total() {
 }
 
 #[test]
-fn an_overflow_inside_the_update_names_the_loss_and_rolls_back_the_env() {
+fn a_huge_reward_is_blamed_on_its_term_before_it_overflows_the_update() {
     let mut t = trainer(Fault::HugeReward { env: 0 });
     t.iteration().unwrap();
     let env_before = t.env().inner.save_state().unwrap();
     let (error, message) = non_finite(t.iteration());
+    // Finite, but its square in the value loss would not be: the term is
+    // named, not the loss it would overflow.
     assert!(
-        matches!(
-            error.site,
-            Site::Loss {
-                epoch: 0,
-                mini_batch: 0,
-                ..
-            }
-        ),
+        matches!(error.site, Site::RewardTerm { env: 0, .. }),
         "{message}"
     );
-    assert!(
-        message.contains("loss in epoch 0, minibatch 0"),
-        "{message}"
-    );
+    assert!(error.value.is_finite(), "{message}");
+    assert!(message.contains("is a weight too large?"), "{message}");
     assert!(error.rolled_back);
     assert_eq!(t.iterations_done(), 1);
     assert_eq!(

@@ -67,7 +67,8 @@ pub enum Fault {
     /// The total reward of env `env` becomes NaN while every term stays finite.
     TotalNan { env: usize },
     /// Env `env` gets a finite but enormous reward (term 0 and total): the
-    /// returns overflow only inside the update.
+    /// returns would overflow only inside the update; the trainer blames the
+    /// term first (`REWARD_LIMIT`).
     HugeReward { env: usize },
     /// Observation `component` of env `env` becomes +inf.
     ObsInf { env: usize, component: usize },
