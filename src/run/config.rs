@@ -12,6 +12,7 @@ use std::fmt;
 use std::path::Path;
 
 use crate::env::HumanoidConfig;
+use crate::env::sim::Engine;
 use crate::train::PpoConfig;
 
 use super::RunError;
@@ -177,12 +178,17 @@ impl RunConfig {
         out
     }
 
-    /// Bytes a run of this config needs, roughly (within a factor of about
-    /// 1.5 of the peak measured at 4 to 2048 envs on the humanoid):
-    /// per env its physics, saved states and rollout rows; per parameter the
-    /// model, its gradients (one copy per row group), Adam and snapshots.
+    /// Bytes a run of this config needs, roughly (at most 1.5x the peak
+    /// measured at 512 and 2048 envs on the humanoid, and above it): per env
+    /// its physics (by engine) and saved states, and its rollout rows; per
+    /// parameter the model, its gradients (one copy per row group), Adam and
+    /// snapshots.
     pub fn memory_estimate(&self) -> u64 {
-        let per_env = ENV_BYTES + ROW_BYTES * self.ppo.num_steps_per_env as u64;
+        let env_bytes = match self.env.sim.engine {
+            Engine::Articulated => ARTICULATED_ENV_BYTES,
+            Engine::RapierMultibody | Engine::RapierImpulse => RAPIER_ENV_BYTES,
+        };
+        let per_env = env_bytes + ROW_BYTES * self.ppo.num_steps_per_env as u64;
         let params = |hidden: &[usize]| -> u64 {
             let widths: Vec<u64> = std::iter::once(OBS_WIDTH)
                 .chain(hidden.iter().map(|&w| w as u64))
@@ -224,12 +230,15 @@ impl RunConfig {
 pub const MAX_ENVS: usize = 65_536;
 /// The most iterations of a run.
 pub const MAX_ITERATIONS: u64 = 100_000_000;
-/// Memory model of [`RunConfig::memory_estimate`]: measured peak resident
-/// sizes of one-iteration runs (32 MB at 4 envs, 242 MB at 512, 738 MB at
-/// 2048: about 330 KB per env at 24 steps), rounded up.
-const BASE_BYTES: u64 = 64 << 20;
-const ENV_BYTES: u64 = 340 << 10;
-const ROW_BYTES: u64 = 2 << 10;
+/// Memory model of [`RunConfig::memory_estimate`], from the peak resident
+/// sizes of one-iteration cpu-profile runs (24 steps): the articulated
+/// engine 28 MiB at 4 envs, 65 MiB at 512, 117 MiB at 2048 (about 35 KiB
+/// per env); rapier multibody 238 MiB at 512, 738 MiB at 2048 (about 330
+/// KiB per env); rapier impulse 175 MiB at 512. Rounded up.
+const BASE_BYTES: u64 = 32 << 20;
+const ARTICULATED_ENV_BYTES: u64 = 16 << 10;
+const RAPIER_ENV_BYTES: u64 = 352 << 10;
+const ROW_BYTES: u64 = 1 << 10;
 const OBS_WIDTH: u64 = 64;
 const ACTION_WIDTH: u64 = 16;
 const PARAM_BYTES: u64 = 4 * 16;
@@ -473,16 +482,24 @@ mod tests {
             .to_string();
         assert!(err.contains("at most 16384"), "{err}");
         let mut config = RunConfig::for_profile(Profile::Cpu);
-        // The measured peaks (242 MB at 512 envs, 738 MB at 2048) lie under
-        // the estimate, and within 1.5x of it.
-        for (n_envs, measured) in [(512usize, 242u64 << 20), (2048, 738 << 20)] {
+        // The measured peaks (in KiB) lie under the estimate, and within 1.5x of it.
+        for (engine, n_envs, measured) in [
+            (Engine::Articulated, 512usize, 66_384u64),
+            (Engine::Articulated, 2048, 120_052),
+            (Engine::RapierMultibody, 512, 244_148),
+            (Engine::RapierMultibody, 2048, 738 << 10),
+            (Engine::RapierImpulse, 512, 178_820),
+        ] {
+            config.env.sim.engine = engine;
             config.n_envs = n_envs;
             let estimate = config.memory_estimate();
+            let measured = measured << 10;
             assert!(
                 estimate >= measured && estimate <= measured * 3 / 2,
-                "{n_envs}: {estimate}"
+                "{engine:?} at {n_envs} envs: {estimate}"
             );
         }
+        config.env.sim.engine = Engine::default();
         config.n_envs = MAX_ENVS;
         if available_memory().is_some_and(|a| a < config.memory_estimate() * 100) {
             let err = config.check_memory(100).unwrap_err().to_string();

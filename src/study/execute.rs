@@ -157,6 +157,13 @@ fn train(
             }
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
             let (parallel, threads) = local_sizing(cores, todo.len(), *jobs, *threads_per_job);
+            // Every job checks its own run; the jobs at once must fit together.
+            if let Some(largest) = todo.iter().max_by_key(|r| r.config.memory_estimate()) {
+                largest
+                    .config
+                    .check_memory(parallel)
+                    .map_err(StudyError::Settings)?;
+            }
             let _ = writeln!(
                 out,
                 "training {} runs, {parallel} at a time with {threads} thread(s) each",

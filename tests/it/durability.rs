@@ -611,6 +611,27 @@ fn an_oversized_run_is_refused_before_any_work() {
         assert!(err.contains(message) && !err.contains("panicked"), "{err}");
         assert!(!run.exists(), "{extra:?} left a folder");
     }
+    // A study checks its jobs at once before it starts one.
+    let study = scratch.path("study");
+    let out = pbrsc(&[
+        "bench",
+        "specs/shaped.reward",
+        "--out",
+        str_of(&study),
+        "--seeds",
+        "1",
+        "--envs",
+        "65536",
+        "--set",
+        "ppo.num_steps_per_env=10000",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("GiB of memory") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(!study.join("runs").exists(), "a run was started");
     // The next ordinary command works.
     pbrsc_ok(&refs(&start_args(&run, 1)));
     assert_metrics_complete(&run, 1);
