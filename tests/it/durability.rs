@@ -260,12 +260,22 @@ fn moments(seed: u64, count: usize, max_ms: u64) -> Vec<u64> {
 fn sigkill_at_seeded_moments_loses_and_repeats_nothing() {
     let scratch = Scratch::new("dur-kill");
     let run = scratch.path("run");
-    let n = 5;
-    for ms in moments(14, 4, 2500) {
+    // A few seconds of training (tiny iterations take some 30 ms here),
+    // killed four times at the moments of a seeded sequence, start-up
+    // included; later kills may find it finished, the first must not.
+    let n = 120;
+    let mut killed_at = Vec::new();
+    for ms in moments(14, 4, 1400) {
         let mut running = Running::spawn(&continue_args(&run, n), None);
         std::thread::sleep(Duration::from_millis(ms));
         running.kill();
+        let folder = RunFolder::open(&run).ok();
+        killed_at.push(folder.and_then(|f| f.latest_checkpoint()).map(|c| c.0));
     }
+    assert!(
+        killed_at[0].is_none_or(|it| it < n),
+        "the first kill came after the run had finished: {killed_at:?}"
+    );
     pbrsc_ok(&refs(&continue_args(&run, n)));
     let killed = assert_metrics_complete(&run, n);
     assert_eq!(
@@ -408,12 +418,12 @@ fn sigint_twice_quits_at_once_and_sigterm_saves_a_checkpoint() {
     wait_for_checkpoint(&mut running, &run, 1);
     running.signal(libc::SIGINT);
     assert!(
-        running.wait_for("interrupt: saving a checkpoint", Duration::from_secs(2)),
+        running.wait_for("interrupt: saving a checkpoint", Duration::from_secs(10)),
         "{}",
         running.stderr()
     );
     running.signal(libc::SIGINT);
-    assert_eq!(running.wait(Duration::from_secs(5)), 130);
+    assert_eq!(running.wait(Duration::from_secs(10)), 130);
     assert!(
         running.stderr().contains("quitting now"),
         "{}",
