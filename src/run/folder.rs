@@ -158,8 +158,20 @@ impl RunFolder {
             )));
         }
         if !folder.config_path().is_file() {
+            // A start killed before its config.toml: the way out is a new start.
+            let killed_start = foreign_entries(root).is_ok_and(|f| f.is_empty())
+                && fs::read_dir(root).is_ok_and(|mut d| d.next().is_some());
+            let why = if killed_start {
+                format!(
+                    "it has no config.toml: a start that was stopped before it wrote one; \
+                     start it again with `pbrsc train SPEC --out {}` (which clears what it left)",
+                    root.display()
+                )
+            } else {
+                "it has no config.toml".to_string()
+            };
             return Err(RunError::invalid(format!(
-                "{} is not a run folder (it has no config.toml)",
+                "{} is not a run folder ({why})",
                 root.display()
             )));
         }

@@ -322,9 +322,12 @@ impl MetricsWriter {
             )));
         }
         if let (Some(first), Some(last)) = (after.first(), after.last()) {
+            let which = match (first.iteration, last.iteration) {
+                (a, b) if a == b => format!("iteration {a}"),
+                (a, b) => format!("iterations {a}-{b}"),
+            };
             notices.push(format!(
-                "dropped the metrics of iterations {}-{} (after the checkpoint; they are trained again)",
-                first.iteration, last.iteration
+                "dropped the metrics of {which} (after the checkpoint; trained again)"
             ));
         }
         if let Some(line) = log.torn_line {

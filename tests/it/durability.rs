@@ -703,3 +703,27 @@ fn a_huge_weight_is_blamed_on_its_term_in_the_iteration_counted_from_one() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn a_start_killed_before_its_config_is_named_and_started_again() {
+    let scratch = Scratch::new("dur-start");
+    let run = scratch.path("run");
+    let mut running = Running::spawn(&start_args(&run, 2), Some("rename:config.toml"));
+    assert!(
+        running.wait_for("paused at", Duration::from_secs(60)),
+        "{}",
+        running.stderr()
+    );
+    running.kill();
+    assert!(!run.join("config.toml").exists() && run.join("spec").is_dir());
+    let resumed = pbrsc(&refs(&resume_args(&run, None)));
+    assert_eq!(resumed.status.code(), Some(1));
+    let err = text(&resumed.stderr);
+    assert!(
+        err.contains("start it again with `pbrsc train SPEC --out"),
+        "{err}"
+    );
+    // The way out it names: the start clears what the killed one left.
+    pbrsc_ok(&refs(&start_args(&run, 2)));
+    assert_metrics_complete(&run, 2);
+}
