@@ -468,6 +468,8 @@ mod tests {
         let (n_steps, n_envs) = (3, 2);
         let mut record = run::PlayRecord {
             control_dt: 0.01,
+            trained_engine: Default::default(),
+            played_engine: Default::default(),
             n_envs,
             n_steps,
             term_names: vec!["height".into(), "lin_vel".into()],
