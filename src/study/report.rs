@@ -307,26 +307,62 @@ fn runs_table(input: &ReportInput, md: &mut String) {
     let _ = writeln!(md, "## Runs\n");
     let _ = writeln!(
         md,
-        "| run | seed | iterations | final baseline return | base height (m) | \
-         v_x error (m/s) | robots that fell | wall time (s) |"
+        "| run | seed | iterations | final baseline return | final training failure rate | \
+         base height (m) | v_x error (m/s) | robots that fell | wall time (s) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let window = input.probe.final_window.max(1);
     for run in input.runs {
         let last = run.rows.last();
+        let failures = super::paper::final_failure_rate(run, window).map(|f| f * 100.0);
         let _ = writeln!(
             md,
-            "| [{}](../runs/{}/) | {} | {} | {} | {} | {} | {} % | {} |",
+            "| [{}](../runs/{}/) | {} | {} | {} | {} % | {} | {} | {} % | {} |",
             run.name,
             run.name,
             run.seed,
             last.map_or(0, |r| r.iteration),
             fixed(run.final_baseline, 3),
+            fixed(failures, 1),
             fixed(Some(run.policy.mean_height), 3),
             fixed(Some(run.policy.mean_abs_vx_error), 3),
             fixed(Some(run.policy.fall_rate * 100.0), 1),
             fixed(last.map(|r| r.wall_seconds), 0),
         );
     }
+    rerun_section(input, md);
+}
+
+/// The command that trains each run, so that anyone can rerun one cell:
+/// the spec relative to where the study ran, the folder under `OUT`.
+fn rerun_section(input: &ReportInput, md: &mut String) {
+    let Some(run) = input.planned.first() else {
+        return;
+    };
+    let Ok(mut args) = input.study.train_args(run, run.config.env.threads) else {
+        return;
+    };
+    let here = std::env::current_dir().unwrap_or_default();
+    let spec = &input.study.train.spec;
+    let shown = spec
+        .strip_prefix(&here)
+        .unwrap_or(spec)
+        .display()
+        .to_string();
+    for arg in args.iter_mut() {
+        if Path::new(arg.as_str()) == spec.as_path() {
+            *arg = shown.clone();
+        } else if let Ok(rest) = Path::new(arg.as_str()).strip_prefix(&input.study.out) {
+            *arg = format!("OUT/{}", rest.display());
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nEach run is one `pbrsc train` (OUT is the study folder; the other runs \
+         differ in `--shaping`, `--weight` and `--seed` as their names say). The \
+         first run of this study:\n\n```sh\npbrsc {}\n```\n",
+        args.join(" ")
+    );
 }
 
 fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
