@@ -9,6 +9,7 @@
 //!  RL         env (URDF ─▶ physics ─▶ HumanoidEnv; SpecEnv = env + Evaluator, a VecEnv)
 //!             train (PPO on any VecEnv) ─ run (run folders: train, resume, play)
 //!  outputs    plot (figures from runs and playbacks) ─ study (bench, sweep, reports)
+//!             onnx (policies for other runtimes)
 //! ```
 //!
 //! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
@@ -33,6 +34,9 @@ mod syntax;
 pub mod env;
 pub mod run;
 pub mod train;
+
+// The policy network as ONNX (a run's export uses it).
+pub mod onnx;
 
 // Outputs: figures and studies.
 pub mod plot;

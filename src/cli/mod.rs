@@ -9,6 +9,7 @@ mod check;
 mod compile;
 mod eval;
 mod explain;
+mod export;
 mod play;
 mod plot;
 mod signals;
@@ -47,6 +48,8 @@ pub enum Command {
     Signals(signals::SignalsArgs),
     /// Train a policy on a reward spec (or continue a run with --resume).
     Train(train::TrainArgs),
+    /// Export a run's policy (the mean action) as an ONNX model.
+    Export(export::ExportArgs),
     /// Play a trained policy: velocity tracking, falls, a tracking plot and an animation.
     Play(play::PlayArgs),
     /// Plot learning curves of runs, grouped by variant (PBRS, DRS, baseline).
@@ -139,6 +142,7 @@ pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
         Command::Explain(args) => explain::run(args, io),
         Command::Signals(args) => signals::run(args, io),
         Command::Train(args) => train::run(args, io),
+        Command::Export(args) => export::run(args, io),
         Command::Play(args) => play::run(args, io),
         Command::Plot(args) => plot::run(args, io),
         Command::Bench(args) => bench::run(args, io),

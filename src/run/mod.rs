@@ -15,6 +15,7 @@
 //! reports need nothing outside it.
 
 mod config;
+mod export;
 mod folder;
 mod metrics;
 mod playback;
@@ -23,6 +24,7 @@ mod train;
 mod verify;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
+pub use export::export_policy;
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub(crate) use folder::{foreign_entries, utc_now};
 pub use metrics::{MetricsLog, MetricsRow, read_metrics, read_metrics_log};

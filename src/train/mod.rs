@@ -38,6 +38,6 @@ pub use error::{CheckpointError, NonFinite, Site, TrainError};
 pub use learner::{Learner, StepFault, StepStats};
 pub use loss::{LossTerms, Minibatch};
 pub use model::{ActorCritic, ParamTensor};
-pub use policy::{Policy, PolicyError};
+pub use policy::{LinearLayer, Policy, PolicyError};
 pub use stats::{EpisodeStats, IterationStats};
 pub use trainer::Trainer;

@@ -55,6 +55,18 @@ impl std::fmt::Display for PolicyError {
 
 impl std::error::Error for PolicyError {}
 
+/// One linear layer of a policy's network.
+#[derive(Clone, Debug)]
+pub struct LinearLayer<'a> {
+    /// rsl_rl's module name (`actor.0`, `actor.2`, ...).
+    pub name: String,
+    pub fan_in: usize,
+    pub fan_out: usize,
+    /// `fan_out x fan_in`, row-major (PyTorch's `nn.Linear.weight`).
+    pub weight: &'a [f32],
+    pub bias: &'a [f32],
+}
+
 /// The policy network and its action std, detached from training.
 #[derive(Clone, Debug)]
 pub struct Policy {
@@ -98,6 +110,24 @@ impl Policy {
     /// The action std per action.
     pub fn action_std(&self) -> &[f32] {
         &self.std
+    }
+
+    /// The network whose output is the mean action, layer by layer: each
+    /// is `y = x W^T + b`, and every layer but the last is followed by an
+    /// ELU (alpha 1, rsl_rl's `nn.ELU()`). For exporting the policy.
+    pub fn layers(&self) -> Vec<LinearLayer<'_>> {
+        (0..self.actor.n_layers())
+            .map(|l| {
+                let (fan_in, fan_out) = self.actor.layer_dims(l);
+                LinearLayer {
+                    name: format!("actor.{}", 2 * l),
+                    fan_in,
+                    fan_out,
+                    weight: &self.params[self.actor.weight_range(l)],
+                    bias: &self.params[self.actor.bias_range(l)],
+                }
+            })
+            .collect()
     }
 
     /// Actions for the observation rows in `obs` (row-major, `rows x

@@ -77,6 +77,19 @@ fn body_of(model: &RobotModel, link: &str, key: &str) -> Result<usize, EnvError>
         .ok_or_else(|| EnvError::config(key, format!("the robot has no link `{link}`")))
 }
 
+impl HumanoidConfig {
+    /// Every joint's default position (rad), in the schema's joint order:
+    /// `control.default_pose` resolved (side-less names for both sides).
+    pub fn default_pose(&self, schema: &Schema) -> Result<Vec<f64>, EnvError> {
+        per_joint(
+            &self.control.default_pose,
+            "control.default_pose",
+            schema,
+            |_| 0.0,
+        )
+    }
+}
+
 impl RobotSpec {
     pub fn new(config: &HumanoidConfig, schema: &Schema) -> Result<Self, EnvError> {
         let model = match &config.robot.urdf {
@@ -105,12 +118,7 @@ impl RobotSpec {
                     schema.env
                 ))
             })?;
-        let q_default: Vec<f64> = per_joint(
-            &config.control.default_pose,
-            "control.default_pose",
-            schema,
-            |_| 0.0,
-        )?;
+        let q_default = config.default_pose(schema)?;
         let reset_ranges = per_joint(
             &config.reset.joint_positions,
             "reset.joint_positions",

@@ -1,0 +1,108 @@
+//! A run's policy as an ONNX file: the checkpoint's mean action, with what a
+//! robot-side runtime needs to feed it and apply its actions in the metadata.
+//!
+//! Metadata keys (values are text; lists and tables are JSON):
+//! `observation_layout` (name, offset, width of each block of `obs`),
+//! `joint_order`, `default_pose` (rad, joint order), `action_scale`,
+//! `action_clip`, `kp`, `kd`, `control_dt`, `observation_clip`,
+//! `height_scale`, `phase_frequency`, and the run's `spec_fingerprint`,
+//! `variant`, `spec`, `iteration`.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use super::{LoadedRun, RunError};
+use crate::env::humanoid::OBSERVATION_LAYOUT;
+use crate::onnx::{self, ModelInfo};
+use crate::schema;
+use crate::train::Policy;
+
+/// The run's policy at `checkpoint` (iteration `iteration`) as ONNX bytes.
+pub fn export_policy(
+    loaded: &LoadedRun,
+    iteration: u64,
+    checkpoint: &Path,
+) -> Result<Vec<u8>, RunError> {
+    let program = &loaded.compiled.program;
+    let root = loaded.folder.root().display();
+    if program.env() != "humanoid" {
+        return Err(RunError::invalid(format!(
+            "{root}: only humanoid policies are exported; this run's spec is for `{}`",
+            program.env()
+        )));
+    }
+    let schema = schema::by_name(program.env())
+        .ok_or_else(|| RunError::invalid(format!("no schema for `{}`", program.env())))?;
+    // The seed only drives sampled actions, which the export leaves out.
+    let policy = Policy::from_checkpoint(checkpoint, 0).map_err(|source| RunError::Checkpoint {
+        what: format!("cannot read the policy in {}", checkpoint.display()),
+        source,
+    })?;
+    let obs_dim: usize = OBSERVATION_LAYOUT.iter().map(|(_, w)| w).sum();
+    if policy.obs_dim() != obs_dim || policy.action_dim() != schema.joints.len() {
+        return Err(RunError::invalid(format!(
+            "{}: the policy maps {} observations to {} actions; the humanoid has {obs_dim} and {}",
+            checkpoint.display(),
+            policy.obs_dim(),
+            policy.action_dim(),
+            schema.joints.len()
+        )));
+    }
+    let env = &loaded.config.env;
+    let default_pose = env.default_pose(&schema).map_err(|source| RunError::Env {
+        what: format!("{root}: the run's default pose"),
+        source,
+    })?;
+    let mut offset = 0;
+    let layout: Vec<serde_json::Value> = OBSERVATION_LAYOUT
+        .iter()
+        .map(|&(name, width)| {
+            offset += width;
+            json!({ "name": name, "offset": offset - width, "width": width })
+        })
+        .collect();
+    let joints: Vec<&str> = schema.joints.iter().map(|j| j.full).collect();
+    let text = |v: f64| v.to_string();
+    let metadata: Vec<(&str, String)> = vec![
+        (
+            "observation_layout",
+            serde_json::Value::from(layout).to_string(),
+        ),
+        ("joint_order", json!(joints).to_string()),
+        ("default_pose", json!(default_pose).to_string()),
+        ("action_scale", text(env.control.action_scale)),
+        ("action_clip", text(env.control.action_clip)),
+        ("kp", text(env.control.kp)),
+        ("kd", text(env.control.kd)),
+        ("control_dt", text(env.control_dt())),
+        ("observation_clip", text(env.observations.clip)),
+        ("height_scale", text(env.observations.height_scale)),
+        ("phase_frequency", text(env.observations.phase_frequency)),
+        ("spec_fingerprint", loaded.spec.fingerprint.clone()),
+        ("variant", program.variant().label().to_owned()),
+        ("spec", loaded.spec.main.display().to_string()),
+        ("iteration", iteration.to_string()),
+    ];
+    let info = ModelInfo {
+        doc: format!(
+            "pbrsc policy of {root} at iteration {iteration}: `{}` [batch, {obs_dim}] \
+             observation rows as `observation_layout` lays them out (no noise); `{}` \
+             [batch, {}] the mean action. Joint targets are default_pose + action_scale * \
+             clip(action, +-action_clip) in joint_order; torques kp (target - q) - kd qd.",
+            onnx::INPUT,
+            onnx::OUTPUT,
+            joints.len()
+        ),
+        metadata: metadata
+            .into_iter()
+            .map(|(k, v)| (k.to_owned(), v))
+            .collect(),
+    };
+    onnx::policy_model(&policy.layers(), &info).map_err(|e| {
+        RunError::invalid(format!(
+            "{}: the policy cannot be exported: {e}",
+            checkpoint.display()
+        ))
+    })
+}

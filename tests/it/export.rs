@@ -1,0 +1,151 @@
+//! `pbrsc export`: the ONNX model, run by an independent runtime (tract),
+//! acts as `pbrsc play`'s policy does; its metadata describes the run; bad
+//! run folders, checkpoints and outputs are clear errors that write nothing.
+
+use crate::support::binary::{Scratch, pbrsc, pbrsc_ok, str_of, text, train_tiny};
+use pbrsc::train::Policy;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use tract_onnx::prelude::*;
+
+const OBS: usize = 38;
+const ACTIONS: usize = 10;
+
+/// The model at `path` run by tract on `rows` observation rows.
+fn tract_actions(path: &Path, obs: &[f32], rows: usize) -> Vec<f32> {
+    let model = tract_onnx::onnx()
+        .model_for_path(path)
+        .expect("tract reads the model")
+        .with_input_fact(0, f32::fact([rows, OBS]).into())
+        .expect("the input fact fits")
+        .into_optimized()
+        .expect("tract optimises the model")
+        .into_runnable()
+        .expect("a runnable model");
+    let input = Tensor::from_shape(&[rows, OBS], obs).expect("an input tensor");
+    let outputs = model.run(tvec!(input.into())).expect("the model runs");
+    let view = outputs[0].to_array_view::<f32>().expect("float actions");
+    assert_eq!(view.shape(), [rows, ACTIONS]);
+    view.iter().copied().collect()
+}
+
+/// Observation rows of the size the policy sees, some far outside training's range.
+fn random_obs(rows: usize, seed: u64) -> Vec<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..rows * OBS)
+        .map(|i| {
+            let scale = if i % 7 == 0 { 20.0 } else { 2.0 };
+            rng.random_range(-scale..scale)
+        })
+        .collect()
+}
+
+fn meta<'a>(metadata: &'a [(String, String)], key: &str) -> &'a str {
+    metadata
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+        .unwrap_or_else(|| panic!("no metadata `{key}`"))
+}
+
+#[test]
+fn the_exported_model_acts_as_the_policy_play_uses() {
+    let scratch = Scratch::new("export");
+    let run = scratch.path("run");
+    train_tiny(&run, &[]);
+    let out = scratch.path("policy.onnx");
+    let printed = pbrsc_ok(&[
+        "export",
+        str_of(&run),
+        "--checkpoint",
+        "1",
+        "--out",
+        str_of(&out),
+    ]);
+    assert!(printed.contains("at iteration 1"), "{printed}");
+    let checkpoint = run.join("checkpoints/iter_000001.ckpt");
+    let mut policy = Policy::from_checkpoint(&checkpoint, 0).expect("the checkpoint loads");
+    for (rows, seed) in [(1, 1), (300, 2)] {
+        let obs = random_obs(rows, seed);
+        let want = policy.act(&obs, true).expect("the policy acts").to_vec();
+        let got = tract_actions(&out, &obs, rows);
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-5 * w.abs().max(1.0),
+                "row {}, action {}: onnx {g}, policy {w}",
+                i / ACTIONS,
+                i % ACTIONS
+            );
+        }
+    }
+    // The default (newest checkpoint, a file in the run folder) and the metadata.
+    pbrsc_ok(&["export", str_of(&run)]);
+    let bytes = std::fs::read(run.join("policy_iter_000002.onnx")).expect("the default file");
+    let metadata = pbrsc::onnx::read_metadata(&bytes).expect("ONNX metadata");
+    assert_eq!(meta(&metadata, "iteration"), "2");
+    assert_eq!(meta(&metadata, "variant"), "PBRS");
+    let manifest = std::fs::read_to_string(run.join("spec/manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    assert_eq!(
+        meta(&metadata, "spec_fingerprint"),
+        manifest["fingerprint"].as_str().unwrap()
+    );
+    let joints: Vec<String> = serde_json::from_str(meta(&metadata, "joint_order")).unwrap();
+    let want_joints: Vec<&str> = pbrsc::schema::HUMANOID_JOINTS.iter().map(|j| j.full).collect();
+    assert_eq!(joints, want_joints);
+    let pose: Vec<f64> = serde_json::from_str(meta(&metadata, "default_pose")).unwrap();
+    assert_eq!(pose, [0.0, 0.0, -0.2, 0.25, 0.0, 0.0, 0.0, -0.2, 0.25, 0.0]);
+    assert_eq!(meta(&metadata, "action_scale"), "1");
+    let layout: Vec<serde_json::Value> =
+        serde_json::from_str(meta(&metadata, "observation_layout")).unwrap();
+    assert_eq!(layout.len(), 11);
+    let last = &layout[10];
+    assert_eq!(last["offset"].as_u64().unwrap() + last["width"].as_u64().unwrap(), 38);
+}
+
+/// `pbrsc export args` fails saying `needle`, and writes nothing at `out`.
+fn fails_writing_nothing(args: &[&str], needle: &str, out: &Path) {
+    let result = pbrsc(args);
+    let stderr = text(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{args:?}: {stderr}");
+    assert!(stderr.contains(needle), "{args:?}: expected `{needle}` in {stderr}");
+    assert!(!out.exists(), "{args:?} wrote {}", out.display());
+}
+
+#[test]
+fn bad_runs_checkpoints_and_outputs_are_clear_errors_that_write_nothing() {
+    let scratch = Scratch::new("export-bad");
+    let run = scratch.path("run");
+    train_tiny(&run, &[]);
+    let out = scratch.path("x.onnx");
+    let (run_s, out_s) = (str_of(&run), str_of(&out));
+    fails_writing_nothing(
+        &["export", run_s, "--checkpoint", "7", "--out", out_s],
+        "has no checkpoint of iteration 7 (it has: 1, 2)",
+        &out,
+    );
+    fails_writing_nothing(
+        &["export", str_of(&scratch.0), "--out", out_s],
+        "is not a run folder",
+        &out,
+    );
+    let unwritable = scratch.path("no-such-dir/x.onnx");
+    fails_writing_nothing(
+        &["export", run_s, "--out", str_of(&unwritable)],
+        "cannot write",
+        &unwritable,
+    );
+    // A damaged checkpoint, then a run without any.
+    let newest = run.join("checkpoints/iter_000002.ckpt");
+    std::fs::write(&newest, b"not a checkpoint").unwrap();
+    fails_writing_nothing(&["export", run_s, "--out", out_s], "iter_000002.ckpt", &out);
+    for it in [1, 2] {
+        std::fs::remove_file(run.join(format!("checkpoints/iter_00000{it}.ckpt"))).unwrap();
+    }
+    fails_writing_nothing(
+        &["export", run_s, "--out", out_s],
+        "has no checkpoint yet",
+        &out,
+    );
+}
