@@ -1,14 +1,21 @@
-//! Build script: turns `PBRSC_TEST_SLURM=1` into the `pbrsc_test_slurm` cfg,
-//! so that the tests which need a Slurm cluster are compiled as ignored
-//! without it (a plain `cargo test` lists them as ignored, not as passed)
-//! and run with it (`.ci/run` sets the variable before `cargo test`).
+//! Build script: turns `PBRSC_TEST_SLURM=1` into the `pbrsc_test_slurm` cfg
+//! and `PBRSC_TEST_PYTHON=1` into `pbrsc_test_python`, so that the tests
+//! which need a Slurm cluster, or Python with numpy and tensorboard, are
+//! compiled as ignored without them (a plain `cargo test` lists them as
+//! ignored, not as passed) and run with them (`.ci/run` sets both variables
+//! before `cargo test`).
 
 fn main() {
-    println!("cargo::rustc-check-cfg=cfg(pbrsc_test_slurm)");
-    // The variable is the script's only input (this also stops Cargo from
-    // rerunning it on every change to the package's files).
-    println!("cargo::rerun-if-env-changed=PBRSC_TEST_SLURM");
-    if std::env::var_os("PBRSC_TEST_SLURM").is_some_and(|v| v == "1") {
-        println!("cargo::rustc-cfg=pbrsc_test_slurm");
+    // The variables are the script's only inputs (this also stops Cargo
+    // from rerunning it on every change to the package's files).
+    for (variable, cfg) in [
+        ("PBRSC_TEST_SLURM", "pbrsc_test_slurm"),
+        ("PBRSC_TEST_PYTHON", "pbrsc_test_python"),
+    ] {
+        println!("cargo::rustc-check-cfg=cfg({cfg})");
+        println!("cargo::rerun-if-env-changed={variable}");
+        if std::env::var_os(variable).is_some_and(|v| v == "1") {
+            println!("cargo::rustc-cfg={cfg}");
+        }
     }
 }

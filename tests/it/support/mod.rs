@@ -3,5 +3,6 @@
 pub mod batch;
 pub mod binary;
 pub mod files;
+pub mod python;
 pub mod scratch;
 pub mod trainer;
