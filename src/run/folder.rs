@@ -11,10 +11,11 @@ use crate::fsutil::{self, FileLock};
 /// What a start writes before `config.toml`, the file that makes a folder a
 /// run folder (written last): a folder holding only these is a start that
 /// was killed, and is cleared by the next start.
-const START_FILES: [&str; 6] = [
+const START_FILES: [&str; 7] = [
     "program.ir",
     "metrics.csv",
     "metrics.jsonl",
+    super::EVENTS_FILE,
     "log.txt",
     "spec",
     "checkpoints",

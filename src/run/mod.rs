@@ -7,6 +7,7 @@
 //!    spec/              copies of the spec and every file it includes, manifest.json
 //!    program.ir         the compiled IR of the variant being trained
 //!    metrics.csv        one row per iteration (metrics.jsonl: the same as JSON lines)
+//!    events.out.tfevents.pbrsc   the same figures for TensorBoard (`events.rs`)
 //!    checkpoints/       iter_000050.ckpt ... (the newest `keep_checkpoints`, and the last)
 //!    log.txt            what happened, in words
 //! ```
@@ -15,6 +16,7 @@
 //! reports need nothing outside it.
 
 mod config;
+mod events;
 mod export;
 mod folder;
 mod metrics;
@@ -24,6 +26,7 @@ mod train;
 mod verify;
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
+pub use events::{EVENTS_FILE, scalars};
 pub use export::export_policy;
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub(crate) use folder::{foreign_entries, utc_now};

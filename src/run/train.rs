@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::events::EventsWriter;
 use super::metrics::MetricsWriter;
 use super::spec::save_spec;
 use super::verify::{older_checkpoints_hint, verify_checkpoint};
@@ -104,6 +105,7 @@ struct Session {
     config: RunConfig,
     trainer: Trainer<SpecEnv>,
     metrics: MetricsWriter,
+    events: EventsWriter,
     term_names: Vec<String>,
     /// Wall time of the run before this session (earlier sessions of a resumed run).
     wall_before: f64,
@@ -132,6 +134,7 @@ fn start_new(
     let term_names = term_names(&trainer);
     let metrics = MetricsWriter::new(&folder, &term_names);
     metrics.rewrite(&[])?;
+    let events = EventsWriter::open(&folder, &[])?;
     folder.log(&format!(
         "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
         spec_path.display(),
@@ -150,6 +153,7 @@ fn start_new(
         config,
         trainer,
         metrics,
+        events,
         term_names,
         wall_before: 0.0,
     })
@@ -277,6 +281,8 @@ fn resume(
     let term_names = term_names(&trainer);
     let metrics = MetricsWriter::new(&folder, &term_names);
     metrics.rewrite(&kept.rows)?;
+    // The event file follows the metrics as they were just cut back.
+    let events = EventsWriter::open(&folder, &kept.rows)?;
     let from = match &start.checkpoint {
         Some(path) => format!("{} (iteration {})", path.display(), start.iteration),
         None => {
@@ -301,6 +307,7 @@ fn resume(
         config,
         trainer,
         metrics,
+        events,
         term_names,
     })))
 }
@@ -482,6 +489,7 @@ pub fn train(
         let wall = session.wall_before + started.elapsed().as_secs_f64();
         let row = MetricsRow::new(&stats, &session.term_names, wall, control_dt);
         session.metrics.append(&row)?;
+        session.events.append(&row)?;
         let line = format!(
             "iteration {}/{total}: {}",
             row.iteration,

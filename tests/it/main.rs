@@ -13,6 +13,7 @@ mod env_model;
 mod env_physics;
 mod env_task;
 mod eval_reference;
+mod events;
 mod export;
 mod no_alloc;
 mod ports;
