@@ -25,7 +25,8 @@ pub fn export_policy(
     checkpoint: &Path,
 ) -> Result<Vec<u8>, RunError> {
     let program = &loaded.compiled.program;
-    let root = loaded.folder.root().display();
+    // How the run and its spec are named in the model: never a machine's absolute path.
+    let root = loaded.folder.label();
     if program.env() != "humanoid" {
         return Err(RunError::invalid(format!(
             "{root}: only humanoid policies are exported; this run's spec is for `{}`",
@@ -81,7 +82,7 @@ pub fn export_policy(
         ("phase_frequency", text(env.observations.phase_frequency)),
         ("spec_fingerprint", loaded.spec.fingerprint.clone()),
         ("variant", program.variant().label().to_owned()),
-        ("spec", loaded.spec.main.display().to_string()),
+        ("spec", super::run_label(&loaded.spec.main)),
         ("iteration", iteration.to_string()),
     ];
     let info = ModelInfo {

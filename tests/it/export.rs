@@ -25,7 +25,7 @@ fn tract_actions(path: &Path, obs: &[f32], rows: usize) -> Vec<f32> {
         .expect("a runnable model");
     let input = Tensor::from_shape(&[rows, OBS], obs).expect("an input tensor");
     let outputs = model.run(tvec!(input.into())).expect("the model runs");
-    let view = outputs[0].to_array_view::<f32>().expect("float actions");
+    let view = outputs[0].to_plain_array_view::<f32>().expect("float actions");
     assert_eq!(view.shape(), [rows, ACTIONS]);
     view.iter().copied().collect()
 }
