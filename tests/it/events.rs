@@ -11,6 +11,7 @@ use std::path::Path;
 const READER: &str = r#"
 import json, os, sys
 from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+from tensorboard.util import tensor_util
 
 run = sys.argv[1]
 for name in sorted(n for n in os.listdir(run) if "tfevents" in n):
@@ -18,8 +19,13 @@ for name in sorted(n for n in os.listdir(run) if "tfevents" in n):
         if event.HasField("file_version"):
             print(json.dumps({"file_version": event.file_version}))
         for value in event.summary.value:
+            # The loader migrates simple values to scalar tensors, as TensorBoard shows them.
+            if value.WhichOneof("value") == "simple_value":
+                number = value.simple_value
+            else:
+                number = float(tensor_util.make_ndarray(value.tensor))
             print(json.dumps({"step": event.step, "wall_time": event.wall_time,
-                              "tag": value.tag, "value": value.simple_value}))
+                              "tag": value.tag, "value": number}))
 "#;
 
 /// A metric's field in metrics.jsonl and the tag TensorBoard shows it under.
