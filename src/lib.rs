@@ -9,7 +9,7 @@
 //!  RL         env (URDF ─▶ physics ─▶ HumanoidEnv; SpecEnv = env + Evaluator, a VecEnv)
 //!             train (PPO on any VecEnv) ─ run (run folders: train, resume, play)
 //!  outputs    plot (figures from runs and playbacks) ─ study (bench, sweep, reports)
-//!             onnx (policies for other runtimes)
+//!             onnx (policies for other runtimes) ─ python (rewards as NumPy/PyTorch modules)
 //! ```
 //!
 //! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
@@ -35,8 +35,10 @@ pub mod env;
 pub mod run;
 pub mod train;
 
-// The policy network as ONNX (a run's export uses it).
+// Into the field's tools: the policy network as ONNX (a run's export uses
+// it), a compiled reward as a Python module.
 pub mod onnx;
+pub mod python;
 
 // Outputs: figures and studies.
 pub mod plot;

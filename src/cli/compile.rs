@@ -1,10 +1,22 @@
-//! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]...`: print the program's IR.
+//! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]... [--emit ir|python] [--out FILE]`: the program's IR, or the reward as a Python module.
 
 use super::{CliError, Io, ShapingArg};
-use clap::Args;
+use anyhow::Context;
+use clap::{Args, ValueEnum};
 use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
+use pbrsc::python::{ModuleInfo, emit_python};
+use pbrsc::{fsutil, run};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// What `compile` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Emit {
+    /// The optimised IR as text, and its fingerprint.
+    Ir,
+    /// A Python module computing the reward on NumPy arrays or PyTorch tensors.
+    Python,
+}
 
 #[derive(Args, Debug)]
 pub struct CompileArgs {
@@ -16,6 +28,12 @@ pub struct CompileArgs {
     /// Multiply one term's weight in the chosen variant: `--weight height=2`.
     #[arg(long, value_name = "NAME=SCALE")]
     pub weight: Vec<WeightScale>,
+    /// What to write.
+    #[arg(long, value_enum, default_value = "ir")]
+    pub emit: Emit,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
@@ -23,18 +41,38 @@ pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         shaping: args.shaping.map(|s| s.0),
         weight_scales: args.weight.clone(),
     };
-    match compile_file(&args.file, &options) {
-        Ok(compiled) => {
-            if !compiled.warnings.is_empty() {
-                writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
-            }
-            write!(io.out, "{}", compiled.program.dump())?;
-            writeln!(io.out, "\nfingerprint {}", compiled.program.fingerprint())?;
-            Ok(ExitCode::SUCCESS)
-        }
+    let compiled = match compile_file(&args.file, &options) {
+        Ok(compiled) => compiled,
         Err(failure) => {
             writeln!(io.err, "{}", failure.render(io.color))?;
-            Ok(ExitCode::FAILURE)
+            return Ok(ExitCode::FAILURE);
         }
+    };
+    if !compiled.warnings.is_empty() {
+        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
     }
+    let program = &compiled.program;
+    let text = match args.emit {
+        Emit::Ir => format!(
+            "{}\nfingerprint {}\n",
+            program.dump(),
+            program.fingerprint()
+        ),
+        Emit::Python => {
+            // The header names the spec without a machine's absolute path.
+            let info = ModuleInfo {
+                spec: run::run_label(&args.file),
+            };
+            emit_python(program, &info)
+        }
+    };
+    match &args.out {
+        Some(out) => {
+            fsutil::write_atomic(out, text.as_bytes())
+                .with_context(|| format!("cannot write {}", out.display()))?;
+            writeln!(io.out, "wrote {}", out.display())?;
+        }
+        None => write!(io.out, "{text}")?,
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -18,6 +18,7 @@ mod export;
 mod no_alloc;
 mod ports;
 mod props;
+mod python_reward;
 mod spec_env;
 mod specs;
 mod study;
