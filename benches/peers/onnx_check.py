@@ -1,8 +1,8 @@
 """Checks `pbrsc export` with onnxruntime: the exported model's actions against the checkpoint's actor run in NumPy.
 
-Usage, from anywhere: `python3 benches/peers/onnx_check.py RUN [--checkpoint N] [--no-venv]`.
+Usage, from anywhere: `python3 benches/peers/onnx_check.py RUN [--checkpoint N] [--no-venv] [--pbrsc BINARY]`.
 
-It builds pbrsc (release), exports RUN's policy to a temporary file, loads it
+It builds pbrsc (release; `--pbrsc` names another binary instead), exports RUN's policy to a temporary file, loads it
 with onnxruntime, and feeds it random observation rows (batches of 1 and of
 1000, so the batch dimension is really free). The reference is the actor
 read straight from the checkpoint (a safetensors file: rsl_rl's
@@ -67,16 +67,17 @@ def newest_checkpoint(run, which):
     return found[-1]
 
 
-def check(run, which):
+def check(run, which, pbrsc=None):
     import numpy as np
     import onnxruntime as ort
 
     checkpoint = newest_checkpoint(run, which)
     iteration = int(checkpoint.stem.split("_")[1])
-    cargo(["build", "--release", "--bin", "pbrsc"], capture=False)
+    if pbrsc is None:
+        cargo(["build", "--release", "--bin", "pbrsc"], capture=False)
+        pbrsc = ROOT / "target" / "release" / "pbrsc"
     with tempfile.TemporaryDirectory() as tmp:
         model_path = Path(tmp) / "policy.onnx"
-        pbrsc = ROOT / "target" / "release" / "pbrsc"
         result = subprocess.run(
             [str(pbrsc), "export", str(run), "--checkpoint", str(iteration), "--out", str(model_path)],
             text=True, capture_output=True,
@@ -111,12 +112,13 @@ def main():
     parser.add_argument("run", type=Path, help="a run folder made by `pbrsc train`")
     parser.add_argument("--checkpoint", type=int, help="the iteration to export (default: the newest)")
     parser.add_argument("--no-venv", action="store_true", help="run in this Python (it needs numpy, onnxruntime)")
+    parser.add_argument("--pbrsc", type=Path, help="the pbrsc binary to export with (default: build the release one)")
     args = parser.parse_args()
     try:
         if not args.no_venv:
             ensure_venv()
             os.execv(venv_python(), [str(venv_python()), __file__, *sys.argv[1:], "--no-venv"])
-        check(args.run.resolve(), args.checkpoint)
+        check(args.run.resolve(), args.checkpoint, args.pbrsc.resolve() if args.pbrsc else None)
     except PeersError as e:
         sys.exit(f"onnx_check: {e}")
 
