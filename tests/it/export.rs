@@ -25,7 +25,9 @@ fn tract_actions(path: &Path, obs: &[f32], rows: usize) -> Vec<f32> {
         .expect("a runnable model");
     let input = Tensor::from_shape(&[rows, OBS], obs).expect("an input tensor");
     let outputs = model.run(tvec!(input.into())).expect("the model runs");
-    let view = outputs[0].to_plain_array_view::<f32>().expect("float actions");
+    let view = outputs[0]
+        .to_plain_array_view::<f32>()
+        .expect("float actions");
     assert_eq!(view.shape(), [rows, ACTIONS]);
     view.iter().copied().collect()
 }
@@ -92,7 +94,10 @@ fn the_exported_model_acts_as_the_policy_play_uses() {
         manifest["fingerprint"].as_str().unwrap()
     );
     let joints: Vec<String> = serde_json::from_str(meta(&metadata, "joint_order")).unwrap();
-    let want_joints: Vec<&str> = pbrsc::schema::HUMANOID_JOINTS.iter().map(|j| j.full).collect();
+    let want_joints: Vec<&str> = pbrsc::schema::HUMANOID_JOINTS
+        .iter()
+        .map(|j| j.full)
+        .collect();
     assert_eq!(joints, want_joints);
     let pose: Vec<f64> = serde_json::from_str(meta(&metadata, "default_pose")).unwrap();
     assert_eq!(pose, [0.0, 0.0, -0.2, 0.25, 0.0, 0.0, 0.0, -0.2, 0.25, 0.0]);
@@ -101,7 +106,10 @@ fn the_exported_model_acts_as_the_policy_play_uses() {
         serde_json::from_str(meta(&metadata, "observation_layout")).unwrap();
     assert_eq!(layout.len(), 11);
     let last = &layout[10];
-    assert_eq!(last["offset"].as_u64().unwrap() + last["width"].as_u64().unwrap(), 38);
+    assert_eq!(
+        last["offset"].as_u64().unwrap() + last["width"].as_u64().unwrap(),
+        38
+    );
 }
 
 /// `pbrsc export args` fails saying `needle`, and writes nothing at `out`.
@@ -109,7 +117,10 @@ fn fails_writing_nothing(args: &[&str], needle: &str, out: &Path) {
     let result = pbrsc(args);
     let stderr = text(&result.stderr);
     assert_eq!(result.status.code(), Some(1), "{args:?}: {stderr}");
-    assert!(stderr.contains(needle), "{args:?}: expected `{needle}` in {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: expected `{needle}` in {stderr}"
+    );
     assert!(!out.exists(), "{args:?} wrote {}", out.display());
 }
 
