@@ -153,7 +153,7 @@ fn close(got: f32, want: f32) -> bool {
     if want.is_infinite() || got.is_infinite() {
         return want == got;
     }
-    (got - want).abs() <= 2e-4 * want.abs().max(1.0)
+    (got - want).abs() <= 1e-5 * want.abs().max(1.0)
 }
 
 #[test]
@@ -174,6 +174,7 @@ fn the_python_module_equals_the_evaluator_for_every_shipped_spec() {
     let all: Vec<&serde_json::Value> = jobs.iter().map(|j| &j.manifest).collect();
     std::fs::write(&manifest, serde_json::to_string(&all).unwrap()).unwrap();
     run_python(DRIVER, &[str_of(&manifest)], &scratch.0);
+    let mut worst = 0.0f32;
     for job in &jobs {
         let out = job.manifest["out"].as_str().unwrap();
         let bytes = std::fs::read(out).unwrap();
@@ -198,6 +199,9 @@ fn the_python_module_equals_the_evaluator_for_every_shipped_spec() {
         for (i, (&g, &w)) in got.iter().zip(&job.want).enumerate() {
             let (step, rest) = (i / per_step, i % per_step);
             let (column, env) = (rest / N_ENVS, rest % N_ENVS);
+            if g.is_finite() && w.is_finite() {
+                worst = worst.max((g - w).abs() / w.abs().max(1.0));
+            }
             assert!(
                 close(g, w),
                 "{}: step {step}, env {env}, {}: python {g}, evaluator {w}",
@@ -210,6 +214,10 @@ fn the_python_module_equals_the_evaluator_for_every_shipped_spec() {
             );
         }
     }
+    eprintln!(
+        "{} modules: largest difference from the evaluator {worst:.1e} (relative, at least 1 absolute)",
+        jobs.len()
+    );
 }
 
 #[test]
