@@ -5,6 +5,7 @@
 
 use crate::support::batch::random_batch;
 use crate::support::binary::{Scratch, pbrsc, pbrsc_ok, str_of, text};
+use crate::support::files::reward_files;
 use crate::support::python::run_python;
 use pbrsc::Shaping;
 use pbrsc::driver::{CompileOptions, compile_file};
@@ -52,14 +53,7 @@ const STEPS: usize = 40;
 
 /// Every spec the project ships.
 fn shipped_specs() -> Vec<PathBuf> {
-    let mut specs: Vec<PathBuf> = ["specs", "examples"]
-        .iter()
-        .flat_map(|dir| std::fs::read_dir(dir).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "reward"))
-        .collect();
-    specs.sort();
-    specs
+    [reward_files("specs"), reward_files("examples")].concat()
 }
 
 /// One spec's variant: the module written, the batches and the operations
