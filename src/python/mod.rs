@@ -24,6 +24,37 @@ use crate::ir::{BinOp, Handle, Node, Program, ReduceOp, UnOp};
 const RUNTIME: &str = include_str!("runtime.py");
 const ADAPTERS: &str = include_str!("adapters.py");
 
+/// The end of every module's docstring: the interface and how to wire it in.
+const USAGE: &str = r#"
+Interface (NumPy arrays or PyTorch tensors, CPU or CUDA; the computation runs
+in the inputs' namespace, dtype and device):
+
+    import reward
+    r = reward.Reward(n_envs)
+    r.reset(None, signals)             # once: every env starts an episode
+    total, terms = r.step(signals)     # signals: dict name -> [n_envs] or [n_envs, k]
+    r.reset(env_ids, signals)          # after those envs were reset
+
+`signals` holds the signals after the env step (`done`, `failed`, `timeout`
+set where the episode ended), vector signals as [n_envs, k] in the schema's
+component order (per-body signals body-major, [n_envs, bodies, 3] also
+accepted). A potential term is w (gamma_s Phi(s') - Phi(s)), 0 on a step
+that ends the episode; `prev` and states are 0 until the episode is old
+enough, exactly as pbrsc's evaluator computes them.
+
+legged_gym: in your LeggedRobot subclass, create `self.pbrsc = reward.Reward(
+self.num_envs)` after `_prepare_reward_function`, and
+
+    def compute_reward(self):
+        reward.legged_gym_compute_reward(self, self.pbrsc)
+
+and at the end of `reset_idx(env_ids)`: `reward.legged_gym_reset(self, self.pbrsc,
+env_ids)`. Isaac Lab: `rewards.pbrsc = reward.isaaclab_term(signals_fn)` in the
+task's rewards config (a RewardTermCfg of weight 1; `isaaclab_signals` is a
+starting `signals_fn`). Both adapters are at the end of this module.
+"""
+"#;
+
 /// What the module says about where it came from.
 #[derive(Clone, Debug)]
 pub struct ModuleInfo {
@@ -272,54 +303,20 @@ fn header(program: &Program, info: &ModuleInfo) -> String {
         let signal = &program.signals()[id.index()];
         let _ = writeln!(s, "    {}: {}", signal.name, signal.width);
     }
-    s.push_str(
-        r#"
-Interface (NumPy arrays or PyTorch tensors, CPU or CUDA; the computation runs
-in the inputs' namespace, dtype and device):
-
-    import reward
-    r = reward.Reward(n_envs)
-    r.reset(None, signals)             # once: every env starts an episode
-    total, terms = r.step(signals)     # signals: dict name -> [n_envs] or [n_envs, k]
-    r.reset(env_ids, signals)          # after those envs were reset
-
-`signals` holds the signals after the env step (`done`, `failed`, `timeout`
-set where the episode ended), vector signals as [n_envs, k] in the schema's
-component order (per-body signals body-major, [n_envs, bodies, 3] also
-accepted). A potential term is w (gamma_s Phi(s') - Phi(s)), 0 on a step
-that ends the episode; `prev` and states are 0 until the episode is old
-enough, exactly as pbrsc's evaluator computes them.
-
-legged_gym: in your LeggedRobot subclass, create `self.pbrsc = reward.Reward(
-self.num_envs)` after `_prepare_reward_function`, and
-
-    def compute_reward(self):
-        reward.legged_gym_compute_reward(self, self.pbrsc)
-
-and at the end of `reset_idx(env_ids)`: `reward.legged_gym_reset(self, self.pbrsc,
-env_ids)`. Isaac Lab: `rewards.pbrsc = reward.isaaclab_term(signals_fn)` in the
-task's rewards config (a RewardTermCfg of weight 1; `isaaclab_signals` is a
-starting `signals_fn`). Both adapters are at the end of this module.
-"""
-"#,
-    );
+    s.push_str(USAGE);
     s
 }
 
-/// The Python module of `program` (see the module documentation).
-pub fn emit_python(program: &Program, info: &ModuleInfo) -> String {
-    let values: Vec<Handle> = program.term_defs().iter().map(|d| d.value).collect();
-    let step = plan(program, &values, true);
-    let potentials: Vec<usize> = (0..values.len())
-        .filter(|&t| program.terms()[t].form == Form::Potential)
-        .collect();
-    let potential_values: Vec<Handle> = potentials.iter().map(|&t| values[t]).collect();
-    let reset = plan(program, &potential_values, false);
-
-    let mut out = header(program, info);
-    out.push('\n');
-    out.push_str(RUNTIME);
-    out.push_str("\n\n# The generated part: the program's tables and code.\n\n");
+/// The program's tables, which `Reward` reads: signals, terms, weights,
+/// which terms are potentials and clipped, history slots, settings.
+fn tables(
+    out: &mut String,
+    program: &Program,
+    info: &ModuleInfo,
+    potentials: &[usize],
+    slots: &[Slot],
+) {
+    let n_terms = program.terms().len();
     let _ = writeln!(out, "SPEC = {:?}", info.spec);
     let _ = writeln!(out, "FINGERPRINT = {:?}", program.fingerprint());
     let _ = writeln!(out, "VARIANT = {:?}", program.variant().label());
@@ -348,7 +345,7 @@ pub fn emit_python(program: &Program, info: &ModuleInfo) -> String {
         .map(|d| python_bool(d.clipped).to_owned())
         .collect();
     let _ = writeln!(out, "_CLIPPED = {}", tuple(&clipped));
-    let potential_of: Vec<String> = (0..values.len())
+    let potential_of: Vec<String> = (0..n_terms)
         .map(|t| {
             potentials
                 .iter()
@@ -359,8 +356,7 @@ pub fn emit_python(program: &Program, info: &ModuleInfo) -> String {
     let _ = writeln!(out, "_POTENTIAL_OF = {}", tuple(&potential_of));
     let potential_terms: Vec<String> = potentials.iter().map(usize::to_string).collect();
     let _ = writeln!(out, "_POTENTIALS = {}", tuple(&potential_terms));
-    let slots: Vec<String> = step
-        .slots
+    let slots: Vec<String> = slots
         .iter()
         .map(|s| format!("({}, {})", s.width, s.depth))
         .collect();
@@ -378,7 +374,23 @@ pub fn emit_python(program: &Program, info: &ModuleInfo) -> String {
     };
     let _ = writeln!(out, "_DT = {}", signal_name(program.dt_signal()));
     let _ = writeln!(out, "_DONE = {}\n\n", signal_name(program.done_signal()));
+}
 
+/// The Python module of `program` (see the module documentation).
+pub fn emit_python(program: &Program, info: &ModuleInfo) -> String {
+    let values: Vec<Handle> = program.term_defs().iter().map(|d| d.value).collect();
+    let step = plan(program, &values, true);
+    let potentials: Vec<usize> = (0..values.len())
+        .filter(|&t| program.terms()[t].form == Form::Potential)
+        .collect();
+    let potential_values: Vec<Handle> = potentials.iter().map(|&t| values[t]).collect();
+    let reset = plan(program, &potential_values, false);
+
+    let mut out = header(program, info);
+    out.push('\n');
+    out.push_str(RUNTIME);
+    out.push_str("\n\n# The generated part: the program's tables and code.\n\n");
+    tables(&mut out, program, info, &potentials, &step.slots);
     let v = |h: &Handle| format!("v{}", h.index());
     let step_ret = format!(
         "{}, {}",
