@@ -216,7 +216,7 @@ mod tests {
     fn a_rewritten_file_keeps_its_start_and_reads_back() {
         let root = std::env::temp_dir().join(format!("pbrsc-events-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
-        let folder = RunFolder::create(&root).unwrap();
+        let (folder, _lock) = RunFolder::create(&root).unwrap();
         let first = EventsWriter::open(&folder, &[]).unwrap();
         let event = first_event(&root.join(EVENTS_FILE)).expect("a version event");
         assert_eq!(event.file_version.as_deref(), Some(FILE_VERSION));
