@@ -15,6 +15,9 @@
 //! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
 //! calls into these. See ARCHITECTURE.md for the code map and the invariants.
 
+/// The git commit this pbrsc was built from (`unknown` outside a checkout).
+pub const COMMIT: &str = env!("PBRSC_COMMIT");
+
 // Lets test helpers shared with the integration tests (which name the crate
 // `pbrsc`) compile inside the crate's own unit tests too.
 #[cfg(test)]

@@ -136,7 +136,9 @@ fn start_new(
     metrics.rewrite(&[])?;
     let events = EventsWriter::open(&folder, &[])?;
     folder.log(&format!(
-        "start: spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
+        "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
+        env!("CARGO_PKG_VERSION"),
+        crate::COMMIT,
         spec_path.display(),
         program.variant().label(),
         record.fingerprint,
@@ -299,7 +301,11 @@ fn resume(
         let _ = writeln!(out, "note: {notice}");
         folder.log(&format!("note: {notice}"))?;
     }
-    folder.log(&format!("resume: from {from}, to {total} iterations"))?;
+    folder.log(&format!(
+        "resume: pbrsc {} ({}), from {from}, to {total} iterations",
+        env!("CARGO_PKG_VERSION"),
+        crate::COMMIT
+    ))?;
     Ok(Resumed::Session(Box::new(Session {
         wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),
         folder,

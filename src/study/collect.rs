@@ -58,6 +58,28 @@ pub struct RunData {
     pub weights: Vec<(String, f64)>,
     /// The final policy played at fixed commands at the limits of its ranges.
     pub limits: Vec<LimitProbe>,
+    /// The pbrsc commits that started or resumed it, in order, from its
+    /// log (`unlogged` for a start or resume by a pbrsc that did not log one).
+    pub commits: Vec<String>,
+}
+
+/// The commits in a run log's `start:` and `resume:` lines, each once.
+fn logged_commits(log: &str) -> Vec<String> {
+    let mut commits: Vec<String> = Vec::new();
+    for line in log.lines() {
+        let Some(rest) = line.split_once(" start: ").or(line.split_once(" resume: ")) else {
+            continue;
+        };
+        let commit = rest
+            .1
+            .strip_prefix("pbrsc ")
+            .and_then(|r| r.split_once(" (").and_then(|(_, c)| c.split_once(')')))
+            .map_or("unlogged".to_string(), |(c, _)| c.to_string());
+        if !commits.contains(&commit) {
+            commits.push(commit);
+        }
+    }
+    commits
 }
 
 /// The final policy played at one fixed command at the edge of what it
@@ -153,6 +175,9 @@ fn collect_run(
             .map(|(meta, def)| (meta.name.clone(), def.weight))
             .collect(),
         limits,
+        commits: logged_commits(
+            &std::fs::read_to_string(loaded.folder.root().join("log.txt")).unwrap_or_default(),
+        ),
     })
 }
 
@@ -222,4 +247,19 @@ fn probe(
         });
     }
     Ok((record.summary(), shaping))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::logged_commits;
+
+    #[test]
+    fn a_runs_commits_come_from_its_start_and_resume_lines() {
+        let log = "2026-12-18T16:39:04Z start: spec s.reward (PBRS, program 97), profile cpu\n\
+                   2026-12-18T16:39:10Z iteration 1/800: fail 0%\n\
+                   2026-12-18T18:00:00Z resume: pbrsc 0.1.0 (abc123def456), from 800, to 1500 iterations\n\
+                   2026-12-18T19:00:00Z resume: pbrsc 0.1.0 (abc123def456), from 1000, to 1500 iterations\n";
+        assert_eq!(logged_commits(log), ["unlogged", "abc123def456"]);
+        assert!(logged_commits("").is_empty());
+    }
 }

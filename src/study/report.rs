@@ -115,7 +115,7 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
         md,
         "{} {noun} x {} seeds ({}) of `{}`: profile `{}`, {} envs, {} iterations per run, \
          {} runs in `runs/`. Every number and figure here is computed from those runs' files \
-         (`metrics.jsonl` and checkpoints) by pbrsc {} at {}.\n",
+         (`metrics.jsonl` and checkpoints) by pbrsc {} (commit {}) at {}.\n",
         groups.len(),
         study.seeds.len(),
         seeds.join(", "),
@@ -125,6 +125,7 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
         input.target,
         input.runs.len(),
         env!("CARGO_PKG_VERSION"),
+        crate::COMMIT,
         crate::run::utc_now(),
     );
     let partial: Vec<String> = input
@@ -308,16 +309,16 @@ fn runs_table(input: &ReportInput, md: &mut String) {
     let _ = writeln!(
         md,
         "| run | seed | iterations | final baseline return | final training failure rate | \
-         base height (m) | v_x error (m/s) | robots that fell | wall time (s) |"
+         base height (m) | v_x error (m/s) | robots that fell | wall time (s) | trained by (commits) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     let window = input.probe.final_window.max(1);
     for run in input.runs {
         let last = run.rows.last();
         let failures = super::paper::final_failure_rate(run, window).map(|f| f * 100.0);
         let _ = writeln!(
             md,
-            "| [{}](../runs/{}/) | {} | {} | {} | {} % | {} | {} | {} % | {} |",
+            "| [{}](../runs/{}/) | {} | {} | {} | {} % | {} | {} | {} % | {} | {} |",
             run.name,
             run.name,
             run.seed,
@@ -328,6 +329,7 @@ fn runs_table(input: &ReportInput, md: &mut String) {
             fixed(Some(run.policy.mean_abs_vx_error), 3),
             fixed(Some(run.policy.fall_rate * 100.0), 1),
             fixed(last.map(|r| r.wall_seconds), 0),
+            run.commits.join(", "),
         );
     }
     rerun_section(input, md);
@@ -403,6 +405,7 @@ fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
                 "policy": r.policy,
                 "weights": r.weights,
                 "limits": r.limits,
+                "commits": r.commits,
             })
         })
         .collect();
