@@ -260,14 +260,29 @@ fn moments(seed: u64, count: usize, max_ms: u64) -> Vec<u64> {
 fn sigkill_at_seeded_moments_loses_and_repeats_nothing() {
     let scratch = Scratch::new("dur-kill");
     let run = scratch.path("run");
-    // A few seconds of training (tiny iterations take some 30 ms here),
-    // killed four times at the moments of a seeded sequence, start-up
-    // included; later kills may find it finished, the first must not.
+    // Killed four times at seeded moments measured from the run's own
+    // progress (after it wrote a new checkpoint, so a fast machine cannot
+    // finish the run first): mid-iteration, mid-checkpoint, anywhere.
     let n = 120;
     let mut killed_at = Vec::new();
-    for ms in moments(14, 4, 1400) {
+    for ms in moments(14, 4, 60) {
+        let before = RunFolder::open(&run)
+            .ok()
+            .and_then(|f| f.latest_checkpoint())
+            .map(|c| c.0);
         let mut running = Running::spawn(&continue_args(&run, n), None);
-        std::thread::sleep(Duration::from_millis(ms));
+        let deadline = Instant::now() + Duration::from_secs(120);
+        while Instant::now() < deadline {
+            let now = RunFolder::open(&run)
+                .ok()
+                .and_then(|f| f.latest_checkpoint())
+                .map(|c| c.0);
+            if now.is_some() && now != before {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        std::thread::sleep(Duration::from_millis(ms - 100));
         running.kill();
         let folder = RunFolder::open(&run).ok();
         killed_at.push(folder.and_then(|f| f.latest_checkpoint()).map(|c| c.0));
