@@ -14,33 +14,14 @@ use std::time::{Duration, Instant};
 
 use pbrsc::run::{MetricsLog, RunFolder, read_metrics_log};
 
-use crate::support::binary::{Scratch, command, pbrsc, pbrsc_ok, read_csv, str_of, text};
-
-/// A tiny run for a debug build: 4 robots, 8 steps, small networks, short
-/// episodes, a checkpoint after every iteration.
-const TINY: [&str; 15] = [
-    "--envs",
-    "4",
-    "--set",
-    "ppo.num_steps_per_env=8",
-    "--set",
-    "ppo.num_mini_batches=2",
-    "--set",
-    "ppo.actor_hidden_dims=[32,32]",
-    "--set",
-    "ppo.critic_hidden_dims=[32,32]",
-    "--set",
-    "env.reset.episode_s=0.1",
-    "--set",
-    "checkpoint_every=1",
-    "--no-progress",
-];
+use crate::support::binary::{Scratch, TINY_RUN, command, pbrsc, pbrsc_ok, read_csv, str_of, text};
 
 fn start_args(out: &Path, iterations: u64) -> Vec<String> {
     let mut args: Vec<String> = ["train", "specs/pbrs.reward", "--out", str_of(out)]
         .map(String::from)
         .to_vec();
-    args.extend(TINY.map(String::from));
+    args.extend(TINY_RUN.map(String::from));
+    args.push("--no-progress".into());
     args.extend(["--iterations".into(), iterations.to_string()]);
     args
 }
@@ -375,7 +356,7 @@ fn bench_args(out: &Path, iterations: u64) -> Vec<String> {
     .map(String::from)
     .to_vec();
     args.push(iterations.to_string());
-    args.extend(TINY[..14].iter().map(|s| s.to_string()));
+    args.extend(TINY_RUN.iter().map(|s| s.to_string()));
     args
 }
 

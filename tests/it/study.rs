@@ -9,26 +9,11 @@ use pbrsc::Shaping;
 use pbrsc::run::{PlaySettings, Which, load_run, play, read_metrics};
 use serde_json::Value;
 
-use crate::support::binary::{Scratch, command, pbrsc, pbrsc_ok, str_of, text};
+use crate::support::binary::{Scratch, TINY_RUN, command, pbrsc, pbrsc_ok, str_of, text};
 
-/// Runs small enough for a debug build: 4 robots, (2) iterations of 8 steps,
-/// 0.1 s episodes (so that episodes end and have returns), small networks,
-/// and policies played on 2 robots for 0.5 s.
-const TINY: [&str; 20] = [
-    "--envs",
-    "4",
-    "--set",
-    "ppo.num_steps_per_env=8",
-    "--set",
-    "ppo.num_mini_batches=2",
-    "--set",
-    "ppo.actor_hidden_dims=[32,32]",
-    "--set",
-    "ppo.critic_hidden_dims=[32,32]",
-    "--set",
-    "env.reset.episode_s=0.1",
-    "--set",
-    "checkpoint_every=1",
+/// Tiny runs (`TINY_RUN`, 2 iterations) whose policies are played on 2
+/// robots for 0.5 s.
+const PROBES: [&str; 6] = [
     "--probe-envs",
     "2",
     "--probe-seconds",
@@ -44,7 +29,8 @@ fn study_args<'a>(
     extra: &[&'a str],
 ) -> Vec<&'a str> {
     let mut args = vec![command, spec, "--out", out.to_str().unwrap()];
-    args.extend(TINY);
+    args.extend(TINY_RUN);
+    args.extend(PROBES);
     args.extend(extra);
     if !extra.contains(&"--iterations") {
         args.extend(["--iterations", "2"]);

@@ -42,6 +42,26 @@ pub fn str_of(path: &Path) -> &str {
 
 /// Trains a tiny run (8 robots, 2 iterations, a checkpoint after each) in
 /// `out`: enough robots that some fall within the two iterations.
+/// Settings small enough for a debug build: 4 robots, 8 steps per
+/// iteration, small networks, 0.1 s episodes (so that episodes end and have
+/// returns), a checkpoint after every iteration.
+pub const TINY_RUN: [&str; 14] = [
+    "--envs",
+    "4",
+    "--set",
+    "ppo.num_steps_per_env=8",
+    "--set",
+    "ppo.num_mini_batches=2",
+    "--set",
+    "ppo.actor_hidden_dims=[32,32]",
+    "--set",
+    "ppo.critic_hidden_dims=[32,32]",
+    "--set",
+    "env.reset.episode_s=0.1",
+    "--set",
+    "checkpoint_every=1",
+];
+
 pub fn train_tiny(out: &Path, extra: &[&str]) {
     let mut args = vec![
         "train",
