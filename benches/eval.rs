@@ -147,6 +147,11 @@ fn main() {
     let compiled_time = timing::median_time(9, min_sample, || {
         black_box(evaluator.eval(black_box(batch)));
     });
+    let backend = evaluator.backend();
+    evaluator.use_kernels();
+    let kernels_time = timing::median_time(9, min_sample, || {
+        black_box(evaluator.eval(black_box(batch)));
+    });
     if peers {
         println!("peers compiled {:.9}", compiled_time.as_secs_f64());
         return;
@@ -167,15 +172,25 @@ fn main() {
     let tree_walk = timing::median_time(3, min_sample, || {
         black_box(walker.eval(black_box(batch)));
     });
-    report(&compiled, compiled_time, &hand, tree_walk);
+    let compiled = Timed {
+        compiled: &compiled,
+        backend,
+        time: compiled_time,
+        kernels: kernels_time,
+    };
+    report(&compiled, &hand, tree_walk);
 }
 
-fn report(
-    compiled: &pbrsc::Compiled,
-    compiled_time: Duration,
-    hand: &[(String, Duration)],
-    tree_walk: Duration,
-) {
+/// The compiled evaluator's times: on what `eval` runs by default, and on the kernels.
+struct Timed<'a> {
+    compiled: &'a pbrsc::Compiled,
+    backend: &'static str,
+    time: Duration,
+    kernels: Duration,
+}
+
+fn report(timed: &Timed, hand: &[(String, Duration)], tree_walk: Duration) {
+    let compiled_time = timed.time;
     let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64();
     let row = |name: &str, t: Duration| {
         let per_env = t.as_secs_f64() * 1e9 / N_ENVS as f64;
@@ -185,13 +200,18 @@ fn report(
         );
     };
     println!(
-        "eval: specs/shaped.reward, PBRS variant, {N_ENVS} envs, {} terms, chunks of {} lanes, evaluator kernels: {}",
-        compiled.program.terms().len(),
+        "eval: specs/shaped.reward, PBRS variant, {N_ENVS} envs, {} terms, chunks of {} lanes, evaluator: {}",
+        timed.compiled.program.terms().len(),
         pbrsc::eval::CHUNK,
-        pbrsc::eval::kernel_isa()
+        timed.backend
     );
     println!("  every hand-written variant agrees with the evaluator (asserted, 1e-5 relative)");
-    row("compiled evaluator", compiled_time);
+    row(
+        &format!("compiled evaluator ({})", timed.backend),
+        compiled_time,
+    );
+    let kernels = format!("compiled evaluator ({})", pbrsc::eval::kernel_isa());
+    row(&format!("{kernels} kernels"), timed.kernels);
     for (name, t) in hand {
         row(name, *t);
     }

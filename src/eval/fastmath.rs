@@ -6,29 +6,44 @@
 //! error about 2e-7 (a couple of ulp) for normal results; NaN propagates,
 //! overflow gives infinity, underflow 0.
 
-const LOG2E: f32 = std::f32::consts::LOG2_E;
-/// ln 2 split so that `n * LN2_HI` is exact for every `n` the clamp allows.
-const LN2_HI: f32 = 0.693_359_4;
-const LN2_LO: f32 = -2.121_944_4e-4;
-/// Adding 1.5 * 2^23 rounds a float of magnitude below 2^22 to an integer,
-/// which then sits in the low mantissa bits.
-const ROUNDER: f32 = 12_582_912.0;
+/// The constants of [`exp`], one home for it and its native form
+/// (`native/x64.rs`), which must compute the same bits.
+pub(crate) mod exp_constants {
+    pub const LOG2E: f32 = std::f32::consts::LOG2_E;
+    /// ln 2 split so that `n * LN2_HI` is exact for every `n` the clamp allows.
+    pub const LN2_HI: f32 = 0.693_359_4;
+    pub const LN2_LO: f32 = -2.121_944_4e-4;
+    /// Adding 1.5 * 2^23 rounds a float of magnitude below 2^22 to an integer,
+    /// which then sits in the low mantissa bits.
+    pub const ROUNDER: f32 = 12_582_912.0;
+    /// Beyond these bounds the result is 0 or infinity anyway; clamping keeps
+    /// the exponent arithmetic in range.
+    pub const LOWEST: f32 = -104.0;
+    pub const HIGHEST: f32 = 89.0;
+    /// The Taylor coefficients 1/k! of `e^r`, k = 0..=7.
+    pub const TAYLOR: [f32; 8] = [
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+    ];
+}
 
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
-    // Beyond these bounds the result is 0 or infinity anyway; clamping keeps
-    // the exponent arithmetic below in range.
-    let xc = x.clamp(-104.0, 89.0);
+    use exp_constants::*;
+    let xc = x.clamp(LOWEST, HIGHEST);
     let t = xc * LOG2E + ROUNDER;
     let n_float = t - ROUNDER;
     let n = (t.to_bits() as i32).wrapping_sub(ROUNDER.to_bits() as i32);
     let r = (xc - n_float * LN2_HI) - n_float * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    let k = TAYLOR;
+    let p = k[0]
+        + r * (k[1] + r * (k[2] + r * (k[3] + r * (k[4] + r * (k[5] + r * (k[6] + r * k[7]))))));
     // 2^n = 2^n1 * 2^n2, each half a normal float for |n| <= 150.
     let n1 = n >> 1;
     let n2 = n - n1;

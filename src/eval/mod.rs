@@ -19,6 +19,7 @@ mod codegen;
 mod epilogue;
 mod fastmath;
 mod kernels;
+mod native;
 pub mod reference;
 mod state;
 mod trajectory;
@@ -100,6 +101,8 @@ pub struct Evaluator {
     fingerprint: String,
     /// What `eval` runs on; every choice gives bit-identical results.
     isa: Isa,
+    /// `code` as machine code, where there is a native form of it.
+    native: Option<native::Native>,
 }
 
 /// Signal columns a program reads (to gather for a partial reset).
@@ -160,6 +163,7 @@ impl Evaluator {
         let n_regs = code.n_regs.max(reset_code.n_regs);
         Ok(Evaluator {
             n_envs,
+            native: native::Native::new(&code, n_envs),
             terms: program.terms().to_vec(),
             history: History::new(&code.slots, n_envs),
             code,
@@ -186,6 +190,21 @@ impl Evaluator {
 
     pub fn n_envs(&self) -> usize {
         self.n_envs
+    }
+
+    /// What `eval` runs the program on.
+    pub fn backend(&self) -> &'static str {
+        match (&self.native, self.isa) {
+            (Some(_), _) => "generated AVX2 code",
+            (None, Isa::Avx2) => "AVX2 kernels",
+            (None, Isa::Baseline) => "baseline-target kernels",
+        }
+    }
+
+    /// Runs the program on the kernels from now on, not on generated code
+    /// (the same results; for comparisons).
+    pub fn use_kernels(&mut self) {
+        self.native = None;
     }
 
     pub fn terms(&self) -> &[TermMeta] {
@@ -247,7 +266,13 @@ impl Evaluator {
                 start,
                 len,
             };
-            kernels::run(&self.code, &mut self.regs, &frame);
+            let ran = match &mut self.native {
+                Some(native) => native.run(&mut self.regs, &frame),
+                None => false,
+            };
+            if !ran {
+                kernels::run(&self.code, &mut self.regs, &frame);
+            }
             self.epilogue.apply(
                 &self.regs,
                 &frame,

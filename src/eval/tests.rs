@@ -3,6 +3,7 @@
 //! reference interpreter is tested in tests/it/eval_reference.rs.
 
 use super::*;
+use crate::Shaping;
 use crate::driver::{CompileOptions, compile_source};
 use crate::schema::humanoid;
 use rand::SeedableRng;
@@ -64,4 +65,104 @@ fn every_instruction_set_gives_bit_identical_rewards() {
         let got: Vec<u32> = wide.eval(batch).terms.iter().map(|x| x.to_bits()).collect();
         assert_eq!(got, want);
     }
+}
+
+/// Every operation the native code generator has a form of, with values
+/// kept live across terms (so registers are spilled) and history.
+const EVERY_NATIVE_OP: &str = r#"
+env humanoid
+let s = q_lo + q_hi
+reward arithmetic 1.0  sum(sign(g) + abs(g) - g * g / (1 + abs(g))) + sqrt(abs(g.x)) + floor(g.y * 3)
+reward reductions 1.0  max(g) + min(g) + prod(g) + min(g.x, g.y, 0.3) + max(g.x, -g.y)
+reward logic      1.0  (if g.x < g.y then 1 else 0) + (g.x <= 0.1) + (g.z == g.z) + (g.x != 0) + (g.x > 0 and g.y > 0) + (g.x > 0 or not g.y > 0)
+reward choice     1.0  select(failed, 2, exp(-g.x^2)) + exp(g.z * 100) + exp(-g.y * 200)
+reward live       1.0  sum(s * q) * sum(s * a) + sum((s - q) * (s + a)) * sum(s * s)
+reward history    1.0  sum((a - 2 * prev(a) + prev(a, 2)) / 0.1)
+reward angle      1.0  sum(wrap(q * 7) * q)
+potential keep    1.0  exp(-(z - 0.62 m)^2 / 0.25 m^2)
+"#;
+
+/// Runs `program` over consecutive batches with resets on both the native
+/// code and the kernels, and asserts the same terms and totals, bit for bit.
+fn assert_native_matches_kernels(name: &str, program: &crate::ir::Program, n: usize) {
+    let schema = humanoid();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let batches: Vec<SignalBatch> = (0..6).map(|_| random_batch(&mut rng, n, 0.1)).collect();
+    let mut native = Evaluator::new(program, &schema, n).unwrap();
+    assert_eq!(native.backend(), "generated AVX2 code", "{name}");
+    let mut kernels = Evaluator::new(program, &schema, n).unwrap();
+    kernels.use_kernels();
+    native.reset_all(&batches[0]);
+    kernels.reset_all(&batches[0]);
+    for (step, batch) in batches[1..].iter().enumerate() {
+        let same = |x: &f32, y: &f32| x.to_bits() == y.to_bits();
+        let (want, got) = (kernels.eval(batch), native.eval(batch));
+        for (i, (x, y)) in got.terms.iter().zip(want.terms).enumerate() {
+            assert!(
+                same(x, y),
+                "{name}, n {n}, step {step}, term cell {i}: native {x}, kernels {y}"
+            );
+        }
+        assert!(
+            got.total.iter().zip(want.total).all(|(x, y)| same(x, y)),
+            "{name}: totals"
+        );
+        let ended: Vec<usize> = (0..n).filter(|&e| e % 7 == step % 7).collect();
+        native.reset(&ended, batch);
+        kernels.reset(&ended, batch);
+    }
+}
+
+#[test]
+fn native_code_gives_the_kernels_results() {
+    if !cfg!(target_arch = "x86_64") || Isa::detect() != Isa::Avx2 {
+        return; // no native code on this CPU
+    }
+    let mut programs = vec![(
+        "every op".to_string(),
+        compile_source(
+            "every_op.reward",
+            EVERY_NATIVE_OP,
+            &CompileOptions::default(),
+        )
+        .unwrap_or_else(|f| panic!("{f}"))
+        .program,
+    )];
+    for dir in ["specs", "examples"] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "reward") {
+                for shaping in [Shaping::Off, Shaping::Direct, Shaping::Potential] {
+                    let options = CompileOptions {
+                        shaping: Some(shaping),
+                        ..CompileOptions::default()
+                    };
+                    let compiled = crate::compile_file(&path, &options).unwrap();
+                    programs.push((
+                        format!("{} ({shaping:?})", path.display()),
+                        compiled.program,
+                    ));
+                }
+            }
+        }
+    }
+    let mut native_programs = 0;
+    for (name, program) in &programs {
+        let probe = Evaluator::new(program, &humanoid(), 8).unwrap();
+        if probe.native.is_none() {
+            continue; // an operation without a native form: the kernels run it
+        }
+        native_programs += 1;
+        if name == "every op" {
+            let spilled = probe.native.as_ref().map_or(0, |n| n.spill_slots());
+            assert!(spilled > 0, "the every-op program should spill registers");
+        }
+        for n in [256, 300] {
+            assert_native_matches_kernels(name, program, n);
+        }
+    }
+    assert!(
+        native_programs >= 10,
+        "only {native_programs} programs ran natively"
+    );
 }

@@ -1,0 +1,211 @@
+//! The register program flattened to one operation per component, in an
+//! order that keeps few values live: what the native code generator reads.
+//!
+//! The register program's columns are reused once their last reader has run,
+//! so a register names different values over the program; flattening follows
+//! the program in order and gives every value its own id (SSA). A reduction
+//! becomes the chain of binary operations the kernels compute, in the same
+//! order, so the results are the kernels' bit for bit.
+
+use crate::eval::codegen::{Code, Col, OpKind};
+use crate::ir::{BinOp, ReduceOp, UnOp};
+use std::collections::HashMap;
+
+/// A value of the flattened program.
+pub(crate) type Id = u32;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Op {
+    /// A signal column, a history column or a constant: read where it is used.
+    Input(Col),
+    Unary(UnOp, Id),
+    Binary(BinOp, Id, Id),
+    /// Condition, then, else.
+    Select(Id, Id, Id),
+}
+
+impl Op {
+    pub fn operands(&self) -> Vec<Id> {
+        match *self {
+            Op::Input(_) => vec![],
+            Op::Unary(_, a) => vec![a],
+            Op::Binary(_, a, b) => vec![a, b],
+            Op::Select(c, a, b) => vec![c, a, b],
+        }
+    }
+}
+
+pub(crate) struct Flat {
+    pub ops: Vec<Op>,
+    /// The operations to compute, operands first; inputs are never listed.
+    pub order: Vec<Id>,
+    /// Register columns of the program that its readers (the epilogue, the
+    /// history push) read, with the value that goes into each.
+    pub outputs: Vec<(u32, Id)>,
+}
+
+/// The reduction as the binary operation the kernels accumulate with.
+fn accumulator(op: ReduceOp) -> BinOp {
+    match op {
+        ReduceOp::Sum => BinOp::Add,
+        ReduceOp::Prod => BinOp::Mul,
+        ReduceOp::Min => BinOp::Min,
+        ReduceOp::Max => BinOp::Max,
+    }
+}
+
+/// A hashable name for a column that is not a register.
+fn input_key(col: Col) -> (u8, u64) {
+    match col {
+        Col::Signal(k) => (0, k as u64),
+        Col::Hist { slot, comp, lag } => (1, (slot as u64) << 24 | (comp as u64) << 8 | lag as u64),
+        Col::Const(c) => (2, c.to_bits() as u64),
+        Col::Reg(r) => (3, r as u64),
+    }
+}
+
+struct Builder {
+    ops: Vec<Op>,
+    inputs: HashMap<(u8, u64), Id>,
+    /// The value each register holds at this point of the program.
+    holds: HashMap<u32, Id>,
+}
+
+impl Builder {
+    fn push(&mut self, op: Op) -> Id {
+        self.ops.push(op);
+        (self.ops.len() - 1) as Id
+    }
+
+    fn value(&mut self, col: Col) -> Id {
+        if let Col::Reg(r) = col {
+            return self.holds[&r];
+        }
+        if let Some(&id) = self.inputs.get(&input_key(col)) {
+            return id;
+        }
+        let id = self.push(Op::Input(col));
+        self.inputs.insert(input_key(col), id);
+        id
+    }
+}
+
+/// Flattens `code`; the outputs are the register columns among its roots
+/// and tracked values.
+pub(crate) fn flatten(code: &Code) -> Flat {
+    let mut b = Builder {
+        ops: Vec::new(),
+        inputs: HashMap::new(),
+        holds: HashMap::new(),
+    };
+    for instr in &code.instrs {
+        // An instruction's outputs are never its operands (the allocator's
+        // rule), so every operand can be read before any output is bound.
+        let values: Vec<Id> = match instr.op {
+            OpKind::Reduce(op) => {
+                let cols = &instr.args[0];
+                let mut acc = b.value(cols[0]);
+                for &col in &cols[1..] {
+                    let x = b.value(col);
+                    acc = b.push(Op::Binary(accumulator(op), acc, x));
+                }
+                vec![acc]
+            }
+            kind => (0..instr.out.len())
+                .map(|c| {
+                    let args: Vec<Id> = instr.args.iter().map(|a| b.value(a[c])).collect();
+                    b.push(match kind {
+                        OpKind::Unary(op) => Op::Unary(op, args[0]),
+                        OpKind::Binary(op) => Op::Binary(op, args[0], args[1]),
+                        OpKind::Select => Op::Select(args[0], args[1], args[2]),
+                        OpKind::Reduce(_) => unreachable!("handled above"),
+                    })
+                })
+                .collect(),
+        };
+        for (&out, value) in instr.out.iter().zip(values) {
+            b.holds.insert(out, value);
+        }
+    }
+    let mut outputs: Vec<(u32, Id)> = Vec::new();
+    for col in code.roots.iter().chain(code.tracked.iter().flatten()) {
+        if let Col::Reg(r) = *col
+            && !outputs.iter().any(|&(o, _)| o == r)
+        {
+            outputs.push((r, b.holds[&r]));
+        }
+    }
+    let order = schedule(&b.ops, &outputs);
+    Flat {
+        ops: b.ops,
+        order,
+        outputs,
+    }
+}
+
+/// Depth-first, operands before their user, from each output in turn: a
+/// term's chain is computed and consumed before the next term starts.
+fn schedule(ops: &[Op], outputs: &[(u32, Id)]) -> Vec<Id> {
+    let mut placed = vec![false; ops.len()];
+    let mut order = Vec::new();
+    for &(_, root) in outputs {
+        let mut stack = vec![(root, false)];
+        while let Some((id, expanded)) = stack.pop() {
+            let op = &ops[id as usize];
+            if placed[id as usize] || matches!(op, Op::Input(_)) {
+                continue;
+            }
+            if expanded {
+                placed[id as usize] = true;
+                order.push(id);
+                continue;
+            }
+            stack.push((id, true));
+            for operand in op.operands().into_iter().rev() {
+                stack.push((operand, false));
+            }
+        }
+    }
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::{CompileOptions, compile_source};
+    use crate::eval::codegen;
+
+    #[test]
+    fn operands_come_first_and_every_output_is_computed() {
+        let source = include_str!("../../../specs/shaped.reward");
+        let compiled =
+            compile_source("specs/shaped.reward", source, &CompileOptions::default()).unwrap();
+        let roots: Vec<_> = compiled
+            .program
+            .term_defs()
+            .iter()
+            .map(|d| d.value)
+            .collect();
+        let code = codegen::generate(&compiled.program, &roots, false);
+        let flat = flatten(&code);
+        let mut done = vec![false; flat.ops.len()];
+        for &id in &flat.order {
+            for operand in flat.ops[id as usize].operands() {
+                let input = matches!(flat.ops[operand as usize], Op::Input(_));
+                assert!(
+                    input || done[operand as usize],
+                    "{id} before its operand {operand}"
+                );
+            }
+            assert!(!done[id as usize], "{id} scheduled twice");
+            done[id as usize] = true;
+        }
+        for &(reg, id) in &flat.outputs {
+            let input = matches!(flat.ops[id as usize], Op::Input(_));
+            assert!(
+                input || done[id as usize],
+                "output register {reg} never computed"
+            );
+        }
+    }
+}
