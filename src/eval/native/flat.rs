@@ -143,12 +143,21 @@ pub(crate) fn flatten(code: &Code) -> Flat {
     }
 }
 
-/// Depth-first, operands before their user, from each output in turn: a
-/// term's chain is computed and consumed before the next term starts.
+/// Chains of consecutive outputs computed together, operation by operation.
+/// The code is latency-bound (a term is one long chain of dependent
+/// operations): for the study's reward over 4096 envs, one chain at a time
+/// took 210 us, two 182-186 us, three 201 us, four 203 us, six 190 us and all
+/// eleven 223 us (more values live, more spills).
+const INTERLEAVED: usize = 2;
+
+/// Depth-first, operands before their user, from each output in turn; then
+/// the chains of consecutive outputs interleaved in groups of
+/// [`INTERLEAVED`], so that independent chains are in flight at once.
 fn schedule(ops: &[Op], outputs: &[(u32, Id)]) -> Vec<Id> {
     let mut placed = vec![false; ops.len()];
-    let mut order = Vec::new();
+    let mut chains: Vec<Vec<Id>> = Vec::new();
     for &(_, root) in outputs {
+        let mut chain = Vec::new();
         let mut stack = vec![(root, false)];
         while let Some((id, expanded)) = stack.pop() {
             let op = &ops[id as usize];
@@ -157,12 +166,22 @@ fn schedule(ops: &[Op], outputs: &[(u32, Id)]) -> Vec<Id> {
             }
             if expanded {
                 placed[id as usize] = true;
-                order.push(id);
+                chain.push(id);
                 continue;
             }
             stack.push((id, true));
             for operand in op.operands().into_iter().rev() {
                 stack.push((operand, false));
+            }
+        }
+        chains.push(chain);
+    }
+    let mut order = Vec::new();
+    for group in chains.chunks(INTERLEAVED) {
+        let longest = group.iter().map(Vec::len).max().unwrap_or(0);
+        for i in 0..longest {
+            for chain in group {
+                order.extend(chain.get(i));
             }
         }
     }

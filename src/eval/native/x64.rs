@@ -19,9 +19,9 @@
 //!
 //! Operands that are not in a register are loaded into one (ymm13-15) just
 //! before their use: folding them into the arithmetic as memory operands
-//! was measured slower (204-210 us against 249-259 us for the study's reward
-//! over 4096 envs), and so was a single `vmaxps` for `max(x, constant)`
-//! (233 us).
+//! was measured slower (249-259 us against 204-210 us for the study's reward
+//! over 4096 envs, before chains were interleaved), and so was a single
+//! `vmaxps` for `max(x, constant)` (233 us).
 //!
 //! Every operation is the kernels' (`kernels.rs`) without fused
 //! multiply-add: the same IEEE operations in the same order, so the same
