@@ -147,7 +147,8 @@ pub(crate) fn flatten(code: &Code) -> Flat {
 /// The code is latency-bound (a term is one long chain of dependent
 /// operations): for the study's reward over 4096 envs, one chain at a time
 /// took 210 us, two 182-186 us, three 201 us, four 203 us, six 190 us and all
-/// eleven 223 us (more values live, more spills).
+/// eleven 223 us (more values live, more spills); pairing chains by length
+/// instead of by output order was slower too (213-237 us).
 const INTERLEAVED: usize = 2;
 
 /// Depth-first, operands before their user, from each output in turn; then
