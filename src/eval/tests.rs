@@ -68,7 +68,9 @@ fn every_instruction_set_gives_bit_identical_rewards() {
 }
 
 /// Every operation the native code generator has a form of, with values
-/// kept live across terms (so registers are spilled) and history.
+/// kept live across terms (so registers are spilled), values one term
+/// computes late and the next term it is interleaved with needs early
+/// (`shared`, `live`), and history.
 const EVERY_NATIVE_OP: &str = r#"
 env humanoid
 let s = q_lo + q_hi
@@ -76,6 +78,7 @@ reward arithmetic 1.0  sum(sign(g) + abs(g) - g * g / (1 + abs(g))) + sqrt(abs(g
 reward reductions 1.0  max(g) + min(g) + prod(g) + min(g.x, g.y, 0.3) + max(g.x, -g.y)
 reward logic      1.0  (if g.x < g.y then 1 else 0) + (g.x <= 0.1) + (g.z == g.z) + (g.x != 0) + (g.x > 0 and g.y > 0) + (g.x > 0 or not g.y > 0)
 reward choice     1.0  select(failed, 2, exp(-g.x^2)) + exp(g.z * 100) + exp(-g.y * 200)
+reward shared     1.0  sum(s * a) + sum(s * q)
 reward live       1.0  sum(s * q) * sum(s * a) + sum((s - q) * (s + a)) * sum(s * s)
 reward history    1.0  sum((a - 2 * prev(a) + prev(a, 2)) / 0.1)
 reward angle      1.0  sum(wrap(q * 7) * q)

@@ -177,15 +177,44 @@ fn schedule(ops: &[Op], outputs: &[(u32, Id)]) -> Vec<Id> {
         }
         chains.push(chain);
     }
-    let mut order = Vec::new();
+    let mut merged = Vec::new();
     for group in chains.chunks(INTERLEAVED) {
         let longest = group.iter().map(Vec::len).max().unwrap_or(0);
         for i in 0..longest {
             for chain in group {
-                order.extend(chain.get(i));
+                merged.extend(chain.get(i));
             }
         }
     }
+    // A chain can use a value of an earlier chain of its group that the
+    // merge put later: hold such an operation back until its operands are
+    // computed (the ones after it in its own chain wait with it).
+    let mut done = vec![false; ops.len()];
+    let ready = |id: Id, done: &[bool]| {
+        ops[id as usize]
+            .operands()
+            .iter()
+            .all(|&o| done[o as usize] || matches!(ops[o as usize], Op::Input(_)))
+    };
+    let mut order = Vec::with_capacity(merged.len());
+    let mut waiting: Vec<Id> = Vec::new();
+    for id in merged {
+        waiting.push(id);
+        let mut progress = true;
+        while progress {
+            progress = false;
+            if let Some(i) = waiting.iter().position(|&w| ready(w, &done)) {
+                let id = waiting.remove(i);
+                done[id as usize] = true;
+                order.push(id);
+                progress = true;
+            }
+        }
+    }
+    debug_assert!(
+        waiting.is_empty(),
+        "every operation's operands are scheduled"
+    );
     order
 }
 
