@@ -17,9 +17,8 @@ use batch::random_batch;
 
 const SHAPED: &str = include_str!("../../specs/shaped.reward");
 
-#[test]
-fn the_study_programs_registers_fit_in_l1() {
-    // A chunk's working set is its register file; it must stay in a 32 KiB L1.
+/// The register code of the study's reward (its default, PBRS form).
+pub(crate) fn study_code() -> Code {
     let compiled =
         compile_source("specs/shaped.reward", SHAPED, &CompileOptions::default()).unwrap();
     let roots: Vec<_> = compiled
@@ -28,7 +27,13 @@ fn the_study_programs_registers_fit_in_l1() {
         .iter()
         .map(|d| d.value)
         .collect();
-    let code = codegen::generate(&compiled.program, &roots, false);
+    codegen::generate(&compiled.program, &roots, false)
+}
+
+#[test]
+fn the_study_programs_registers_fit_in_l1() {
+    // A chunk's working set is its register file; it must stay in a 32 KiB L1.
+    let code = study_code();
     let bytes = code.n_regs * CHUNK * std::mem::size_of::<f32>();
     assert!(
         bytes <= 32 << 10,

@@ -221,21 +221,10 @@ fn schedule(ops: &[Op], outputs: &[(u32, Id)]) -> Vec<Id> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::driver::{CompileOptions, compile_source};
-    use crate::eval::codegen;
 
     #[test]
     fn operands_come_first_and_every_output_is_computed() {
-        let source = include_str!("../../../specs/shaped.reward");
-        let compiled =
-            compile_source("specs/shaped.reward", source, &CompileOptions::default()).unwrap();
-        let roots: Vec<_> = compiled
-            .program
-            .term_defs()
-            .iter()
-            .map(|d| d.value)
-            .collect();
-        let code = codegen::generate(&compiled.program, &roots, false);
+        let code = crate::eval::tests::study_code();
         let flat = flatten(&code);
         let mut done = vec![false; flat.ops.len()];
         for &id in &flat.order {
