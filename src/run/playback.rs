@@ -129,7 +129,7 @@ fn one_env(schema: &Schema, signals: &SignalBatch, e: usize) -> SignalBatch {
 }
 
 /// The figures `play` reports.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlaySummary {
     pub n_envs: usize,
     pub seconds: f64,

@@ -13,11 +13,14 @@ use std::path::{Path, PathBuf};
 
 use super::StudyError;
 use super::plan::PlannedRun;
+use super::record::{read_record, record_path, write_record};
+use super::state::RunState;
 use super::stats::final_mean;
 use crate::check::Shaping;
 use crate::run::{
     LoadedRun, MetricsRow, PlaySettings, PlaySummary, Which, load_run, play, read_metrics,
 };
+use serde::{Deserialize, Serialize};
 
 /// How policies are played back for the report.
 #[derive(Clone, Debug)]
@@ -32,22 +35,51 @@ pub struct ProbeSettings {
     pub final_window: u64,
 }
 
-/// The per-step values of one shaping function.
-#[derive(Clone, Debug)]
+/// The per-step values of one shaping function, each to 4 significant
+/// digits (the report shows 3 decimals; the record stays small).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ShapingValues {
     pub term: String,
     pub values: Vec<f32>,
 }
 
-/// One run, as the report sees it.
-#[derive(Clone, Debug)]
+/// What the report reads of one iteration's metrics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurveRow {
+    pub iteration: u64,
+    pub env_steps: u64,
+    pub wall_seconds: f64,
+    pub baseline_return: Option<f64>,
+    pub failure_rate: Option<f64>,
+    pub episode_seconds: Option<f64>,
+}
+
+impl From<&MetricsRow> for CurveRow {
+    fn from(row: &MetricsRow) -> CurveRow {
+        CurveRow {
+            iteration: row.iteration,
+            env_steps: row.env_steps,
+            wall_seconds: row.wall_seconds,
+            baseline_return: row.baseline_return,
+            failure_rate: row.failure_rate,
+            episode_seconds: row.episode_seconds,
+        }
+    }
+}
+
+/// One run, as the report sees it (and as its record keeps it).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunData {
     pub name: String,
     pub group: String,
     pub seed: u64,
+    #[serde(skip)]
     pub folder: PathBuf,
+    /// Read from its record (`OUT/records/`), not from its folder.
+    #[serde(skip)]
+    pub recorded: bool,
     /// Metrics up to the study's iteration count.
-    pub rows: Vec<MetricsRow>,
+    pub rows: Vec<CurveRow>,
     pub final_baseline: Option<f64>,
     /// The iteration of the policy `policy` measures.
     pub policy_iteration: u64,
@@ -84,9 +116,9 @@ fn logged_commits(log: &str) -> Vec<String> {
 
 /// The final policy played at one fixed command at the edge of what it
 /// trained on (the study's Fig. 5: fast turns are where the baseline falls).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct LimitProbe {
-    pub name: &'static str,
+    pub name: String,
     /// `[vx, vy, yaw rate]`.
     pub command: [f32; 3],
     pub summary: PlaySummary,
@@ -107,16 +139,41 @@ fn limit_commands(config: &crate::run::RunConfig) -> [[f32; 3]; 3] {
     ]
 }
 
-/// Reads every run and plays its policies. `target` is the study's
+/// Reads every run and plays its policies, or, for a run without a
+/// checkpoint in its folder, reads its record (`records`). Each run read
+/// from its folder has its record written. `target` is the study's
 /// iteration count: a longer run is read up to it.
 pub fn collect(
     runs: &[PlannedRun],
     target: u64,
     settings: &ProbeSettings,
+    records: &Path,
 ) -> Result<Vec<RunData>, StudyError> {
     runs.iter()
-        .map(|run| collect_run(run, target, settings))
+        .map(|run| {
+            if has_checkpoint(run) {
+                let data = collect_run(run, target, settings)?;
+                write_record(records, run, target, settings, &data)?;
+                return Ok(data);
+            }
+            read_record(records, run, target, settings)?.ok_or_else(|| {
+                StudyError::invalid(format!(
+                    "{} has no checkpoint in {} and no record {}; nothing to report of it",
+                    run.name,
+                    run.folder.display(),
+                    record_path(records, run).display()
+                ))
+            })
+        })
         .collect()
+}
+
+/// Whether the run's folder has a checkpoint to read and play.
+pub(crate) fn has_checkpoint(run: &PlannedRun) -> bool {
+    matches!(
+        RunState::of(&run.folder, u64::MAX),
+        RunState::Partial { .. } | RunState::Finished { .. }
+    )
 }
 
 fn collect_run(
@@ -129,10 +186,11 @@ fn collect_run(
         source,
     };
     let loaded = load_run(&run.folder).map_err(fail)?;
-    let rows: Vec<MetricsRow> = read_metrics(&loaded.folder)
+    let rows: Vec<CurveRow> = read_metrics(&loaded.folder)
         .map_err(fail)?
-        .into_iter()
+        .iter()
         .filter(|r| r.iteration <= target)
+        .map(CurveRow::from)
         .collect();
     let (policy_iteration, final_checkpoint) = checkpoint(&loaded, target)?;
     let shaping_at = settings.shaping_iteration.unwrap_or(target).min(target);
@@ -144,7 +202,7 @@ fn collect_run(
         .map(|(name, command)| {
             let (summary, _) = probe(&loaded, &final_checkpoint, settings, Some(command))?;
             Ok(LimitProbe {
-                name,
+                name: name.to_string(),
                 command,
                 summary,
             })
@@ -160,6 +218,7 @@ fn collect_run(
         group: run.group.clone(),
         seed: run.seed,
         folder: run.folder.clone(),
+        recorded: false,
         final_baseline: final_mean(&rows, settings.final_window, |r| r.baseline_return),
         rows,
         policy_iteration,
@@ -239,7 +298,7 @@ fn probe(
         }
         let values = (0..record.n_steps)
             .flat_map(|s| (0..record.n_envs).map(move |e| (s, e)))
-            .map(|(s, e)| record.term(s, t, e) / scale)
+            .map(|(s, e)| significant(record.term(s, t, e) / scale))
             .collect();
         shaping.push(ShapingValues {
             term: meta.name.clone(),
@@ -249,9 +308,26 @@ fn probe(
     Ok((record.summary(), shaping))
 }
 
+/// `x` to 4 significant digits.
+fn significant(x: f32) -> f32 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    format!("{:.3e}", x).parse().unwrap_or(x)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::logged_commits;
+    use super::{logged_commits, significant};
+
+    #[test]
+    fn shaping_values_keep_four_significant_digits() {
+        assert_eq!(significant(0.837_461_2), 0.8375);
+        assert_eq!(significant(-12_345.6), -12_350.0);
+        assert_eq!(significant(0.0), 0.0);
+        assert!(significant(f32::NAN).is_nan());
+        assert_eq!(significant(1.0), 1.0);
+    }
 
     #[test]
     fn a_runs_commits_come_from_its_start_and_resume_lines() {

@@ -7,9 +7,10 @@ use std::sync::atomic::AtomicBool;
 
 use super::StudyError;
 use super::backend::{JobCommand, JobOutcome, JobResult, local_sizing};
-use super::collect::{ProbeSettings, collect};
+use super::collect::{ProbeSettings, RunData, collect, has_checkpoint};
 use super::local::run_local;
 use super::plan::{PlannedRun, Study, absolute, utf8};
+use super::record::{read_record, record_path};
 use super::report::{ReportInput, write_report};
 use super::slurm::{SlurmOptions, active_job, follow, preflight, submit};
 use super::state::{RunState, StudyLock, check_consistent};
@@ -75,24 +76,32 @@ pub fn run_study(
     }
     let planned = study.plan(1)?;
     let target = planned.first().map_or(0, |r| r.config.iterations);
+    let probe = probe_settings(&options.report_options, target);
     if !options.train {
-        return report_only(&study, &planned, target, options, out);
+        return report_only(&study, &planned, target, &probe, options, out);
     }
     let _lock = StudyLock::acquire(&study.out)?;
     for run in &planned {
         check_consistent(run)?;
     }
-    let todo: Vec<&PlannedRun> = planned
-        .iter()
-        .filter(|r| !matches!(RunState::of(&r.folder, target), RunState::Finished { .. }))
-        .collect();
+    let mut todo: Vec<&PlannedRun> = Vec::new();
     for run in &planned {
-        let _ = writeln!(
-            out,
-            "{}: {}",
-            run.name,
-            RunState::of(&run.folder, target).describe()
-        );
+        let state = RunState::of(&run.folder, target);
+        let described = match state {
+            RunState::New => match finished_record(&study, run, target, &probe)? {
+                Some(line) => line,
+                None => {
+                    todo.push(run);
+                    state.describe()
+                }
+            },
+            RunState::Finished { .. } => state.describe(),
+            _ => {
+                todo.push(run);
+                state.describe()
+            }
+        };
+        let _ = writeln!(out, "{}: {described}", run.name);
     }
     let outcomes = train(&study, &todo, options, interrupt, out)?;
     if outcomes.iter().any(|o| o.result == JobResult::Interrupted)
@@ -108,10 +117,48 @@ pub fn run_study(
     if !options.report {
         return Ok(StudyOutcome::Done { report: None });
     }
-    let report = report(&study, &planned, target, &options.report_options, out)?;
+    let report = report(&study, &planned, target, &probe, options, out)?;
     Ok(StudyOutcome::Done {
         report: Some(report),
     })
+}
+
+/// For a run without a folder: `Some` (how it stands) when its record holds
+/// it finished, `None` when it has no record (it is trained). A record of a
+/// run that stopped part-way cannot be continued without its folder.
+fn finished_record(
+    study: &Study,
+    run: &PlannedRun,
+    target: u64,
+    probe: &ProbeSettings,
+) -> Result<Option<String>, StudyError> {
+    let records = study.records_dir();
+    let Some(data) = read_record(&records, run, target, probe)? else {
+        return Ok(None);
+    };
+    let done = data.rows.last().map_or(0, |r| r.iteration);
+    if done < target {
+        return Err(StudyError::invalid(format!(
+            "{} records {} at iteration {done} of {target}, and its run folder {} is gone, so              it cannot be resumed; bring the folder back, or remove the record to train the run              afresh",
+            record_path(&records, run).display(),
+            run.name,
+            run.folder.display()
+        )));
+    }
+    Ok(Some(format!(
+        "finished at iteration {done}, kept as its record (records/{}.json)",
+        run.name
+    )))
+}
+
+fn probe_settings(options: &ReportOptions, target: u64) -> ProbeSettings {
+    ProbeSettings {
+        n_envs: options.probe_envs,
+        seconds: options.probe_seconds,
+        seed: options.probe_seed,
+        shaping_iteration: options.shaping_iteration,
+        final_window: options.final_window.unwrap_or((target / 20).max(1)),
+    }
 }
 
 fn with_absolute_paths(study: &Study) -> Result<Study, StudyError> {
@@ -262,58 +309,57 @@ fn report(
     study: &Study,
     planned: &[PlannedRun],
     target: u64,
-    options: &ReportOptions,
+    probe: &ProbeSettings,
+    options: &StudyOptions,
     out: &mut dyn Write,
 ) -> Result<PathBuf, StudyError> {
-    let probe = ProbeSettings {
-        n_envs: options.probe_envs,
-        seconds: options.probe_seconds,
-        seed: options.probe_seed,
-        shaping_iteration: options.shaping_iteration,
-        final_window: options.final_window.unwrap_or((target / 20).max(1)),
-    };
-    let _ = writeln!(out, "playing {} policies for the report", planned.len());
-    let runs = collect(planned, target, &probe)?;
+    let played = planned.iter().filter(|r| has_checkpoint(r)).count();
+    let _ = writeln!(
+        out,
+        "playing {played} policies for the report, reading {} records",
+        planned.len() - played
+    );
+    let runs: Vec<RunData> = collect(planned, target, probe, &study.records_dir())?;
+    let smooth = options.report_options.smooth;
     let path = write_report(&ReportInput {
         study,
         planned,
         runs: &runs,
         target,
-        probe: &probe,
-        smooth: options.smooth.unwrap_or((target as usize / 50).max(1)),
+        probe,
+        smooth: smooth.unwrap_or((target as usize / 50).max(1)),
     })?;
     let _ = writeln!(out, "report: {}", path.display());
     Ok(path)
 }
 
-/// `--report-only`: the report of the runs that have a checkpoint, as far as they got.
+/// `--report-only`: the report of the runs that have a checkpoint or a
+/// record, as far as they got.
 fn report_only(
     study: &Study,
     planned: &[PlannedRun],
     target: u64,
+    probe: &ProbeSettings,
     options: &StudyOptions,
     out: &mut dyn Write,
 ) -> Result<StudyOutcome, StudyError> {
+    let records = study.records_dir();
     let started: Vec<PlannedRun> = planned
         .iter()
-        .filter(|r| {
-            matches!(
-                RunState::of(&r.folder, target),
-                RunState::Partial { .. } | RunState::Finished { .. }
-            )
-        })
+        .filter(|r| has_checkpoint(r) || record_path(&records, r).is_file())
         .cloned()
         .collect();
     if started.is_empty() {
         return Err(StudyError::invalid(format!(
-            "no run in {} has a checkpoint yet; nothing to report",
-            study.runs_dir().display()
+            "no run in {} has a checkpoint, and {} holds no record of one; nothing to report",
+            study.runs_dir().display(),
+            records.display()
         )));
     }
     for run in &started {
         check_consistent(run)?;
     }
-    let report = report(study, &started, target, &options.report_options, out)?;
+    let report = report(study, &started, target, probe, options, out)?;
     Ok(StudyOutcome::Done {
         report: Some(report),
     })

@@ -2,10 +2,10 @@
 //! (the study's Fig. 3), distributions of the shaping functions (Fig. 4),
 //! and the weight sweep (Fig. 6).
 
+use super::collect::CurveRow;
 use super::collect::RunData;
 use super::stats::{Spread, smoothed};
 use crate::plot::{Figure, Panel, PanelKind, Series, mean_band};
-use crate::run::MetricsRow;
 
 /// The runs of one group (a variant, or a scale), in seed order.
 pub(crate) struct Group<'a> {
@@ -13,7 +13,7 @@ pub(crate) struct Group<'a> {
     pub runs: Vec<&'a RunData>,
 }
 
-type Value = fn(&MetricsRow) -> Option<f64>;
+type Value = fn(&CurveRow) -> Option<f64>;
 
 /// Baseline return, failure rate and episode length over iterations: the
 /// mean over seeds of each run's curve (smoothed over `smooth` iterations),

@@ -6,7 +6,7 @@
 //! ```text
 //!  Study ─ plan ─▶ PlannedRun per (group, seed) ─ state (finished? resume? new?)
 //!    └─ backend: local pool │ Slurm array ─▶ pbrsc study-job ─▶ pbrsc train [--resume]
-//!    └─ collect (metrics, policies played on a probe program) ─ report ─▶ OUT/report/
+//!    └─ collect (metrics, policies played on a probe program) ─ records ─ report ─▶ OUT/report/
 //! ```
 //!
 //! A study folder:
@@ -16,6 +16,7 @@
 //!    runs/<run>/        one `pbrsc train` run folder per (variant or scale, seed)
 //!    logs/<run>.log     each local job's output, every attempt appended
 //!    status/<run>.json  what the last job of the run found, did, and how it ended
+//!    records/<run>.json what the report reads of the run (record.rs): enough without the folder
 //!    slurm/             the sbatch script, job.json, the tasks' logs
 //!    report/            report.md, figures (PNG, SVG), summary.json
 //! ```
@@ -29,6 +30,7 @@ mod job;
 mod local;
 mod paper;
 mod plan;
+mod record;
 mod report;
 mod sections;
 mod slurm;
@@ -37,7 +39,7 @@ mod stats;
 
 pub use backend::{JobResult, local_sizing};
 pub use children::ignore_interrupts;
-pub use collect::{ProbeSettings, RunData, ShapingValues};
+pub use collect::{CurveRow, ProbeSettings, RunData, ShapingValues};
 pub use execute::{Backend, ReportOptions, StudyOptions, StudyOutcome, run_study};
 pub use job::{JobSpec, JobState, JobStatus, run_job};
 pub use plan::{PlannedRun, Study, StudyKind, TrainSettings, scale_label};

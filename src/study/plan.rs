@@ -85,6 +85,11 @@ impl Study {
         self.out.join("report")
     }
 
+    /// Each run's record: what the report reads of it (`record.rs`).
+    pub(crate) fn records_dir(&self) -> PathBuf {
+        self.out.join("records")
+    }
+
     /// Every run, in report order (groups, then seeds). Compiles each
     /// variant and resolves each run's settings, so that a bad spec, flag or
     /// setting is reported before anything starts.

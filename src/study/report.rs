@@ -106,7 +106,8 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
             format!("Sweep of `{term}` ({})", keywords.join(", "))
         }
     };
-    let mut md = format!("# {title}: `{}`\n\n", study.train.spec.display());
+    let spec = shown_spec(study);
+    let mut md = format!("# {title}: `{spec}`\n\n");
     let noun = match study.kind {
         StudyKind::Bench { .. } => "variants",
         StudyKind::Sweep { .. } => "scales",
@@ -115,11 +116,11 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
         md,
         "{} {noun} x {} seeds ({}) of `{}`: profile `{}`, {} envs, {} iterations per run, \
          {} runs in `runs/`. Every number and figure here is computed from those runs' files \
-         (`metrics.jsonl` and checkpoints) by pbrsc {} (commit {}) at {}.\n",
+         (`metrics.jsonl` and checkpoints) by pbrsc {} (commit {}) at {}.{}\n",
         groups.len(),
         study.seeds.len(),
         seeds.join(", "),
-        study.train.spec.display(),
+        spec,
         config.profile,
         config.n_envs,
         input.target,
@@ -127,6 +128,7 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
         crate::run::utc_now(),
+        recorded_note(input.runs),
     );
     let partial: Vec<String> = input
         .runs
@@ -318,9 +320,13 @@ fn runs_table(input: &ReportInput, md: &mut String) {
         let failures = super::paper::final_failure_rate(run, window).map(|f| f * 100.0);
         let _ = writeln!(
             md,
-            "| [{}](../runs/{}/) | {} | {} | {} | {} % | {} | {} | {} % | {} | {} |",
+            "| [{}]({}) | {} | {} | {} | {} % | {} | {} | {} % | {} | {} |",
             run.name,
-            run.name,
+            if run.recorded {
+                format!("../records/{}.json", run.name)
+            } else {
+                format!("../runs/{}/", run.name)
+            },
             run.seed,
             last.map_or(0, |r| r.iteration),
             fixed(run.final_baseline, 3),
@@ -344,13 +350,8 @@ fn rerun_section(input: &ReportInput, md: &mut String) {
     let Ok(mut args) = input.study.train_args(run, run.config.env.threads) else {
         return;
     };
-    let here = std::env::current_dir().unwrap_or_default();
     let spec = &input.study.train.spec;
-    let shown = spec
-        .strip_prefix(&here)
-        .unwrap_or(spec)
-        .display()
-        .to_string();
+    let shown = shown_spec(input.study);
     for arg in args.iter_mut() {
         if Path::new(arg.as_str()) == spec.as_path() {
             *arg = shown.clone();
@@ -365,6 +366,37 @@ fn rerun_section(input: &ReportInput, md: &mut String) {
          first run of this study:\n\n```sh\npbrsc {}\n```\n",
         args.join(" ")
     );
+}
+
+/// The spec as the report names it: relative to where the study ran (a
+/// report holds no path of the machine it was made on).
+fn shown_spec(study: &Study) -> String {
+    let here = std::env::current_dir().unwrap_or_default();
+    let spec = &study.train.spec;
+    match spec.strip_prefix(&here) {
+        Ok(relative) => relative.display().to_string(),
+        Err(_) => spec.file_name().map_or_else(
+            || spec.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        ),
+    }
+}
+
+/// Which runs the report read from their records rather than their folders.
+fn recorded_note(runs: &[RunData]) -> String {
+    let recorded: Vec<String> = runs
+        .iter()
+        .filter(|r| r.recorded)
+        .map(|r| format!("`{}`", r.name))
+        .collect();
+    if recorded.is_empty() {
+        return String::new();
+    }
+    format!(
+        " The runs {} were read from their records in `records/` (the numbers their folders \
+         gave when they were collected; the folders are not here).",
+        recorded.join(", ")
+    )
 }
 
 fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
@@ -410,7 +442,7 @@ fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
         })
         .collect();
     serde_json::json!({
-        "spec": input.study.train.spec,
+        "spec": shown_spec(input.study),
         "iterations": input.target,
         "final_window": input.probe.final_window,
         "groups": groups.iter().map(group_json).collect::<Vec<_>>(),

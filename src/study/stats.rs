@@ -2,7 +2,7 @@
 //! a bootstrap interval of a variance, a test of equal variances, a run's
 //! final value over its last iterations, and smoothed curves.
 
-use crate::run::MetricsRow;
+use super::collect::CurveRow;
 
 /// Mean, variance and range of a sample (seeds of one variant).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -141,9 +141,9 @@ fn median_of_sorted(sorted: &[f64]) -> f64 {
 /// The mean of `value` over the rows of the last `window` iterations that
 /// have one (an iteration in which no episode ended has none).
 pub(crate) fn final_mean(
-    rows: &[MetricsRow],
+    rows: &[CurveRow],
     window: u64,
-    value: impl Fn(&MetricsRow) -> Option<f64>,
+    value: impl Fn(&CurveRow) -> Option<f64>,
 ) -> Option<f64> {
     let last = rows.last()?.iteration;
     let first = last.saturating_sub(window.max(1) - 1);
@@ -159,9 +159,9 @@ pub(crate) fn final_mean(
 /// `(iteration, value)` per row, each the mean of the finite values among
 /// the last `window` rows; NaN where there is none yet.
 pub fn smoothed(
-    rows: &[MetricsRow],
+    rows: &[CurveRow],
     window: usize,
-    value: impl Fn(&MetricsRow) -> Option<f64>,
+    value: impl Fn(&CurveRow) -> Option<f64>,
 ) -> Vec<(f64, f64)> {
     let raw: Vec<Option<f64>> = rows
         .iter()
@@ -210,27 +210,14 @@ pub fn fixed(value: Option<f64>, decimals: usize) -> String {
 mod tests {
     use super::*;
 
-    fn row(iteration: u64, baseline: Option<f64>) -> MetricsRow {
-        MetricsRow {
+    fn row(iteration: u64, baseline: Option<f64>) -> CurveRow {
+        CurveRow {
             iteration,
             env_steps: 0,
             wall_seconds: 0.0,
-            episodes: usize::from(baseline.is_some()),
             baseline_return: baseline,
-            total_return: None,
-            episode_seconds: None,
             failure_rate: None,
-            terms: Vec::new(),
-            env_steps_per_second: 0.0,
-            rollout_seconds: 0.0,
-            env_seconds: 0.0,
-            learn_seconds: 0.0,
-            surrogate_loss: 0.0,
-            value_loss: 0.0,
-            entropy: 0.0,
-            kl: 0.0,
-            learning_rate: 0.0,
-            action_std: 0.0,
+            episode_seconds: None,
         }
     }
 
@@ -253,7 +240,7 @@ mod tests {
             row(3, None),
             row(4, Some(3.0)),
         ];
-        let baseline = |r: &MetricsRow| r.baseline_return;
+        let baseline = |r: &CurveRow| r.baseline_return;
         assert_eq!(final_mean(&rows, 1, baseline), Some(3.0));
         assert_eq!(final_mean(&rows, 3, baseline), Some(2.0));
         assert_eq!(final_mean(&rows, 100, baseline), Some(14.0 / 3.0));

@@ -543,3 +543,88 @@ fn bad_input_is_refused_before_any_work() {
         "`sbatch` is not on PATH",
     );
 }
+
+/// The report's numbers of every run, without what changes from one report
+/// to the next (nothing does: the same runs give the same numbers).
+fn run_numbers(out: &Path) -> Vec<Value> {
+    summary(out)["runs"].as_array().unwrap().clone()
+}
+
+#[test]
+fn a_study_goes_on_from_its_records_when_its_run_folders_are_gone() {
+    let scratch = Scratch::new("study-records");
+    let out = scratch.0.as_path();
+    let variants = ["--variants", "baseline,pbrs"];
+    let bench = |seeds: &'static str, extra: &[&'static str]| {
+        let mut flags = vec!["--seeds", seeds];
+        flags.extend(variants);
+        flags.extend(extra);
+        study_args("bench", "specs/shaped.reward", out, &flags)
+    };
+    pbrsc_ok(&bench("1", &[]));
+    let first = run_numbers(out);
+    for run in ["baseline-seed1", "pbrs-seed1"] {
+        assert!(out.join(format!("records/{run}.json")).is_file(), "{run}");
+    }
+    // Without the run folders, the report is made from the records alone,
+    // with the same numbers, and says so.
+    std::fs::remove_dir_all(out.join("runs")).unwrap();
+    pbrsc_ok(&bench("1", &["--report-only"]));
+    assert_eq!(run_numbers(out), first);
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    assert!(
+        report.contains("The runs `baseline-seed1`, `pbrs-seed1` were read from their records"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| [pbrs-seed1](../records/pbrs-seed1.json) | 1 | 2 |"),
+        "{report}"
+    );
+    // More seeds: only the new ones are trained; the recorded ones are kept.
+    let more = pbrsc_ok(&bench("2", &[]));
+    assert!(
+        more.contains("pbrs-seed1: finished at iteration 2, kept as its record"),
+        "{more}"
+    );
+    assert!(more.contains("training 2 runs"), "{more}");
+    assert!(!out.join("runs/pbrs-seed1").exists());
+    let both = run_numbers(out);
+    assert_eq!(both.len(), 4);
+    for old in &first {
+        assert!(both.contains(old), "{old} changed");
+    }
+    // A record is only taken for the run the study plans.
+    let refused = |extra: &[&'static str], message: &str| {
+        let output = pbrsc(&bench("1", extra));
+        let stderr = text(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{extra:?}: {stderr}");
+        assert!(
+            stderr.contains(message),
+            "{extra:?}: `{message}` not in\n{stderr}"
+        );
+        assert!(stderr.contains("is not a record of the run this study plans"));
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    };
+    std::fs::remove_dir_all(out.join("runs")).unwrap();
+    refused(
+        &["--set", "ppo.gamma=0.9"],
+        "other settings (ppo.gamma: 0.9 asked, 0.99 recorded)",
+    );
+    refused(
+        &["--iterations", "3"],
+        "collected at 2 iterations, the study asks 3",
+    );
+    refused(
+        &["--shaping-iteration", "1", "--report-only"],
+        "other probe settings",
+    );
+    let record = out.join("records/baseline-seed1.json");
+    std::fs::write(&record, "{\"format\": 1").unwrap();
+    let output = pbrsc(&bench("1", &["--report-only"]));
+    let stderr = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("baseline-seed1.json is not a run record"),
+        "{stderr}"
+    );
+}

@@ -1,0 +1,161 @@
+//! A run's record: everything the report reads from a run (its curves, its
+//! policies played back, its weights and commits), kept in
+//! `OUT/records/<run>.json` so that a study can be reported, and continued
+//! with more seeds, where the run folder is not (run folders hold
+//! checkpoints of megabytes each; a record is a few hundred kilobytes).
+//!
+//! A record is written whenever a run is collected from its folder, and read
+//! for a planned run that has no folder. It is only taken for the run the
+//! study plans: the same name, program, settings (but the thread count),
+//! iteration count and probe settings; anything else is refused with the
+//! difference named, never reported as if it were the planned run.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::StudyError;
+use super::collect::{ProbeSettings, RunData};
+use super::plan::PlannedRun;
+use crate::run::RunConfig;
+
+/// The version of the record format; a record of another version is refused.
+const FORMAT: u32 = 1;
+
+/// What `OUT/records/<run>.json` holds.
+#[derive(Debug, Serialize, Deserialize)]
+struct RunRecord {
+    format: u32,
+    /// `Program::fingerprint` of the program the run trained on.
+    fingerprint: String,
+    /// The run's resolved settings.
+    config: RunConfig,
+    /// The study's iteration count the run was collected at.
+    target: u64,
+    probe: ProbeRecord,
+    data: RunData,
+}
+
+/// The probe settings a record's policies were played with.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct ProbeRecord {
+    n_envs: usize,
+    seconds: f64,
+    seed: u64,
+    shaping_iteration: Option<u64>,
+    final_window: u64,
+}
+
+impl From<&ProbeSettings> for ProbeRecord {
+    fn from(p: &ProbeSettings) -> ProbeRecord {
+        ProbeRecord {
+            n_envs: p.n_envs,
+            seconds: p.seconds,
+            seed: p.seed,
+            shaping_iteration: p.shaping_iteration,
+            final_window: p.final_window,
+        }
+    }
+}
+
+/// `OUT/records/<run>.json`.
+pub(crate) fn record_path(records: &Path, run: &PlannedRun) -> PathBuf {
+    records.join(format!("{}.json", run.name))
+}
+
+/// Writes the record of `data`, collected from `run`'s folder (atomically:
+/// a crash leaves the old record or the new one).
+pub(crate) fn write_record(
+    records: &Path,
+    run: &PlannedRun,
+    target: u64,
+    probe: &ProbeSettings,
+    data: &RunData,
+) -> Result<(), StudyError> {
+    std::fs::create_dir_all(records)
+        .map_err(|e| StudyError::io(format!("cannot create {}", records.display()), e))?;
+    let record = RunRecord {
+        format: FORMAT,
+        fingerprint: run.fingerprint.clone(),
+        config: run.config.clone(),
+        target,
+        probe: probe.into(),
+        data: data.clone(),
+    };
+    let json = serde_json::to_string(&record).expect("a record serialises");
+    let path = record_path(records, run);
+    crate::fsutil::write_atomic(&path, json.as_bytes())
+        .map_err(|e| StudyError::io(format!("cannot write {}", path.display()), e))
+}
+
+/// Reads `run`'s record, if it has one; refuses a record of another run,
+/// program, settings, iteration count or probe.
+pub(crate) fn read_record(
+    records: &Path,
+    run: &PlannedRun,
+    target: u64,
+    probe: &ProbeSettings,
+) -> Result<Option<RunData>, StudyError> {
+    let path = record_path(records, run);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(StudyError::io(format!("cannot read {}", path.display()), e)),
+    };
+    let record: RunRecord = serde_json::from_str(&text).map_err(|source| StudyError::Json {
+        what: format!("{} is not a run record", path.display()),
+        source,
+    })?;
+    let refuse = |why: String| {
+        Err(StudyError::invalid(format!(
+            "{} is not a record of the run this study plans: {why}; remove it, or give the \
+             study's settings",
+            path.display()
+        )))
+    };
+    if record.format != FORMAT {
+        return refuse(format!(
+            "its format is {}, this pbrsc reads {FORMAT}",
+            record.format
+        ));
+    }
+    if record.data.name != run.name || record.data.seed != run.seed {
+        return refuse(format!(
+            "it records `{}` (seed {})",
+            record.data.name, record.data.seed
+        ));
+    }
+    if record.fingerprint != run.fingerprint {
+        return refuse(format!(
+            "its run trained on program {}, the spec compiles to {} now",
+            record.fingerprint, run.fingerprint
+        ));
+    }
+    let differences: Vec<String> = run
+        .config
+        .differences(&record.config)
+        .into_iter()
+        .map(|(key, asked, found)| format!("{key}: {asked} asked, {found} recorded"))
+        .collect();
+    if !differences.is_empty() {
+        return refuse(format!("other settings ({})", differences.join(", ")));
+    }
+    if record.target != target {
+        return refuse(format!(
+            "it was collected at {} iterations, the study asks {target}, and without the run \
+             folder the run cannot be trained further or read at another iteration",
+            record.target
+        ));
+    }
+    let asked = ProbeRecord::from(probe);
+    if record.probe != asked {
+        return refuse(format!(
+            "its policies were played with other probe settings ({:?}, asked {asked:?})",
+            record.probe
+        ));
+    }
+    let mut data = record.data;
+    data.folder = run.folder.clone();
+    data.recorded = true;
+    Ok(Some(data))
+}
