@@ -115,8 +115,9 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
     let _ = writeln!(
         md,
         "{} {noun} x {} seeds ({}) of `{}`: profile `{}`, {} envs, {} iterations per run, \
-         {} runs in `runs/`. Every number and figure here is computed from those runs' files \
-         (`metrics.jsonl` and checkpoints) by pbrsc {} (commit {}) at {}.{}\n",
+         {} runs. Every number and figure here is computed from those runs' files \
+         (`metrics.jsonl` and checkpoints in `runs/`, or the records made from them in \
+         `records/`) by pbrsc {} (commit {}) at {}.{}\n",
         groups.len(),
         study.seeds.len(),
         seeds.join(", "),
