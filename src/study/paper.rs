@@ -65,13 +65,22 @@ pub(crate) fn final_failure_rate(run: &RunData, window: u64) -> Option<f64> {
     final_mean(&run.rows, window, |r| r.failure_rate)
 }
 
-/// The first iteration at which a run's smoothed training failure rate is
-/// below the convergence threshold.
+/// The iteration from which a run's smoothed training failure rate stays
+/// below the convergence threshold to its end (`None` if it ends above).
+/// Not the first iteration below it: the first iterations end few episodes,
+/// most of them time-outs, before the policy has learned to fall.
 fn converged_at(run: &RunData, smooth: usize) -> Option<u64> {
-    smoothed(&run.rows, smooth, |r| r.failure_rate)
-        .into_iter()
-        .find(|&(_, rate)| rate < CONVERGED_FAILURE_RATE)
-        .map(|(iteration, _)| iteration as u64)
+    stays_below(&smoothed(&run.rows, smooth, |r| r.failure_rate))
+}
+
+/// The first x of the final stretch of finite values below the threshold.
+fn stays_below(curve: &[(f64, f64)]) -> Option<u64> {
+    let finite: Vec<(f64, f64)> = curve.iter().copied().filter(|p| p.1.is_finite()).collect();
+    let from = finite
+        .iter()
+        .rposition(|&(_, rate)| rate >= CONVERGED_FAILURE_RATE)
+        .map_or(0, |i| i + 1);
+    finite.get(from).map(|&(iteration, _)| iteration as u64)
 }
 
 fn scale_line(input: &ReportInput) -> String {
@@ -141,8 +150,8 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
         md,
         "\nRules: variance, reproduced when PBRS has the lowest sample variance (the test of \
          equal variances is Brown-Forsythe's, intervals are 95 % percentile bootstraps of \
-         {RESAMPLES} resamples); convergence, when PBRS's mean first iteration below \
-         {:.0} % failures (curves smoothed as in the figure) is the earliest and its mean \
+         {RESAMPLES} resamples); convergence, when PBRS's mean iteration from which its failure rate stays \
+         below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
          final baseline return the highest; height, when PBRS stands higher than DRS; fast \
          turns, when the baseline falls more often than both shaped variants in the \
          fast-turn probes; shaping functions, when under DRS every shaping function \
@@ -542,4 +551,28 @@ fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
         Verdict::NotComparable("needs both forms".into())
     };
     (measured, verdict)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stays_below;
+
+    #[test]
+    fn convergence_is_where_the_failure_rate_stays_below_the_threshold() {
+        // The first iterations end few episodes and few falls: not convergence.
+        let curve = [
+            (1.0, 0.05),
+            (2.0, f64::NAN),
+            (3.0, 1.0),
+            (4.0, 0.08),
+            (5.0, 0.12),
+            (6.0, 0.09),
+            (7.0, f64::NAN),
+            (8.0, 0.07),
+        ];
+        assert_eq!(stays_below(&curve), Some(6));
+        assert_eq!(stays_below(&curve[..5]), None, "ends above");
+        assert_eq!(stays_below(&[(3.0, 0.01), (4.0, 0.02)]), Some(3));
+        assert_eq!(stays_below(&[(1.0, f64::NAN)]), None);
+    }
 }
