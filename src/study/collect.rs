@@ -22,8 +22,9 @@ use crate::run::{
 };
 use serde::{Deserialize, Serialize};
 
-/// How policies are played back for the report.
-#[derive(Clone, Debug)]
+/// How policies are played back for the report (and, in a record, how its
+/// policies were).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProbeSettings {
     pub n_envs: usize,
     pub seconds: f64,

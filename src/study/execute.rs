@@ -139,7 +139,9 @@ fn finished_record(
     let done = data.rows.last().map_or(0, |r| r.iteration);
     if done < target {
         return Err(StudyError::invalid(format!(
-            "{} records {} at iteration {done} of {target}, and its run folder {} is gone, so              it cannot be resumed; bring the folder back, or remove the record to train the run              afresh",
+            "{} records {} at iteration {done} of {target}, and its run folder {} is gone, so \
+             it cannot be resumed; bring the folder back, or remove the record to train the run \
+             afresh",
             record_path(&records, run).display(),
             run.name,
             run.folder.display()

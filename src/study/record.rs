@@ -32,30 +32,8 @@ struct RunRecord {
     config: RunConfig,
     /// The study's iteration count the run was collected at.
     target: u64,
-    probe: ProbeRecord,
+    probe: ProbeSettings,
     data: RunData,
-}
-
-/// The probe settings a record's policies were played with.
-#[derive(Debug, PartialEq, Serialize, Deserialize)]
-struct ProbeRecord {
-    n_envs: usize,
-    seconds: f64,
-    seed: u64,
-    shaping_iteration: Option<u64>,
-    final_window: u64,
-}
-
-impl From<&ProbeSettings> for ProbeRecord {
-    fn from(p: &ProbeSettings) -> ProbeRecord {
-        ProbeRecord {
-            n_envs: p.n_envs,
-            seconds: p.seconds,
-            seed: p.seed,
-            shaping_iteration: p.shaping_iteration,
-            final_window: p.final_window,
-        }
-    }
 }
 
 /// `OUT/records/<run>.json`.
@@ -79,7 +57,7 @@ pub(crate) fn write_record(
         fingerprint: run.fingerprint.clone(),
         config: run.config.clone(),
         target,
-        probe: probe.into(),
+        probe: probe.clone(),
         data: data.clone(),
     };
     let json = serde_json::to_string(&record).expect("a record serialises");
@@ -147,10 +125,9 @@ pub(crate) fn read_record(
             record.target
         ));
     }
-    let asked = ProbeRecord::from(probe);
-    if record.probe != asked {
+    if record.probe != *probe {
         return refuse(format!(
-            "its policies were played with other probe settings ({:?}, asked {asked:?})",
+            "its policies were played with other probe settings ({:?}, asked {probe:?})",
             record.probe
         ));
     }
