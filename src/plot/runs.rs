@@ -315,6 +315,7 @@ mod tests {
             episode_seconds: baseline.map(|_| 2.0),
             failure_rate: baseline.map(|_| 0.5),
             terms: vec![("lin_vel".into(), baseline)],
+            step_terms: Vec::new(),
             env_steps_per_second: 1.0,
             rollout_seconds: 1.0,
             env_seconds: 1.0,

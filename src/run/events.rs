@@ -59,7 +59,8 @@ struct SummaryValue {
 
 /// Every figure of a row that has a value, as (tag, value), grouped as
 /// rsl_rl groups them (`Loss/`, `Train/`, `Episode/rew_<term>`, `Perf/`,
-/// `Policy/`). Figures without a value (no episode ended) are left out.
+/// `Policy/`), and each term's per-step reward (`Step/rew_<term>_mean` and
+/// `_std`). Figures without a value (no episode ended) are left out.
 pub fn scalars(row: &MetricsRow) -> Vec<(String, f64)> {
     let mut out: Vec<(String, f64)> = Vec::new();
     let mut put = |tag: &str, value: Option<f64>| {
@@ -86,6 +87,10 @@ pub fn scalars(row: &MetricsRow) -> Vec<(String, f64)> {
     put("Perf/wall_seconds", Some(row.wall_seconds));
     for (name, value) in &row.terms {
         put(&format!("Episode/rew_{name}"), *value);
+    }
+    for step in &row.step_terms {
+        put(&format!("Step/rew_{}_mean", step.term), Some(step.mean));
+        put(&format!("Step/rew_{}_std", step.term), Some(step.std));
     }
     out
 }

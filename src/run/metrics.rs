@@ -34,6 +34,11 @@ pub struct MetricsRow {
     pub failure_rate: Option<f64>,
     /// Every reward term's mean return per episode, in the spec's order.
     pub terms: Vec<(String, Option<f64>)>,
+    /// Every reward term's per-step reward over all the iteration's env
+    /// steps, in the spec's order (empty in rows written before pbrsc
+    /// logged it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub step_terms: Vec<StepTerm>,
     pub env_steps_per_second: f64,
     pub rollout_seconds: f64,
     pub env_seconds: f64,
@@ -44,6 +49,14 @@ pub struct MetricsRow {
     pub kl: f64,
     pub learning_rate: f64,
     pub action_std: f64,
+}
+
+/// One term's per-step reward over an iteration: its mean and standard deviation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepTerm {
+    pub term: String,
+    pub mean: f64,
+    pub std: f64,
 }
 
 impl MetricsRow {
@@ -67,6 +80,15 @@ impl MetricsRow {
                 .iter()
                 .enumerate()
                 .map(|(t, name)| (name.clone(), episodes.map(|e| e.mean_term_returns[t])))
+                .collect(),
+            step_terms: term_names
+                .iter()
+                .zip(&stats.step_terms)
+                .map(|(name, m)| StepTerm {
+                    term: name.clone(),
+                    mean: m.mean,
+                    std: m.std,
+                })
                 .collect(),
             env_steps_per_second: stats.env_steps_per_second,
             rollout_seconds: stats.rollout_seconds,
@@ -104,6 +126,9 @@ impl MetricsRow {
         .map(|s| s.to_string())
         .collect();
         cols.extend(term_names.iter().map(|n| format!("term:{n}")));
+        for n in term_names {
+            cols.extend([format!("step_mean:{n}"), format!("step_std:{n}")]);
+        }
         cols.extend(
             [
                 "env_steps_per_second",
@@ -136,6 +161,11 @@ impl MetricsRow {
             opt(self.failure_rate),
         ];
         cells.extend(self.terms.iter().map(|(_, v)| opt(*v)));
+        for t in 0..self.terms.len() {
+            let step = self.step_terms.get(t);
+            cells.push(opt(step.map(|s| s.mean)));
+            cells.push(opt(step.map(|s| s.std)));
+        }
         cells.extend(
             [
                 self.env_steps_per_second,
@@ -421,6 +451,18 @@ mod tests {
             terms: vec![
                 ("height".into(), Some(1.180_902_470_648_288_7)),
                 ("lin_vel".into(), None),
+            ],
+            step_terms: vec![
+                StepTerm {
+                    term: "height".into(),
+                    mean: 0.1 / 3.0,
+                    std: 0.0,
+                },
+                StepTerm {
+                    term: "lin_vel".into(),
+                    mean: -2.0 / 3.0,
+                    std: 1.180_902_470_648_288_7,
+                },
             ],
             env_steps_per_second: 1e3 / 7.0,
             rollout_seconds: 0.3,

@@ -30,7 +30,7 @@ pub use events::{EVENTS_FILE, scalars};
 pub use export::export_policy;
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub(crate) use folder::{foreign_entries, utc_now};
-pub use metrics::{MetricsLog, MetricsRow, read_metrics, read_metrics_log};
+pub use metrics::{MetricsLog, MetricsRow, StepTerm, read_metrics, read_metrics_log};
 pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
 pub use spec::{SpecRecord, load_spec, save_spec};
 pub use train::{TrainOptions, TrainOutcome, build_env, train};

@@ -18,7 +18,7 @@ use super::state::RunState;
 use super::stats::final_mean;
 use crate::check::Shaping;
 use crate::run::{
-    LoadedRun, MetricsRow, PlaySettings, PlaySummary, Which, load_run, play, read_metrics,
+    LoadedRun, MetricsRow, PlaySettings, PlaySummary, StepTerm, Which, load_run, play, read_metrics,
 };
 use serde::{Deserialize, Serialize};
 
@@ -53,10 +53,15 @@ pub struct CurveRow {
     pub baseline_return: Option<f64>,
     pub failure_rate: Option<f64>,
     pub episode_seconds: Option<f64>,
+    /// Each shaping term's per-step reward over the iteration, mean and std
+    /// to 4 significant digits (empty for a run trained before pbrsc logged them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shaping: Vec<StepTerm>,
 }
 
-impl From<&MetricsRow> for CurveRow {
-    fn from(row: &MetricsRow) -> CurveRow {
+impl CurveRow {
+    /// The report's part of `row`; `shaping` names the terms that are not baseline.
+    pub fn new(row: &MetricsRow, shaping: &[String]) -> CurveRow {
         CurveRow {
             iteration: row.iteration,
             env_steps: row.env_steps,
@@ -64,7 +69,22 @@ impl From<&MetricsRow> for CurveRow {
             baseline_return: row.baseline_return,
             failure_rate: row.failure_rate,
             episode_seconds: row.episode_seconds,
+            shaping: row
+                .step_terms
+                .iter()
+                .filter(|s| shaping.contains(&s.term))
+                .map(|s| StepTerm {
+                    term: s.term.clone(),
+                    mean: significant(s.mean),
+                    std: significant(s.std),
+                })
+                .collect(),
         }
+    }
+
+    /// `term`'s per-step reward over the iteration, if the run logged it.
+    pub fn step(&self, term: &str) -> Option<&StepTerm> {
+        self.shaping.iter().find(|s| s.term == term)
     }
 }
 
@@ -187,11 +207,19 @@ fn collect_run(
         source,
     };
     let loaded = load_run(&run.folder).map_err(fail)?;
+    let shaping: Vec<String> = loaded
+        .compiled
+        .program
+        .terms()
+        .iter()
+        .filter(|t| !t.baseline)
+        .map(|t| t.name.clone())
+        .collect();
     let rows: Vec<CurveRow> = read_metrics(&loaded.folder)
         .map_err(fail)?
         .iter()
         .filter(|r| r.iteration <= target)
-        .map(CurveRow::from)
+        .map(|r| CurveRow::new(r, &shaping))
         .collect();
     let (policy_iteration, final_checkpoint) = checkpoint(&loaded, target)?;
     let shaping_at = settings.shaping_iteration.unwrap_or(target).min(target);
@@ -299,7 +327,7 @@ fn probe(
         }
         let values = (0..record.n_steps)
             .flat_map(|s| (0..record.n_envs).map(move |e| (s, e)))
-            .map(|(s, e)| significant(record.term(s, t, e) / scale))
+            .map(|(s, e)| significant(f64::from(record.term(s, t, e) / scale)) as f32)
             .collect();
         shaping.push(ShapingValues {
             term: meta.name.clone(),
@@ -310,7 +338,7 @@ fn probe(
 }
 
 /// `x` to 4 significant digits.
-fn significant(x: f32) -> f32 {
+fn significant(x: f64) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }
@@ -326,7 +354,7 @@ mod tests {
         assert_eq!(significant(0.837_461_2), 0.8375);
         assert_eq!(significant(-12_345.6), -12_350.0);
         assert_eq!(significant(0.0), 0.0);
-        assert!(significant(f32::NAN).is_nan());
+        assert!(significant(f64::NAN).is_nan());
         assert_eq!(significant(1.0), 1.0);
     }
 

@@ -106,37 +106,58 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
     let _ = writeln!(md, "## Against the paper\n");
     md.push_str(&scale_line(input));
     let window = input.probe.final_window.max(1);
-    let unconverged: Vec<String> = input
-        .runs
-        .iter()
-        .filter(|r| final_failure_rate(r, window).is_none_or(|f| f >= CONVERGED_FAILURE_RATE))
-        .map(|r| format!("`{}`", r.name))
-        .collect();
+    let converged =
+        |r: &RunData| final_failure_rate(r, window).is_some_and(|f| f < CONVERGED_FAILURE_RATE);
+    let unconverged_of = |v: Shaping| -> Vec<String> {
+        by_variant(groups)
+            .iter()
+            .filter(|(s, _)| *s == v)
+            .flat_map(|(_, g)| g.runs.iter().filter(|r| !converged(r)))
+            .map(|r| format!("`{}`", r.name))
+            .collect()
+    };
+    let all_unconverged: Vec<String> = Shaping::ALL.into_iter().flat_map(unconverged_of).collect();
     let _ = writeln!(
         md,
         "\nA run counts as converged when its training failure rate over the final {window} \
-         iteration(s) is below {:.0} %. A finding is compared only if every run converged.\n",
-        CONVERGED_FAILURE_RATE * 100.0
+         iteration(s) is below {:.0} %. A finding is compared only if every DRS and PBRS run \
+         converged; a baseline that did not is left out of the variance finding and counts \
+         as converging last. Not converged: {}.\n",
+        CONVERGED_FAILURE_RATE * 100.0,
+        if all_unconverged.is_empty() {
+            "none".to_string()
+        } else {
+            all_unconverged.join(", ")
+        }
     );
     let _ = writeln!(
         md,
         "| finding | paper | measured | verdict |\n|---|---|---|---|"
     );
+    let shaped: Vec<String> = [Shaping::Direct, Shaping::Potential]
+        .into_iter()
+        .flat_map(unconverged_of)
+        .collect();
     let gate = |verdict: Verdict| {
-        if unconverged.is_empty() {
+        if shaped.is_empty() {
             verdict
         } else {
-            Verdict::NotComparable(format!("not converged: {}", unconverged.join(", ")))
+            Verdict::NotComparable(format!("not converged: {}", shaped.join(", ")))
         }
     };
+    let left_out = !unconverged_of(Shaping::Off).is_empty();
     let rows = [
         (
             "variance of the final baseline return over seeds",
-            variance_row(groups),
+            variance_row(groups, left_out),
         ),
         ("convergence", convergence_row(groups, input.smooth)),
         ("mean base height", height_row(groups)),
         ("falls in fast turns", turns_row(groups)),
+        (
+            "shaping rewards during training",
+            training_row(groups, input.smooth),
+        ),
         ("shaping functions under the policies", shaping_row(groups)),
     ];
     for (finding, (paper, measured, verdict)) in rows {
@@ -154,10 +175,11 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
          below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
          final baseline return the highest; height, when PBRS stands higher than DRS; fast \
          turns, when the baseline falls more often than both shaped variants in the \
-         fast-turn probes; shaping functions, when under DRS every shaping function \
+         fast-turn probes; {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
          PBRS leaves them free to move).\n",
-        CONVERGED_FAILURE_RATE * 100.0
+        CONVERGED_FAILURE_RATE * 100.0,
+        super::shaping::rule()
     );
 }
 
@@ -170,16 +192,32 @@ fn by_variant<'a>(groups: &'a [Group<'a>]) -> Vec<(Shaping, &'a Group<'a>)> {
         .collect()
 }
 
-fn variance_row(groups: &[Group]) -> Row {
+/// `baseline_left_out`: the baseline did not converge, so its variance is
+/// shown but not ordered.
+fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
     let paper: Vec<String> = PAPER_VARIANCE
         .iter()
         .map(|(v, x)| format!("{} {x}", v.label()))
         .collect();
     let paper = format!("{} (PBRS least variable)", paper.join(", "));
-    let variants = by_variant(groups);
+    let variants: Vec<(Shaping, &Group)> = by_variant(groups)
+        .into_iter()
+        .filter(|(v, _)| !(baseline_left_out && *v == Shaping::Off))
+        .collect();
     let finals =
         |g: &Group| -> Vec<f64> { g.runs.iter().filter_map(|r| r.final_baseline).collect() };
     let mut cells = Vec::new();
+    if baseline_left_out
+        && let Some((_, g)) = by_variant(groups)
+            .into_iter()
+            .find(|(v, _)| *v == Shaping::Off)
+    {
+        let variance = Spread::of(&finals(g)).and_then(|s| s.variance);
+        cells.push(format!(
+            "baseline {} (not converged, left out)",
+            fixed(variance, 3)
+        ));
+    }
     let mut variances = Vec::new();
     for (v, g) in &variants {
         let values = finals(g);
@@ -207,12 +245,10 @@ fn variance_row(groups: &[Group]) -> Row {
         },
     );
     let measured = format!("{}; {test_text}", cells.join(", "));
-    if variances.len() < 3 {
-        return (
-            paper,
-            measured,
-            Verdict::NotComparable("fewer than three variants with two seeds".into()),
-        );
+    let needed = if baseline_left_out { 2 } else { 3 };
+    if variances.len() < needed {
+        let why = format!("fewer than {needed} converged variants with two seeds");
+        return (paper, measured, Verdict::NotComparable(why));
     }
     variances.sort_by(|a, b| a.1.total_cmp(&b.1));
     let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
@@ -223,7 +259,15 @@ fn variance_row(groups: &[Group]) -> Row {
     };
     // Strictly lowest: a tie is not the paper's finding.
     let lowest = variances[0].0 == Shaping::Potential && variances[1].1 > variances[0].1;
-    let why = format!("order {}; {significance}", order.join(" < "));
+    let why = format!(
+        "order {}{}; {significance}",
+        order.join(" < "),
+        if baseline_left_out {
+            " (the baseline left out)"
+        } else {
+            ""
+        }
+    );
     let verdict = if lowest {
         Verdict::Reproduced(why)
     } else {
@@ -248,10 +292,18 @@ fn convergence_row(groups: &[Group], smooth: usize) -> Row {
             .then(|| Spread::of(&at).map(|s| s.mean))
             .flatten();
         let mean_final = spread(g, |r| r.final_baseline).map(|s| s.mean);
+        let from = match mean_at {
+            Some(_) => format!("from iteration {}", fixed(mean_at, 0)),
+            None => format!(
+                "{} of {} runs ending above {:.0} %",
+                g.runs.len() - at.len(),
+                g.runs.len(),
+                CONVERGED_FAILURE_RATE * 100.0
+            ),
+        };
         cells.push(format!(
-            "{} from iteration {}, final {}",
+            "{} {from}, final {}",
             v.label(),
-            fixed(mean_at, 0),
             fixed(mean_final, 3)
         ));
         stats.push((v, mean_at, mean_final));
@@ -351,6 +403,31 @@ fn turns_row(groups: &[Group]) -> Row {
         _ => Verdict::NotComparable("needs all three variants".into()),
     };
     (paper, measured.join(", "), verdict)
+}
+
+fn training_row(groups: &[Group], smooth: usize) -> Row {
+    let paper = "PBRS terms centred at zero with a wide spread; DRS terms quickly maximised";
+    let variants = by_variant(groups);
+    let find = |v: Shaping| variants.iter().find(|(s, _)| *s == v).map(|(_, g)| *g);
+    let (Some(drs), Some(pbrs)) = (find(Shaping::Direct), find(Shaping::Potential)) else {
+        let why = "needs DRS and PBRS runs".to_string();
+        return (paper.into(), "-".into(), Verdict::NotComparable(why));
+    };
+    match super::shaping::verdict(drs, pbrs, smooth) {
+        Err(why) => (paper.into(), "-".into(), Verdict::NotComparable(why)),
+        Ok((measured, true)) => (
+            paper.into(),
+            measured,
+            Verdict::Reproduced("PBRS centred at zero, DRS at its level early".into()),
+        ),
+        Ok((measured, false)) => (
+            paper.into(),
+            measured,
+            Verdict::NotReproduced(
+                "some term is not centred under PBRS or not quickly at its peak under DRS".into(),
+            ),
+        ),
+    }
 }
 
 fn shaping_row(groups: &[Group]) -> Row {
@@ -555,7 +632,79 @@ fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
 
 #[cfg(test)]
 mod tests {
-    use super::stays_below;
+    use super::*;
+    use crate::run::PlaySummary;
+
+    fn run(group: &str, seed: u64, final_baseline: f64) -> RunData {
+        let policy = PlaySummary {
+            n_envs: 1,
+            seconds: 1.0,
+            mean_command_vx: 1.0,
+            mean_vx: 1.0,
+            mean_abs_vx_error: 0.0,
+            mean_command_yaw_rate: 0.0,
+            mean_yaw_rate: 0.0,
+            mean_abs_yaw_rate_error: 0.0,
+            mean_height: 0.6,
+            falls: 0,
+            fall_rate: 0.0,
+        };
+        RunData {
+            name: format!("{group}-seed{seed}"),
+            group: group.into(),
+            seed,
+            folder: Default::default(),
+            recorded: false,
+            rows: Vec::new(),
+            final_baseline: Some(final_baseline),
+            policy_iteration: 1,
+            policy,
+            shaping_iteration: 1,
+            shaping: Vec::new(),
+            weights: Vec::new(),
+            limits: Vec::new(),
+            commits: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_baseline_left_out_is_shown_but_not_ordered() {
+        let runs: Vec<RunData> = [
+            ("baseline", [50.0, 40.0, 45.0]),
+            ("drs", [51.0, 53.0, 52.0]),
+        ]
+        .into_iter()
+        .chain([("pbrs", [57.0, 57.5, 57.2])])
+        .flat_map(|(g, finals)| (1..=3).zip(finals).map(move |(s, f)| run(g, s, f)))
+        .collect();
+        let groups: Vec<Group> = ["baseline", "drs", "pbrs"]
+            .iter()
+            .map(|&label| Group {
+                label: label.into(),
+                runs: runs.iter().filter(|r| r.group == label).collect(),
+            })
+            .collect();
+        let (_, measured, verdict) = variance_row(&groups, true);
+        assert!(
+            measured.starts_with("baseline 25.000 (not converged, left out)"),
+            "{measured}"
+        );
+        let Verdict::Reproduced(why) = verdict else {
+            panic!("PBRS (0.063) is below DRS (1.000): {measured}");
+        };
+        assert!(
+            why.starts_with("order PBRS < DRS (the baseline left out)"),
+            "{why}"
+        );
+        // With the baseline in, three variants are ordered.
+        let (_, _, verdict) = variance_row(&groups, false);
+        assert!(
+            matches!(verdict, Verdict::Reproduced(why) if why.starts_with("order PBRS < DRS < baseline;"))
+        );
+        // Without it, one shaped variant is not enough.
+        let (_, _, verdict) = variance_row(&groups[..2], true);
+        assert!(matches!(verdict, Verdict::NotComparable(_)));
+    }
 
     #[test]
     fn convergence_is_where_the_failure_rate_stays_below_the_threshold() {

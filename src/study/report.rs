@@ -422,6 +422,7 @@ fn summary(input: &ReportInput, groups: &[Group]) -> serde_json::Value {
             "yaw_rate_error": spread(g, |r| Some(r.policy.mean_abs_yaw_rate_error)),
             "fall_rate": spread(g, |r| Some(r.policy.fall_rate)),
             "shaping": shaping,
+            "shaping_training": super::shaping::summary_json(g, input.smooth),
         })
     };
     let runs: Vec<serde_json::Value> = input

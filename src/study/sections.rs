@@ -33,7 +33,9 @@ pub(crate) fn bench_body(
     super::paper::limits_table(groups, md);
     let _ = writeln!(md, "## Learning curves (Fig. 3)\n");
     curves_section(input, groups, dir, md)?;
-    let _ = writeln!(md, "## Shaping functions (Fig. 4)\n");
+    let _ = writeln!(md, "## Shaping rewards during training (Fig. 4)\n");
+    super::shaping::training_section(groups, input.smooth, dir, md)?;
+    let _ = writeln!(md, "## Shaping functions under the final policies\n");
     shaping_section(groups, input.runs, dir, md)?;
     super::paper::bench_section(input, groups, md);
     Ok(())

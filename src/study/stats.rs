@@ -218,6 +218,7 @@ mod tests {
             baseline_return: baseline,
             failure_rate: None,
             episode_seconds: None,
+            shaping: Vec::new(),
         }
     }
 

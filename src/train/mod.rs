@@ -39,5 +39,5 @@ pub use learner::{Learner, StepFault, StepStats};
 pub use loss::{LossTerms, Minibatch};
 pub use model::{ActorCritic, ParamTensor};
 pub use policy::{LinearLayer, Policy, PolicyError};
-pub use stats::{EpisodeStats, IterationStats};
+pub use stats::{EpisodeStats, IterationStats, StepMoments};
 pub use trainer::Trainer;

@@ -30,6 +30,10 @@ pub struct IterationStats {
     pub total_env_steps: u64,
     /// `None` when no episode finished during the iteration.
     pub episodes: Option<EpisodeStats>,
+    /// The distribution of every term's per-step reward over the
+    /// iteration's steps of every env, in `VecEnv::terms()` order (the
+    /// study's Fig. 4 shows the shaping terms' over training).
+    pub step_terms: Vec<StepMoments>,
     /// Wall time of the rollout (env steps and policy inference).
     pub rollout_seconds: f64,
     /// Wall time inside `VecEnv::step`, part of the rollout.
@@ -51,6 +55,13 @@ pub struct IterationStats {
     pub mean_action_std: f64,
 }
 
+/// Mean and standard deviation of one term's per-step reward.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StepMoments {
+    pub mean: f64,
+    pub std: f64,
+}
+
 /// Running sums of every env's current episode, and the totals of the
 /// episodes finished in the current iteration.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,6 +78,11 @@ pub(crate) struct EpisodeTracker {
     sum_return: f64,
     sum_terms: Vec<f64>,
     sum_length: f64,
+    /// Env steps recorded in the period, and each term's sum and sum of
+    /// squares over them.
+    steps: u64,
+    step_sums: Vec<f64>,
+    step_squares: Vec<f64>,
 }
 
 impl EpisodeTracker {
@@ -82,6 +98,9 @@ impl EpisodeTracker {
             sum_return: 0.0,
             sum_terms: vec![0.0; terms.len()],
             sum_length: 0.0,
+            steps: 0,
+            step_sums: vec![0.0; terms.len()],
+            step_squares: vec![0.0; terms.len()],
         }
     }
 
@@ -99,6 +118,15 @@ impl EpisodeTracker {
         for (running, step) in self.running_terms.iter_mut().zip(terms) {
             *running += f64::from(*step);
         }
+        self.steps += n as u64;
+        for (term, values) in terms.chunks_exact(n).enumerate() {
+            let (sum, square) = values.iter().fold((0.0, 0.0), |(s, q), &v| {
+                let v = f64::from(v);
+                (s + v, q + v * v)
+            });
+            self.step_sums[term] += sum;
+            self.step_squares[term] += square;
+        }
         for env in 0..n {
             if !(failed[env] || timeout[env]) {
                 continue;
@@ -111,6 +139,29 @@ impl EpisodeTracker {
                 self.sum_terms[term] += std::mem::take(&mut self.running_terms[term * n + env]);
             }
         }
+    }
+
+    /// Every term's per-step moments since the last call, which starts a new
+    /// period (empty if no step was recorded).
+    pub(crate) fn take_steps(&mut self) -> Vec<StepMoments> {
+        let steps = std::mem::take(&mut self.steps);
+        let zeros = vec![0.0; self.n_terms()];
+        let sums = std::mem::replace(&mut self.step_sums, zeros.clone());
+        let squares = std::mem::replace(&mut self.step_squares, zeros);
+        if steps == 0 {
+            return Vec::new();
+        }
+        let count = steps as f64;
+        sums.iter()
+            .zip(&squares)
+            .map(|(s, q)| {
+                let mean = s / count;
+                StepMoments {
+                    mean,
+                    std: (q / count - mean * mean).max(0.0).sqrt(),
+                }
+            })
+            .collect()
     }
 
     /// The means of the episodes finished since the last call, which starts a new period.
@@ -193,5 +244,26 @@ mod tests {
             "env 0's new episode carries over"
         );
         assert_eq!(tracker.take_period(), None);
+    }
+
+    #[test]
+    fn per_step_moments_cover_every_step_of_every_env() {
+        let mut tracker = EpisodeTracker::new(2, &terms());
+        let none = [false, false];
+        // Term 0 takes 1, 3, 5, 7 over two steps of two envs; term 1 is constant.
+        tracker.record(&[0.0, 0.0], &[1.0, 3.0, 2.0, 2.0], &none, &none);
+        tracker.record(&[0.0, 0.0], &[5.0, 7.0, 2.0, 2.0], &[true, false], &none);
+        let moments = tracker.take_steps();
+        assert_eq!(moments.len(), 2);
+        assert_eq!(moments[0].mean, 4.0);
+        assert!((moments[0].std - 5.0f64.sqrt()).abs() < 1e-12);
+        assert_eq!(
+            moments[1],
+            StepMoments {
+                mean: 2.0,
+                std: 0.0
+            }
+        );
+        assert_eq!(tracker.take_steps(), vec![], "a new period starts empty");
     }
 }

@@ -354,6 +354,7 @@ impl<E: VecEnv> Trainer<E> {
             iteration: self.iteration,
             total_env_steps: self.total_env_steps,
             episodes: self.tracker.take_period(),
+            step_terms: self.tracker.take_steps(),
             rollout_seconds,
             env_seconds,
             learn_seconds,

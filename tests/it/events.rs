@@ -58,7 +58,7 @@ fn expected(run: &Path) -> BTreeMap<(u64, String), f32> {
         let row: serde_json::Value = serde_json::from_str(line).unwrap();
         let step = row["iteration"].as_u64().unwrap();
         for (field, value) in row.as_object().unwrap() {
-            if field == "iteration" || field == "terms" {
+            if field == "iteration" || field == "terms" || field == "step_terms" {
                 continue;
             }
             let tag = TAGS
@@ -74,6 +74,13 @@ fn expected(run: &Path) -> BTreeMap<(u64, String), f32> {
             let name = term[0].as_str().unwrap();
             if let Some(v) = term[1].as_f64() {
                 want.insert((step, format!("Episode/rew_{name}")), v as f32);
+            }
+        }
+        for step_term in row["step_terms"].as_array().unwrap() {
+            let name = step_term["term"].as_str().unwrap();
+            for moment in ["mean", "std"] {
+                let v = step_term[moment].as_f64().unwrap();
+                want.insert((step, format!("Step/rew_{name}_{moment}")), v as f32);
             }
         }
     }

@@ -164,7 +164,11 @@ fn tiny_bench(backend: &str, out: &Path) {
     assert!(stdout.contains("report: "), "{stdout}");
     check_final_returns(out, &["baseline", "drs", "pbrs"], &[1, 2]);
     check_policy_numbers(out, "pbrs-seed2");
-    check_figures(out, &["learning_curves", "shaping_terms"]);
+    check_figures(
+        out,
+        &["learning_curves", "shaping_training", "shaping_terms"],
+    );
+    check_shaping_during_training(out);
     // Fig. 4: every shaping function, measured at every step of every robot
     // of both seeds (0.5 s at 100 Hz on 2 robots), under every variant.
     let summary = summary(out);
@@ -177,6 +181,55 @@ fn tiny_bench(backend: &str, out: &Path) {
         }
     }
     check_against_the_paper(out);
+}
+
+/// Fig. 4 over training: each shaped variant's per-step shaping reward,
+/// both seeds' iterations pooled, is the one its runs logged in
+/// `metrics.jsonl`; the baseline has no shaping terms to log.
+fn check_shaping_during_training(out: &Path) {
+    let summary = summary(out);
+    for group in summary["groups"].as_array().unwrap() {
+        let label = group["group"].as_str().unwrap();
+        let logged = group["shaping_training"].as_object().unwrap();
+        if label == "baseline" {
+            assert!(logged.is_empty(), "{group}");
+            continue;
+        }
+        for term in ["orientation", "height", "joint_reg"] {
+            let mut means = Vec::new();
+            let mut variances = Vec::new();
+            for seed in [1, 2] {
+                let folder = pbrsc::run::RunFolder::open(
+                    &out.join("runs").join(format!("{label}-seed{seed}")),
+                )
+                .unwrap();
+                for row in read_metrics(&folder).unwrap() {
+                    let step = row.step_terms.iter().find(|s| s.term == term).unwrap();
+                    means.push(step.mean);
+                    variances.push(step.std * step.std);
+                }
+            }
+            assert_eq!(means.len(), 4);
+            let mean = means.iter().sum::<f64>() / 4.0;
+            // Equal parts: the mean variance plus the variance of the means.
+            let between = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / 4.0;
+            let std = (variances.iter().sum::<f64>() / 4.0 + between).sqrt();
+            let whole = &logged[term]["whole"];
+            assert_eq!(logged[term]["runs"], 2, "{label} {term}");
+            // The report keeps each logged moment to 4 significant digits,
+            // so the spread of the means is known to a part in 1e3 of the mean.
+            let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * (b.abs() + mean.abs());
+            assert!(
+                near(whole["mean"].as_f64().unwrap(), mean),
+                "{label} {term}: {whole} vs {mean}"
+            );
+            assert!(
+                near(whole["std"].as_f64().unwrap(), std),
+                "{label} {term}: {whole} vs {std}"
+            );
+            assert!(std > 0.0, "{label} {term}: the robots' steps differ");
+        }
+    }
 }
 
 /// The report's section against the paper: every finding with the paper's
@@ -204,6 +257,10 @@ fn check_against_the_paper(out: &Path) {
         (
             "falls in fast turns",
             "the baseline's policies often fall in fast turns",
+        ),
+        (
+            "shaping rewards during training",
+            "PBRS terms centred at zero with a wide spread; DRS terms quickly maximised",
         ),
         (
             "shaping functions under the policies",
