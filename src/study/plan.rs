@@ -53,6 +53,7 @@ pub struct PlannedRun {
     pub group: String,
     pub shaping: Shaping,
     pub seed: u64,
+    /// The sweep's scaled weight; `None` in a bench and at scale 1 (the spec as it is).
     pub weight: Option<WeightScale>,
     pub folder: PathBuf,
     /// The resolved settings it trains with.
@@ -111,7 +112,7 @@ impl Study {
             }
             for &seed in &self.seeds {
                 let name = match &weight {
-                    None => format!("{group}-seed{seed}"),
+                    None => format!("{}-seed{seed}", shaping.tag()),
                     // The same name whether the form is swept alone or beside
                     // the other, so that a study of both picks up either's runs.
                     Some(w) => format!(
@@ -150,11 +151,15 @@ impl Study {
                 .iter()
                 .flat_map(|&form| scales.iter().map(move |&scale| (form, scale)))
                 .map(|(form, scale)| {
-                    let weight = WeightScale {
+                    // Scale 1 is the spec as it is: the bench's run of that
+                    // form, by name, program and settings, so that a sweep
+                    // in a bench's folder takes those runs instead of
+                    // training them again.
+                    let weight = (scale != 1.0).then(|| WeightScale {
                         term: term.clone(),
                         scale,
-                    };
-                    (sweep_group(forms, form, scale), form, Some(weight))
+                    });
+                    (sweep_group(forms, form, scale), form, weight)
                 })
                 .collect(),
         }
@@ -345,6 +350,27 @@ mod tests {
         let args = s.train_args(&runs[0], 2).unwrap();
         let at = args.iter().position(|a| a == "--weight").unwrap();
         assert_eq!(args[at + 1], "height=0.5");
+        // Scale 1 is the bench's run of the form: its name, program and arguments.
+        let unit = study(StudyKind::Sweep {
+            term: "height".into(),
+            forms: vec![Shaping::Potential],
+            scales: vec![1.0, 2.0],
+        });
+        let runs = unit.plan(2).unwrap();
+        let bench_study = study(StudyKind::Bench {
+            variants: vec![Shaping::Potential],
+        });
+        let bench = bench_study.plan(2).unwrap();
+        assert_eq!(
+            (runs[0].name.as_str(), runs[0].group.as_str()),
+            ("pbrs-seed1", "x1")
+        );
+        assert_eq!(runs[0].fingerprint, bench[0].fingerprint);
+        assert_eq!(
+            unit.train_args(&runs[0], 2).unwrap(),
+            bench_study.train_args(&bench[0], 2).unwrap()
+        );
+        assert_eq!(runs[2].name, "pbrs-height-x2-seed1");
         // A term the variant lacks is the compiler's error, with its help.
         let bad = study(StudyKind::Sweep {
             term: "hieght".into(),

@@ -132,6 +132,8 @@ pub(crate) fn read_record(
         ));
     }
     let mut data = record.data;
+    // A sweep's scale-1 run is a bench's run: the same run, in another group.
+    data.group = run.group.clone();
     data.folder = run.folder.clone();
     data.recorded = true;
     Ok(Some(data))

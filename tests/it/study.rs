@@ -452,6 +452,60 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
 }
 
+#[test]
+fn a_sweep_in_a_bench_folder_takes_the_bench_runs_as_its_scale_one() {
+    let scratch = Scratch::new("study-sweep-unit");
+    let out = scratch.0.as_path();
+    pbrsc_ok(&study_args(
+        "bench",
+        "specs/shaped.reward",
+        out,
+        &["--variants", "drs", "--seeds", "1"],
+    ));
+    let bench_final = final_baseline_from_metrics(&out.join("runs/drs-seed1"));
+    let sweep = study_args(
+        "sweep",
+        "specs/shaped.reward",
+        out,
+        &[
+            "--term", "height", "--form", "direct", "--scales", "1,2", "--seeds", "1",
+        ],
+    );
+    let stdout = pbrsc_ok(&sweep);
+    assert!(
+        stdout.contains("drs-seed1: finished at iteration 2, kept"),
+        "{stdout}"
+    );
+    assert!(!out.join("runs/drs-height-x1-seed1").exists());
+    let reported = |out: &Path| -> Vec<(String, String, Option<f64>)> {
+        let summary = summary(out);
+        let runs = summary["runs"].as_array().unwrap().iter();
+        runs.map(|r| {
+            let field = |k: &str| r[k].as_str().unwrap().to_string();
+            (
+                field("name"),
+                field("group"),
+                r["final_baseline_return"].as_f64(),
+            )
+        })
+        .collect()
+    };
+    let x2_final = final_baseline_from_metrics(&out.join("runs/drs-height-x2-seed1"));
+    let want = vec![
+        ("drs-seed1".to_string(), "x1".to_string(), Some(bench_final)),
+        (
+            "drs-height-x2-seed1".to_string(),
+            "x2".to_string(),
+            Some(x2_final),
+        ),
+    ];
+    assert_eq!(reported(out), want);
+    // Without its folder, the bench run's record stands in, in the sweep's group.
+    std::fs::remove_dir_all(out.join("runs/drs-seed1")).unwrap();
+    pbrsc_ok(&[&sweep[..], &["--report-only"]].concat());
+    assert_eq!(reported(out), want);
+}
+
 /// The status file's `started` stamp: a job that ran again changes it.
 fn started(out: &Path, run: &str) -> String {
     let text = std::fs::read_to_string(out.join("status").join(format!("{run}.json"))).unwrap();
