@@ -242,11 +242,17 @@ pub(super) fn curves_section(
 ) -> Result<(), StudyError> {
     let figure = learning_curves("Learning curves", groups, input.smooth);
     save(&figure, dir, "learning_curves")?;
+    let single = groups.iter().any(|g| g.runs.len() < 2);
     let _ = writeln!(
         md,
         "![Learning curves](learning_curves.png)\n\nMean over seeds with a band of one \
-         standard deviation; each run's curve is a trailing mean over {} iteration(s). \
+         standard deviation{}; each run's curve is a trailing mean over {} iteration(s). \
          ([SVG](learning_curves.svg))\n",
+        if single {
+            " (no band where a group has one seed)"
+        } else {
+            ""
+        },
         input.smooth.max(1)
     );
     Ok(())
