@@ -5,8 +5,9 @@
 //!
 //! A run logs, per iteration, the mean and standard deviation of every
 //! term's per-step reward over all its robots' steps (`metrics.jsonl`'s
-//! `step_terms`). Seeds are pooled as one distribution: the mean of the
-//! means, and the spread from the mean of the second moments.
+//! `step_terms`). Seeds (and the iterations a point smooths over) are pooled
+//! as one distribution: the mean of the means, and the mean variance plus
+//! the variance of the means.
 
 use std::fmt::Write;
 use std::path::Path;
@@ -226,8 +227,8 @@ pub(crate) fn training_section(
     let _ = writeln!(
         md,
         "\n![Shaping rewards during training](shaping_training.png)\n\nThe mean with a band of \
-         one standard deviation of the per-step distribution (not of the seeds), each run's \
-         moments smoothed over {smooth} iteration(s). ([SVG](shaping_training.svg))\n"
+         one standard deviation of the per-step distribution (not of the seeds), each point \
+         pooling every run's last {smooth} iteration(s). ([SVG](shaping_training.svg))\n"
     );
     Ok(())
 }
