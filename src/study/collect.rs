@@ -146,18 +146,34 @@ pub struct LimitProbe {
 }
 
 /// The names of the limit probes, in report order.
-pub const LIMIT_PROBES: [&str; 3] = ["top speed", "fast turn left", "fast turn right"];
+pub const LIMIT_PROBES: [&str; 4] = [
+    "top speed",
+    "fast turn left",
+    "fast turn right",
+    PAPER_REACH_PROBE,
+];
+
+/// The probe at the command the study's policy reached (docs/study.md,
+/// "Findings": about 3.5 m/s forward with 1.5 rad/s of yaw).
+pub const PAPER_REACH_PROBE: &str = "the paper's reach";
+pub const PAPER_REACH: [f32; 3] = [3.5, 0.0, 1.5];
 
 /// The commands of the limit probes: the top forward speed straight on, and
-/// the largest yaw rates each way at half that speed.
-fn limit_commands(config: &crate::run::RunConfig) -> [[f32; 3]; 3] {
+/// the largest yaw rates each way at half that speed; and the paper's
+/// reach, where the ranges the run trained on hold it.
+fn limit_commands(config: &crate::run::RunConfig) -> Vec<[f32; 3]> {
     let ranges = &config.env.commands;
     let top = ranges.vx[1] as f32;
-    [
+    let mut commands = vec![
         [top, 0.0, 0.0],
         [top / 2.0, 0.0, ranges.yaw[1] as f32],
         [top / 2.0, 0.0, ranges.yaw[0] as f32],
-    ]
+    ];
+    let [vx, _, yaw] = PAPER_REACH.map(f64::from);
+    if ranges.vx[1] >= vx && ranges.yaw[1] >= yaw {
+        commands.push(PAPER_REACH);
+    }
+    commands
 }
 
 /// Reads every run and plays its policies, or, for a run without a

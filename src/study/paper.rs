@@ -8,7 +8,7 @@
 
 use std::fmt::Write;
 
-use super::collect::{LIMIT_PROBES, RunData};
+use super::collect::{LIMIT_PROBES, PAPER_REACH, PAPER_REACH_PROBE, RunData};
 use super::figures::Group;
 use super::report::{ReportInput, spread};
 use super::stats::{Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval};
@@ -159,6 +159,7 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
             training_row(groups, input.smooth),
         ),
         ("shaping functions under the policies", shaping_row(groups)),
+        ("commanded limits reached", reach_row(groups)),
     ];
     for (finding, (paper, measured, verdict)) in rows {
         let _ = writeln!(
@@ -177,9 +178,11 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
          turns, when the baseline falls more often than both shaped variants in the \
          fast-turn probes; {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
-         PBRS leaves them free to move).\n",
+         PBRS leaves them free to move); limits reached, when every variant played at the \
+         paper's reach keeps {:.0} % of its speed and of its yaw rate.\n",
         CONVERGED_FAILURE_RATE * 100.0,
-        super::shaping::rule()
+        super::shaping::rule(),
+        REACHES * 100.0
     );
 }
 
@@ -476,13 +479,66 @@ fn shaping_row(groups: &[Group]) -> Row {
     (paper, cells.join("; "), verdict)
 }
 
+/// A probed policy reaches the command when it keeps this share of it.
+const REACHES: f64 = 0.9;
+
+fn reach_row(groups: &[Group]) -> Row {
+    let [vx, _, yaw] = PAPER_REACH.map(f64::from);
+    let paper = format!("about {vx} m/s forward and {yaw} rad/s yaw");
+    let mut cells = Vec::new();
+    let mut holds = true;
+    for (v, g) in by_variant(groups) {
+        let probes: Vec<&crate::run::PlaySummary> = g
+            .runs
+            .iter()
+            .flat_map(|r| r.limits.iter().filter(|l| l.name == PAPER_REACH_PROBE))
+            .map(|l| &l.summary)
+            .collect();
+        let mean = |f: fn(&crate::run::PlaySummary) -> f64| {
+            Spread::of(&probes.iter().map(|s| f(s)).collect::<Vec<_>>()).map(|s| s.mean)
+        };
+        let (Some(reached_vx), Some(reached_yaw)) =
+            (mean(|s| s.mean_vx), mean(|s| s.mean_yaw_rate))
+        else {
+            continue;
+        };
+        holds &= reached_vx >= REACHES * vx && reached_yaw >= REACHES * yaw;
+        cells.push(format!(
+            "{} {reached_vx:.2} m/s, {reached_yaw:.2} rad/s ({} % of its robots fell)",
+            v.label(),
+            fixed(mean(|s| s.fall_rate * 100.0), 1)
+        ));
+    }
+    let verdict = match (cells.is_empty(), holds) {
+        (true, _) => Verdict::NotComparable(format!(
+            "no run trained on command ranges that hold {vx} m/s and {yaw} rad/s"
+        )),
+        (false, true) => Verdict::Reproduced(format!(
+            "every variant probed keeps {:.0} % of both",
+            REACHES * 100.0
+        )),
+        (false, false) => Verdict::NotReproduced(format!(
+            "some variant probed falls short of {:.0} % of the speed or the yaw rate",
+            REACHES * 100.0
+        )),
+    };
+    let measured = if cells.is_empty() {
+        "-".into()
+    } else {
+        cells.join("; ")
+    };
+    (paper, measured, verdict)
+}
+
 /// The commands at the limits of the training ranges: one row per group and probe.
 pub(crate) fn limits_table(groups: &[Group], md: &mut String) {
     let _ = writeln!(
         md,
         "Each run's final policy played at fixed commands at the edges of the ranges it \
          trained on (the top forward speed; the largest yaw rate each way at half that \
-         speed), on the robots and for the time above. Mean ± std over seeds:\n"
+         speed; and the paper's reach, {} m/s with {} rad/s, where those ranges hold it), \
+         on the robots and for the time above. Mean ± std over seeds:\n",
+        PAPER_REACH[0], PAPER_REACH[2]
     );
     let _ = writeln!(
         md,

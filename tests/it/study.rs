@@ -282,6 +282,11 @@ fn check_against_the_paper(out: &Path) {
             "{row}"
         );
     }
+    // The cpu profile trains on forward commands up to 2 m/s: short of the paper's reach.
+    assert!(
+        section.contains("| commanded limits reached | about 3.5 m/s forward and 1.5 rad/s yaw | - | **not comparable at this scale**: "),
+        "{section}"
+    );
     // Two seeds are too few for the test; three or more get it (unit tests).
     assert!(section.contains("no test of equal variances"), "{section}");
     // Each run's final policy at three fixed commands at its ranges' edges
@@ -450,6 +455,57 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     let run = out.join("runs/drs-height-x4-seed1");
     let ir = std::fs::read_to_string(run.join("program.ir")).unwrap();
     assert!(ir.contains("weight 8 (scaled x4)"), "{ir}");
+}
+
+#[test]
+fn a_run_trained_on_the_studys_ranges_is_played_at_the_papers_reach() {
+    let scratch = Scratch::new("study-reach");
+    let out = scratch.0.as_path();
+    pbrsc_ok(&study_args(
+        "bench",
+        "specs/shaped.reward",
+        out,
+        &[
+            "--variants",
+            "pbrs",
+            "--seeds",
+            "1",
+            "--set",
+            "env.commands.vx=[0,4.5]",
+        ],
+    ));
+    let summary = summary(out);
+    let limits = summary["runs"][0]["limits"].as_array().unwrap().clone();
+    let probes: Vec<(&str, &Value)> = limits
+        .iter()
+        .map(|l| (l["name"].as_str().unwrap(), &l["command"]))
+        .collect();
+    assert_eq!(
+        probes,
+        [
+            ("top speed", &serde_json::json!([4.5, 0.0, 0.0])),
+            ("fast turn left", &serde_json::json!([2.25, 0.0, 2.0])),
+            ("fast turn right", &serde_json::json!([2.25, 0.0, -2.0])),
+            ("the paper's reach", &serde_json::json!([3.5, 0.0, 1.5])),
+        ]
+    );
+    let reach = &limits[3]["summary"];
+    let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    let row = format!(
+        "| pbrs | the paper's reach | 3.50 m/s, 1.50 rad/s | {} | {} | ",
+        three(reach["mean_vx"].as_f64().unwrap()),
+        three(reach["mean_yaw_rate"].as_f64().unwrap())
+    );
+    assert!(report.contains(&row), "missing `{row}` in\n{report}");
+    let finding = format!(
+        "| commanded limits reached | about 3.5 m/s forward and 1.5 rad/s yaw | PBRS {:.2} m/s, {:.2} rad/s (",
+        reach["mean_vx"].as_f64().unwrap(),
+        reach["mean_yaw_rate"].as_f64().unwrap()
+    );
+    assert!(
+        report.contains(&finding),
+        "missing `{finding}` in\n{report}"
+    );
 }
 
 #[test]
