@@ -203,21 +203,17 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
         .map(|(v, x)| format!("{} {x}", v.label()))
         .collect();
     let paper = format!("{} (PBRS least variable)", paper.join(", "));
-    let variants: Vec<(Shaping, &Group)> = by_variant(groups)
+    let (left_out, variants): (Vec<_>, Vec<_>) = by_variant(groups)
         .into_iter()
-        .filter(|(v, _)| !(baseline_left_out && *v == Shaping::Off))
-        .collect();
+        .partition(|(v, _)| baseline_left_out && *v == Shaping::Off);
     let finals =
         |g: &Group| -> Vec<f64> { g.runs.iter().filter_map(|r| r.final_baseline).collect() };
     let mut cells = Vec::new();
-    if baseline_left_out
-        && let Some((_, g)) = by_variant(groups)
-            .into_iter()
-            .find(|(v, _)| *v == Shaping::Off)
-    {
+    for (v, g) in &left_out {
         let variance = Spread::of(&finals(g)).and_then(|s| s.variance);
+        let label = v.label();
         cells.push(format!(
-            "baseline {} (not converged, left out)",
+            "{label} {} (not converged, left out)",
             fixed(variance, 3)
         ));
     }
@@ -416,21 +412,18 @@ fn training_row(groups: &[Group], smooth: usize) -> Row {
         let why = "needs DRS and PBRS runs".to_string();
         return (paper.into(), "-".into(), Verdict::NotComparable(why));
     };
-    match super::shaping::verdict(drs, pbrs, smooth) {
-        Err(why) => (paper.into(), "-".into(), Verdict::NotComparable(why)),
-        Ok((measured, true)) => (
-            paper.into(),
-            measured,
-            Verdict::Reproduced("PBRS centred at zero, DRS at its level early".into()),
-        ),
-        Ok((measured, false)) => (
-            paper.into(),
-            measured,
-            Verdict::NotReproduced(
-                "some term is not centred under PBRS or not quickly at its peak under DRS".into(),
-            ),
-        ),
-    }
+    let (measured, verdict) = match super::shaping::verdict(drs, pbrs, smooth) {
+        Err(why) => ("-".into(), Verdict::NotComparable(why)),
+        Ok((measured, true)) => {
+            let why = "PBRS centred at zero, DRS at its level early";
+            (measured, Verdict::Reproduced(why.into()))
+        }
+        Ok((measured, false)) => {
+            let why = "some term is not centred under PBRS or not quickly at its peak under DRS";
+            (measured, Verdict::NotReproduced(why.into()))
+        }
+    };
+    (paper.into(), measured, verdict)
 }
 
 fn shaping_row(groups: &[Group]) -> Row {
@@ -725,14 +718,15 @@ mod tests {
 
     #[test]
     fn a_baseline_left_out_is_shown_but_not_ordered() {
-        let runs: Vec<RunData> = [
+        let finals = [
             ("baseline", [50.0, 40.0, 45.0]),
             ("drs", [51.0, 53.0, 52.0]),
-        ]
-        .into_iter()
-        .chain([("pbrs", [57.0, 57.5, 57.2])])
-        .flat_map(|(g, finals)| (1..=3).zip(finals).map(move |(s, f)| run(g, s, f)))
-        .collect();
+            ("pbrs", [57.0, 57.5, 57.2]),
+        ];
+        let runs: Vec<RunData> = finals
+            .into_iter()
+            .flat_map(|(g, finals)| (1..=3).zip(finals).map(move |(s, f)| run(g, s, f)))
+            .collect();
         let groups: Vec<Group> = ["baseline", "drs", "pbrs"]
             .iter()
             .map(|&label| Group {

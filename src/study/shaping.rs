@@ -281,9 +281,10 @@ pub(crate) fn summary_json(group: &Group, smooth: usize) -> serde_json::Value {
 
 /// The verdict's cells: the paper's reading, what was measured, whether it holds.
 pub(crate) fn verdict(drs: &Group, pbrs: &Group, smooth: usize) -> Result<(String, bool), String> {
+    let in_pbrs = logged_terms(std::slice::from_ref(pbrs));
     let terms: Vec<String> = logged_terms(std::slice::from_ref(drs))
         .into_iter()
-        .filter(|t| logged_terms(std::slice::from_ref(pbrs)).contains(t))
+        .filter(|t| in_pbrs.contains(t))
         .collect();
     if terms.is_empty() {
         return Err("the runs did not log their shaping terms' per-step rewards".into());
