@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use pbrsc::env::{EnvStateError, Step, TermInfo, VecEnv};
 use pbrsc::train::reference::{CandleLearner, CandleModel};
-use pbrsc::train::{ActorCritic, Learner, Minibatch, Policy, PpoConfig, Trainer};
+use pbrsc::train::{ActorCritic, Learner, Minibatch, Policy, PpoConfig, Precision, Trainer};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -218,7 +218,39 @@ fn check() {
             );
         }
     }
+    check_bf16(&config, &model);
     println!("learner bench check: the two learners agree on 3 minibatches of 512 rows");
+}
+
+/// The bfloat16 backward products move the gradient by bfloat16's rounding,
+/// no more, and the losses (from the f32 forward pass) not at all.
+fn check_bf16(config: &PpoConfig, model: &ActorCritic) {
+    let bf16 = PpoConfig {
+        backward_precision: Precision::Bf16,
+        ..config.clone()
+    };
+    if Trainer::new(FreeEnv::new(8), &bf16, 0).is_err() {
+        println!("learner bench check: this CPU has no AVX-512 BF16, bf16 not checked");
+        return;
+    }
+    let batch = minibatch(model, 1024, 9);
+    let mut exact = Learner::from_model(model.clone(), config);
+    let mut rounded = Learner::from_model(model.clone(), &bf16);
+    let (want_losses, want) = exact.gradients(&batch);
+    let (got_losses, got) = rounded.gradients(&batch);
+    assert_eq!(
+        want_losses, got_losses,
+        "the forward pass is f32 either way"
+    );
+    let norm =
+        |g: &mut dyn Iterator<Item = f32>| g.map(|x| f64::from(x).powi(2)).sum::<f64>().sqrt();
+    let relative =
+        norm(&mut want.iter().zip(got).map(|(a, b)| a - b)) / norm(&mut want.iter().copied());
+    assert!(
+        (1e-5..1e-2).contains(&relative),
+        "bf16 gradient differs from f32's by {relative:e} (relative norm)"
+    );
+    println!("learner bench check: bf16 gradient within {relative:.1e} of f32's (relative norm)");
 }
 
 fn main() {
@@ -251,6 +283,26 @@ fn main() {
         our_update,
         530.0,
     );
+    let bf16 = PpoConfig {
+        backward_precision: Precision::Bf16,
+        ..config.clone()
+    };
+    let bf16_supported = Trainer::new(FreeEnv::new(8), &bf16, 0).is_ok();
+    if bf16_supported {
+        let mut learner = Learner::from_model(model.clone(), &bf16);
+        let bf16_update = measure(9, || {
+            learner.gradient_step(&batch).expect("finite step");
+        });
+        println!(
+            "{:<34}    f32 {:>10}           bf16 {:>10}   {:5.2}x faster   (backward_precision = \"bf16\")",
+            "update, bf16 backward products",
+            timing::pretty(our_update.0),
+            timing::pretty(bf16_update.0),
+            our_update.0.as_secs_f64() / bf16_update.0.as_secs_f64()
+        );
+    } else {
+        println!("update, bf16 backward products: this CPU has no AVX-512 BF16");
+    }
 
     let obs = &batch.obs[..FORWARD_ROWS * OBS_DIM];
     let candle_model = CandleModel::from_model(&model, &config).expect("candle model");
@@ -271,13 +323,20 @@ fn main() {
     );
 
     // A whole iteration at the study's size: 4096 envs x 24 steps, 5 x 4 minibatch steps.
-    let mut trainer = Trainer::new(FreeEnv::new(4096), &config, 0).expect("trainer");
-    trainer.iteration().expect("warm-up iteration");
-    let stats = trainer.iteration().expect("iteration");
-    println!(
-        "trainer iteration, 4096 envs x 24 steps: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
-        stats.rollout_seconds - stats.env_seconds,
-        stats.env_seconds,
-        stats.learn_seconds
-    );
+    let precisions: &[(&str, &PpoConfig)] = if bf16_supported {
+        &[("f32", &config), ("bf16", &bf16)]
+    } else {
+        &[("f32", &config)]
+    };
+    for (name, config) in precisions {
+        let mut trainer = Trainer::new(FreeEnv::new(4096), config, 0).expect("trainer");
+        trainer.iteration().expect("warm-up iteration");
+        let stats = trainer.iteration().expect("iteration");
+        println!(
+            "trainer iteration, 4096 envs x 24 steps, {name} backward: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
+            stats.rollout_seconds - stats.env_seconds,
+            stats.env_seconds,
+            stats.learn_seconds
+        );
+    }
 }

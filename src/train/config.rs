@@ -28,6 +28,18 @@ pub enum Schedule {
     Adaptive,
 }
 
+/// The arithmetic of the backward pass's matrix products.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f32 operands and sums, as PyTorch's CPU default.
+    F32,
+    /// Operands rounded to bfloat16, sums in f32 (AVX-512 BF16): about
+    /// 1.8x the f32 rate on the learner's products, gradients within
+    /// bfloat16's rounding (relative 2^-9 per operand) of f32's.
+    Bf16,
+}
+
 /// Everything that defines a PPO run apart from the env and the seed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -72,6 +84,9 @@ pub struct PpoConfig {
     /// Normalize advantages per minibatch instead of over the whole rollout
     /// (rsl_rl's default and the study's: over the whole rollout).
     pub normalize_advantage_per_mini_batch: bool,
+    /// Precision of the backward pass's large matrix products (pbrsc's
+    /// own key; the forward pass is always f32, so the PPO ratio starts at 1).
+    pub backward_precision: Precision,
 }
 
 impl Default for PpoConfig {
@@ -99,6 +114,7 @@ impl Default for PpoConfig {
             max_grad_norm: 1.0,
             weight_decay: 1e-5,
             normalize_advantage_per_mini_batch: false,
+            backward_precision: Precision::F32,
         }
     }
 }

@@ -14,7 +14,8 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use super::adam::{self, Adam};
-use super::config::{PpoConfig, Schedule};
+use super::bf16::Bf16;
+use super::config::{PpoConfig, Precision, Schedule};
 use super::loss::{self, HeadSums, LossTerms, Minibatch, PolicyHead};
 use super::mlp::{self, Workspace};
 use super::model::ActorCritic;
@@ -44,6 +45,7 @@ impl GroupState {
         head: &PolicyHead,
         batch: &Minibatch,
         rows: Range<usize>,
+        bf16: Option<Bf16>,
     ) {
         let (obs_dim, action_dim) = (model.obs_dim(), model.action_dim());
         self.grads.resize(model.n_params(), 0.0);
@@ -65,6 +67,7 @@ impl GroupState {
                 &self.d_mean,
                 actor_grads,
                 k > 0,
+                bf16,
             );
             let values =
                 model
@@ -87,6 +90,7 @@ impl GroupState {
                 &self.d_values,
                 critic_grads,
                 k > 0,
+                bf16,
             );
         }
     }
@@ -122,6 +126,8 @@ pub struct Learner {
     config: PpoConfig,
     grads: Vec<f32>,
     groups: Vec<GroupState>,
+    /// Set when the config asks for bfloat16 backward products and the CPU has them.
+    bf16: Option<Bf16>,
 }
 
 impl Learner {
@@ -140,6 +146,10 @@ impl Learner {
             config: config.clone(),
             grads: vec![0.0; n],
             groups: Vec::new(),
+            bf16: match config.backward_precision {
+                Precision::F32 => None,
+                Precision::Bf16 => Bf16::detect(),
+            },
         }
     }
 
@@ -167,6 +177,7 @@ impl Learner {
     fn loss_and_gradients(&mut self, batch: &Minibatch, adapt_learning_rate: bool) -> LossTerms {
         let model = &self.model;
         let config = &self.config;
+        let bf16 = self.bf16;
         let head = PolicyHead::new(
             config,
             model.std_type,
@@ -181,7 +192,7 @@ impl Learner {
         ranges
             .into_par_iter()
             .zip(groups.par_iter_mut())
-            .for_each(|(rows, group)| group.run(model, config, &head, batch, rows));
+            .for_each(|(rows, group)| group.run(model, config, &head, batch, rows, bf16));
         // Add the groups' gradients in group order, parameter chunks in parallel.
         let groups = &*groups;
         self.grads

@@ -17,6 +17,7 @@ use std::ops::Range;
 use rand::Rng;
 use rayon::prelude::*;
 
+use super::bf16::{self, Bf16};
 use super::kernels::{self, Operand};
 
 /// Rows of one block of a pass.
@@ -57,6 +58,8 @@ pub(crate) struct Workspace {
     output: Vec<f32>,
     grad: Vec<f32>,
     grad_next: Vec<f32>,
+    /// Operands of the backward products, packed to bfloat16.
+    packed: bf16::Packed,
     rows: usize,
 }
 
@@ -64,6 +67,21 @@ pub(crate) struct Workspace {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct WorkspacePool {
     workspaces: Vec<Workspace>,
+}
+
+/// A backward product: rounded to bfloat16 when `bf16` is set, f32 otherwise.
+fn product(
+    bf16: Option<Bf16>,
+    dst: &mut [f32],
+    lhs: Operand<'_>,
+    rhs: Operand<'_>,
+    accumulate: bool,
+    packed: &mut bf16::Packed,
+) {
+    match bf16 {
+        Some(cpu) => bf16::matmul(cpu, packed, dst, lhs, rhs, accumulate),
+        None => kernels::matmul(dst, lhs, rhs, accumulate),
+    }
 }
 
 fn ensure_len(buffer: &mut Vec<f32>, len: usize) {
@@ -225,7 +243,9 @@ impl Mlp {
 
     /// Backward pass of the last [`Mlp::forward_block`] (same `params`,
     /// `input`): given `d loss / d output`, writes `d loss / d params` into
-    /// `grads`, or adds to what is there when `accumulate`.
+    /// `grads`, or adds to what is there when `accumulate`. With `bf16`, the
+    /// large products round their operands to bfloat16.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn backward_block(
         &self,
         params: &[f32],
@@ -234,6 +254,7 @@ impl Mlp {
         grad_output: &[f32],
         grads: &mut [f32],
         accumulate: bool,
+        bf16: Option<Bf16>,
     ) {
         assert_eq!(grads.len(), self.n_params(), "gradient count");
         let rows = ws.rows;
@@ -257,19 +278,23 @@ impl Mlp {
             } else {
                 &ws.hidden[layer - 1]
             };
-            kernels::matmul(
+            product(
+                bf16,
                 &mut grads[self.weight_range(layer)],
                 Operand::new(grad_z, rows, fan_out).t(),
                 Operand::new(source, rows, fan_in),
                 accumulate,
+                &mut ws.packed,
             );
             if layer > 0 {
                 let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
-                kernels::matmul(
+                product(
+                    bf16,
                     &mut ws.grad_next[..rows * fan_in],
                     Operand::new(grad_z, rows, fan_out),
                     weight,
                     false,
+                    &mut ws.packed,
                 );
                 std::mem::swap(&mut ws.grad, &mut ws.grad_next);
             }
@@ -348,8 +373,60 @@ mod tests {
         let mut ws = Workspace::default();
         mlp.forward_block(&params, &input, rows, &mut ws);
         let mut grads = vec![7.0; mlp.n_params()];
-        mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false);
+        mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false, None);
         assert_finite_differences(&mlp, &params, &input, &weights, &grads);
+    }
+
+    #[test]
+    fn bfloat16_backward_stays_within_its_rounding_of_f32() {
+        let Some(cpu) = Bf16::detect() else {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        };
+        // The study's widths, so that the hidden layers' products take the
+        // bfloat16 path; the first and last layers' products stay f32.
+        let (rows, input_dim, output_dim) = (256, 38, 10);
+        let mlp = Mlp::new(input_dim, &[256, 256, 256], output_dim);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut params = vec![0.0; mlp.n_params()];
+        mlp.init(&mut params, &mut rng);
+        let input: Vec<f32> = (0..rows * input_dim)
+            .map(|_| rng.random_range(-2.0..2.0))
+            .collect();
+        let d_output: Vec<f32> = (0..rows * output_dim)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let mut ws = Workspace::default();
+        let mut gradients = |precision| {
+            mlp.forward_block(&params, &input, rows, &mut ws);
+            let mut grads = vec![0.0; mlp.n_params()];
+            mlp.backward_block(
+                &params, &input, &mut ws, &d_output, &mut grads, false, precision,
+            );
+            grads
+        };
+        let (exact, rounded) = (gradients(None), gradients(Some(cpu)));
+        for layer in 0..mlp.n_layers() {
+            let range = mlp.weight_range(layer);
+            let norm = |g: &[f32]| g.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>().sqrt();
+            let diff: Vec<f32> = exact[range.clone()]
+                .iter()
+                .zip(&rounded[range.clone()])
+                .map(|(a, b)| a - b)
+                .collect();
+            let relative = norm(&diff) / norm(&exact[range.clone()]);
+            // The last layer's gradient is all f32; the others carry rounding
+            // from the products at and above them (a few units of 2^-9).
+            let (low, high) = if layer + 1 == mlp.n_layers() {
+                (0.0, 0.0)
+            } else {
+                (1e-4, 1e-2)
+            };
+            assert!(
+                (low..=high).contains(&relative),
+                "layer {layer}: relative difference {relative:e} outside [{low:e}, {high:e}]"
+            );
+        }
     }
 
     #[test]
@@ -373,6 +450,7 @@ mod tests {
                 block_weights,
                 &mut grads,
                 k > 0,
+                None,
             );
             start += rows;
         }

@@ -18,6 +18,7 @@
 //! learner benchmark measures both.
 
 mod adam;
+mod bf16;
 mod checkpoint;
 mod config;
 mod error;
@@ -33,7 +34,7 @@ mod stats;
 mod trainer;
 
 pub use checkpoint::{CheckpointInfo, read_info as read_checkpoint_info};
-pub use config::{ConfigError, NoiseStdType, PpoConfig, Schedule};
+pub use config::{ConfigError, NoiseStdType, PpoConfig, Precision, Schedule};
 pub use error::{CheckpointError, NonFinite, Site, TrainError};
 pub use learner::{Learner, StepFault, StepStats};
 pub use loss::{LossTerms, Minibatch};

@@ -19,8 +19,9 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::env::{Step, TermInfo, VecEnv};
 
 use super::adam::Adam;
+use super::bf16::Bf16;
 use super::checkpoint::{self, Checkpoint, Snapshot};
-use super::config::{ConfigError, PpoConfig};
+use super::config::{ConfigError, PpoConfig, Precision};
 use super::error::{CheckpointError, NonFinite, Site, TrainError};
 use super::learner::{Learner, StepFault};
 use super::loss::{self, Minibatch};
@@ -82,6 +83,19 @@ fn first_non_finite(values: &[f32]) -> Option<(usize, f32)> {
         .map(|i| (i, values[i]))
 }
 
+/// A run that asks for bfloat16 products on a CPU without them stops here,
+/// rather than training in f32 under a config that says bf16.
+fn check_precision(config: &PpoConfig) -> Result<(), TrainError> {
+    if config.backward_precision == Precision::Bf16 && Bf16::detect().is_none() {
+        return Err(TrainError::Config(ConfigError::Invalid {
+            key: "backward_precision",
+            message: "\"bf16\" needs a CPU with AVX-512 BF16, which this one lacks; use \"f32\""
+                .into(),
+        }));
+    }
+    Ok(())
+}
+
 fn check_env_sizes(env: &impl VecEnv, config: &PpoConfig) -> Result<(), TrainError> {
     let (n, obs, act) = (env.n_envs(), env.obs_dim(), env.action_dim());
     if n == 0 || obs == 0 || act == 0 {
@@ -106,6 +120,7 @@ impl<E: VecEnv> Trainer<E> {
     /// A fresh run on `env`: resets it and initializes the model from `seed`.
     pub fn new(mut env: E, config: &PpoConfig, seed: u64) -> Result<Self, TrainError> {
         config.validate()?;
+        check_precision(config)?;
         check_env_sizes(&env, config)?;
         let (n, obs_dim, action_dim) = (env.n_envs(), env.obs_dim(), env.action_dim());
         let obs = env.reset().to_vec();
@@ -209,6 +224,7 @@ impl<E: VecEnv> Trainer<E> {
     pub fn resume(mut env: E, path: &Path, spec_hash: &str) -> Result<Self, TrainError> {
         let saved = checkpoint::read(path)?;
         check_fits(&env, &saved, path, spec_hash)?;
+        check_precision(&saved.config)?;
         env.load_state(&saved.snapshot.env_state)
             .map_err(|e| CheckpointError::Mismatch {
                 path: path.to_owned(),
