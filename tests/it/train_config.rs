@@ -1,7 +1,9 @@
 //! PPO settings: the study's figures by default, TOML in, every bad key named.
 
 use pbrsc::env::cart_pole::CartPole;
-use pbrsc::train::{ConfigError, NoiseStdType, PpoConfig, Schedule, TrainError, Trainer};
+use pbrsc::train::{
+    ConfigError, NoiseStdType, PpoConfig, Precision, Schedule, TrainError, Trainer,
+};
 
 #[test]
 fn defaults_are_the_studys_figures() {
@@ -39,6 +41,8 @@ fn defaults_are_the_studys_figures() {
         (1e-5, 1e-2, 1.0)
     );
     assert_eq!(c.weight_decay, 1e-5);
+    // PyTorch's arithmetic, as the study ran it; bf16 is opt-in.
+    assert_eq!(c.backward_precision, Precision::F32);
     assert!(!c.reshuffle_each_epoch && !c.normalize_advantage_per_mini_batch);
     assert_eq!(c.mini_batch_rows(4096), 24_576);
     c.validate().unwrap();
@@ -46,7 +50,8 @@ fn defaults_are_the_studys_figures() {
 
 #[test]
 fn toml_sets_some_keys_and_leaves_the_rest_at_their_defaults() {
-    let c = PpoConfig::from_toml_str("entropy_coef = 0.1\nactor_hidden_dims = [128, 64]\nschedule = \"fixed\"\nnoise_std_type = \"log\"\n").unwrap();
+    let c = PpoConfig::from_toml_str("entropy_coef = 0.1\nactor_hidden_dims = [128, 64]\nschedule = \"fixed\"\nnoise_std_type = \"log\"\nbackward_precision = \"bf16\"\n").unwrap();
+    assert_eq!(c.backward_precision, Precision::Bf16);
     assert_eq!(c.entropy_coef, 0.1);
     assert_eq!(c.actor_hidden_dims, vec![128, 64]);
     assert_eq!(c.schedule, Schedule::Fixed);
@@ -62,6 +67,7 @@ fn bad_settings_are_errors_that_name_the_key() {
         ("entropy_cof = 0.1", "entropy_cof"),
         ("clip_param = \"wide\"", "clip_param"),
         ("schedule = \"cosine\"", "cosine"),
+        ("backward_precision = \"fp8\"", "fp8"),
         (
             "clip_param = -0.2",
             "invalid PPO setting `clip_param`: must be a finite number > 0, got -0.2",
