@@ -280,7 +280,7 @@ mod tests {
                 iterations: Some(3),
             },
             seeds: vec![1, 2],
-            out: PathBuf::from("/tmp/study"),
+            out: PathBuf::from("studies/demo"),
         }
     }
 
@@ -310,7 +310,7 @@ mod tests {
             args,
             "train specs/shaped.reward --shaping potential --profile cpu \
              --set ppo.num_mini_batches=2 --set env.threads=1 --seed 2 --envs 4 \
-             --iterations 3 --out /tmp/study/runs/pbrs-seed2 --no-progress"
+             --iterations 3 --out studies/demo/runs/pbrs-seed2 --no-progress"
         );
     }
 
