@@ -136,8 +136,15 @@ impl RunConfig {
                 "is empty; a run's config holds every one of its settings: restore it",
             ));
         }
-        let written: toml::Table = text.parse().map_err(|e| RunError::settings(origin, e))?;
-        let config: RunConfig = toml::from_str(text).map_err(|e| RunError::settings(origin, e))?;
+        let mut written: toml::Table = text.parse().map_err(|e| RunError::settings(origin, e))?;
+        let config: RunConfig = if fill_added_keys(&mut written) {
+            toml::Value::Table(written.clone())
+                .try_into()
+                .map_err(|e| RunError::settings(origin, e))?
+        } else {
+            // Straight from the text, so that a bad value's error shows its line.
+            toml::from_str(text).map_err(|e| RunError::settings(origin, e))?
+        };
         let complete = toml::Table::try_from(&config).expect("a run config serialises");
         let mut missing = Vec::new();
         missing_keys("", &complete, &written, &mut missing);
@@ -249,6 +256,33 @@ fn available_memory() -> Option<u64> {
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     kib.checked_mul(1024)
+}
+
+/// Keys that pbrsc gained after run folders existed, each with the value
+/// that every run written before it used: such a run's config lacks the key
+/// and reads on with that value, while any other missing key is an error.
+const ADDED_KEYS: &[(&[&str], &str)] = &[(&["ppo", "backward_precision"], "f32")];
+
+/// Puts the historical value of each of [`ADDED_KEYS`] that `written` lacks
+/// (where its table is there); whether any was put.
+fn fill_added_keys(written: &mut toml::Table) -> bool {
+    let mut filled = false;
+    for (path, value) in ADDED_KEYS {
+        let (key, tables) = path.split_last().expect("a key path is not empty");
+        let mut table = Some(&mut *written);
+        for name in tables {
+            table = table
+                .and_then(|t| t.get_mut(*name))
+                .and_then(|v| v.as_table_mut());
+        }
+        if let Some(table) = table
+            && !table.contains_key(*key)
+        {
+            table.insert((*key).to_owned(), toml::Value::String((*value).to_owned()));
+            filled = true;
+        }
+    }
+    filled
 }
 
 /// Keys of `complete` that `written` lacks, dotted.
@@ -471,6 +505,26 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("lacks env.sim.friction:"), "{err}");
+    }
+
+    #[test]
+    fn a_run_from_before_a_key_existed_reads_on_with_the_value_it_used() {
+        let mut config = RunConfig::for_profile(Profile::Cpu);
+        config.ppo.backward_precision = crate::train::Precision::Bf16;
+        let text = config.to_toml();
+        let old = text.replace("backward_precision = \"bf16\"\n", "");
+        assert_ne!(old, text);
+        let read = RunConfig::from_toml(&old, "c.toml").unwrap();
+        assert_eq!(read.ppo.backward_precision, crate::train::Precision::F32);
+        // The key, once written, is read as written.
+        let read = RunConfig::from_toml(&text, "c.toml").unwrap();
+        assert_eq!(read.ppo.backward_precision, crate::train::Precision::Bf16);
+        // A bad value still names its line.
+        let bad = text.replace("\"bf16\"", "\"fp8\"");
+        let err = RunConfig::from_toml(&bad, "c.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("fp8") && err.contains("line"), "{err}");
     }
 
     #[test]
