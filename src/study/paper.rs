@@ -39,6 +39,7 @@ const RESAMPLES: usize = 10_000;
 const BOOTSTRAP_SEED: u64 = 2023;
 
 /// A plain verdict on one finding.
+#[derive(Debug)]
 enum Verdict {
     Reproduced(String),
     NotReproduced(String),
@@ -170,7 +171,8 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
     }
     let _ = writeln!(
         md,
-        "\nRules: variance, reproduced when PBRS has the lowest sample variance (the test of \
+        "\nRules: variance, reproduced when PBRS has the lowest sample variance of the \
+         converged variants with {VARIANCE_SEEDS} seeds or more (the test of \
          equal variances is Brown-Forsythe's, intervals are 95 % percentile bootstraps of \
          {RESAMPLES} resamples); convergence, when PBRS's mean iteration from which its failure rate stays \
          below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
@@ -194,6 +196,10 @@ fn by_variant<'a>(groups: &'a [Group<'a>]) -> Vec<(Shaping, &'a Group<'a>)> {
         .filter_map(|g| variant(g).map(|v| (v, g)))
         .collect()
 }
+
+/// Seeds a variant needs before its variance is ordered against another's:
+/// as many as the test of equal variances needs.
+const VARIANCE_SEEDS: usize = 3;
 
 /// `baseline_left_out`: the baseline did not converge, so its variance is
 /// shown but not ordered.
@@ -226,7 +232,7 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
             format!(" [{}, {}]", fixed(Some(lo), 3), fixed(Some(hi), 3))
         });
         cells.push(format!("{} {}{interval}", v.label(), fixed(variance, 3)));
-        if let Some(x) = variance {
+        if let Some(x) = variance.filter(|_| values.len() >= VARIANCE_SEEDS) {
             variances.push((*v, x));
         }
     }
@@ -246,7 +252,10 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
     let measured = format!("{}; {test_text}", cells.join(", "));
     let needed = if baseline_left_out { 2 } else { 3 };
     if variances.len() < needed {
-        let why = format!("fewer than {needed} converged variants with two seeds");
+        let why = format!(
+            "fewer than {needed} converged variants with {VARIANCE_SEEDS} seeds or more \
+             (the variance of two finals is their one difference, too little to order)"
+        );
         return (paper, measured, Verdict::NotComparable(why));
     }
     variances.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -754,6 +763,20 @@ mod tests {
         // Without it, one shaped variant is not enough.
         let (_, _, verdict) = variance_row(&groups[..2], true);
         assert!(matches!(verdict, Verdict::NotComparable(_)));
+        // Two seeds a variant are shown but not ordered.
+        let two: Vec<Group> = groups
+            .iter()
+            .map(|g| Group {
+                label: g.label.clone(),
+                runs: g.runs[..2].to_vec(),
+            })
+            .collect();
+        let (_, measured, verdict) = variance_row(&two, true);
+        assert!(measured.contains("PBRS 0.125"), "{measured}");
+        assert!(
+            matches!(&verdict, Verdict::NotComparable(why) if why.contains("3 seeds or more")),
+            "{verdict:?}"
+        );
     }
 
     #[test]
