@@ -81,10 +81,7 @@ pub(crate) fn matmul(
     rhs: Operand<'_>,
     accumulate: bool,
 ) {
-    let (m, k) = lhs.shape();
-    let (k2, n) = rhs.shape();
-    assert_eq!(k, k2, "matmul inner dimensions differ");
-    assert!(dst.len() >= m * n, "matmul destination too small");
+    let (m, k, n) = kernels::product_shape(dst, lhs, rhs);
     if m.min(n).min(k) < MIN_DIM || rhs.transposed {
         return kernels::matmul(dst, lhs, rhs, accumulate);
     }

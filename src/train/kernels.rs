@@ -69,13 +69,24 @@ impl<'a> Operand<'a> {
     }
 }
 
-/// `dst = lhs * rhs` (or `dst += lhs * rhs` when `accumulate`), `dst`
-/// row-major `m x n`.
-pub(crate) fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: bool) {
+/// `(m, k, n)` of `dst (m x n) = lhs (m x k) * rhs (k x n)`; panics when the
+/// operands do not fit each other or `dst`.
+pub(crate) fn product_shape(
+    dst: &[f32],
+    lhs: Operand<'_>,
+    rhs: Operand<'_>,
+) -> (usize, usize, usize) {
     let (m, k) = lhs.shape();
     let (k2, n) = rhs.shape();
     assert_eq!(k, k2, "matmul inner dimensions differ");
     assert!(dst.len() >= m * n, "matmul destination too small");
+    (m, k, n)
+}
+
+/// `dst = lhs * rhs` (or `dst += lhs * rhs` when `accumulate`), `dst`
+/// row-major `m x n`.
+pub(crate) fn matmul(dst: &mut [f32], lhs: Operand<'_>, rhs: Operand<'_>, accumulate: bool) {
+    let (m, k, n) = product_shape(dst, lhs, rhs);
     if m == 0 || n == 0 {
         return;
     }
