@@ -17,7 +17,7 @@ use crate::driver::Compiled;
 use crate::env::{HumanoidEnv, SpecEnv};
 use crate::fsutil::FileLock;
 use crate::ir::Program;
-use crate::train::{TrainError, Trainer};
+use crate::train::{Precision, TrainError, Trainer};
 use crate::{Shaping, fsutil};
 
 /// What to train.
@@ -136,7 +136,7 @@ fn start_new(
     metrics.rewrite(&[])?;
     let events = EventsWriter::open(&folder, &[])?;
     folder.log(&format!(
-        "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}",
+        "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}, backward products {}",
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
         spec_path.display(),
@@ -145,7 +145,8 @@ fn start_new(
         config.profile,
         config.n_envs,
         config.iterations,
-        config.seed
+        config.seed,
+        precision_label(&trainer)
     ))?;
     // Last: a folder is a run folder once its config.toml exists.
     write(&folder.config_path(), config.to_toml().as_bytes())?;
@@ -239,6 +240,16 @@ enum Resumed {
     Finished(u64),
 }
 
+/// What the backward products run in, for the run log: `auto` says what it
+/// took on this machine, which a resume elsewhere may not repeat.
+fn precision_label<E: crate::env::VecEnv>(trainer: &Trainer<E>) -> String {
+    let runs = trainer.learner().backward_precision().name();
+    match trainer.config().backward_precision {
+        Precision::Auto => format!("{runs} (auto)"),
+        _ => runs.to_string(),
+    }
+}
+
 /// Continues a run. Everything is read and checked first; the folder
 /// changes only once the resume is sure to go ahead.
 fn resume(
@@ -302,9 +313,10 @@ fn resume(
         folder.log(&format!("note: {notice}"))?;
     }
     folder.log(&format!(
-        "resume: pbrsc {} ({}), from {from}, to {total} iterations",
+        "resume: pbrsc {} ({}), from {from}, to {total} iterations, backward products {}",
         env!("CARGO_PKG_VERSION"),
-        crate::COMMIT
+        crate::COMMIT,
+        precision_label(&trainer)
     ))?;
     Ok(Resumed::Session(Box::new(Session {
         wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),

@@ -18,6 +18,7 @@
 //! Edges of the output are written through lane masks, so no shape needs
 //! padding in the caller's buffers.
 
+use super::config::{ConfigError, Precision};
 use super::kernels::{self, Operand};
 
 /// Proof that this CPU has AVX-512 BF16: only [`Bf16::detect`] makes one.
@@ -35,6 +36,24 @@ impl Bf16 {
             return Some(Bf16(()));
         }
         None
+    }
+
+    /// The token `precision` runs with on this CPU: `None` means f32 (asked
+    /// for, or `auto` without the feature). `bf16` without the feature is an
+    /// error rather than f32 under a config that says bf16.
+    pub(crate) fn for_precision(precision: Precision) -> Result<Option<Bf16>, ConfigError> {
+        match precision {
+            Precision::F32 => Ok(None),
+            Precision::Auto => Ok(Bf16::detect()),
+            Precision::Bf16 => Bf16::detect()
+                .map(Some)
+                .ok_or_else(|| ConfigError::Invalid {
+                    key: "backward_precision",
+                    message: "\"bf16\" needs a CPU with AVX-512 BF16, which this one lacks; \
+                          use \"f32\" or \"auto\""
+                        .into(),
+                }),
+        }
     }
 }
 

@@ -38,6 +38,21 @@ pub enum Precision {
     /// 1.8x the f32 rate on the learner's products, gradients within
     /// bfloat16's rounding (relative 2^-9 per operand) of f32's.
     Bf16,
+    /// `bf16` on a CPU with AVX-512 BF16, `f32` on any other. Each start and
+    /// resume of a run logs which one it took, since a run resumed on
+    /// another machine may take the other.
+    Auto,
+}
+
+impl Precision {
+    /// The name a config file spells it with.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::Bf16 => "bf16",
+            Precision::Auto => "auto",
+        }
+    }
 }
 
 /// Everything that defines a PPO run apart from the env and the seed.

@@ -126,7 +126,7 @@ pub struct Learner {
     config: PpoConfig,
     grads: Vec<f32>,
     groups: Vec<GroupState>,
-    /// Set when the config asks for bfloat16 backward products and the CPU has them.
+    /// Set when the config asks for bfloat16 backward products (or `auto`) and the CPU has them.
     bf16: Option<Bf16>,
 }
 
@@ -146,15 +146,21 @@ impl Learner {
             config: config.clone(),
             grads: vec![0.0; n],
             groups: Vec::new(),
-            bf16: match config.backward_precision {
-                Precision::F32 => None,
-                Precision::Bf16 => Bf16::detect(),
-            },
+            // `Trainer` refuses bf16 on a CPU without it before it gets here.
+            bf16: Bf16::for_precision(config.backward_precision).unwrap_or(None),
         }
     }
 
     pub fn model(&self) -> &ActorCritic {
         &self.model
+    }
+
+    /// What the backward products run in: `auto` resolved on this CPU.
+    pub fn backward_precision(&self) -> Precision {
+        match self.bf16 {
+            Some(_) => Precision::Bf16,
+            None => Precision::F32,
+        }
     }
 
     pub fn learning_rate(&self) -> f64 {

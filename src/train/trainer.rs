@@ -21,7 +21,7 @@ use crate::env::{Step, TermInfo, VecEnv};
 use super::adam::Adam;
 use super::bf16::Bf16;
 use super::checkpoint::{self, Checkpoint, Snapshot};
-use super::config::{ConfigError, PpoConfig, Precision};
+use super::config::{ConfigError, PpoConfig};
 use super::error::{CheckpointError, NonFinite, Site, TrainError};
 use super::learner::{Learner, StepFault};
 use super::loss::{self, Minibatch};
@@ -86,13 +86,7 @@ fn first_non_finite(values: &[f32]) -> Option<(usize, f32)> {
 /// A run that asks for bfloat16 products on a CPU without them stops here,
 /// rather than training in f32 under a config that says bf16.
 fn check_precision(config: &PpoConfig) -> Result<(), TrainError> {
-    if config.backward_precision == Precision::Bf16 && Bf16::detect().is_none() {
-        return Err(TrainError::Config(ConfigError::Invalid {
-            key: "backward_precision",
-            message: "\"bf16\" needs a CPU with AVX-512 BF16, which this one lacks; use \"f32\""
-                .into(),
-        }));
-    }
+    Bf16::for_precision(config.backward_precision)?;
     Ok(())
 }
 

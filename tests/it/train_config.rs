@@ -58,6 +58,50 @@ fn toml_sets_some_keys_and_leaves_the_rest_at_their_defaults() {
     assert_eq!(c.noise_std_type, NoiseStdType::Log);
     assert_eq!(c.critic_hidden_dims, vec![256, 256, 256]);
     assert_eq!(PpoConfig::from_toml_str("").unwrap(), PpoConfig::default());
+    let auto = PpoConfig::from_toml_str("backward_precision = \"auto\"").unwrap();
+    assert_eq!(auto.backward_precision, Precision::Auto);
+}
+
+/// `auto` is bf16 where bf16 runs and f32 where it is refused, and trains
+/// as that one does: the same parameters after an iteration, bit for bit.
+#[test]
+fn auto_precision_trains_as_bf16_where_the_cpu_has_it_and_as_f32_elsewhere() {
+    // 64 envs x 24 steps / 4 minibatches: 384 rows, enough for bf16 products.
+    let start = |precision| {
+        let config = PpoConfig {
+            backward_precision: precision,
+            ..PpoConfig::default()
+        };
+        Trainer::new(CartPole::new(64, 3).unwrap(), &config, 3)
+    };
+    let after_one_iteration = |mut trainer: Trainer<CartPole>| {
+        trainer.iteration().unwrap();
+        trainer.learner().model().params().to_vec()
+    };
+    let auto = start(Precision::Auto).unwrap();
+    let f32 = start(Precision::F32).unwrap();
+    assert_eq!(f32.learner().backward_precision(), Precision::F32);
+    let taken = auto.learner().backward_precision();
+    let auto = after_one_iteration(auto);
+    let f32 = after_one_iteration(f32);
+    match start(Precision::Bf16) {
+        Ok(bf16) => {
+            assert_eq!(taken, Precision::Bf16);
+            assert_eq!(bf16.learner().backward_precision(), Precision::Bf16);
+            let bf16 = after_one_iteration(bf16);
+            assert_eq!(auto, bf16);
+            assert_ne!(
+                auto, f32,
+                "bf16 products must change the gradient's rounding"
+            );
+        }
+        Err(TrainError::Config(ConfigError::Invalid { key, message })) => {
+            assert_eq!((key, taken), ("backward_precision", Precision::F32));
+            assert!(message.contains("\"auto\""), "{message}");
+            assert_eq!(auto, f32);
+        }
+        Err(other) => panic!("bf16 on this CPU: {other}"),
+    }
 }
 
 /// Each bad input and a piece of the message it must produce.
@@ -68,6 +112,7 @@ fn bad_settings_are_errors_that_name_the_key() {
         ("clip_param = \"wide\"", "clip_param"),
         ("schedule = \"cosine\"", "cosine"),
         ("backward_precision = \"fp8\"", "fp8"),
+        ("backward_precision = \"Auto\"", "Auto"),
         (
             "clip_param = -0.2",
             "invalid PPO setting `clip_param`: must be a finite number > 0, got -0.2",
