@@ -13,7 +13,7 @@ use std::path::Path;
 
 use crate::env::HumanoidConfig;
 use crate::env::sim::Engine;
-use crate::train::PpoConfig;
+use crate::train::{PpoConfig, Precision};
 
 use super::RunError;
 
@@ -346,7 +346,13 @@ fn cpu_profile() -> RunConfig {
     let mut env = HumanoidConfig::default();
     // Walking first: forward commands up to 2 m/s, as the anchor run did.
     env.commands.vx = [0.0, 2.0];
-    let ppo = PpoConfig::default();
+    // The backward pass's products in bfloat16 where the CPU has them: the
+    // update 1.3-1.5x faster, its gradient within 0.3 % of f32's (README,
+    // "Profiles"). `paper` keeps the study's f32.
+    let ppo = PpoConfig {
+        backward_precision: Precision::Auto,
+        ..PpoConfig::default()
+    };
     RunConfig {
         profile: Profile::Cpu,
         seed: 1,
@@ -489,6 +495,15 @@ mod tests {
     }
 
     #[test]
+    fn the_cpu_profile_takes_bf16_where_it_runs_and_paper_keeps_the_studys_f32() {
+        let precision = |p| RunConfig::for_profile(p).ppo.backward_precision;
+        assert_eq!(precision(Profile::Cpu), Precision::Auto);
+        assert_eq!(precision(Profile::Paper), Precision::F32);
+        let f32 = with_set(&["ppo.backward_precision=f32"]).unwrap();
+        assert_eq!(f32.ppo.backward_precision, Precision::F32);
+    }
+
+    #[test]
     fn a_run_config_is_read_strictly() {
         let config = RunConfig::for_profile(Profile::Cpu);
         let text = config.to_toml();
@@ -510,15 +525,15 @@ mod tests {
     #[test]
     fn a_run_from_before_a_key_existed_reads_on_with_the_value_it_used() {
         let mut config = RunConfig::for_profile(Profile::Cpu);
-        config.ppo.backward_precision = crate::train::Precision::Bf16;
+        config.ppo.backward_precision = Precision::Bf16;
         let text = config.to_toml();
         let old = text.replace("backward_precision = \"bf16\"\n", "");
         assert_ne!(old, text);
         let read = RunConfig::from_toml(&old, "c.toml").unwrap();
-        assert_eq!(read.ppo.backward_precision, crate::train::Precision::F32);
+        assert_eq!(read.ppo.backward_precision, Precision::F32);
         // The key, once written, is read as written.
         let read = RunConfig::from_toml(&text, "c.toml").unwrap();
-        assert_eq!(read.ppo.backward_precision, crate::train::Precision::Bf16);
+        assert_eq!(read.ppo.backward_precision, Precision::Bf16);
         // A bad value still names its line.
         let bad = text.replace("\"bf16\"", "\"fp8\"");
         let err = RunConfig::from_toml(&bad, "c.toml")
