@@ -62,6 +62,42 @@ pub struct PlannedRun {
     pub fingerprint: String,
 }
 
+impl PlannedRun {
+    /// How the settings a run was trained with (`found`, as the `what` of
+    /// them says: "found", "recorded") differ from the planned ones, and the
+    /// `--set` pairs that plan that run instead; `None` when they agree.
+    pub(crate) fn settings_mismatch(&self, found: &RunConfig, what: &str) -> Option<String> {
+        let differences = self.config.differences(found);
+        if differences.is_empty() {
+            return None;
+        }
+        let listed: Vec<String> = differences
+            .iter()
+            .map(|(key, asked, was)| format!("{key}: {asked} asked, {was} {what}"))
+            .collect();
+        let set: Vec<String> = differences
+            .iter()
+            .map(|(key, _, was)| shell_word(&format!("{key}={was}")))
+            .map(|pair| format!("--set {pair}"))
+            .collect();
+        Some(format!(
+            "other settings ({}); `{}` gives the {what} ones",
+            listed.join(", "),
+            set.join(" ")
+        ))
+    }
+}
+
+/// `word` as one shell word: quoted unless it is plain.
+fn shell_word(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "._-=+/".contains(c);
+    if word.chars().all(plain) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', r"'\''"))
+    }
+}
+
 /// `x0.5`, `x10`: a sweep's scale label.
 pub fn scale_label(scale: f64) -> String {
     format!("x{scale}")
@@ -267,6 +303,40 @@ pub fn absolute(path: &Path) -> Result<PathBuf, StudyError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::Precision;
+
+    #[test]
+    fn a_settings_mismatch_names_each_key_and_the_set_pairs_that_give_it_back() {
+        let run = PlannedRun {
+            name: "drs-seed1".into(),
+            group: "drs".into(),
+            shaping: Shaping::Direct,
+            seed: 1,
+            weight: None,
+            folder: PathBuf::from("runs/drs-seed1"),
+            config: RunConfig::for_profile(Profile::Cpu),
+            fingerprint: String::new(),
+        };
+        let mut found = run.config.clone();
+        // Neither the iteration count nor the threads change what a run is.
+        found.iterations += 10;
+        found.env.threads = 7;
+        assert_eq!(run.settings_mismatch(&found, "found"), None);
+        found.ppo.gamma = 0.5;
+        found.ppo.backward_precision = Precision::F32;
+        let message = run.settings_mismatch(&found, "recorded").unwrap();
+        for part in [
+            "other settings (",
+            "ppo.gamma: 0.99 asked, 0.5 recorded",
+            r#"ppo.backward_precision: "auto" asked, "f32" recorded"#,
+            "--set ppo.gamma=0.5",
+            r#"--set 'ppo.backward_precision="f32"'"#,
+            "` gives the recorded ones",
+        ] {
+            assert!(message.contains(part), "`{part}` not in: {message}");
+        }
+        assert_eq!(shell_word("it's [0, 2]"), r"'it'\''s [0, 2]'");
+    }
 
     fn study(kind: StudyKind) -> Study {
         Study {

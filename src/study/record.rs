@@ -109,14 +109,8 @@ pub(crate) fn read_record(
             record.fingerprint, run.fingerprint
         ));
     }
-    let differences: Vec<String> = run
-        .config
-        .differences(&record.config)
-        .into_iter()
-        .map(|(key, asked, found)| format!("{key}: {asked} asked, {found} recorded"))
-        .collect();
-    if !differences.is_empty() {
-        return refuse(format!("other settings ({})", differences.join(", ")));
+    if let Some(mismatch) = run.settings_mismatch(&record.config, "recorded") {
+        return refuse(mismatch);
     }
     if record.target != target {
         return refuse(format!(

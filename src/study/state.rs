@@ -68,12 +68,10 @@ pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     let text = read(&config_path)?;
     let found = RunConfig::from_toml(&text, &config_path.display().to_string())
         .map_err(StudyError::Settings)?;
-    let differences = config_differences(&run.config, &found);
-    if !differences.is_empty() {
+    if let Some(mismatch) = run.settings_mismatch(&found, "found") {
         return Err(StudyError::invalid(format!(
-            "{} was trained with other settings ({}); give the same settings, or another --out",
+            "{} was trained with {mismatch}; or use another --out",
             run.folder.display(),
-            differences.join(", ")
         )));
     }
     let manifest_path = run.folder.join("spec").join("manifest.json");
@@ -100,13 +98,6 @@ fn read(path: &Path) -> Result<String, StudyError> {
 }
 
 /// `ppo.gamma: 0.99 asked, 0.98 found`, key by key.
-fn config_differences(asked: &RunConfig, found: &RunConfig) -> Vec<String> {
-    asked
-        .differences(found)
-        .into_iter()
-        .map(|(key, a, f)| format!("{key}: {a} asked, {f} found"))
-        .collect()
-}
 
 /// One bench or sweep at a time per study folder: an OS lock on `OUT/.lock`
 /// (released by the kernel when the process ends, however it ends).
@@ -134,7 +125,6 @@ impl StudyLock {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::Profile;
     use std::path::PathBuf;
 
     fn scratch(tag: &str) -> PathBuf {
@@ -161,29 +151,6 @@ mod tests {
         fs::write(folder.checkpoint_path(4), b"x").unwrap();
         assert_eq!(RunState::of(&dir, 4), RunState::Finished { iteration: 4 });
         fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn differences_name_the_keys_but_not_iterations_or_threads() {
-        let asked = RunConfig::for_profile(Profile::Cpu);
-        let mut found = asked.clone();
-        found.iterations += 10;
-        found.env.threads = 7;
-        assert!(config_differences(&asked, &found).is_empty());
-        found.ppo.gamma = 0.5;
-        found.n_envs = 3;
-        let diffs = config_differences(&asked, &found);
-        assert_eq!(diffs.len(), 2, "{diffs:?}");
-        assert!(
-            diffs
-                .iter()
-                .any(|d| d.starts_with("ppo.gamma: 0.99 asked, 0.5 found"))
-        );
-        assert!(
-            diffs
-                .iter()
-                .any(|d| d.starts_with("n_envs: 512 asked, 3 found"))
-        );
     }
 
     #[test]

@@ -775,7 +775,8 @@ fn a_study_goes_on_from_its_records_when_its_run_folders_are_gone() {
     std::fs::remove_dir_all(out.join("runs")).unwrap();
     refused(
         &["--set", "ppo.gamma=0.9"],
-        "other settings (ppo.gamma: 0.9 asked, 0.99 recorded)",
+        "other settings (ppo.gamma: 0.9 asked, 0.99 recorded); `--set ppo.gamma=0.99` gives \
+         the recorded ones",
     );
     refused(
         &["--iterations", "3"],
