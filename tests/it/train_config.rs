@@ -41,7 +41,7 @@ fn defaults_are_the_studys_figures() {
         (1e-5, 1e-2, 1.0)
     );
     assert_eq!(c.weight_decay, 1e-5);
-    // PyTorch's arithmetic, as the study ran it; bf16 is opt-in.
+    // PyTorch's arithmetic, as the study ran it; the cpu profile (not this default) takes `auto`.
     assert_eq!(c.backward_precision, Precision::F32);
     assert!(!c.reshuffle_each_epoch && !c.normalize_advantage_per_mini_batch);
     assert_eq!(c.mini_batch_rows(4096), 24_576);
