@@ -97,8 +97,6 @@ fn read(path: &Path) -> Result<String, StudyError> {
         .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e))
 }
 
-/// `ppo.gamma: 0.99 asked, 0.98 found`, key by key.
-
 /// One bench or sweep at a time per study folder: an OS lock on `OUT/.lock`
 /// (released by the kernel when the process ends, however it ends).
 #[derive(Debug)]

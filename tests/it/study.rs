@@ -733,6 +733,18 @@ fn a_study_goes_on_from_its_records_when_its_run_folders_are_gone() {
     for run in ["baseline-seed1", "pbrs-seed1"] {
         assert!(out.join(format!("records/{run}.json")).is_file(), "{run}");
     }
+    // A run folder trained with other settings is refused, with the pairs
+    // that give its settings back.
+    let output = pbrsc(&bench("1", &["--set", "ppo.gamma=0.9"]));
+    let stderr = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(
+            "was trained with other settings (ppo.gamma: 0.9 asked, 0.99 found); \
+             `--set ppo.gamma=0.99` gives the found ones; or use another --out"
+        ),
+        "{stderr}"
+    );
     // Without the run folders, the report is made from the records alone,
     // with the same numbers, and says so.
     std::fs::remove_dir_all(out.join("runs")).unwrap();
