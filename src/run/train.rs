@@ -482,6 +482,11 @@ pub fn train(
     let root = session.folder.root().to_path_buf();
     let first = session.trainer.iterations_done();
     let _ = writeln!(out, "run folder: {}", root.display());
+    let _ = writeln!(
+        out,
+        "backward products: {}",
+        precision_label(&session.trainer)
+    );
     let control_dt = session.trainer.env().humanoid().control_dt() as f64;
     let total = session.config.iterations;
     let bar = progress_bar(progress, session.trainer.iterations_done(), total);

@@ -57,6 +57,14 @@ fn check_train_folder(run: &Path) {
     assert_eq!(rows.len(), 2);
     let jsonl = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     assert_eq!(jsonl.lines().count(), 2);
+    // The cpu profile's `auto`, resolved on this CPU, as the log records it.
+    let log = std::fs::read_to_string(run.join("log.txt")).unwrap();
+    assert!(
+        ["bf16", "f32"]
+            .iter()
+            .any(|p| log.contains(&format!("seed 1, backward products {p} (auto)\n"))),
+        "{log}"
+    );
 }
 
 /// Checks play's files against the settings (3 robots, 0.5 s at 100 Hz)
