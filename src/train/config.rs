@@ -45,7 +45,7 @@ pub enum Precision {
 }
 
 impl Precision {
-    /// The name a config file spells it with.
+    /// The name a config file spells it with (serde's lowercase spelling).
     pub fn name(self) -> &'static str {
         match self {
             Precision::F32 => "f32",

@@ -62,6 +62,21 @@ fn toml_sets_some_keys_and_leaves_the_rest_at_their_defaults() {
     assert_eq!(auto.backward_precision, Precision::Auto);
 }
 
+/// `Precision::name` (the run log's word) is serde's spelling of it.
+#[test]
+fn a_precisions_name_is_its_config_spelling() {
+    for precision in [Precision::F32, Precision::Bf16, Precision::Auto] {
+        let config = PpoConfig {
+            backward_precision: precision,
+            ..PpoConfig::default()
+        };
+        let line = format!("backward_precision = \"{}\"", precision.name());
+        assert!(toml::to_string(&config).unwrap().contains(&line), "{line}");
+        let read = PpoConfig::from_toml_str(&line).unwrap();
+        assert_eq!(read.backward_precision, precision);
+    }
+}
+
 /// `auto` is bf16 where bf16 runs and f32 where it is refused, and trains
 /// as that one does: the same parameters after an iteration, bit for bit.
 #[test]
