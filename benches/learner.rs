@@ -223,7 +223,8 @@ fn check() {
 }
 
 /// The bfloat16 backward products move the gradient by bfloat16's rounding,
-/// no more, and the losses (from the f32 forward pass) not at all.
+/// no more, and the losses (from the f32 forward pass) not at all; bfloat16
+/// forward products as well move the losses by their rounding.
 fn check_bf16(config: &PpoConfig, model: &ActorCritic) {
     let bf16 = PpoConfig {
         backward_precision: Precision::Bf16,
@@ -251,6 +252,68 @@ fn check_bf16(config: &PpoConfig, model: &ActorCritic) {
         "bf16 gradient differs from f32's by {relative:e} (relative norm)"
     );
     println!("learner bench check: bf16 gradient within {relative:.1e} of f32's (relative norm)");
+    let both = PpoConfig {
+        forward_precision: Precision::Bf16,
+        ..bf16
+    };
+    let mut learner = Learner::from_model(model.clone(), &both);
+    let (losses, got) = learner.gradients(&batch);
+    let relative =
+        norm(&mut want.iter().zip(got).map(|(a, b)| a - b)) / norm(&mut want.iter().copied());
+    assert!(
+        (1e-5..2e-2).contains(&relative),
+        "bf16 forward + backward gradient differs from f32's by {relative:e}"
+    );
+    for (name, w, g) in [
+        ("surrogate", want_losses.surrogate, losses.surrogate),
+        ("value", want_losses.value, losses.value),
+        ("kl", want_losses.kl, losses.kl),
+    ] {
+        assert!(
+            (w - g).abs() <= 1e-2 * (1.0 + w.abs()),
+            "bf16 forward: {name} loss {g} against f32's {w}"
+        );
+    }
+    println!(
+        "learner bench check: bf16 forward + backward gradient within {relative:.1e} of f32's"
+    );
+}
+
+/// Gradient steps under f32, bf16 backward, and bf16 forward + backward,
+/// interleaved one step of each at a time so that a host whose speed drifts
+/// over seconds slows all three alike; the fastest step of each is the
+/// figure least disturbed by the host.
+fn precision_steps(model: &ActorCritic, configs: [&PpoConfig; 3], batch: &Minibatch) {
+    const ROUNDS: usize = 12;
+    let mut learners = configs.map(|c| Learner::from_model(model.clone(), c));
+    let mut times = [[0.0f64; ROUNDS]; 3];
+    for round in 0..=ROUNDS {
+        for (learner, times) in learners.iter_mut().zip(&mut times) {
+            let start = std::time::Instant::now();
+            learner.gradient_step(batch).expect("finite step");
+            // Round 0 warms up.
+            if round > 0 {
+                times[round - 1] = start.elapsed().as_secs_f64();
+            }
+        }
+    }
+    let fastest = times.map(|t| t.iter().copied().fold(f64::MAX, f64::min));
+    let median = times.map(|mut t| {
+        t.sort_by(f64::total_cmp);
+        t[ROUNDS / 2]
+    });
+    let ms = |x: f64| format!("{:.1} ms", x * 1e3);
+    for (i, name) in ["f32", "bf16 backward", "bf16 forward + backward"]
+        .iter()
+        .enumerate()
+    {
+        println!(
+            "update, {name:<24} fastest {:>9}  median {:>9}  {:5.2}x f32's fastest",
+            ms(fastest[i]),
+            ms(median[i]),
+            fastest[0] / fastest[i]
+        );
+    }
 }
 
 fn main() {
@@ -287,21 +350,15 @@ fn main() {
         backward_precision: Precision::Bf16,
         ..config.clone()
     };
+    let both = PpoConfig {
+        forward_precision: Precision::Bf16,
+        ..bf16.clone()
+    };
     let bf16_supported = Trainer::new(FreeEnv::new(8), &bf16, 0).is_ok();
     if bf16_supported {
-        let mut learner = Learner::from_model(model.clone(), &bf16);
-        let bf16_update = measure(9, || {
-            learner.gradient_step(&batch).expect("finite step");
-        });
-        println!(
-            "{:<34}    f32 {:>10}           bf16 {:>10}   {:5.2}x faster   (backward_precision = \"bf16\")",
-            "update, bf16 backward products",
-            timing::pretty(our_update.0),
-            timing::pretty(bf16_update.0),
-            our_update.0.as_secs_f64() / bf16_update.0.as_secs_f64()
-        );
+        precision_steps(&model, [&config, &bf16, &both], &batch);
     } else {
-        println!("update, bf16 backward products: this CPU has no AVX-512 BF16");
+        println!("update, bf16 products: this CPU has no AVX-512 BF16");
     }
 
     let obs = &batch.obs[..FORWARD_ROWS * OBS_DIM];
@@ -324,7 +381,11 @@ fn main() {
 
     // A whole iteration at the study's size: 4096 envs x 24 steps, 5 x 4 minibatch steps.
     let precisions: &[(&str, &PpoConfig)] = if bf16_supported {
-        &[("f32", &config), ("bf16", &bf16)]
+        &[
+            ("f32", &config),
+            ("bf16 backward", &bf16),
+            ("bf16 forward + backward", &both),
+        ]
     } else {
         &[("f32", &config)]
     };
@@ -333,7 +394,7 @@ fn main() {
         trainer.iteration().expect("warm-up iteration");
         let stats = trainer.iteration().expect("iteration");
         println!(
-            "trainer iteration, 4096 envs x 24 steps, {name} backward: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
+            "trainer iteration, 4096 envs x 24 steps, {name}: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
             stats.rollout_seconds - stats.env_seconds,
             stats.env_seconds,
             stats.learn_seconds

@@ -261,7 +261,10 @@ fn available_memory() -> Option<u64> {
 /// Keys that pbrsc gained after run folders existed, each with the value
 /// that every run written before it used: such a run's config lacks the key
 /// and reads on with that value, while any other missing key is an error.
-const ADDED_KEYS: &[(&[&str], &str)] = &[(&["ppo", "backward_precision"], "f32")];
+const ADDED_KEYS: &[(&[&str], &str)] = &[
+    (&["ppo", "backward_precision"], "f32"),
+    (&["ppo", "forward_precision"], "f32"),
+];
 
 /// Puts the historical value of each of [`ADDED_KEYS`] that `written` lacks
 /// (where its table is there); whether any was put.
@@ -346,10 +349,11 @@ fn cpu_profile() -> RunConfig {
     let mut env = HumanoidConfig::default();
     // Walking first: forward commands up to 2 m/s, as the anchor run did.
     env.commands.vx = [0.0, 2.0];
-    // The backward pass's products in bfloat16 where the CPU has them: the
-    // update 1.3-1.5x faster, its gradient within 0.3 % of f32's (README,
-    // "Profiles"). `paper` keeps the study's f32.
+    // Both passes' products in bfloat16 where the CPU has them: the update
+    // 1.5x faster, its gradient within 0.5 % of f32's, the PPO ratio still
+    // exact (README, "Profiles"). `paper` keeps the study's f32.
     let ppo = PpoConfig {
+        forward_precision: Precision::Auto,
         backward_precision: Precision::Auto,
         ..PpoConfig::default()
     };
@@ -496,10 +500,14 @@ mod tests {
 
     #[test]
     fn the_cpu_profile_takes_bf16_where_it_runs_and_paper_keeps_the_studys_f32() {
-        let precision = |p| RunConfig::for_profile(p).ppo.backward_precision;
-        assert_eq!(precision(Profile::Cpu), Precision::Auto);
-        assert_eq!(precision(Profile::Paper), Precision::F32);
-        let f32 = with_set(&["ppo.backward_precision=f32"]).unwrap();
+        let precisions = |p| {
+            let ppo = RunConfig::for_profile(p).ppo;
+            (ppo.forward_precision, ppo.backward_precision)
+        };
+        assert_eq!(precisions(Profile::Cpu), (Precision::Auto, Precision::Auto));
+        assert_eq!(precisions(Profile::Paper), (Precision::F32, Precision::F32));
+        let f32 = with_set(&["ppo.forward_precision=f32", "ppo.backward_precision=f32"]).unwrap();
+        assert_eq!(f32.ppo.forward_precision, Precision::F32);
         assert_eq!(f32.ppo.backward_precision, Precision::F32);
     }
 
@@ -525,14 +533,19 @@ mod tests {
     #[test]
     fn a_run_from_before_a_key_existed_reads_on_with_the_value_it_used() {
         let mut config = RunConfig::for_profile(Profile::Cpu);
+        config.ppo.forward_precision = Precision::Bf16;
         config.ppo.backward_precision = Precision::Bf16;
         let text = config.to_toml();
-        let old = text.replace("backward_precision = \"bf16\"\n", "");
-        assert_ne!(old, text);
+        let old = text
+            .replace("forward_precision = \"bf16\"\n", "")
+            .replace("backward_precision = \"bf16\"\n", "");
+        assert!(!old.contains("_precision"), "{old}");
         let read = RunConfig::from_toml(&old, "c.toml").unwrap();
+        assert_eq!(read.ppo.forward_precision, Precision::F32);
         assert_eq!(read.ppo.backward_precision, Precision::F32);
-        // The key, once written, is read as written.
+        // The keys, once written, are read as written.
         let read = RunConfig::from_toml(&text, "c.toml").unwrap();
+        assert_eq!(read.ppo.forward_precision, Precision::Bf16);
         assert_eq!(read.ppo.backward_precision, Precision::Bf16);
         // A bad value still names its line.
         let bad = text.replace("\"bf16\"", "\"fp8\"");

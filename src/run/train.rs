@@ -136,7 +136,7 @@ fn start_new(
     metrics.rewrite(&[])?;
     let events = EventsWriter::open(&folder, &[])?;
     folder.log(&format!(
-        "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}, backward products {}",
+        "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}, {}",
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
         spec_path.display(),
@@ -240,14 +240,20 @@ enum Resumed {
     Finished(u64),
 }
 
-/// What the backward products run in, for the run log: `auto` says what it
-/// took on this machine, which a resume elsewhere may not repeat.
+/// What the forward and backward products run in, for the run log and the
+/// terminal: `auto` says what it took on this machine, which a resume
+/// elsewhere may not repeat.
 fn precision_label<E: crate::env::VecEnv>(trainer: &Trainer<E>) -> String {
-    let runs = trainer.learner().backward_precision().name();
-    match trainer.config().backward_precision {
-        Precision::Auto => format!("{runs} (auto)"),
-        _ => runs.to_string(),
-    }
+    let (learner, config) = (trainer.learner(), trainer.config());
+    let label = |taken: Precision, asked: Precision| match asked {
+        Precision::Auto => format!("{} (auto)", taken.name()),
+        _ => taken.name().to_string(),
+    };
+    format!(
+        "forward products {}, backward products {}",
+        label(learner.forward_precision(), config.forward_precision),
+        label(learner.backward_precision(), config.backward_precision)
+    )
 }
 
 /// Continues a run. Everything is read and checked first; the folder
@@ -313,7 +319,7 @@ fn resume(
         folder.log(&format!("note: {notice}"))?;
     }
     folder.log(&format!(
-        "resume: pbrsc {} ({}), from {from}, to {total} iterations, backward products {}",
+        "resume: pbrsc {} ({}), from {from}, to {total} iterations, {}",
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
         precision_label(&trainer)
@@ -482,11 +488,7 @@ pub fn train(
     let root = session.folder.root().to_path_buf();
     let first = session.trainer.iterations_done();
     let _ = writeln!(out, "run folder: {}", root.display());
-    let _ = writeln!(
-        out,
-        "backward products: {}",
-        precision_label(&session.trainer)
-    );
+    let _ = writeln!(out, "{}", precision_label(&session.trainer));
     let control_dt = session.trainer.env().humanoid().control_dt() as f64;
     let total = session.config.iterations;
     let bar = progress_bar(progress, session.trainer.iterations_done(), total);

@@ -1,13 +1,17 @@
-//! bfloat16 matrix products for the backward pass: AVX-512 BF16 dot products with f32 sums.
+//! bfloat16 matrix products for the learner: AVX-512 BF16 dot products with f32 sums.
 //!
 //! The PPO update is matrix products that already run near the machine's f32
 //! FMA peak, so a faster update needs fewer cycles per multiply:
 //! `vdpbf16ps` multiplies 32 pairs of bfloat16 and adds them into 16 f32
 //! lanes, twice an f32 FMA's work per instruction. The operands are rounded
 //! to bfloat16 (8 bits of mantissa: relative error up to 2^-9) while they
-//! are packed; products and sums stay f32. The learner uses it only for the
-//! backward pass (`ppo.backward_precision = "bf16"`): the forward pass feeds
-//! the PPO ratio, which must be exactly 1 before the first step.
+//! are packed; products and sums stay f32. The backward pass uses it under
+//! `ppo.backward_precision`, the forward pass under `ppo.forward_precision`.
+//! The forward pass feeds the PPO ratio, which must be exactly 1 before the
+//! first step: it holds because a row's result here depends only on that
+//! row and the weights (never on the batch it is in, its place in a tile, or
+//! the batch's size), so the rollout's forward and the update's agree bit
+//! for bit.
 //!
 //! Both operands are packed as pairs of bfloat16 that are consecutive in the
 //! inner dimension `k`, one pair per `u32` (even `k` in the low half, as the
@@ -15,6 +19,11 @@
 //! vector load takes 16 columns, the left one either way (`[k / 2][m]` or
 //! `[m][k / 2]`, whichever its storage gives without a transpose) since the
 //! kernel broadcasts it one pair at a time. An odd `k` is padded with a zero.
+//! A layer's weights, which the forward pass reads transposed, are packed
+//! once per set of parameters ([`PackedWeights`]) and reused by every block;
+//! the forward pass takes this kernel for every layer, whatever its size, so
+//! that no row's result depends on how many rows share its block (f32's
+//! `gemm` picks its kernel by the row count).
 //! Edges of the output are written through lane masks, so no shape needs
 //! padding in the caller's buffers.
 
@@ -41,14 +50,18 @@ impl Bf16 {
     /// The token `precision` runs with on this CPU: `None` means f32 (asked
     /// for, or `auto` without the feature). `bf16` without the feature is an
     /// error rather than f32 under a config that says bf16.
-    pub(crate) fn for_precision(precision: Precision) -> Result<Option<Bf16>, ConfigError> {
+    /// `key` names the setting in that error.
+    pub(crate) fn for_precision(
+        precision: Precision,
+        key: &'static str,
+    ) -> Result<Option<Bf16>, ConfigError> {
         match precision {
             Precision::F32 => Ok(None),
             Precision::Auto => Ok(Bf16::detect()),
             Precision::Bf16 => Bf16::detect()
                 .map(Some)
                 .ok_or_else(|| ConfigError::Invalid {
-                    key: "backward_precision",
+                    key,
                     message: "\"bf16\" needs a CPU with AVX-512 BF16, which this one lacks; \
                           use \"f32\" or \"auto\""
                         .into(),
@@ -71,6 +84,72 @@ const NR: usize = 32;
 /// Below this size in any dimension a product stays f32: padding to whole
 /// tiles and packing would cost more than the faster multiplies save.
 const MIN_DIM: usize = 64;
+
+/// A weight matrix stored `n x k` (a layer's `out x in`, as PyTorch keeps
+/// it) packed as the right operand of `x * w^T`: `[k / 2][n_pad]` pairs.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PackedWeights {
+    pairs: Vec<u32>,
+    k: usize,
+    n: usize,
+}
+
+impl PackedWeights {
+    /// Packs `weight` (`n x k`, row-major), reusing this buffer.
+    pub(crate) fn pack(&mut self, _cpu: Bf16, weight: &[f32], n: usize, k: usize) {
+        assert!(
+            weight.len() >= n * k,
+            "weight holds {} < {n}x{k}",
+            weight.len()
+        );
+        let (pairs, n_pad) = (k.div_ceil(2), n.div_ceil(NR) * NR);
+        self.pairs.clear();
+        self.pairs.resize(pairs * n_pad, 0);
+        (self.k, self.n) = (k, n);
+        let mut row = vec![0u32; pairs];
+        for j in 0..n {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: a `Bf16` exists only where the CPU has the features
+            // that `x86::pack_row` is compiled for.
+            unsafe {
+                x86::pack_row(&weight[j * k..(j + 1) * k], &mut row)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            for (p, pair) in weight[j * k..(j + 1) * k].chunks(2).enumerate() {
+                let hi = pair.get(1).copied().unwrap_or(0.0);
+                row[p] = u32::from(to_bf16(pair[0])) | (u32::from(to_bf16(hi)) << 16);
+            }
+            for (p, &pair) in row.iter().enumerate() {
+                self.pairs[p * n_pad + j] = pair;
+            }
+        }
+    }
+}
+
+/// `dst = lhs * w^T` for `lhs` (`m x k`, row-major) and `w` packed by
+/// [`PackedWeights::pack`], with `lhs` rounded to bfloat16.
+pub(crate) fn matmul_weights(
+    _cpu: Bf16,
+    packed: &mut Packed,
+    dst: &mut [f32],
+    lhs: Operand<'_>,
+    weights: &PackedWeights,
+) {
+    let (m, k) = lhs.shape();
+    assert!(
+        !lhs.transposed && k == weights.k,
+        "lhs {m}x{k} against weights of {}",
+        weights.k
+    );
+    assert!(dst.len() >= m * weights.n, "output too short");
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: as in `matmul`; the shapes were checked above.
+    unsafe {
+        x86::product_packed(packed, dst, lhs, &weights.pairs, weights.n, false)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("a Bf16 exists only on x86_64 ({packed:?}, {dst:?})")
+}
 
 /// The nearest bfloat16 to `x` (ties to even), as the vector conversion rounds; NaN stays NaN.
 pub(crate) fn to_bf16(x: f32) -> u16 {
@@ -140,12 +219,30 @@ mod x86 {
         rhs: Operand<'_>,
         accumulate: bool,
     ) {
-        let (m, k) = lhs.shape();
+        let k = lhs.shape().1;
         let n = rhs.cols;
+        let mut rhs_pairs = std::mem::take(&mut packed.rhs);
+        resize(&mut rhs_pairs, k.div_ceil(2) * n.div_ceil(NR) * NR);
+        pack_interleaved(rhs.data, k, n, &mut rhs_pairs, n.div_ceil(NR) * NR);
+        // SAFETY: the features are this function's own.
+        unsafe { product_packed(packed, dst, lhs, &rhs_pairs, n, accumulate) };
+        packed.rhs = rhs_pairs;
+    }
+
+    /// Packs the left operand and multiplies it by `rhs`, already packed as
+    /// `[k / 2][n_pad]` pairs for `n` columns; see [`super::matmul`].
+    #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
+    pub(super) unsafe fn product_packed(
+        packed: &mut Packed,
+        dst: &mut [f32],
+        lhs: Operand<'_>,
+        rhs: &[u32],
+        n: usize,
+        accumulate: bool,
+    ) {
+        let (m, k) = lhs.shape();
         let pairs = k.div_ceil(2);
         let (m_pad, n_pad) = (m.div_ceil(MR) * MR, n.div_ceil(NR) * NR);
-        resize(&mut packed.rhs, pairs * n_pad);
-        pack_interleaved(rhs.data, k, n, &mut packed.rhs, n_pad);
         resize(&mut packed.lhs, pairs * m_pad);
         let lhs_packed = if lhs.transposed {
             // Stored `k x m`: pairs of rows interleave into `[k / 2][m]`.
@@ -175,7 +272,7 @@ mod x86 {
                     (m0, n0),
                     pairs,
                     &lhs_packed,
-                    &packed.rhs,
+                    rhs,
                     n_pad,
                     accumulate,
                 );
@@ -248,7 +345,7 @@ mod x86 {
 
     /// One row's values into its pairs: `out[p] = (row[2p], row[2p + 1])`.
     #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
-    fn pack_row(row: &[f32], out: &mut [u32]) {
+    pub(super) fn pack_row(row: &[f32], out: &mut [u32]) {
         assert!(out.len() >= row.len().div_ceil(2));
         let whole = row.len() / 32 * 32;
         for j in (0..whole).step_by(32) {
@@ -456,5 +553,45 @@ mod tests {
         matmul(cpu, &mut Packed::default(), &mut got, lhs, rhs, false);
         kernels::matmul(&mut want, lhs, rhs, false);
         assert_eq!(got, want);
+    }
+
+    #[test]
+    fn weight_products_match_the_rounded_operands_and_do_not_depend_on_the_batch() {
+        let Some(cpu) = Bf16::detect() else {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        };
+        for (m, k, n) in [(256, 256, 256), (77, 131, 95), (5, 64, 64)] {
+            let x = matrix(m, k, 0.9);
+            let w = matrix(n, k, 2.3);
+            let mut weights = PackedWeights::default();
+            weights.pack(cpu, &w, n, k);
+            let mut got = vec![f32::NAN; m * n];
+            let lhs = Operand::new(&x, m, k);
+            matmul_weights(cpu, &mut Packed::default(), &mut got, lhs, &weights);
+            for i in 0..m {
+                for j in 0..n {
+                    let (mut exact, mut magnitude) = (0.0f64, 0.0f64);
+                    for p in 0..k {
+                        let a = f64::from(from_bf16(to_bf16(x[i * k + p])));
+                        let b = f64::from(from_bf16(to_bf16(w[j * k + p])));
+                        exact += a * b;
+                        magnitude += (a * b).abs();
+                    }
+                    let value = f64::from(got[i * n + j]);
+                    assert!(
+                        (value - exact).abs() <= 1e-5 * (magnitude + 1.0),
+                        "{m}x{k}x{n} [{i}, {j}]: {value} vs rounded operands' {exact}"
+                    );
+                }
+            }
+            // Each row alone gives the bits it got within the batch.
+            for i in [0, m / 2, m - 1] {
+                let mut alone = vec![0.0; n];
+                let row = Operand::new(&x[i * k..(i + 1) * k], 1, k);
+                matmul_weights(cpu, &mut Packed::default(), &mut alone, row, &weights);
+                assert_eq!(alone[..], got[i * n..(i + 1) * n], "{m}x{k}x{n} row {i}");
+            }
+        }
     }
 }

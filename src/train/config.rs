@@ -28,7 +28,7 @@ pub enum Schedule {
     Adaptive,
 }
 
-/// The arithmetic of the backward pass's matrix products.
+/// The arithmetic of a pass's large matrix products (forward or backward).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
@@ -99,8 +99,12 @@ pub struct PpoConfig {
     /// Normalize advantages per minibatch instead of over the whole rollout
     /// (rsl_rl's default and the study's: over the whole rollout).
     pub normalize_advantage_per_mini_batch: bool,
-    /// Precision of the backward pass's large matrix products (pbrsc's
-    /// own key; the forward pass is always f32, so the PPO ratio starts at 1).
+    /// Precision of the forward pass's large matrix products, in the
+    /// rollout and the update alike (pbrsc's own key). Both take the same
+    /// kernel, whose result for a row depends only on that row, so the PPO
+    /// ratio still starts at exactly 1. `play` and exports run f32.
+    pub forward_precision: Precision,
+    /// Precision of the backward pass's large matrix products (pbrsc's own key).
     pub backward_precision: Precision,
 }
 
@@ -129,6 +133,7 @@ impl Default for PpoConfig {
             max_grad_norm: 1.0,
             weight_decay: 1e-5,
             normalize_advantage_per_mini_batch: false,
+            forward_precision: Precision::F32,
             backward_precision: Precision::F32,
         }
     }

@@ -7,7 +7,8 @@
 //! and backward run block by block (each block's activations stay in cache),
 //! spread over a fixed number of row groups that each sum their own
 //! gradients; the groups are then added in order. Every buffer lives in the
-//! learner and is reused across minibatches.
+//! learner and is reused across minibatches. Under bfloat16 forward
+//! products, each minibatch packs the weights once, before its groups start.
 
 use std::ops::Range;
 
@@ -17,7 +18,7 @@ use super::adam::{self, Adam};
 use super::bf16::Bf16;
 use super::config::{PpoConfig, Precision, Schedule};
 use super::loss::{self, HeadSums, LossTerms, Minibatch, PolicyHead};
-use super::mlp::{self, Workspace};
+use super::mlp::{self, ForwardWeights, Workspace};
 use super::model::ActorCritic;
 
 /// Parameters per parallel chunk when the groups' gradients are added.
@@ -38,9 +39,11 @@ struct GroupState {
 
 impl GroupState {
     /// Forward, loss and backward over the blocks of `rows`.
+    #[allow(clippy::too_many_arguments)]
     fn run(
         &mut self,
         model: &ActorCritic,
+        weights: &Packing,
         config: &PpoConfig,
         head: &PolicyHead,
         batch: &Minibatch,
@@ -55,9 +58,13 @@ impl GroupState {
         for (k, block) in mlp::blocks(rows).enumerate() {
             let n = block.len();
             let obs = &batch.obs[block.start * obs_dim..block.end * obs_dim];
-            let mean = model
-                .actor
-                .forward_block(model.actor_params(), obs, n, &mut self.actor_ws);
+            let mean = model.actor.forward_block(
+                model.actor_params(),
+                &weights.actor,
+                obs,
+                n,
+                &mut self.actor_ws,
+            );
             self.d_mean.resize(n * action_dim, 0.0);
             head.add_rows(mean, batch, block.clone(), &mut self.d_mean, &mut self.sums);
             model.actor.backward_block(
@@ -69,10 +76,13 @@ impl GroupState {
                 k > 0,
                 bf16,
             );
-            let values =
-                model
-                    .critic
-                    .forward_block(model.critic_params(), obs, n, &mut self.critic_ws);
+            let values = model.critic.forward_block(
+                model.critic_params(),
+                &weights.critic,
+                obs,
+                n,
+                &mut self.critic_ws,
+            );
             self.d_values.resize(n, 0.0);
             loss::add_value_rows(
                 config,
@@ -93,6 +103,25 @@ impl GroupState {
                 bf16,
             );
         }
+    }
+}
+
+/// Both networks' weights as the forward products read them.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Packing {
+    pub actor: ForwardWeights,
+    pub critic: ForwardWeights,
+}
+
+impl Packing {
+    /// Packs `model`'s parameters as they are now, for products in `bf16` (f32 when `None`).
+    pub(crate) fn pack(&mut self, model: &ActorCritic, bf16: Option<Bf16>) {
+        model
+            .actor
+            .pack_forward(bf16, model.actor_params(), &mut self.actor);
+        model
+            .critic
+            .pack_forward(bf16, model.critic_params(), &mut self.critic);
     }
 }
 
@@ -126,8 +155,12 @@ pub struct Learner {
     config: PpoConfig,
     grads: Vec<f32>,
     groups: Vec<GroupState>,
-    /// Set when the config asks for bfloat16 backward products (or `auto`) and the CPU has them.
-    bf16: Option<Bf16>,
+    /// Set when the config asks for bfloat16 forward products (or `auto`) and the CPU has them.
+    forward: Option<Bf16>,
+    /// The same for the backward products.
+    backward: Option<Bf16>,
+    /// The minibatch's weights, packed for the forward products.
+    packing: Packing,
 }
 
 impl Learner {
@@ -147,7 +180,11 @@ impl Learner {
             grads: vec![0.0; n],
             groups: Vec::new(),
             // `Trainer` refuses bf16 on a CPU without it before it gets here.
-            bf16: Bf16::for_precision(config.backward_precision).unwrap_or(None),
+            forward: Bf16::for_precision(config.forward_precision, "forward_precision")
+                .unwrap_or(None),
+            backward: Bf16::for_precision(config.backward_precision, "backward_precision")
+                .unwrap_or(None),
+            packing: Packing::default(),
         }
     }
 
@@ -155,12 +192,19 @@ impl Learner {
         &self.model
     }
 
+    /// What the forward products run in: `auto` resolved on this CPU.
+    pub fn forward_precision(&self) -> Precision {
+        taken(self.forward)
+    }
+
     /// What the backward products run in: `auto` resolved on this CPU.
     pub fn backward_precision(&self) -> Precision {
-        match self.bf16 {
-            Some(_) => Precision::Bf16,
-            None => Precision::F32,
-        }
+        taken(self.backward)
+    }
+
+    /// The forward products' bfloat16 token, for passes outside the update.
+    pub(crate) fn forward_bf16(&self) -> Option<Bf16> {
+        self.forward
     }
 
     pub fn learning_rate(&self) -> f64 {
@@ -181,9 +225,11 @@ impl Learner {
     /// learning rate when `adapt_learning_rate` (the KL is only known after
     /// the forward pass).
     fn loss_and_gradients(&mut self, batch: &Minibatch, adapt_learning_rate: bool) -> LossTerms {
+        self.packing.pack(&self.model, self.forward);
         let model = &self.model;
+        let weights = &self.packing;
         let config = &self.config;
-        let bf16 = self.bf16;
+        let bf16 = self.backward;
         let head = PolicyHead::new(
             config,
             model.std_type,
@@ -198,7 +244,7 @@ impl Learner {
         ranges
             .into_par_iter()
             .zip(groups.par_iter_mut())
-            .for_each(|(rows, group)| group.run(model, config, &head, batch, rows, bf16));
+            .for_each(|(rows, group)| group.run(model, weights, config, &head, batch, rows, bf16));
         // Add the groups' gradients in group order, parameter chunks in parallel.
         let groups = &*groups;
         self.grads
@@ -288,6 +334,13 @@ impl Learner {
 }
 
 /// rsl_rl's adaptive-KL rule for one minibatch.
+fn taken(bf16: Option<Bf16>) -> Precision {
+    match bf16 {
+        Some(_) => Precision::Bf16,
+        None => Precision::F32,
+    }
+}
+
 pub(crate) fn adapted_learning_rate(config: &PpoConfig, lr: f64, kl: f64) -> f64 {
     if kl > config.desired_kl * 2.0 {
         (lr / 1.5).max(config.min_learning_rate)
@@ -315,5 +368,94 @@ mod tests {
             1e-3,
             "rsl_rl needs kl > 0 to grow"
         );
+    }
+
+    /// Means of `rows` observation rows through the actor, as the rollout
+    /// runs them (one batch pass, weights packed for `bf16`).
+    fn rollout_means(
+        model: &ActorCritic,
+        bf16: Option<Bf16>,
+        obs: &[f32],
+        rows: usize,
+    ) -> Vec<f32> {
+        let mut packing = Packing::default();
+        packing.pack(model, bf16);
+        let mut mean = Vec::new();
+        let mut pool = mlp::WorkspacePool::default();
+        model.actor.forward_batch(
+            model.actor_params(),
+            &packing.actor,
+            obs,
+            rows,
+            &mut pool,
+            &mut mean,
+        );
+        mean
+    }
+
+    /// A minibatch of the rollout rows `picked` whose rollout policy had `mean`.
+    fn minibatch(model: &ActorCritic, obs: &[f32], mean: &[f32], picked: &[usize]) -> Minibatch {
+        let (o, a) = (model.obs_dim(), model.action_dim());
+        let gather = |x: &[f32], width: usize| -> Vec<f32> {
+            picked
+                .iter()
+                .flat_map(|&r| x[r * width..(r + 1) * width].iter().copied())
+                .collect()
+        };
+        let old_mean = gather(mean, a);
+        let old_std = model.action_std();
+        let actions: Vec<f32> = old_mean
+            .iter()
+            .enumerate()
+            .map(|(i, m)| m + 0.3 * (i as f32 * 0.77).sin())
+            .collect();
+        let mut old_log_prob = vec![0.0; picked.len()];
+        loss::log_prob_rows(&actions, &old_mean, &old_std, &mut old_log_prob);
+        let column = |f: fn(f32) -> f32| (0..picked.len()).map(|i| f(i as f32)).collect();
+        Minibatch {
+            rows: picked.len(),
+            obs: gather(obs, o),
+            actions,
+            old_log_prob,
+            old_mean,
+            old_std,
+            advantages: column(|x| (x * 0.3).cos()),
+            returns: column(|x| (x * 0.1).sin()),
+            old_values: column(|x| (x * 0.2).sin()),
+        }
+    }
+
+    #[test]
+    fn bfloat16_forward_gives_the_update_the_rollouts_means_bit_for_bit() {
+        let config = PpoConfig {
+            forward_precision: Precision::Auto,
+            ..PpoConfig::default()
+        };
+        // The study's widths: the hidden layers' forward products take bfloat16.
+        let mut learner = Learner::new(56, 18, &config, 5);
+        let Some(cpu) = learner.forward_bf16() else {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        };
+        let rows = 512;
+        let obs: Vec<f32> = (0..rows * 56).map(|i| (i as f32 * 0.37).sin()).collect();
+        // 300 rows of the 512 in another order: other blocks, another batch size.
+        let picked: Vec<usize> = (0..300).map(|i| (i * 7 + 3) % rows).collect();
+        let model = learner.model().clone();
+        let bf16_means = rollout_means(&model, Some(cpu), &obs, rows);
+        let f32_means = rollout_means(&model, None, &obs, rows);
+        assert_ne!(bf16_means, f32_means, "bfloat16 must change the rounding");
+        let batch = minibatch(&model, &obs, &bf16_means, &picked);
+        // rsl_rl's KL of two equal policies (not 0: it adds 1e-5 inside the log).
+        let std = model.action_std();
+        let equal = loss::kl_mean(&batch.old_mean, &std, &batch.old_mean, &std);
+        let (losses, _) = learner.gradients(&batch);
+        assert_eq!(
+            losses.kl, equal,
+            "the update's means differ from the rollout's"
+        );
+        // The check can fail: against f32 rollout means the update sees a KL.
+        let (losses, _) = learner.gradients(&minibatch(&model, &obs, &f32_means, &picked));
+        assert!(losses.kl > equal, "{} vs {equal}", losses.kl);
     }
 }

@@ -11,6 +11,11 @@
 //! order. So results never depend on the thread count, and a thread that the
 //! OS deschedules delays only its group (rayon lends its other groups out).
 //! A [`Workspace`] holds one block's buffers and is reused from block to block.
+//!
+//! Under bfloat16 forward products, the weights are packed once per set of
+//! parameters into [`ForwardWeights`] by whoever holds the parameters, right
+//! before the pass that reads them (a packing is never kept across a change
+//! of the parameters).
 
 use std::ops::Range;
 
@@ -58,7 +63,7 @@ pub(crate) struct Workspace {
     output: Vec<f32>,
     grad: Vec<f32>,
     grad_next: Vec<f32>,
-    /// Operands of the backward products, packed to bfloat16.
+    /// Left operands (and the backward's right ones) of bfloat16 products.
     packed: bf16::Packed,
     rows: usize,
 }
@@ -67,6 +72,15 @@ pub(crate) struct Workspace {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct WorkspacePool {
     workspaces: Vec<Workspace>,
+}
+
+/// A network's weights as its forward products read them: every layer
+/// packed for bfloat16 (see [`Mlp::pack_forward`]), or none under f32 (the
+/// default), which reads the parameters as they are.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ForwardWeights {
+    cpu: Option<Bf16>,
+    layers: Vec<bf16::PackedWeights>,
 }
 
 /// A backward product: rounded to bfloat16 when `bf16` is set, f32 otherwise.
@@ -159,12 +173,36 @@ impl Mlp {
         }
     }
 
+    /// Packs `params`' weights for bfloat16 forward products when `bf16` is
+    /// set (f32 otherwise), reusing `weights`' buffers.
+    pub(crate) fn pack_forward(
+        &self,
+        bf16: Option<Bf16>,
+        params: &[f32],
+        weights: &mut ForwardWeights,
+    ) {
+        weights.cpu = bf16;
+        let Some(cpu) = bf16 else {
+            weights.layers.clear();
+            return;
+        };
+        weights
+            .layers
+            .resize_with(self.n_layers(), bf16::PackedWeights::default);
+        for (layer, packed) in weights.layers.iter_mut().enumerate() {
+            let (fan_in, fan_out) = self.layer_dims(layer);
+            packed.pack(cpu, &params[self.weight_range(layer)], fan_out, fan_in);
+        }
+    }
+
     /// Runs one block of `rows` rows of `input` through the network on this
     /// thread; the output (`rows x output_dim`) stays in the workspace, with
-    /// the hidden activations that [`Mlp::backward_block`] needs.
+    /// the hidden activations that [`Mlp::backward_block`] needs. `weights`
+    /// is `params` packed by [`Mlp::pack_forward`] (or the default: f32).
     pub(crate) fn forward_block<'w>(
         &self,
         params: &[f32],
+        weights: &ForwardWeights,
         input: &[f32],
         rows: usize,
         ws: &'w mut Workspace,
@@ -188,8 +226,16 @@ impl Mlp {
             };
             ensure_len(dest, rows * fan_out);
             let dest = &mut dest[..rows * fan_out];
-            let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
-            kernels::matmul(dest, Operand::new(source, rows, fan_in), weight.t(), false);
+            let source = Operand::new(source, rows, fan_in);
+            match (weights.cpu, weights.layers.get(layer)) {
+                (Some(cpu), Some(packed)) => {
+                    bf16::matmul_weights(cpu, &mut ws.packed, dest, source, packed)
+                }
+                _ => {
+                    let weight = Operand::new(&params[self.weight_range(layer)], fan_out, fan_in);
+                    kernels::matmul(dest, source, weight.t(), false);
+                }
+            }
             let bias = &params[self.bias_range(layer)];
             if layer + 1 == self.n_layers() {
                 kernels::add_bias(dest, bias);
@@ -205,6 +251,7 @@ impl Mlp {
     pub(crate) fn forward_batch(
         &self,
         params: &[f32],
+        weights: &ForwardWeights,
         input: &[f32],
         rows: usize,
         pool: &mut WorkspacePool,
@@ -231,6 +278,7 @@ impl Mlp {
                 for block in blocks(group) {
                     let result = self.forward_block(
                         params,
+                        weights,
                         &input[block.start * in_dim..block.end * in_dim],
                         block.len(),
                         ws,
@@ -309,7 +357,7 @@ mod tests {
 
     fn loss_of(mlp: &Mlp, params: &[f32], input: &[f32], rows: usize, weights: &[f32]) -> f64 {
         let mut ws = Workspace::default();
-        let out = mlp.forward_block(params, input, rows, &mut ws);
+        let out = mlp.forward_block(params, &ForwardWeights::default(), input, rows, &mut ws);
         out.iter()
             .zip(weights)
             .map(|(&o, &w)| f64::from(o) * f64::from(w))
@@ -371,7 +419,7 @@ mod tests {
         let rows = 9;
         let (mlp, params, input, weights) = problem(rows);
         let mut ws = Workspace::default();
-        mlp.forward_block(&params, &input, rows, &mut ws);
+        mlp.forward_block(&params, &ForwardWeights::default(), &input, rows, &mut ws);
         let mut grads = vec![7.0; mlp.n_params()];
         mlp.backward_block(&params, &input, &mut ws, &weights, &mut grads, false, None);
         assert_finite_differences(&mlp, &params, &input, &weights, &grads);
@@ -398,7 +446,7 @@ mod tests {
             .collect();
         let mut ws = Workspace::default();
         let mut gradients = |precision| {
-            mlp.forward_block(&params, &input, rows, &mut ws);
+            mlp.forward_block(&params, &ForwardWeights::default(), &input, rows, &mut ws);
             let mut grads = vec![0.0; mlp.n_params()];
             mlp.backward_block(
                 &params, &input, &mut ws, &d_output, &mut grads, false, precision,
@@ -441,7 +489,13 @@ mod tests {
         let mut start = 0;
         for (k, &rows) in blocks.iter().enumerate() {
             let block_input = &input[start * 3..(start + rows) * 3];
-            mlp.forward_block(&params, block_input, rows, &mut ws);
+            mlp.forward_block(
+                &params,
+                &ForwardWeights::default(),
+                block_input,
+                rows,
+                &mut ws,
+            );
             let block_weights = &weights[start * 2..(start + rows) * 2];
             mlp.backward_block(
                 &params,
@@ -479,6 +533,7 @@ mod tests {
         let mut out = Vec::new();
         mlp.forward_batch(
             &params,
+            &ForwardWeights::default(),
             &input,
             rows,
             &mut WorkspacePool::default(),
@@ -487,11 +542,65 @@ mod tests {
         let mut ws = Workspace::default();
         // The same block gives the same bits; one row alone agrees to rounding
         // (gemm may take another kernel for a single row).
-        let block = mlp.forward_block(&params, &input[256 * 5..512 * 5], 256, &mut ws);
+        let block = mlp.forward_block(
+            &params,
+            &ForwardWeights::default(),
+            &input[256 * 5..512 * 5],
+            256,
+            &mut ws,
+        );
         assert_eq!(&out[256 * 3..512 * 3], block);
-        let one = mlp.forward_block(&params, &input[999 * 5..], 1, &mut ws);
+        let one = mlp.forward_block(
+            &params,
+            &ForwardWeights::default(),
+            &input[999 * 5..],
+            1,
+            &mut ws,
+        );
         for (a, b) in out[999 * 3..].iter().zip(one) {
             assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn the_bfloat16_forward_gives_a_row_the_same_bits_in_any_batch() {
+        let Some(cpu) = Bf16::detect() else {
+            eprintln!("skipped: this CPU has no AVX-512 BF16");
+            return;
+        };
+        // The study's widths.
+        let mlp = Mlp::new(56, &[256, 256, 256], 18);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut params = vec![0.0; mlp.n_params()];
+        mlp.init(&mut params, &mut rng);
+        let mut weights = ForwardWeights::default();
+        mlp.pack_forward(Some(cpu), &params, &mut weights);
+        let rows = 700;
+        let input: Vec<f32> = (0..rows * 56)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let (mut out, mut exact) = (Vec::new(), Vec::new());
+        let mut pool = WorkspacePool::default();
+        mlp.forward_batch(&params, &weights, &input, rows, &mut pool, &mut out);
+        let f32_weights = ForwardWeights::default();
+        mlp.forward_batch(&params, &f32_weights, &input, rows, &mut pool, &mut exact);
+        let mut ws = Workspace::default();
+        for (start, len) in [(0, 1), (3, 17), (699, 1), (100, 256)] {
+            let block = &input[start * 56..(start + len) * 56];
+            let got = mlp.forward_block(&params, &weights, block, len, &mut ws);
+            assert_eq!(
+                got,
+                &out[start * 18..(start + len) * 18],
+                "rows {start}+{len}"
+            );
+        }
+        let norm =
+            |v: &mut dyn Iterator<Item = f32>| v.map(|x| f64::from(x).powi(2)).sum::<f64>().sqrt();
+        let relative = norm(&mut out.iter().zip(&exact).map(|(a, b)| a - b))
+            / norm(&mut exact.iter().copied());
+        assert!(
+            (1e-5..1e-2).contains(&relative),
+            "bf16 forward off f32's by {relative:e}"
+        );
     }
 }

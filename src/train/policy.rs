@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::error::CheckpointError;
-use super::mlp::{Mlp, WorkspacePool};
+use super::mlp::{ForwardWeights, Mlp, WorkspacePool};
 use super::model::ActorCritic;
 
 /// RNG stream of a standalone policy's exploration noise.
@@ -149,8 +149,14 @@ impl Policy {
             });
         }
         let rows = obs.len() / obs_dim;
-        self.actor
-            .forward_batch(&self.params, obs, rows, &mut self.pool, &mut self.actions);
+        self.actor.forward_batch(
+            &self.params,
+            &ForwardWeights::default(),
+            obs,
+            rows,
+            &mut self.pool,
+            &mut self.actions,
+        );
         if !deterministic {
             let dim = self.std.len();
             for (i, a) in self.actions.iter_mut().enumerate() {

@@ -23,7 +23,7 @@ use super::bf16::Bf16;
 use super::checkpoint::{self, Checkpoint, Snapshot};
 use super::config::{ConfigError, PpoConfig};
 use super::error::{CheckpointError, NonFinite, Site, TrainError};
-use super::learner::{Learner, StepFault};
+use super::learner::{Learner, Packing, StepFault};
 use super::loss::{self, Minibatch};
 use super::mlp::WorkspacePool;
 use super::model::ActorCritic;
@@ -69,6 +69,8 @@ pub struct Trainer<E: VecEnv> {
     total_env_steps: u64,
     actor_pool: WorkspacePool,
     critic_pool: WorkspacePool,
+    /// The rollout's weights, packed for the forward products before each pass.
+    packing: Packing,
     /// Policy mean and value of the current observations.
     mean: Vec<f32>,
     values: Vec<f32>,
@@ -86,7 +88,8 @@ fn first_non_finite(values: &[f32]) -> Option<(usize, f32)> {
 /// A run that asks for bfloat16 products on a CPU without them stops here,
 /// rather than training in f32 under a config that says bf16.
 fn check_precision(config: &PpoConfig) -> Result<(), TrainError> {
-    Bf16::for_precision(config.backward_precision)?;
+    Bf16::for_precision(config.forward_precision, "forward_precision")?;
+    Bf16::for_precision(config.backward_precision, "backward_precision")?;
     Ok(())
 }
 
@@ -186,6 +189,7 @@ impl<E: VecEnv> Trainer<E> {
             total_env_steps: 0,
             actor_pool: WorkspacePool::default(),
             critic_pool: WorkspacePool::default(),
+            packing: Packing::default(),
             mean: Vec::new(),
             values: Vec::new(),
             terms: env.terms().to_vec(),
@@ -388,8 +392,11 @@ impl<E: VecEnv> Trainer<E> {
         let (obs_dim, action_dim) = (model.obs_dim(), model.action_dim());
         let rows = self.rollout.step_rows(step);
         let (mean, values) = (&mut self.mean, &mut self.values);
+        let weights = &mut self.packing;
+        weights.pack(model, self.learner.forward_bf16());
         model.actor.forward_batch(
             model.actor_params(),
+            &weights.actor,
             &self.obs,
             n,
             &mut self.actor_pool,
@@ -405,6 +412,7 @@ impl<E: VecEnv> Trainer<E> {
         }
         model.critic.forward_batch(
             model.critic_params(),
+            &weights.critic,
             &self.obs,
             n,
             &mut self.critic_pool,
@@ -466,8 +474,11 @@ impl<E: VecEnv> Trainer<E> {
         let n = self.env.n_envs();
         let model = &self.learner.model;
         let last_values = &mut self.values;
+        let weights = &mut self.packing;
+        weights.pack(model, self.learner.forward_bf16());
         model.critic.forward_batch(
             model.critic_params(),
+            &weights.critic,
             &self.obs,
             n,
             &mut self.critic_pool,

@@ -60,9 +60,9 @@ fn check_train_folder(run: &Path) {
     // The cpu profile's `auto`, resolved on this CPU, as the log records it.
     let log = std::fs::read_to_string(run.join("log.txt")).unwrap();
     assert!(
-        ["bf16", "f32"]
-            .iter()
-            .any(|p| log.contains(&format!("seed 1, backward products {p} (auto)\n"))),
+        ["bf16", "f32"].iter().any(|p| log.contains(&format!(
+            "seed 1, forward products {p} (auto), backward products {p} (auto)\n"
+        ))),
         "{log}"
     );
 }
