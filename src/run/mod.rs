@@ -99,6 +99,10 @@ pub enum RunError {
         folder: std::path::PathBuf,
         holder: crate::fsutil::LockHolder,
     },
+    /// `config.toml` no longer holds the settings a checkpoint was trained
+    /// with: every checkpoint of the run disagrees alike, so no older one helps.
+    #[error("{0}")]
+    ConfigEdited(String),
     /// Anything else, said in full.
     #[error("{0}")]
     Invalid(String),

@@ -193,6 +193,9 @@ fn resume_start(
         },
     };
     if let Err(e) = verify_checkpoint(folder, config, iteration, &path) {
+        if let RunError::ConfigEdited(_) = e {
+            return Err(e);
+        }
         let how = |n: u64| format!("pbrsc train --resume {root} --checkpoint {n}");
         let hint = older_checkpoints_hint(folder, config, iteration, &how);
         return Err(RunError::Invalid(format!(

@@ -53,7 +53,7 @@ pub fn verify_checkpoint(
             .iter()
             .map(|(key, was, now)| format!("{key} = {was} when trained, {now} in config.toml"))
             .collect();
-        return Err(RunError::invalid(format!(
+        return Err(RunError::ConfigEdited(format!(
             "{} was changed since the checkpoint of iteration {iteration} was written ({}); a run \
              goes on with the settings it was trained with, so restore them there; to train \
              with other settings, start a new run (`pbrsc train SPEC --set KEY=VALUE`)",

@@ -564,6 +564,11 @@ fn a_truncated_config_and_edited_checkpoint_metadata_are_named_not_used() {
         err.contains("friction") && err.contains("when trained"),
         "{err}"
     );
+    // Every checkpoint disagrees alike, so none is offered in its place.
+    assert!(
+        !err.contains("older checkpoint") && !err.contains("set aside"),
+        "{err}"
+    );
     std::fs::write(&config_path, &config).unwrap();
     assert_eq!(play(&run).status.code(), Some(0));
     // gamma 0.99 -> 0.09 in the newest checkpoint's metadata, same length.
