@@ -90,6 +90,9 @@ const MIN_DIM: usize = 64;
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PackedWeights {
     pairs: Vec<u32>,
+    /// One weight row's pairs on their way into `pairs`, kept so that a
+    /// repacking allocates nothing.
+    row: Vec<u32>,
     k: usize,
     n: usize,
 }
@@ -106,13 +109,15 @@ impl PackedWeights {
         self.pairs.clear();
         self.pairs.resize(pairs * n_pad, 0);
         (self.k, self.n) = (k, n);
-        let mut row = vec![0u32; pairs];
+        let row = &mut self.row;
+        row.clear();
+        row.resize(pairs, 0);
         for j in 0..n {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: a `Bf16` exists only where the CPU has the features
             // that `x86::pack_row` is compiled for.
             unsafe {
-                x86::pack_row(&weight[j * k..(j + 1) * k], &mut row)
+                x86::pack_row(&weight[j * k..(j + 1) * k], row)
             };
             #[cfg(not(target_arch = "x86_64"))]
             for (p, pair) in weight[j * k..(j + 1) * k].chunks(2).enumerate() {
