@@ -245,8 +245,11 @@ fn check_bf16(config: &PpoConfig, model: &ActorCritic) {
     );
     let norm =
         |g: &mut dyn Iterator<Item = f32>| g.map(|x| f64::from(x).powi(2)).sum::<f64>().sqrt();
-    let relative =
-        norm(&mut want.iter().zip(got).map(|(a, b)| a - b)) / norm(&mut want.iter().copied());
+    // The norm of `got - want` over the norm of `want`.
+    let off_f32 = |got: &[f32]| {
+        norm(&mut want.iter().zip(got).map(|(a, b)| a - b)) / norm(&mut want.iter().copied())
+    };
+    let relative = off_f32(got);
     assert!(
         (1e-5..1e-2).contains(&relative),
         "bf16 gradient differs from f32's by {relative:e} (relative norm)"
@@ -258,8 +261,7 @@ fn check_bf16(config: &PpoConfig, model: &ActorCritic) {
     };
     let mut learner = Learner::from_model(model.clone(), &both);
     let (losses, got) = learner.gradients(&batch);
-    let relative =
-        norm(&mut want.iter().zip(got).map(|(a, b)| a - b)) / norm(&mut want.iter().copied());
+    let relative = off_f32(got);
     assert!(
         (1e-5..2e-2).contains(&relative),
         "bf16 forward + backward gradient differs from f32's by {relative:e}"

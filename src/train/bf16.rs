@@ -472,6 +472,18 @@ mod tests {
             .collect()
     }
 
+    /// The dot product of `a` and `b` with both rounded to bfloat16, in
+    /// f64, and the sum of its terms' magnitudes (the scale of its error).
+    fn rounded_dot(a: &[f32], b: impl Iterator<Item = f32>) -> (f64, f64) {
+        let rounded = |v: f32| f64::from(from_bf16(to_bf16(v)));
+        a.iter()
+            .zip(b)
+            .fold((0.0, 0.0), |(sum, magnitude), (&x, y)| {
+                let term = rounded(x) * rounded(y);
+                (sum + term, magnitude + term.abs())
+            })
+    }
+
     /// Runs one product both ways and checks it against the rounded
     /// operands' exact product (tight: only the order of f32 sums differs)
     /// and against the f32 product (within bfloat16's rounding).
@@ -494,13 +506,8 @@ mod tests {
             kernels::matmul(&mut full, lhs, rhs, accumulate);
             for i in 0..m {
                 for j in 0..n {
-                    let (mut exact, mut magnitude) = (0.0f64, 0.0f64);
-                    for p in 0..k {
-                        let x = f64::from(from_bf16(to_bf16(a[i * k + p])));
-                        let y = f64::from(from_bf16(to_bf16(b[p * n + j])));
-                        exact += x * y;
-                        magnitude += (x * y).abs();
-                    }
+                    let column = (0..k).map(|p| b[p * n + j]);
+                    let (mut exact, magnitude) = rounded_dot(&a[i * k..(i + 1) * k], column);
                     if accumulate {
                         exact += f64::from(earlier[i * n + j]);
                     }
@@ -576,13 +583,9 @@ mod tests {
             matmul_weights(cpu, &mut Packed::default(), &mut got, lhs, &weights);
             for i in 0..m {
                 for j in 0..n {
-                    let (mut exact, mut magnitude) = (0.0f64, 0.0f64);
-                    for p in 0..k {
-                        let a = f64::from(from_bf16(to_bf16(x[i * k + p])));
-                        let b = f64::from(from_bf16(to_bf16(w[j * k + p])));
-                        exact += a * b;
-                        magnitude += (a * b).abs();
-                    }
+                    let row = &x[i * k..(i + 1) * k];
+                    let (exact, magnitude) =
+                        rounded_dot(row, w[j * k..(j + 1) * k].iter().copied());
                     let value = f64::from(got[i * n + j]);
                     assert!(
                         (value - exact).abs() <= 1e-5 * (magnitude + 1.0),

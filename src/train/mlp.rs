@@ -13,9 +13,9 @@
 //! A [`Workspace`] holds one block's buffers and is reused from block to block.
 //!
 //! Under bfloat16 forward products, the weights are packed once per set of
-//! parameters into [`ForwardWeights`] by whoever holds the parameters, right
-//! before the pass that reads them (a packing is never kept across a change
-//! of the parameters).
+//! parameters into [`ForwardWeights`] by whoever holds the parameters (once
+//! per rollout, once per minibatch), and a packing is never kept across a
+//! change of the parameters.
 
 use std::ops::Range;
 

@@ -69,7 +69,7 @@ pub struct Trainer<E: VecEnv> {
     total_env_steps: u64,
     actor_pool: WorkspacePool,
     critic_pool: WorkspacePool,
-    /// The rollout's weights, packed for the forward products before each pass.
+    /// The rollout's weights, packed for the forward products at its start.
     packing: Packing,
     /// Policy mean and value of the current observations.
     mean: Vec<f32>,
@@ -392,8 +392,7 @@ impl<E: VecEnv> Trainer<E> {
         let (obs_dim, action_dim) = (model.obs_dim(), model.action_dim());
         let rows = self.rollout.step_rows(step);
         let (mean, values) = (&mut self.mean, &mut self.values);
-        let weights = &mut self.packing;
-        weights.pack(model, self.learner.forward_bf16());
+        let weights = &self.packing;
         model.actor.forward_batch(
             model.actor_params(),
             &weights.actor,
@@ -438,6 +437,10 @@ impl<E: VecEnv> Trainer<E> {
     /// `num_steps_per_env` steps of every env; returns the time spent in the env.
     fn collect_rollout(&mut self) -> Result<f64, Fault> {
         self.rollout.std = self.learner.model().action_std();
+        // The parameters stay as they are until the update: one packing
+        // serves every step and `learn`'s last values.
+        self.packing
+            .pack(&self.learner.model, self.learner.forward_bf16());
         let (n, obs_dim) = (self.env.n_envs(), self.env.obs_dim());
         let n_terms = self.terms.len();
         let gamma = self.config.gamma;
@@ -474,11 +477,10 @@ impl<E: VecEnv> Trainer<E> {
         let n = self.env.n_envs();
         let model = &self.learner.model;
         let last_values = &mut self.values;
-        let weights = &mut self.packing;
-        weights.pack(model, self.learner.forward_bf16());
+        // Packed by `collect_rollout`, from the parameters as they still are.
         model.critic.forward_batch(
             model.critic_params(),
-            &weights.critic,
+            &self.packing.critic,
             &self.obs,
             n,
             &mut self.critic_pool,
