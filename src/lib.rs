@@ -15,8 +15,26 @@
 //! The `pbrsc` binary (`src/main.rs`, `src/cli/`) parses the command line and
 //! calls into these. See ARCHITECTURE.md for the code map and the invariants.
 
-/// The git commit this pbrsc was built from (`unknown` outside a checkout).
+/// The git commit this pbrsc was built from: 12 hex digits, with
+/// `-modified` when its sources differed from that commit (`unknown`
+/// outside a checkout).
 pub const COMMIT: &str = env!("PBRSC_COMMIT");
+
+#[cfg(test)]
+mod commit_tests {
+    #[test]
+    fn the_commit_is_a_short_hash_marked_when_modified_or_unknown() {
+        let hash = super::COMMIT
+            .strip_suffix("-modified")
+            .unwrap_or(super::COMMIT);
+        let short_hash = hash.len() == 12 && hash.bytes().all(|b| b.is_ascii_hexdigit());
+        assert!(
+            short_hash || super::COMMIT == "unknown",
+            "PBRSC_COMMIT is `{}`",
+            super::COMMIT
+        );
+    }
+}
 
 // Lets test helpers shared with the integration tests (which name the crate
 // `pbrsc`) compile inside the crate's own unit tests too.
