@@ -174,3 +174,57 @@ fn native_code_gives_the_kernels_results() {
         "only {native_programs} programs ran natively"
     );
 }
+
+/// `min` and `max` with a constant, where a NaN rule or a tie rule would
+/// show: the native code gives the kernels' bits on NaN and on zeros of
+/// both signs, with the constant on either side, elementwise and in
+/// reductions, and a NaN argument gives the other one (Rust's rule).
+#[test]
+fn min_and_max_with_a_constant_agree_on_nan_and_signed_zeros() {
+    if !cfg!(target_arch = "x86_64") || Isa::detect() != Isa::Avx2 {
+        return; // no native code on this CPU
+    }
+    const SPEC: &str = r#"
+env humanoid
+reward max_right  1.0  clamp(1 / max(g.x, 0), -1, 1)
+reward max_left   1.0  clamp(1 / max(0, g.x), -1, 1)
+reward min_right  1.0  clamp(1 / min(g.x, -0.0), -1, 1)
+reward min_left   1.0  clamp(1 / min(0.5, g.x), -1, 1)
+reward chain      1.0  clamp(1 / max(g.x, 0, g.y), -1, 1)
+reward reduction  1.0  clamp(1 / min(g), -1, 1)
+"#;
+    let program = compile_source("extrema.reward", SPEC, &CompileOptions::default())
+        .unwrap_or_else(|f| panic!("{f}"))
+        .program;
+    let schema = humanoid();
+    let n = 64;
+    let (g, dt) = (schema.lookup("g").unwrap(), schema.lookup("dt").unwrap());
+    let edge = [-0.0, 0.0, f32::NAN, -1.0, 1.0, 0.5, -0.0, f32::NAN];
+    let mut batch = SignalBatch::new(&schema, n);
+    for e in 0..n {
+        batch.set(g, 0, e, edge[e % edge.len()]);
+        batch.set(g, 1, e, edge[(e / edge.len()) % edge.len()]);
+        batch.set(g, 2, e, edge[(e + 3) % edge.len()]);
+        batch.set(dt, 0, e, 1.0);
+    }
+    let mut native = Evaluator::new(&program, &schema, n).unwrap();
+    assert_eq!(native.backend(), "generated AVX2 code");
+    let mut kernels = Evaluator::new(&program, &schema, n).unwrap();
+    kernels.use_kernels();
+    native.reset_all(&batch);
+    kernels.reset_all(&batch);
+    let (want, got) = (kernels.eval(&batch), native.eval(&batch));
+    for (i, (x, y)) in got.terms.iter().zip(want.terms).enumerate() {
+        assert_eq!(
+            x.to_bits(),
+            y.to_bits(),
+            "term {}, env {}: native {x}, kernels {y}",
+            i / n,
+            i % n
+        );
+    }
+    // `1 / x` tells the zeros apart (clamped to ±1); which zero a tie of
+    // `0` and `-0` gives, Rust leaves open. g.x is NaN in env 2.
+    let at_nan: Vec<f32> = (0..4).map(|t| want.term(t)[2]).collect();
+    assert_eq!(at_nan, [1.0, 1.0, -1.0, 1.0]);
+}

@@ -21,7 +21,8 @@
 //! before their use: folding them into the arithmetic as memory operands
 //! was measured slower (249-259 us against 204-210 us for the study's reward
 //! over 4096 envs, before chains were interleaved), and so was a single
-//! `vmaxps` for `max(x, constant)` (233 us).
+//! `vmaxps` for `max(x, constant)` (233 us; 190-198 us against 185-188 us
+//! when measured again with the constant in a register).
 //!
 //! Every operation is the kernels' (`kernels.rs`) without fused
 //! multiply-add: the same IEEE operations in the same order, so the same
