@@ -37,6 +37,7 @@ mod shaping;
 mod slurm;
 mod state;
 mod stats;
+mod turns;
 
 pub use backend::{JobResult, local_sizing};
 pub use children::ignore_interrupts;

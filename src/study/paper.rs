@@ -40,7 +40,7 @@ const BOOTSTRAP_SEED: u64 = 2023;
 
 /// A plain verdict on one finding.
 #[derive(Debug)]
-enum Verdict {
+pub(super) enum Verdict {
     Reproduced(String),
     NotReproduced(String),
     NotComparable(String),
@@ -154,7 +154,7 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
         ),
         ("convergence", convergence_row(groups, input.smooth)),
         ("mean base height", height_row(groups)),
-        ("falls in fast turns", turns_row(groups)),
+        ("falls in fast turns", super::turns::row(groups)),
         (
             "shaping rewards during training",
             training_row(groups, input.smooth),
@@ -178,7 +178,8 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
          below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
          final baseline return the highest; height, when PBRS stands higher than DRS; fast \
          turns, when the baseline falls more often than both shaped variants in the \
-         fast-turn probes; {}; shaping functions, when under DRS every shaping function \
+         fast-turn probes, each by a one-sided Fisher's exact test at p < 0.05 (robots of \
+         every seed pooled); {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
          PBRS leaves them free to move); limits reached, when every variant played at the \
          paper's reach keeps {:.0} % of its speed and of its yaw rate.\n",
@@ -188,9 +189,9 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
     );
 }
 
-type Row = (String, String, Verdict);
+pub(super) type Row = (String, String, Verdict);
 
-fn by_variant<'a>(groups: &'a [Group<'a>]) -> Vec<(Shaping, &'a Group<'a>)> {
+pub(super) fn by_variant<'a>(groups: &'a [Group<'a>]) -> Vec<(Shaping, &'a Group<'a>)> {
     groups
         .iter()
         .filter_map(|g| variant(g).map(|v| (v, g)))
@@ -371,44 +372,6 @@ fn height_row(groups: &[Group]) -> Row {
         }
         (Some(p), Some(d)) => Verdict::NotReproduced(format!("PBRS {:.3} m below DRS", d - p)),
         _ => Verdict::NotComparable("needs DRS and PBRS runs".into()),
-    };
-    (paper, measured.join(", "), verdict)
-}
-
-/// The share of robots that fell in the two fast-turn probes, per variant.
-fn turn_falls(group: &Group) -> Option<f64> {
-    let rates: Vec<f64> = group
-        .runs
-        .iter()
-        .flat_map(|r| r.limits.iter().filter(|l| l.name.starts_with("fast turn")))
-        .map(|l| l.summary.fall_rate)
-        .collect();
-    Spread::of(&rates).map(|s| s.mean)
-}
-
-fn turns_row(groups: &[Group]) -> Row {
-    let paper = "the baseline's policies often fall in fast turns".to_string();
-    let falls: Vec<(Shaping, Option<f64>)> = by_variant(groups)
-        .into_iter()
-        .map(|(v, g)| (v, turn_falls(g)))
-        .collect();
-    let measured: Vec<String> = falls
-        .iter()
-        .map(|(v, f)| format!("{} {} %", v.label(), fixed(f.map(|f| f * 100.0), 1)))
-        .collect();
-    let of = |s: Shaping| falls.iter().find(|h| h.0 == s).and_then(|h| h.1);
-    let verdict = match (
-        of(Shaping::Off),
-        of(Shaping::Direct),
-        of(Shaping::Potential),
-    ) {
-        (Some(b), Some(d), Some(p)) if b > d && b > p => {
-            Verdict::Reproduced("the baseline falls most in fast turns".into())
-        }
-        (Some(_), Some(_), Some(_)) => {
-            Verdict::NotReproduced("the baseline does not fall most in fast turns".into())
-        }
-        _ => Verdict::NotComparable("needs all three variants".into()),
     };
     (paper, measured.join(", "), verdict)
 }
@@ -689,11 +652,11 @@ fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::run::PlaySummary;
 
-    fn run(group: &str, seed: u64, final_baseline: f64) -> RunData {
+    pub(in crate::study) fn run(group: &str, seed: u64, final_baseline: f64) -> RunData {
         let policy = PlaySummary {
             n_envs: 1,
             seconds: 1.0,
