@@ -11,7 +11,9 @@ use std::fmt::Write;
 use super::collect::{LIMIT_PROBES, PAPER_REACH, PAPER_REACH_PROBE, RunData};
 use super::figures::Group;
 use super::report::{ReportInput, spread};
-use super::stats::{Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval};
+use super::stats::{
+    SIGNIFICANCE, Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval,
+};
 use crate::check::Shaping;
 
 /// The paper's scale: seeds per variant, robots, iterations, steps per iteration.
@@ -178,7 +180,7 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
          below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
          final baseline return the highest; height, when PBRS stands higher than DRS; fast \
          turns, when the baseline falls more often than both shaped variants in the \
-         fast-turn probes, each by a one-sided Fisher's exact test at p < 0.05 (robots of \
+         fast-turn probes, each by a one-sided Fisher's exact test at p < {SIGNIFICANCE} (robots of \
          every seed pooled); {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
          PBRS leaves them free to move); limits reached, when every variant played at the \
@@ -262,9 +264,9 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
     variances.sort_by(|a, b| a.1.total_cmp(&b.1));
     let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
     let significance = match test {
-        Some(t) if t.p < 0.05 => "the variances differ (p < 0.05)",
-        Some(_) => "but the test does not tell the variances apart (p >= 0.05)",
-        None => "untested",
+        Some(t) if t.p < SIGNIFICANCE => format!("the variances differ (p < {SIGNIFICANCE})"),
+        Some(_) => format!("but the test does not tell the variances apart (p >= {SIGNIFICANCE})"),
+        None => "untested".to_string(),
     };
     // Strictly lowest: a tie is not the paper's finding.
     let lowest = variances[0].0 == Shaping::Potential && variances[1].1 > variances[0].1;

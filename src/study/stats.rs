@@ -130,6 +130,10 @@ pub fn brown_forsythe(groups: &[Vec<f64>]) -> Option<EqualVariances> {
     })
 }
 
+/// The level below which a test's p counts as a difference, in every
+/// verdict that rests on a test.
+pub const SIGNIFICANCE: f64 = 0.05;
+
 /// Fisher's exact test, one-sided: the probability, were both groups one
 /// population, that group a (`a` events of `a_n`) would get `a` or more of
 /// the `a + b` events (group b: `b` of `b_n`). `None` for an empty group.

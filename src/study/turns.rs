@@ -6,7 +6,7 @@
 use super::collect::LimitProbe;
 use super::figures::Group;
 use super::paper::{Row, Verdict, by_variant};
-use super::stats::fisher_greater;
+use super::stats::{SIGNIFICANCE, fisher_greater};
 use crate::check::Shaping;
 
 /// Robots that fell at least once in the two fast-turn probes, and robots
@@ -21,7 +21,8 @@ fn turn_falls(group: &Group) -> Option<(u64, u64)> {
 }
 
 /// Reproduced when the baseline falls more often than each shaped variant
-/// by more than chance allows (one-sided Fisher's exact test, p < 0.05):
+/// by more than chance allows (one-sided Fisher's exact test, p below
+/// [`SIGNIFICANCE`]):
 /// a robot or two of a few dozen is no finding.
 pub(super) fn row(groups: &[Group]) -> Row {
     let paper = "the baseline's policies often fall in fast turns".to_string();
@@ -51,7 +52,7 @@ pub(super) fn row(groups: &[Group]) -> Row {
             let (pd, pp) = (test(d), test(p));
             let tests =
                 format!("one-sided Fisher's exact test against DRS p = {pd:.2}, PBRS p = {pp:.2}");
-            if pd < 0.05 && pp < 0.05 {
+            if pd < SIGNIFICANCE && pp < SIGNIFICANCE {
                 Verdict::Reproduced(format!("the baseline falls most in fast turns ({tests})"))
             } else {
                 Verdict::NotReproduced(format!(
