@@ -177,8 +177,9 @@ fn native_code_gives_the_kernels_results() {
 
 /// `min` and `max` with a constant, where a NaN rule or a tie rule would
 /// show: the native code gives the kernels' bits on NaN and on zeros of
-/// both signs, with the constant on either side, elementwise and in
-/// reductions, and a NaN argument gives the other one (Rust's rule).
+/// both signs, with the constant on either side and inside a chain of
+/// arguments (and a reduction without one beside them), and a NaN argument
+/// gives the other one (Rust's rule).
 #[test]
 fn min_and_max_with_a_constant_agree_on_nan_and_signed_zeros() {
     if !cfg!(target_arch = "x86_64") || Isa::detect() != Isa::Avx2 {
@@ -205,6 +206,7 @@ reward reduction  1.0  clamp(1 / min(g), -1, 1)
         batch.set(g, 0, e, edge[e % edge.len()]);
         batch.set(g, 1, e, edge[(e / edge.len()) % edge.len()]);
         batch.set(g, 2, e, edge[(e + 3) % edge.len()]);
+        // Terms are scaled by dt; 0 (the blank batch's) would hide them.
         batch.set(dt, 0, e, 1.0);
     }
     let mut native = Evaluator::new(&program, &schema, n).unwrap();
