@@ -690,6 +690,17 @@ pub(super) mod tests {
         }
     }
 
+    /// The runs grouped as a bench groups them: baseline, DRS, PBRS.
+    pub(in crate::study) fn variant_groups(runs: &[RunData]) -> Vec<Group<'_>> {
+        ["baseline", "drs", "pbrs"]
+            .iter()
+            .map(|&label| Group {
+                label: label.into(),
+                runs: runs.iter().filter(|r| r.group == label).collect(),
+            })
+            .collect()
+    }
+
     #[test]
     fn a_baseline_left_out_is_shown_but_not_ordered() {
         let finals = [
@@ -701,13 +712,7 @@ pub(super) mod tests {
             .into_iter()
             .flat_map(|(g, finals)| (1..=3).zip(finals).map(move |(s, f)| run(g, s, f)))
             .collect();
-        let groups: Vec<Group> = ["baseline", "drs", "pbrs"]
-            .iter()
-            .map(|&label| Group {
-                label: label.into(),
-                runs: runs.iter().filter(|r| r.group == label).collect(),
-            })
-            .collect();
+        let groups = variant_groups(&runs);
         let (_, measured, verdict) = variance_row(&groups, true);
         assert!(
             measured.starts_with("baseline 25.000 (not converged, left out)"),

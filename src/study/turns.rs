@@ -97,13 +97,7 @@ mod tests {
             .zip(falls)
             .flat_map(|(g, (l, r))| (1..=2).map(move |s| run(g, s, l, r)))
             .collect();
-        let groups: Vec<Group> = ["baseline", "drs", "pbrs"]
-            .iter()
-            .map(|&label| Group {
-                label: label.into(),
-                runs: runs.iter().filter(|r| r.group == label).collect(),
-            })
-            .collect();
+        let groups = super::super::paper::tests::variant_groups(&runs);
         let (_, measured, verdict) = row(&groups);
         (measured, verdict)
     }
