@@ -20,6 +20,10 @@
 /// outside a checkout).
 pub const COMMIT: &str = env!("PBRSC_COMMIT");
 
+/// What `pbrsc --version` prints after the name: the release and [`COMMIT`],
+/// so that a binary says which sources it was built from.
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("PBRSC_COMMIT"), ")");
+
 #[cfg(test)]
 mod commit_tests {
     #[test]

@@ -64,7 +64,7 @@ pub struct StudyArgs {
     /// Build the report from the runs as they are (partial ones as far as they got); train nothing.
     #[arg(long, conflicts_with = "no_report")]
     pub report_only: bool,
-    /// Train, but make no report (for running a study in parts).
+    /// Train, and record each finished run (its policies played), but make no report (for running a study in parts).
     #[arg(long)]
     pub no_report: bool,
     /// Report: robots each policy is played on.

@@ -22,7 +22,7 @@ use std::process::ExitCode;
 
 /// Reward specs compiled to batched evaluators, a humanoid env and a PPO trainer.
 #[derive(Parser, Debug)]
-#[command(name = "pbrsc", version, about)]
+#[command(name = "pbrsc", version = pbrsc::VERSION, about)]
 pub struct Cli {
     /// When to colour diagnostics.
     #[arg(long, global = true, value_enum, default_value_t = ColorChoice::Auto)]

@@ -63,7 +63,8 @@ pub enum StudyOutcome {
 }
 
 /// Runs `study`: what is not finished is trained on the backend, then the
-/// report is built from the runs' files.
+/// report is built from the runs' files (without a report, the finished
+/// runs' records).
 pub fn run_study(
     study: &Study,
     options: &StudyOptions,
@@ -115,12 +116,52 @@ pub fn run_study(
     }
     failures(&study, &outcomes)?;
     if !options.report {
+        record_finished(&study, &planned, target, &probe, out)?;
         return Ok(StudyOutcome::Done { report: None });
     }
     let report = report(&study, &planned, target, &probe, options, out)?;
     Ok(StudyOutcome::Done {
         report: Some(report),
     })
+}
+
+/// `--no-report`: every finished run without a whole record gets one (its
+/// policies played), so that a study run in parts keeps its results where
+/// its run folders are lost. A record of the run up to the target is kept;
+/// one written part-way (`--report-only`) is made again.
+fn record_finished(
+    study: &Study,
+    planned: &[PlannedRun],
+    target: u64,
+    probe: &ProbeSettings,
+    out: &mut dyn Write,
+) -> Result<(), StudyError> {
+    let records = study.records_dir();
+    let mut unrecorded: Vec<PlannedRun> = Vec::new();
+    for run in planned {
+        if !matches!(RunState::of(&run.folder, target), RunState::Finished { .. }) {
+            continue;
+        }
+        // The folder is what a record is made from: a record it would not
+        // give (other probe settings, damaged) is made again, as a report does.
+        let whole = read_record(&records, run, target, probe)
+            .is_ok_and(|data| data.is_some_and(|data| data.policy_iteration >= target));
+        if !whole {
+            unrecorded.push(run.clone());
+        }
+    }
+    if unrecorded.is_empty() {
+        return Ok(());
+    }
+    let names: Vec<&str> = unrecorded.iter().map(|r| r.name.as_str()).collect();
+    let _ = writeln!(
+        out,
+        "recording {} (their policies played) in {}",
+        names.join(", "),
+        records.display()
+    );
+    collect(&unrecorded, target, probe, &records)?;
+    Ok(())
 }
 
 /// For a run without a folder: `Some` (how it stands) when its record holds

@@ -4,8 +4,9 @@
 //! with more seeds, where the run folder is not (run folders hold
 //! checkpoints of megabytes each; a record is a few hundred kilobytes).
 //!
-//! A record is written whenever a run is collected from its folder, and read
-//! for a planned run that has no folder. It is only taken for the run the
+//! A record is written whenever a run is collected from its folder (for a
+//! report, or when a study trained with `--no-report` ends), and read for a
+//! planned run that has no folder. It is only taken for the run the
 //! study plans: the same name, program, settings (but the thread count),
 //! iteration count and probe settings; anything else is refused with the
 //! difference named, never reported as if it were the planned run.

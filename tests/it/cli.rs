@@ -42,6 +42,14 @@ fn check_exits_0_on_clean_specs_and_1_on_errors() {
 }
 
 #[test]
+fn the_version_names_the_commit_built_from() {
+    let out = pbrsc(&["--version"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let want = format!("pbrsc {} ({})\n", env!("CARGO_PKG_VERSION"), pbrsc::COMMIT);
+    assert_eq!(text(&out.stdout), want);
+}
+
+#[test]
 fn check_reports_an_unreadable_file() {
     let out = pbrsc(&["check", "no/such/spec.reward"]);
     assert_eq!(out.status.code(), Some(1));

@@ -579,13 +579,33 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
         out,
         &["--seeds", "1", "--variants", "baseline,pbrs", "--no-report"],
     );
-    pbrsc_ok(&args);
+    let first = pbrsc_ok(&args);
+    // No report, but every finished run is recorded, so that a study run in
+    // parts keeps its results where its run folders are lost.
+    assert!(
+        first.contains("recording baseline-seed1, pbrs-seed1 (their policies played)"),
+        "{first}"
+    );
+    assert!(!out.join("report").exists());
+    // What a record says of its run's end (its bytes also hold wall times).
+    let record = |run: &str| {
+        let text = std::fs::read_to_string(out.join("records").join(format!("{run}.json")))
+            .unwrap_or_else(|e| panic!("{run}'s record: {e}"));
+        let record: Value = serde_json::from_str(&text).unwrap();
+        let data = &record["data"];
+        let end = ["policy_iteration", "final_baseline", "policy"].map(|k| data[k].clone());
+        assert!(end.iter().all(|v| !v.is_null()), "{end:?}");
+        end
+    };
+    let recorded = record("pbrs-seed1");
+    assert_eq!(record("baseline-seed1")[0], 2);
     let metrics =
         |run: &str| std::fs::read(out.join("runs").join(run).join("metrics.jsonl")).unwrap();
     let before = (metrics("baseline-seed1"), metrics("pbrs-seed1"));
     let stamp = started(out, "baseline-seed1");
-    // Again: nothing to train, nothing touched.
+    // Again: nothing to train, nothing touched, a whole record kept.
     let again = pbrsc_ok(&args);
+    assert!(!again.contains("recording"), "{again}");
     assert!(
         again.contains("baseline-seed1: finished at iteration 2, kept"),
         "{again}"
@@ -596,6 +616,19 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
     // A run killed after its first checkpoint continues from it.
     let pbrs = out.join("runs/pbrs-seed1");
     std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
+    // A report of it as it stands records it part-way.
+    let report_only: Vec<&str> = args
+        .iter()
+        .map(|a| {
+            if *a == "--no-report" {
+                "--report-only"
+            } else {
+                a
+            }
+        })
+        .collect();
+    pbrsc_ok(&report_only);
+    assert_eq!(record("pbrs-seed1")[0], 1);
     let resumed = pbrsc_ok(&args);
     assert!(
         resumed.contains("pbrs-seed1: resumed from iteration 1"),
@@ -607,6 +640,12 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
     let iterations: Vec<u64> = rows.iter().map(|r| r.iteration).collect();
     assert_eq!(iterations, [1, 2]);
     assert_eq!(started(out, "baseline-seed1"), stamp);
+    // Finished, it is recorded again: the same seed trains the same run.
+    assert!(
+        resumed.contains("recording pbrs-seed1 (their policies played)"),
+        "{resumed}"
+    );
+    assert_eq!(record("pbrs-seed1"), recorded);
     // A run that cannot continue fails clearly; the others are kept.
     std::fs::remove_file(pbrs.join("checkpoints/iter_000002.ckpt")).unwrap();
     std::fs::write(
