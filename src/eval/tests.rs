@@ -165,7 +165,7 @@ fn native_code_gives_the_kernels_results() {
             let spilled = probe.native.as_ref().map_or(0, |n| n.spill_slots());
             assert!(spilled > 0, "the every-op program should spill registers");
         }
-        for n in [256, 300] {
+        for n in [256, 264, 280, 300] {
             assert_native_matches_kernels(name, program, n);
         }
     }

@@ -1,5 +1,6 @@
 //! x86-64 AVX2 machine code for a flattened program: one loop over blocks of
-//! 8 lanes, every value in a ymm register, spilled by farthest next use.
+//! 8 or 16 lanes (one or two ymm registers per value), every value in
+//! registers, spilled by farthest next use.
 //!
 //! Register use of the generated function (System V; every register it
 //! touches is caller-saved, so it saves none):
@@ -14,8 +15,13 @@
 //! | rsi | the constant pool, 8 copies of each constant |
 //! | rax, rcx | the lane offset in bytes and its end |
 //! | r11 | a history column's pointer |
-//! | ymm0-10 | values |
+//! | ymm0-10 | values (with two vectors per value, ymm0-4 and ymm5-9) |
 //! | ymm11-15 | operands loaded from memory and temporaries |
+//!
+//! With two vectors per value every operation is emitted twice, once per
+//! vector (memory operands 32 bytes apart): two independent chains of the
+//! same instructions, so that more work is in flight in code whose terms
+//! are long chains of dependent operations.
 //!
 //! Operands that are not in a register are loaded into one (ymm13-15) just
 //! before their use: folding them into the arithmetic as memory operands
@@ -58,12 +64,16 @@ pub(crate) struct Machine {
     pub consts: Vec<u32>,
     /// The history columns, in the order of the pointer table.
     pub history: Vec<Col>,
-    /// Floats of the spill area (8 per slot).
+    /// Floats of the spill area (8 per vector of a slot).
     pub spill_len: usize,
+    /// Lanes of one block: 8 per vector of a value.
+    pub lanes: usize,
 }
 
 /// Values live in ymm0..ALLOCATABLE.
 const ALLOCATABLE: u8 = 11;
+/// Bytes of one vector.
+const VECTOR: i32 = 32;
 /// Where operands that are not in a register are loaded, per operand.
 const OPERAND: [u8; 3] = [15, 14, 13];
 /// Temporaries of multi-instruction operations (exp also uses 13 and 14: it
@@ -107,24 +117,32 @@ struct Gen<'f> {
     history_at: HashMap<(u32, u16, u8), i32>,
     /// Byte distance between signal columns.
     column_bytes: i64,
+    /// Vectors per value: 1 (blocks of 8 lanes) or 2 (16).
+    vectors: u8,
+    /// Register places for values, `ALLOCATABLE / vectors`; place `p` is
+    /// ymm `p + h * places` in vector `h`.
+    places: u8,
     loc: Vec<Loc>,
     /// Spill slot of each value once it has one (a value is stored once).
     slot: Vec<Option<u32>>,
     n_slots: u32,
-    /// What each allocatable register holds.
-    holder: [Option<Id>; ALLOCATABLE as usize],
+    /// What each register place holds.
+    holder: Vec<Option<Id>>,
     /// Positions in the order where each value is an operand, ascending.
     uses: Vec<Vec<u32>>,
     /// Register columns each value is written to.
     outputs: HashMap<Id, Vec<u32>>,
 }
 
-/// Generates the loop for `flat` over signal columns `stride` lanes apart;
-/// `None` when an operation has no native form or an offset does not fit.
-pub(crate) fn generate(flat: &Flat, stride: usize) -> Option<Machine> {
+/// Generates the loop for `flat` over signal columns `stride` lanes apart,
+/// in blocks of `vectors` (1 or 2) vectors of 8 lanes; `None` when an
+/// operation has no native form or an offset does not fit.
+pub(crate) fn generate(flat: &Flat, stride: usize, vectors: u8) -> Option<Machine> {
+    assert!(matches!(vectors, 1 | 2), "{vectors} vectors per value");
     if !flat.ops.iter().all(supports) {
         return None;
     }
+    let places = ALLOCATABLE / vectors;
     let mut uses = vec![Vec::new(); flat.ops.len()];
     for (at, &id) in flat.order.iter().enumerate() {
         for operand in flat.ops[id as usize].operands() {
@@ -143,10 +161,12 @@ pub(crate) fn generate(flat: &Flat, stride: usize) -> Option<Machine> {
         history: Vec::new(),
         history_at: HashMap::new(),
         column_bytes: (stride * 4) as i64,
+        vectors,
+        places,
         loc: vec![Loc::Nowhere; flat.ops.len()],
         slot: vec![None; flat.ops.len()],
         n_slots: 0,
-        holder: [None; ALLOCATABLE as usize],
+        holder: vec![None; places as usize],
         uses,
         outputs,
     };
@@ -158,8 +178,10 @@ pub(crate) fn generate(flat: &Flat, stride: usize) -> Option<Machine> {
     // Outputs that are inputs (a one-column reduction of a signal, say).
     for &(reg, id) in &flat.outputs {
         if let Op::Input(col) = flat.ops[id as usize] {
-            g.load_input(OPERAND[0], col)?;
-            g.store_output(OPERAND[0], reg)?;
+            for h in 0..vectors {
+                g.load_input(OPERAND[0], col, h)?;
+                g.store_output(OPERAND[0], reg, h)?;
+            }
         }
     }
     g.epilogue();
@@ -169,7 +191,8 @@ pub(crate) fn generate(flat: &Flat, stride: usize) -> Option<Machine> {
         entry,
         consts: g.consts,
         history: g.history,
-        spill_len: g.n_slots as usize * 8,
+        spill_len: g.n_slots as usize * 8 * vectors as usize,
+        lanes: 8 * vectors as usize,
     })
 }
 
@@ -189,9 +212,10 @@ impl Gen<'_> {
     }
 
     fn epilogue(&mut self) {
+        let block = VECTOR * self.vectors as i32;
         dynasm!(self.asm
             ; .arch x64
-            ; add rax, 32
+            ; add rax, block
             ; cmp rax, rcx
             ; jb ->block
             ; vzeroupper
@@ -214,10 +238,12 @@ impl Gen<'_> {
         self.constant(x.to_bits())
     }
 
-    fn load_input(&mut self, dst: u8, col: Col) -> Option<()> {
+    /// Vector `h` of input `col` into `dst`.
+    fn load_input(&mut self, dst: u8, col: Col, h: u8) -> Option<()> {
+        let half = VECTOR * h as i32;
         match col {
             Col::Signal(k) => {
-                let at = self.signal_offset(k)?;
+                let at = self.signal_offset(k)?.checked_add(half)?;
                 dynasm!(self.asm ; .arch x64 ; vmovups Ry(dst), [r8 + rax + at]);
             }
             Col::Hist { .. } => {
@@ -225,7 +251,7 @@ impl Gen<'_> {
                 dynasm!(self.asm
                     ; .arch x64
                     ; mov r11, QWORD [r9 + at]
-                    ; vmovups Ry(dst), [r11 + rax]
+                    ; vmovups Ry(dst), [r11 + rax + half]
                 );
             }
             Col::Const(x) => {
@@ -254,10 +280,23 @@ impl Gen<'_> {
         i32::try_from(k as i64 * self.column_bytes).ok()
     }
 
-    fn store_output(&mut self, src: u8, reg: u32) -> Option<()> {
-        let at = i32::try_from(reg as usize * CHUNK * 4).ok()?;
+    /// Vector `h` of `src` into register column `reg`.
+    fn store_output(&mut self, src: u8, reg: u32, h: u8) -> Option<()> {
+        let at = i32::try_from(reg as usize * CHUNK * 4)
+            .ok()?
+            .checked_add(VECTOR * h as i32)?;
         dynasm!(self.asm ; .arch x64 ; vmovups [r10 + rax + at], Ry(src));
         Some(())
+    }
+
+    /// The register of vector `h` of the value in place `p`.
+    fn reg(&self, p: u8, h: u8) -> u8 {
+        p + h * self.places
+    }
+
+    /// Byte offset of vector `h` of spill slot `s`.
+    fn spill_offset(&self, s: u32, h: u8) -> i32 {
+        ((s * self.vectors as u32 + h as u32) * VECTOR as u32) as i32
     }
 
     fn next_use(&self, id: Id, after: u32) -> u32 {
@@ -266,17 +305,18 @@ impl Gen<'_> {
         uses.get(i).copied().unwrap_or(u32::MAX)
     }
 
-    /// A register for operand `k` of the operation at `at`.
-    fn operand(&mut self, id: Id, k: usize) -> Option<u8> {
+    /// A register holding vector `h` of operand `k`, which is at `loc`
+    /// (where it was when its operation began).
+    fn operand(&mut self, id: Id, loc: Loc, k: usize, h: u8) -> Option<u8> {
         match self.flat.ops[id as usize] {
             Op::Input(col) => {
-                self.load_input(OPERAND[k], col)?;
+                self.load_input(OPERAND[k], col, h)?;
                 Some(OPERAND[k])
             }
-            _ => match self.loc[id as usize] {
-                Loc::Reg(r) => Some(r),
+            _ => match loc {
+                Loc::Reg(p) => Some(self.reg(p, h)),
                 Loc::Spilled(s) => {
-                    let at = (s * 32) as i32;
+                    let at = self.spill_offset(s, h);
                     let dst = OPERAND[k];
                     dynasm!(self.asm ; .arch x64 ; vmovups Ry(dst), [rdx + at]);
                     Some(dst)
@@ -286,34 +326,36 @@ impl Gen<'_> {
         }
     }
 
-    /// A free value register, spilling the value needed farthest ahead.
+    /// A free register place, spilling the value needed farthest ahead.
     fn destination(&mut self, at: u32) -> u8 {
-        if let Some(r) = self.holder.iter().position(Option::is_none) {
-            return r as u8;
+        if let Some(p) = self.holder.iter().position(Option::is_none) {
+            return p as u8;
         }
-        let (r, victim) = (0..ALLOCATABLE)
-            .map(|r| {
+        let (p, victim) = (0..self.places)
+            .map(|p| {
                 (
-                    r,
-                    self.holder[r as usize].expect("every register holds a value"),
+                    p,
+                    self.holder[p as usize].expect("every place holds a value"),
                 )
             })
             .max_by_key(|&(_, v)| self.next_use(v, at))
-            .expect("registers to choose from");
+            .expect("places to choose from");
         let slot = match self.slot[victim as usize] {
             Some(s) => s,
             None => {
                 let s = self.n_slots;
                 self.n_slots += 1;
                 self.slot[victim as usize] = Some(s);
-                let offset = (s * 32) as i32;
-                dynasm!(self.asm ; .arch x64 ; vmovups [rdx + offset], Ry(r));
+                for h in 0..self.vectors {
+                    let (offset, r) = (self.spill_offset(s, h), self.reg(p, h));
+                    dynasm!(self.asm ; .arch x64 ; vmovups [rdx + offset], Ry(r));
+                }
                 s
             }
         };
         self.loc[victim as usize] = Loc::Spilled(slot);
-        self.holder[r as usize] = None;
-        r
+        self.holder[p as usize] = None;
+        p
     }
 
     /// Computes the value at position `at` of the order.
@@ -321,22 +363,44 @@ impl Gen<'_> {
         let id = self.flat.order[at];
         let op = self.flat.ops[id as usize];
         let operands = op.operands();
-        let mut regs = [0u8; 3];
-        for (k, &o) in operands.iter().enumerate() {
-            regs[k] = self.operand(o, k)?;
-        }
-        // Operands read here for the last time give up their registers
-        // first; the destination may be one of them (the last instruction
-        // of an operation is the only one that writes it).
+        let locs: Vec<Loc> = operands.iter().map(|&o| self.loc[o as usize]).collect();
+        // Operands read here for the last time give up their places first;
+        // the destination may be one of them, or a place whose value is
+        // spilled here and read from its register: the last instruction of
+        // an operation is the only one that writes it, and a vector's
+        // instructions touch only that vector's registers.
         for &o in &operands {
             if self.uses[o as usize].last() == Some(&(at as u32))
-                && let Loc::Reg(r) = self.loc[o as usize]
+                && let Loc::Reg(p) = self.loc[o as usize]
             {
-                self.holder[r as usize] = None;
+                self.holder[p as usize] = None;
                 self.loc[o as usize] = Loc::Nowhere;
             }
         }
-        let d = self.destination(at as u32);
+        let p = self.destination(at as u32);
+        for h in 0..self.vectors {
+            let mut regs = [0u8; 3];
+            for (k, (&o, &loc)) in operands.iter().zip(&locs).enumerate() {
+                regs[k] = self.operand(o, loc, k, h)?;
+            }
+            self.emit(op, self.reg(p, h), regs);
+        }
+        self.loc[id as usize] = Loc::Reg(p);
+        self.holder[p as usize] = Some(id);
+        for reg in self.outputs.get(&id).cloned().unwrap_or_default() {
+            for h in 0..self.vectors {
+                self.store_output(self.reg(p, h), reg, h)?;
+            }
+        }
+        if self.uses[id as usize].is_empty() {
+            self.holder[p as usize] = None;
+            self.loc[id as usize] = Loc::Nowhere;
+        }
+        Some(())
+    }
+
+    /// The instructions of `op` on one vector: operands in `regs`, result in `d`.
+    fn emit(&mut self, op: Op, d: u8, regs: [u8; 3]) {
         match op {
             Op::Unary(u, _) => self.unary(u, d, regs[0]),
             Op::Binary(b, _, _) => self.binary(b, d, regs[0], regs[1]),
@@ -351,16 +415,6 @@ impl Gen<'_> {
             }
             Op::Input(_) => unreachable!("inputs are not scheduled"),
         }
-        self.loc[id as usize] = Loc::Reg(d);
-        self.holder[d as usize] = Some(id);
-        for reg in self.outputs.get(&id).cloned().unwrap_or_default() {
-            self.store_output(d, reg)?;
-        }
-        if self.uses[id as usize].is_empty() {
-            self.holder[d as usize] = None;
-            self.loc[id as usize] = Loc::Nowhere;
-        }
-        Some(())
     }
 
     /// Zero in every lane of `r`. Comparisons are the predicate mnemonics
