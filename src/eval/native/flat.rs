@@ -148,7 +148,9 @@ pub(crate) fn flatten(code: &Code) -> Flat {
 /// operations): for the study's reward over 4096 envs, one chain at a time
 /// took 210 us, two 182-186 us, three 201 us, four 203 us, six 190 us and all
 /// eleven 223 us (more values live, more spills); pairing chains by length
-/// instead of by output order was slower too (213-237 us).
+/// instead of by output order was slower too (213-237 us). With blocks of 16
+/// lanes (every chain twice in flight) two still beat one: 141-164 us
+/// against 161-169 us, three runs of each in turn.
 const INTERLEAVED: usize = 2;
 
 /// Depth-first, operands before their user, from each output in turn; then
