@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use super::StudyError;
 use super::backend::{JobCommand, JobOutcome, JobResult, local_sizing};
 use super::collect::{ProbeSettings, RunData, collect, has_checkpoint};
-use super::local::run_local;
+use super::local::{Finished, run_local};
 use super::plan::{PlannedRun, Study, absolute, utf8};
 use super::record::{read_record, record_path};
 use super::report::{ReportInput, write_report};
@@ -104,7 +104,12 @@ pub fn run_study(
         };
         let _ = writeln!(out, "{}: {described}", run.name);
     }
-    let outcomes = train(&study, &todo, options, interrupt, out)?;
+    // Each run is recorded as soon as its job finishes (on this machine), so
+    // that its results outlive a study stopped later, and its folder.
+    let mut record = |index: usize, out: &mut dyn Write| {
+        record_finished(&study, [todo[index]], target, &probe, out)
+    };
+    let outcomes = train(&study, &todo, options, interrupt, &mut record, out)?;
     if outcomes.iter().any(|o| o.result == JobResult::Interrupted)
         || outcomes.iter().any(|o| o.result == JobResult::NotStarted)
     {
@@ -125,20 +130,20 @@ pub fn run_study(
     })
 }
 
-/// `--no-report`: every finished run without a whole record gets one (its
+/// Every finished run of `runs` without a whole record gets one (its
 /// policies played), so that a study run in parts keeps its results where
 /// its run folders are lost. A record of the run up to the target is kept;
 /// one written part-way (`--report-only`) is made again.
-fn record_finished(
+fn record_finished<'a>(
     study: &Study,
-    planned: &[PlannedRun],
+    runs: impl IntoIterator<Item = &'a PlannedRun>,
     target: u64,
     probe: &ProbeSettings,
     out: &mut dyn Write,
 ) -> Result<(), StudyError> {
     let records = study.records_dir();
     let mut unrecorded: Vec<PlannedRun> = Vec::new();
-    for run in planned {
+    for run in runs {
         if !matches!(RunState::of(&run.folder, target), RunState::Finished { .. }) {
             continue;
         }
@@ -215,11 +220,14 @@ fn with_absolute_paths(study: &Study) -> Result<Study, StudyError> {
 }
 
 /// Runs `todo` on the backend (or follows a Slurm job already working on them).
+/// Trains `todo` on the backend; `finished` is called for each job of the
+/// local backend that finishes (Slurm's runs are recorded when the study ends).
 fn train(
     study: &Study,
     todo: &[&PlannedRun],
     options: &StudyOptions,
     interrupt: &AtomicBool,
+    finished: Finished<'_>,
     out: &mut dyn Write,
 ) -> Result<Vec<JobOutcome>, StudyError> {
     let slurm_dir = study.out.join("slurm");
@@ -260,7 +268,7 @@ fn train(
                 todo.len()
             );
             let commands = commands(study, todo, threads, &exe, options.nice)?;
-            run_local(&commands, parallel, interrupt, out)
+            run_local(&commands, parallel, interrupt, finished, out)
         }
         Backend::Slurm(slurm) => {
             if let Some(job) = active_job(&slurm_dir)? {

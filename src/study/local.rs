@@ -28,6 +28,7 @@ pub(crate) fn run_local(
     jobs: &[JobCommand],
     parallel: usize,
     interrupt: &AtomicBool,
+    finished: Finished<'_>,
     out: &mut dyn Write,
 ) -> Result<Vec<JobOutcome>, StudyError> {
     let mut outcomes: Vec<JobOutcome> = jobs
@@ -65,11 +66,15 @@ pub(crate) fn run_local(
         if running.is_empty() {
             break;
         }
-        running = reap(running, jobs, &mut outcomes, &mut done, out)?;
+        running = reap(running, jobs, &mut outcomes, &mut done, finished, out)?;
         std::thread::sleep(Duration::from_millis(100));
     }
     Ok(outcomes)
 }
+
+/// What is done with a job that finished (by its index), while the others
+/// run on; an error is printed, and the others go on.
+pub(crate) type Finished<'a> = &'a mut dyn FnMut(usize, &mut dyn Write) -> Result<(), StudyError>;
 
 /// Records the jobs that have ended; returns those still running.
 fn reap(
@@ -77,6 +82,7 @@ fn reap(
     jobs: &[JobCommand],
     outcomes: &mut [JobOutcome],
     done: &mut usize,
+    finished: Finished<'_>,
     out: &mut dyn Write,
 ) -> Result<Vec<Running>, StudyError> {
     let mut still = Vec::with_capacity(running.len());
@@ -93,6 +99,11 @@ fn reap(
                     jobs.len(),
                     result.describe()
                 );
+                if result == JobResult::Finished
+                    && let Err(e) = finished(job.index, out)
+                {
+                    let _ = writeln!(out, "warning: {name}: {}", crate::errors::chain(&e));
+                }
                 outcomes[job.index].result = result;
             }
             Ok(None) => still.push(job),

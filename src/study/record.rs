@@ -4,8 +4,9 @@
 //! with more seeds, where the run folder is not (run folders hold
 //! checkpoints of megabytes each; a record is a few hundred kilobytes).
 //!
-//! A record is written whenever a run is collected from its folder (for a
-//! report, or when a study trained with `--no-report` ends), and read for a
+//! A record is written whenever a run is collected from its folder: for a
+//! report, as soon as its job finishes on the local backend, and for every
+//! finished run when a study made with `--no-report` ends. It is read for a
 //! planned run that has no folder. It is only taken for the run the
 //! study plans: the same name, program, settings (but the thread count),
 //! iteration count and probe settings; anything else is refused with the

@@ -580,12 +580,12 @@ fn a_study_run_again_keeps_finished_runs_and_resumes_stopped_ones() {
         &["--seeds", "1", "--variants", "baseline,pbrs", "--no-report"],
     );
     let first = pbrsc_ok(&args);
-    // No report, but every finished run is recorded, so that a study run in
-    // parts keeps its results where its run folders are lost.
-    assert!(
-        first.contains("recording baseline-seed1, pbrs-seed1 (their policies played)"),
-        "{first}"
-    );
+    // No report, but every run is recorded as its job finishes, so that a
+    // study run in parts keeps its results where its run folders are lost.
+    for run in ["baseline-seed1", "pbrs-seed1"] {
+        let line = format!("recording {run} (their policies played)");
+        assert!(first.contains(&line), "{first}");
+    }
     assert!(!out.join("report").exists());
     // What a record says of its run's end (its bytes also hold wall times).
     let record = |run: &str| {
