@@ -164,18 +164,22 @@ def reward(rounds, pbrsc):
     worst = torch_reward.check_against_pbrsc(str(pbrsc), str(ROOT / "specs" / "pbrs.reward"))
     if worst > 1e-4:
         raise PeersError(f"the PyTorch reward differs from `pbrsc eval` by {worst:.1e} (relative): not the same reward")
-    eager, compiled, compile_s, ours = [], [], [], []
+    # pbrsc's evaluator runs on one thread; PyTorch is measured on two (its
+    # best here) and on one (the same resources as pbrsc).
+    eager, compiled, compiled_1, compile_s, ours = [], [], [], [], []
     for _ in range(rounds):
         e, c, s = torch_reward.measure(2)
         eager.append(e)
         compiled.append(c)
         compile_s.append(s)
+        compiled_1.append(torch_reward.measure(1)[1])
         ours.append(pbrsc_keyed("eval", 1)["compiled"])
     print("\nreward: PBRS variant of specs/shaped.reward, 11 terms, 4096 envs, one step "
           f"(PyTorch agrees with `pbrsc eval` term by term to {worst:.0e})")
     print(f"  legged_gym-style eager PyTorch (2 threads) {span(eager, ms):>18}   pbrsc {ratio_span(eager, ours)} faster")
     print(f"  torch.compile of it (2 threads)            {span(compiled, ms):>18}   pbrsc {ratio_span(compiled, ours)} faster"
           f"   (compiling took {span(compile_s, lambda s: f'{s:.1f} s')})")
+    print(f"  torch.compile of it (1 thread)             {span(compiled_1, ms):>18}   pbrsc {ratio_span(compiled_1, ours)} faster")
     print(f"  pbrsc compiled evaluator (1 thread)        {span(ours, ms):>18}")
 
 
