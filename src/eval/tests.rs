@@ -161,9 +161,14 @@ fn native_code_gives_the_kernels_results() {
             continue; // an operation without a native form: the kernels run it
         }
         native_programs += 1;
+        let (narrow, wide) = probe.native.as_ref().map(|n| n.spill_slots()).unwrap();
+        assert!(wide.is_some(), "{name}: no code for blocks of 16 lanes");
         if name == "every op" {
-            let spilled = probe.native.as_ref().map_or(0, |n| n.spill_slots());
-            assert!(spilled > 0, "the every-op program should spill registers");
+            assert!(narrow > 0, "the every-op program should spill registers");
+            assert!(
+                wide > Some(narrow),
+                "two vectors a value: fewer places, more spills"
+            );
         }
         for n in [256, 264, 280, 300] {
             assert_native_matches_kernels(name, program, n);

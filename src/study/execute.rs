@@ -219,9 +219,10 @@ fn with_absolute_paths(study: &Study) -> Result<Study, StudyError> {
     Ok(study)
 }
 
-/// Runs `todo` on the backend (or follows a Slurm job already working on them).
-/// Trains `todo` on the backend; `finished` is called for each job of the
-/// local backend that finishes (Slurm's runs are recorded when the study ends).
+/// Runs `todo` on the backend (or follows a Slurm job already working on
+/// them); `finished` is called for each job of the local backend that
+/// finishes (Slurm's runs are recorded by the report, or when a study
+/// without one ends).
 fn train(
     study: &Study,
     todo: &[&PlannedRun],

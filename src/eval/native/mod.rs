@@ -87,10 +87,12 @@ impl Native {
         })
     }
 
-    /// Values the code of 8-lane blocks stores to its spill area (a test's probe).
+    /// Values the code of 8-lane blocks and that of 16-lane blocks (`None`
+    /// when there is none) store to their spill areas (a test's probe).
     #[cfg(test)]
-    pub fn spill_slots(&self) -> usize {
-        self.narrow.spill_len / 8
+    pub fn spill_slots(&self) -> (usize, Option<usize>) {
+        let wide = self.wide.as_ref().map(|w| w.spill_len / w.lanes);
+        (self.narrow.spill_len / self.narrow.lanes, wide)
     }
 
     /// Runs the program over the chunk of `frame`, leaving the output
@@ -176,7 +178,7 @@ impl Native {
     }
 
     #[cfg(test)]
-    pub fn spill_slots(&self) -> usize {
+    pub fn spill_slots(&self) -> (usize, Option<usize>) {
         match *self {}
     }
 }
