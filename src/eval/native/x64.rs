@@ -240,10 +240,10 @@ impl Gen<'_> {
 
     /// Vector `h` of input `col` into `dst`.
     fn load_input(&mut self, dst: u8, col: Col, h: u8) -> Option<()> {
-        let half = VECTOR * h as i32;
+        let vector_at = VECTOR * h as i32;
         match col {
             Col::Signal(k) => {
-                let at = self.signal_offset(k)?.checked_add(half)?;
+                let at = self.signal_offset(k)?.checked_add(vector_at)?;
                 dynasm!(self.asm ; .arch x64 ; vmovups Ry(dst), [r8 + rax + at]);
             }
             Col::Hist { .. } => {
@@ -251,7 +251,7 @@ impl Gen<'_> {
                 dynasm!(self.asm
                     ; .arch x64
                     ; mov r11, QWORD [r9 + at]
-                    ; vmovups Ry(dst), [r11 + rax + half]
+                    ; vmovups Ry(dst), [r11 + rax + vector_at]
                 );
             }
             Col::Const(x) => {
