@@ -5,7 +5,8 @@
 //! (asserted); ratios are against the fastest of them, measured in this run.
 //!
 //! Run: `cargo bench --bench eval`; `-- --peers` prints only the compiled
-//! evaluator's time as `peers compiled SECONDS` (for `benches/peers/run.py`).
+//! evaluator's times as `peers compiled SECONDS` (one thread) and `peers
+//! compiled_2 SECONDS` (two) for `benches/peers/run.py`.
 
 #[path = "support/timing.rs"]
 mod timing;
@@ -148,12 +149,25 @@ fn main() {
         black_box(evaluator.eval(black_box(batch)));
     });
     let backend = evaluator.backend();
+    // Two tasks in a pool of two threads (the physics' split in training).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a pool of 2 threads");
+    evaluator.set_threads(2);
+    let two_threads = pool.install(|| {
+        timing::median_time(9, min_sample, || {
+            black_box(evaluator.eval(black_box(batch)));
+        })
+    });
+    evaluator.set_threads(1);
     evaluator.use_kernels();
     let kernels_time = timing::median_time(9, min_sample, || {
         black_box(evaluator.eval(black_box(batch)));
     });
     if peers {
         println!("peers compiled {:.9}", compiled_time.as_secs_f64());
+        println!("peers compiled_2 {:.9}", two_threads.as_secs_f64());
         return;
     }
     let hand: Vec<(String, Duration)> = variants(&layout)
@@ -176,6 +190,7 @@ fn main() {
         compiled: &compiled,
         backend,
         time: compiled_time,
+        two_threads,
         kernels: kernels_time,
     };
     report(&compiled, &hand, tree_walk);
@@ -186,6 +201,8 @@ struct Timed<'a> {
     compiled: &'a pbrsc::Compiled,
     backend: &'static str,
     time: Duration,
+    /// The default backend, in two tasks on two threads.
+    two_threads: Duration,
     kernels: Duration,
 }
 
@@ -195,7 +212,7 @@ fn report(timed: &Timed, hand: &[(String, Duration)], tree_walk: Duration) {
     let row = |name: &str, t: Duration| {
         let per_env = t.as_secs_f64() * 1e9 / N_ENVS as f64;
         println!(
-            "  {name:<44} {:>10}  {per_env:>7.1} ns/env",
+            "  {name:<52} {:>10}  {per_env:>7.1} ns/env",
             timing::pretty(t)
         );
     };
@@ -210,6 +227,10 @@ fn report(timed: &Timed, hand: &[(String, Duration)], tree_walk: Duration) {
         &format!("compiled evaluator ({})", timed.backend),
         compiled_time,
     );
+    row(
+        &format!("compiled evaluator ({}), 2 threads", timed.backend),
+        timed.two_threads,
+    );
     let kernels = format!("compiled evaluator ({})", pbrsc::eval::kernel_isa());
     row(&format!("{kernels} kernels"), timed.kernels);
     for (name, t) in hand {
@@ -223,6 +244,10 @@ fn report(timed: &Timed, hand: &[(String, Duration)], tree_walk: Duration) {
     println!(
         "  compiled / fastest hand-written ({fastest}): {:.2}x   (goal: at most 1.25x)",
         ratio(compiled_time, *best)
+    );
+    println!(
+        "  1 thread / 2 threads: {:.2}x",
+        ratio(compiled_time, timed.two_threads)
     );
     println!(
         "  tree walk / compiled: {:.1}x   (goal: at least 8x)",

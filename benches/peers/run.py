@@ -164,22 +164,24 @@ def reward(rounds, pbrsc):
     worst = torch_reward.check_against_pbrsc(str(pbrsc), str(ROOT / "specs" / "pbrs.reward"))
     if worst > 1e-4:
         raise PeersError(f"the PyTorch reward differs from `pbrsc eval` by {worst:.1e} (relative): not the same reward")
-    # pbrsc's evaluator runs on one thread; PyTorch is measured on two (its
-    # best here) and on one (the same resources as pbrsc).
-    eager, compiled, compiled_1, compile_s, ours = [], [], [], [], []
+    # Each side on two threads (PyTorch's best here) and on one.
+    eager, compiled, compiled_1, compile_s, ours, ours_2 = [], [], [], [], [], []
     for _ in range(rounds):
         e, c, s = torch_reward.measure(2)
         eager.append(e)
         compiled.append(c)
         compile_s.append(s)
         compiled_1.append(torch_reward.measure(1)[1])
-        ours.append(pbrsc_keyed("eval", 1)["compiled"])
+        times = pbrsc_keyed("eval", 1)
+        ours.append(times["compiled"])
+        ours_2.append(times["compiled_2"])
     print("\nreward: PBRS variant of specs/shaped.reward, 11 terms, 4096 envs, one step "
           f"(PyTorch agrees with `pbrsc eval` term by term to {worst:.0e})")
-    print(f"  legged_gym-style eager PyTorch (2 threads) {span(eager, ms):>18}   pbrsc {ratio_span(eager, ours)} faster")
-    print(f"  torch.compile of it (2 threads)            {span(compiled, ms):>18}   pbrsc {ratio_span(compiled, ours)} faster"
+    print(f"  legged_gym-style eager PyTorch (2 threads) {span(eager, ms):>18}   pbrsc {ratio_span(eager, ours_2)} faster (2 threads)")
+    print(f"  torch.compile of it (2 threads)            {span(compiled, ms):>18}   pbrsc {ratio_span(compiled, ours_2)} faster (2 threads)"
           f"   (compiling took {span(compile_s, lambda s: f'{s:.1f} s')})")
-    print(f"  torch.compile of it (1 thread)             {span(compiled_1, ms):>18}   pbrsc {ratio_span(compiled_1, ours)} faster")
+    print(f"  torch.compile of it (1 thread)             {span(compiled_1, ms):>18}   pbrsc {ratio_span(compiled_1, ours)} faster (1 thread)")
+    print(f"  pbrsc compiled evaluator (2 threads)       {span(ours_2, ms):>18}")
     print(f"  pbrsc compiled evaluator (1 thread)        {span(ours, ms):>18}")
 
 

@@ -31,8 +31,10 @@ impl SpecEnv {
     /// for the env's schema.
     pub fn new(env: HumanoidEnv, program: &Program) -> Result<Self, EnvError> {
         let schema = env.schema();
-        let evaluator = Evaluator::new(program, schema, env.n_envs())
+        let mut evaluator = Evaluator::new(program, schema, env.n_envs())
             .map_err(|e| EnvError::Schema(format!("the reward spec does not fit the env: {e}")))?;
+        // The reward's lanes split over the physics' threads (the same results).
+        evaluator.set_threads(env.threads());
         let lookup = |name: &str| {
             schema
                 .lookup(name)
@@ -116,7 +118,8 @@ impl SpecEnv {
     }
 
     fn finish_step(&mut self) -> Step<'_> {
-        let rewards = self.evaluator.eval(self.env.signals());
+        let (env, evaluator) = (&self.env, &mut self.evaluator);
+        let rewards = env.in_pool(|| evaluator.eval(env.signals()));
         self.reward.copy_from_slice(rewards.total);
         self.term_rewards.copy_from_slice(rewards.terms);
         self.copy_flags();

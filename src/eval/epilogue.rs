@@ -2,8 +2,20 @@
 
 use super::codegen::{CHUNK, Code, Col};
 use super::kernels::{Frame, Src};
+use super::lanes::Lanes;
 use crate::check::Form;
 use crate::ir::{Handle, Program};
+
+/// What the epilogue writes, shared by the tasks of one evaluation (each
+/// writes its own lanes; see `lanes.rs`).
+pub(crate) struct Outputs<'a> {
+    /// `[term][env]`
+    pub terms: Lanes<'a>,
+    /// `[env]`
+    pub total: Lanes<'a>,
+    /// `[potential][env]`: each potential's value at the last signals seen.
+    pub potentials: Lanes<'a>,
+}
 
 /// How one term turns its value column into reward.
 #[derive(Clone, Copy, Debug)]
@@ -63,19 +75,14 @@ pub(crate) fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usiz
 }
 
 impl Epilogue {
-    /// Term rewards and the total for one chunk; updates previous potentials.
+    /// Term rewards and the total for the frame's lanes (`[term][env]` and
+    /// `[env]` of `n` envs); updates previous potentials (`[potential][env]`).
     #[inline(always)]
-    pub(crate) fn apply(
-        &self,
-        regs: &[f32],
-        frame: &Frame,
-        potentials: &mut [f32],
-        out_terms: &mut [f32],
-        total: &mut [f32],
-        n: usize,
-    ) {
+    pub(crate) fn apply(&self, regs: &[f32], frame: &Frame, out: &Outputs, n: usize) {
         let (start, len) = (frame.start, frame.len);
-        let total = &mut total[start..start + len];
+        // SAFETY (here and below): the frame's lanes are its task's, and
+        // each output slice is made once per chunk.
+        let total = unsafe { out.total.slice_mut(start, len) };
         total.fill(0.0);
         let mut value_buf = [0.0f32; CHUNK];
         let mut dt_buf = [0.0f32; CHUNK];
@@ -98,16 +105,16 @@ impl Epilogue {
                     continue;
                 }
                 let value = materialize(frame.read(run.value, regs), &mut value_buf, len);
-                let out = &mut out_terms[t * n + start..][..len];
+                let term = unsafe { out.terms.slice_mut(t * n + start, len) };
                 match (run.form, run.potential) {
                     (Form::Potential, Some(p)) => {
-                        let previous = &mut potentials[p * n + start..][..len];
+                        let previous = unsafe { out.potentials.slice_mut(p * n + start, len) };
                         let done = done.expect("a program with potentials reads `done`");
-                        potential_rewards(out, value, previous, done, run.weight, self.gamma_s);
+                        potential_rewards(term, value, previous, done, run.weight, self.gamma_s);
                     }
-                    _ => direct_rewards(out, value, dt, run.weight),
+                    _ => direct_rewards(term, value, dt, run.weight),
                 }
-                for (s, &o) in total.iter_mut().zip(out.iter()) {
+                for (s, &o) in total.iter_mut().zip(term.iter()) {
                     *s += o;
                 }
             }

@@ -3,7 +3,7 @@
 
 use super::codegen::{CHUNK, Code, Col, OpKind};
 use super::fastmath;
-use super::state::History;
+use super::state::HistoryView;
 use crate::ir::{BinOp, ReduceOp, UnOp};
 
 /// The instruction set the kernels are compiled for. The evaluator picks
@@ -36,11 +36,16 @@ impl Isa {
 }
 
 /// What a chunk reads besides its registers.
+///
+/// A frame is a task's hold on lanes `start..start + len` (the rule of
+/// `lanes.rs`): its history reads are of those lanes only, and whoever makes
+/// one promises that no other thread touches them while it lives.
+#[derive(Clone, Copy)]
 pub struct Frame<'a> {
     /// Signal columns, `stride` lanes each (the batch, or a gathered copy).
     pub signals: &'a [f32],
     pub stride: usize,
-    pub history: &'a History,
+    pub history: HistoryView<'a>,
     /// First lane of the chunk and number of lanes.
     pub start: usize,
     pub len: usize,
@@ -63,10 +68,10 @@ impl<'a> Frame<'a> {
                 Src::Slice(&self.signals[at..at + self.len])
             }
             Col::Hist { slot, comp, lag } => {
-                let column = self
-                    .history
-                    .column(slot as usize, comp as usize, lag as usize);
-                Src::Slice(&column[self.start..self.start + self.len])
+                let at = (slot as usize, comp as usize, lag as usize);
+                // SAFETY: the frame's lanes are its task's (above), and a
+                // push of them comes after the chunk's reads.
+                Src::Slice(unsafe { self.history.lanes(at, self.start, self.len) })
             }
             Col::Const(c) => Src::Splat(c),
             Col::Reg(_) => unreachable!("registers are resolved by the caller"),

@@ -14,11 +14,17 @@
 //! with `done` set. History (`prev`) is zero after a reset and pushed after
 //! each `eval`. Call [`Evaluator::reset_all`] with the first signals before
 //! the first `eval`. Nothing is allocated per call.
+//!
+//! With [`Evaluator::set_threads`] an `eval` runs as tasks over disjoint
+//! ranges of chunks, each with its own registers, writing only its own lanes
+//! of the shared outputs, potentials and history (`lanes.rs`); every lane is
+//! computed as on one thread, so the results are the same bits.
 
 mod codegen;
 mod epilogue;
 mod fastmath;
 mod kernels;
+mod lanes;
 mod native;
 pub mod reference;
 mod state;
@@ -43,8 +49,10 @@ pub fn kernel_isa() -> &'static str {
 use crate::ir::{Program, TermMeta};
 use crate::schema::{Schema, SignalBatch, SignalId};
 use codegen::{Code, Col};
-use epilogue::{Epilogue, materialize, term_runs};
+use epilogue::{Epilogue, Outputs, materialize, term_runs};
 use kernels::Frame;
+use lanes::Lanes;
+use rayon::prelude::*;
 use state::{History, Reader, Writer};
 
 /// A program that cannot run against a schema, or a saved state that cannot be restored.
@@ -88,7 +96,8 @@ pub struct Evaluator {
     /// Signal columns `reset_code` reads, to gather for a partial reset.
     reset_columns: Vec<u32>,
     epilogue: Epilogue,
-    regs: Vec<f32>,
+    /// One per task of an `eval` (the first also serves resets).
+    workers: Vec<Worker>,
     history: History,
     /// `[potential term][env]`: each potential's value at the last signals seen.
     potentials: Vec<f32>,
@@ -103,6 +112,16 @@ pub struct Evaluator {
     isa: Isa,
     /// `code` as machine code, where there is a native form of it.
     native: Option<native::Native>,
+    /// Register columns of the larger program (`code` or `reset_code`).
+    n_regs: usize,
+}
+
+/// What one task of an evaluation writes besides the outputs.
+struct Worker {
+    /// `n_regs` columns of `CHUNK` lanes.
+    regs: Vec<f32>,
+    /// The generated code's spill area and pointer table, if there is code.
+    native: Option<native::Scratch>,
 }
 
 /// Signal columns a program reads (to gather for a partial reset).
@@ -161,7 +180,7 @@ impl Evaluator {
         let n_columns: usize = widths.iter().sum();
         let n_potentials = potential_values.len();
         let n_regs = code.n_regs.max(reset_code.n_regs);
-        Ok(Evaluator {
+        let mut evaluator = Evaluator {
             n_envs,
             native: native::Native::new(&code, n_envs),
             terms: program.terms().to_vec(),
@@ -176,7 +195,7 @@ impl Evaluator {
                 done: program.done_signal().map(|s| signal_column(program, s)),
                 only_positive: program.only_positive(),
             },
-            regs: vec![0.0; n_regs * codegen::CHUNK],
+            workers: Vec::new(),
             potentials: vec![0.0; n_potentials * n_envs],
             n_potentials,
             out_terms: vec![0.0; program.terms().len() * n_envs],
@@ -185,7 +204,28 @@ impl Evaluator {
             widths,
             fingerprint: program.fingerprint(),
             isa: Isa::detect(),
-        })
+            n_regs,
+        };
+        evaluator.set_threads(1);
+        Ok(evaluator)
+    }
+
+    /// Splits each [`Evaluator::eval`] into `threads` tasks over disjoint
+    /// ranges of whole chunks of envs (at most one per chunk), run in the
+    /// rayon pool `eval` is called from; 1 (the default) runs it on the
+    /// calling thread. Every setting computes the same results.
+    pub fn set_threads(&mut self, threads: usize) {
+        let tasks = threads.clamp(1, self.n_envs.div_ceil(codegen::CHUNK).max(1));
+        let (n_regs, native) = (self.n_regs, self.native.as_ref());
+        self.workers.resize_with(tasks, || Worker {
+            regs: vec![0.0; n_regs * codegen::CHUNK],
+            native: native.map(native::Native::scratch),
+        });
+    }
+
+    /// Tasks per `eval` (see [`Evaluator::set_threads`]).
+    pub fn threads(&self) -> usize {
+        self.workers.len()
     }
 
     pub fn n_envs(&self) -> usize {
@@ -228,68 +268,35 @@ impl Evaluator {
     /// The rewards of the step whose resulting signals are `signals`.
     pub fn eval(&mut self, signals: &SignalBatch) -> Rewards<'_> {
         self.check_batch(signals);
-        match self.isa {
-            Isa::Baseline => self.eval_chunks(signals),
-            // SAFETY: `Isa::detect` returns `Avx2` only where the CPU has AVX2.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.eval_chunks_avx2(signals) },
-            #[cfg(not(target_arch = "x86_64"))]
-            Isa::Avx2 => self.eval_chunks(signals),
+        let n = self.n_envs;
+        let pass = Pass {
+            code: &self.code,
+            epilogue: &self.epilogue,
+            native: self.native.as_ref(),
+            isa: self.isa,
+            signals: signals.as_slice(),
+            n,
+            history: self.history.view(),
+            out: Outputs {
+                terms: Lanes::new(&mut self.out_terms),
+                total: Lanes::new(&mut self.out_total),
+                potentials: Lanes::new(&mut self.potentials),
+            },
+        };
+        let n_chunks = n.div_ceil(codegen::CHUNK);
+        let tasks = self.workers.len();
+        match &mut self.workers[..] {
+            [worker] => pass.run(worker, 0..n_chunks),
+            // Lane ownership (`lanes.rs`): task `w`'s chunks are its own.
+            workers => workers.par_iter_mut().enumerate().for_each(|(w, worker)| {
+                pass.run(worker, w * n_chunks / tasks..(w + 1) * n_chunks / tasks)
+            }),
         }
         self.history.advance();
         Rewards {
             total: &self.out_total,
             terms: &self.out_terms,
             n_envs: self.n_envs,
-        }
-    }
-
-    /// [`Evaluator::eval_chunks`] compiled for AVX2: the same code on 8 lanes
-    /// per instruction instead of 4 (no FMA contraction, so the same results).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn eval_chunks_avx2(&mut self, signals: &SignalBatch) {
-        self.eval_chunks(signals)
-    }
-
-    /// Every chunk of lanes: the code, the epilogue, the history push. Inlined
-    /// (with everything it calls) into each instruction-set variant.
-    #[inline(always)]
-    fn eval_chunks(&mut self, signals: &SignalBatch) {
-        let n = self.n_envs;
-        for start in (0..n).step_by(codegen::CHUNK) {
-            let len = codegen::CHUNK.min(n - start);
-            let frame = Frame {
-                signals: signals.as_slice(),
-                stride: n,
-                history: &self.history,
-                start,
-                len,
-            };
-            let ran = match &mut self.native {
-                Some(native) => native.run(&mut self.regs, &frame),
-                None => false,
-            };
-            if !ran {
-                kernels::run(&self.code, &mut self.regs, &frame);
-            }
-            self.epilogue.apply(
-                &self.regs,
-                &frame,
-                &mut self.potentials,
-                &mut self.out_terms,
-                &mut self.out_total,
-                n,
-            );
-            push_history(
-                &self.code,
-                &self.regs,
-                signals.as_slice(),
-                &mut self.history,
-                start,
-                len,
-                n,
-            );
         }
     }
 
@@ -312,17 +319,19 @@ impl Evaluator {
                     *lane = data[k as usize * n + env];
                 }
             }
+            // One thread: every lane is this one's.
             let frame = Frame {
                 signals: &self.scratch,
                 stride: codegen::CHUNK,
-                history: &self.history,
+                history: self.history.view(),
                 start: 0,
                 len: group.len(),
             };
-            kernels::run(&self.reset_code, &mut self.regs, &frame);
+            let regs = &mut self.workers[0].regs;
+            kernels::run(&self.reset_code, regs, &frame);
             for (p, &root) in self.reset_code.roots.iter().enumerate() {
                 let mut buf = [0.0f32; codegen::CHUNK];
-                let values = materialize(frame.read(root, &self.regs), &mut buf, group.len());
+                let values = materialize(frame.read(root, regs), &mut buf, group.len());
                 for (&env, &v) in group.iter().zip(values) {
                     self.potentials[p * n + env] = v;
                 }
@@ -337,17 +346,19 @@ impl Evaluator {
         let n = self.n_envs;
         for start in (0..n).step_by(codegen::CHUNK) {
             let len = codegen::CHUNK.min(n - start);
+            // One thread: every lane is this one's.
             let frame = Frame {
                 signals: signals.as_slice(),
                 stride: n,
-                history: &self.history,
+                history: self.history.view(),
                 start,
                 len,
             };
-            kernels::run(&self.reset_code, &mut self.regs, &frame);
+            let regs = &mut self.workers[0].regs;
+            kernels::run(&self.reset_code, regs, &frame);
             for (p, &root) in self.reset_code.roots.iter().enumerate() {
                 let mut buf = [0.0f32; codegen::CHUNK];
-                let values = materialize(frame.read(root, &self.regs), &mut buf, len);
+                let values = materialize(frame.read(root, regs), &mut buf, len);
                 self.potentials[p * n + start..][..len].copy_from_slice(values);
             }
         }
@@ -399,34 +410,94 @@ impl Evaluator {
     }
 }
 
-/// Records this step's value of every history slot for the chunk's lanes.
-#[inline(always)]
-fn push_history(
-    code: &Code,
-    regs: &[f32],
-    signals: &[f32],
-    history: &mut History,
-    start: usize,
-    len: usize,
+/// One evaluation's program, inputs and outputs, shared by its tasks.
+struct Pass<'a> {
+    code: &'a Code,
+    epilogue: &'a Epilogue,
+    native: Option<&'a native::Native>,
+    isa: Isa,
+    signals: &'a [f32],
     n: usize,
-) {
+    history: state::HistoryView<'a>,
+    out: Outputs<'a>,
+}
+
+impl Pass<'_> {
+    /// Evaluates chunks `chunks`, whose lanes the calling task owns.
+    fn run(&self, worker: &mut Worker, chunks: std::ops::Range<usize>) {
+        match self.isa {
+            Isa::Baseline => self.run_chunks(worker, chunks),
+            // SAFETY: `Isa::detect` returns `Avx2` only where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.run_chunks_avx2(worker, chunks) },
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx2 => self.run_chunks(worker, chunks),
+        }
+    }
+
+    /// [`Pass::run_chunks`] compiled for AVX2: the same code on 8 lanes per
+    /// instruction instead of 4 (no FMA contraction, so the same results).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_chunks_avx2(&self, worker: &mut Worker, chunks: std::ops::Range<usize>) {
+        self.run_chunks(worker, chunks)
+    }
+
+    /// Every chunk of the range: the code, the epilogue, the history push.
+    /// Inlined (with everything it calls) into each instruction-set variant.
+    #[inline(always)]
+    fn run_chunks(&self, worker: &mut Worker, chunks: std::ops::Range<usize>) {
+        for chunk in chunks {
+            let start = chunk * codegen::CHUNK;
+            let len = codegen::CHUNK.min(self.n - start);
+            // The chunk's lanes are the calling task's (`run`'s promise).
+            let frame = Frame {
+                signals: self.signals,
+                stride: self.n,
+                history: self.history,
+                start,
+                len,
+            };
+            let ran = match (self.native, &mut worker.native) {
+                (Some(native), Some(scratch)) => native.run(scratch, &mut worker.regs, &frame),
+                _ => false,
+            };
+            if !ran {
+                kernels::run(self.code, &mut worker.regs, &frame);
+            }
+            self.epilogue.apply(&worker.regs, &frame, &self.out, self.n);
+            push_history(self.code, &worker.regs, &frame);
+        }
+    }
+}
+
+/// Records this step's value of every history slot for the frame's lanes,
+/// after every read of them.
+#[inline(always)]
+fn push_history(code: &Code, regs: &[f32], frame: &Frame) {
+    let (start, len, history) = (frame.start, frame.len, &frame.history);
     for (slot, cols) in code.tracked.iter().enumerate() {
         for (comp, &col) in cols.iter().enumerate() {
-            let dst = history.next_column_start(slot, comp) + start;
+            if let Col::Hist {
+                slot: s,
+                comp: c,
+                lag,
+            } = col
+            {
+                let from = (s as usize, c as usize, lag as usize);
+                // SAFETY: the frame's lanes are its task's; no slice of them lives.
+                unsafe { history.push_from(from, (slot, comp), start, len) };
+                continue;
+            }
+            // SAFETY: as above.
+            let next = unsafe { history.next_lanes(slot, comp, start, len) };
             match col {
-                Col::Reg(r) => history.data_mut()[dst..dst + len]
-                    .copy_from_slice(&regs[r as usize * codegen::CHUNK..][..len]),
-                Col::Signal(k) => history.data_mut()[dst..dst + len]
-                    .copy_from_slice(&signals[k as usize * n + start..][..len]),
-                Col::Const(c) => history.data_mut()[dst..dst + len].fill(c),
-                Col::Hist {
-                    slot: s,
-                    comp: c,
-                    lag,
-                } => {
-                    let src = history.column_start(s as usize, c as usize, lag as usize) + start;
-                    history.data_mut().copy_within(src..src + len, dst);
+                Col::Reg(r) => next.copy_from_slice(&regs[r as usize * codegen::CHUNK..][..len]),
+                Col::Signal(k) => {
+                    next.copy_from_slice(&frame.signals[k as usize * frame.stride + start..][..len])
                 }
+                Col::Const(c) => next.fill(c),
+                Col::Hist { .. } => unreachable!("pushed above"),
             }
         }
     }

@@ -6,6 +6,7 @@
 //! one counter serves every slot; a reset zeroes an env's lanes.
 
 use super::codegen::Slot;
+use super::lanes::Lanes;
 
 #[derive(Clone, Debug)]
 pub(crate) struct History {
@@ -36,34 +37,34 @@ impl History {
         }
     }
 
-    fn start(&self, slot: usize, position: usize, comp: usize) -> usize {
-        let s = self.slots[slot];
-        self.bases[slot] + (position * s.width + comp) * self.n_envs
-    }
-
-    /// Where every env's value of component `comp` of slot `slot`, `lag`
-    /// steps back, starts in the data.
-    pub(crate) fn column_start(&self, slot: usize, comp: usize, lag: usize) -> usize {
-        let depth = self.slots[slot].depth as u64;
-        let position = ((self.count + depth - lag as u64) % depth) as usize;
-        self.start(slot, position, comp)
+    /// Where the slots' columns lie in the data.
+    fn layout(&self) -> Layout<'_> {
+        Layout {
+            slots: &self.slots,
+            bases: &self.bases,
+            n_envs: self.n_envs,
+            count: self.count,
+        }
     }
 
     /// Every env's value of component `comp` of slot `slot`, `lag` steps back.
     pub fn column(&self, slot: usize, comp: usize, lag: usize) -> &[f32] {
-        let at = self.column_start(slot, comp, lag);
+        let at = self.layout().column_start(slot, comp, lag);
         &self.data[at..at + self.n_envs]
     }
 
-    /// Where the next push of `slot` goes (the oldest value, read no more
-    /// once this step's chunk has been evaluated).
-    pub(crate) fn next_column_start(&self, slot: usize, comp: usize) -> usize {
-        let depth = self.slots[slot].depth as u64;
-        self.start(slot, (self.count % depth) as usize, comp)
-    }
-
-    pub(crate) fn data_mut(&mut self) -> &mut [f32] {
-        &mut self.data
+    /// The ring as the tasks of one evaluation see it: reads and pushes of
+    /// the lanes each owns (see `lanes.rs`).
+    pub(crate) fn view(&mut self) -> HistoryView<'_> {
+        HistoryView {
+            layout: Layout {
+                slots: &self.slots,
+                bases: &self.bases,
+                n_envs: self.n_envs,
+                count: self.count,
+            },
+            data: Lanes::new(&mut self.data),
+        }
     }
 
     /// Marks the pushes of one step as done.
@@ -77,7 +78,7 @@ impl History {
             let s = self.slots[slot];
             for position in 0..s.depth {
                 for comp in 0..s.width {
-                    let at = self.start(slot, position, comp) + env;
+                    let at = self.layout().start(slot, position, comp) + env;
                     self.data[at] = 0.0;
                 }
             }
@@ -116,13 +117,117 @@ impl History {
             for lag in 1..=s.depth {
                 let position = ((depth - lag as u64) % depth) as usize;
                 for comp in 0..s.width {
-                    let at = self.start(slot, position, comp);
+                    let at = self.layout().start(slot, position, comp);
                     self.data[at..at + self.n_envs]
                         .copy_from_slice(&values[next..next + self.n_envs]);
                     next += self.n_envs;
                 }
             }
         }
+    }
+}
+
+/// Where each slot's columns lie in a history's data, at its current push.
+#[derive(Clone, Copy)]
+struct Layout<'a> {
+    slots: &'a [Slot],
+    bases: &'a [usize],
+    n_envs: usize,
+    count: u64,
+}
+
+impl Layout<'_> {
+    fn start(&self, slot: usize, position: usize, comp: usize) -> usize {
+        let s = self.slots[slot];
+        self.bases[slot] + (position * s.width + comp) * self.n_envs
+    }
+
+    /// Where every env's value of component `comp` of slot `slot`, `lag`
+    /// steps back, starts in the data.
+    fn column_start(&self, slot: usize, comp: usize, lag: usize) -> usize {
+        let depth = self.slots[slot].depth as u64;
+        let position = ((self.count + depth - lag as u64) % depth) as usize;
+        self.start(slot, position, comp)
+    }
+
+    /// Where the next push of `slot` goes (the oldest value, read no more
+    /// once this step's chunk has been evaluated).
+    fn next_column_start(&self, slot: usize, comp: usize) -> usize {
+        let depth = self.slots[slot].depth as u64;
+        self.start(slot, (self.count % depth) as usize, comp)
+    }
+}
+
+/// A history borrowed by one evaluation, whose tasks each read and push only
+/// the lanes they own (the rule of `lanes.rs`).
+#[derive(Clone, Copy)]
+pub(crate) struct HistoryView<'a> {
+    layout: Layout<'a>,
+    data: Lanes<'a>,
+}
+
+impl<'a> HistoryView<'a> {
+    /// The address of every env's value of `comp` of `slot`, `lag` steps
+    /// back (for generated code, which reads its caller's lanes of it).
+    pub fn column_ptr(&self, slot: usize, comp: usize, lag: usize) -> *const f32 {
+        let at = self.layout.column_start(slot, comp, lag);
+        self.data.as_ptr().wrapping_add(at)
+    }
+
+    /// Lanes `start..start + len` of that column.
+    ///
+    /// # Safety
+    /// The caller owns the lanes and pushes none of them while the slice lives.
+    #[inline(always)]
+    pub unsafe fn lanes(
+        &self,
+        (slot, comp, lag): (usize, usize, usize),
+        start: usize,
+        len: usize,
+    ) -> &'a [f32] {
+        assert!(start + len <= self.layout.n_envs);
+        let at = self.layout.column_start(slot, comp, lag) + start;
+        // SAFETY: the caller's promise.
+        unsafe { self.data.slice(at, len) }
+    }
+
+    /// Lanes `start..start + len` of the column that this step pushes to.
+    ///
+    /// # Safety
+    /// The caller owns the lanes and holds no other slice of them.
+    #[inline(always)]
+    pub unsafe fn next_lanes(
+        &self,
+        slot: usize,
+        comp: usize,
+        start: usize,
+        len: usize,
+    ) -> &'a mut [f32] {
+        assert!(start + len <= self.layout.n_envs);
+        let at = self.layout.next_column_start(slot, comp) + start;
+        // SAFETY: the caller's promise.
+        unsafe { self.data.slice_mut(at, len) }
+    }
+
+    /// Pushes lanes `start..start + len` of the column `lag` steps back
+    /// onto this step's column (they may be the same column).
+    ///
+    /// # Safety
+    /// The caller owns the lanes and holds no slice of them.
+    #[inline(always)]
+    pub unsafe fn push_from(
+        &self,
+        from: (usize, usize, usize),
+        to: (usize, usize),
+        start: usize,
+        len: usize,
+    ) {
+        assert!(start + len <= self.layout.n_envs);
+        let (slot, comp, lag) = from;
+        let src = self.layout.column_start(slot, comp, lag) + start;
+        let dst = self.layout.next_column_start(to.0, to.1) + start;
+        // SAFETY: the caller's promise.
+        unsafe { self.data.copy_within(src, dst, len) }
     }
 }
 

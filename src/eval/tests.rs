@@ -126,34 +126,7 @@ fn native_code_gives_the_kernels_results() {
     if !cfg!(target_arch = "x86_64") || Isa::detect() != Isa::Avx2 {
         return; // no native code on this CPU
     }
-    let mut programs = vec![(
-        "every op".to_string(),
-        compile_source(
-            "every_op.reward",
-            EVERY_NATIVE_OP,
-            &CompileOptions::default(),
-        )
-        .unwrap_or_else(|f| panic!("{f}"))
-        .program,
-    )];
-    for dir in ["specs", "examples"] {
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().is_some_and(|e| e == "reward") {
-                for shaping in [Shaping::Off, Shaping::Direct, Shaping::Potential] {
-                    let options = CompileOptions {
-                        shaping: Some(shaping),
-                        ..CompileOptions::default()
-                    };
-                    let compiled = crate::compile_file(&path, &options).unwrap();
-                    programs.push((
-                        format!("{} ({shaping:?})", path.display()),
-                        compiled.program,
-                    ));
-                }
-            }
-        }
-    }
+    let programs = every_program();
     let mut native_programs = 0;
     for (name, program) in &programs {
         let probe = Evaluator::new(program, &humanoid(), 8).unwrap();
@@ -178,6 +151,107 @@ fn native_code_gives_the_kernels_results() {
         native_programs >= 10,
         "only {native_programs} programs ran natively"
     );
+}
+
+/// Every term and total over consecutive batches with resets, as bits, and
+/// the state left at the end.
+fn bits_over_steps(evaluator: &mut Evaluator, batches: &[SignalBatch]) -> (Vec<u32>, Vec<u8>) {
+    let n = evaluator.n_envs();
+    let mut bits = Vec::new();
+    evaluator.reset_all(&batches[0]);
+    for (step, batch) in batches[1..].iter().enumerate() {
+        let rewards = evaluator.eval(batch);
+        bits.extend(
+            rewards
+                .terms
+                .iter()
+                .chain(rewards.total)
+                .map(|x| x.to_bits()),
+        );
+        let ended: Vec<usize> = (0..n).filter(|&e| e % 5 == step % 5).collect();
+        evaluator.reset(&ended, batch);
+    }
+    (bits, evaluator.save_state())
+}
+
+/// The programs of `specs/` and `examples/` in every form, and the every-op one.
+fn every_program() -> Vec<(String, crate::ir::Program)> {
+    let every_op = compile_source(
+        "every_op.reward",
+        EVERY_NATIVE_OP,
+        &CompileOptions::default(),
+    )
+    .unwrap_or_else(|f| panic!("{f}"));
+    let mut programs = vec![("every op".to_string(), every_op.program)];
+    for dir in ["specs", "examples"] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "reward") {
+                continue;
+            }
+            for shaping in [Shaping::Off, Shaping::Direct, Shaping::Potential] {
+                let options = CompileOptions {
+                    shaping: Some(shaping),
+                    ..CompileOptions::default()
+                };
+                let compiled = crate::compile_file(&path, &options).unwrap();
+                programs.push((
+                    format!("{} ({shaping:?})", path.display()),
+                    compiled.program,
+                ));
+            }
+        }
+    }
+    programs
+}
+
+#[test]
+fn threaded_evaluation_gives_the_one_threads_results() {
+    // Tasks split the chunks unevenly (1000 envs: 8 chunks, the last one
+    // partial; 300: 3) and each writes its own lanes of every output, potential
+    // and history column: any lane written by the wrong task, or read after
+    // another task pushed it, changes a bit somewhere.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    let schema = humanoid();
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut tried = 0;
+    for (name, program) in every_program() {
+        for n in [300, 1000] {
+            let batches: Vec<SignalBatch> =
+                (0..6).map(|_| random_batch(&mut rng, n, 0.1)).collect();
+            let mut one = Evaluator::new(&program, &schema, n).unwrap();
+            let want = bits_over_steps(&mut one, &batches);
+            for threads in [2, 3] {
+                let mut many = Evaluator::new(&program, &schema, n).unwrap();
+                many.set_threads(threads);
+                assert_eq!(many.threads(), threads);
+                let got = pool.install(|| bits_over_steps(&mut many, &batches));
+                assert!(
+                    got.0 == want.0,
+                    "{name}, {n} envs, {threads} threads: rewards differ"
+                );
+                assert!(
+                    got.1 == want.1,
+                    "{name}, {n} envs, {threads} threads: state differs"
+                );
+                tried += 1;
+            }
+        }
+    }
+    assert!(tried >= 40, "only {tried} comparisons");
+}
+
+#[test]
+fn no_more_tasks_than_chunks() {
+    let program = &every_program()[0].1;
+    let mut evaluator = Evaluator::new(program, &humanoid(), CHUNK + 1).unwrap();
+    evaluator.set_threads(8);
+    assert_eq!(evaluator.threads(), 2);
+    evaluator.set_threads(0);
+    assert_eq!(evaluator.threads(), 1);
 }
 
 /// `min` and `max` with a constant, where a NaN rule or a tie rule would

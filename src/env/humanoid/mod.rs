@@ -405,6 +405,22 @@ impl HumanoidEnv {
     }
 }
 
+impl HumanoidEnv {
+    /// Threads the env steps on (1 without a pool).
+    pub(crate) fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+    }
+
+    /// Runs `f` in the env's pool (for work split as the physics is, such as
+    /// the reward), or on the calling thread when there is none.
+    pub(crate) fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        }
+    }
+}
+
 /// Runs `f` on every shard, on the pool's threads when there is a pool.
 fn run_shards<F>(pool: Option<&rayon::ThreadPool>, shards: &mut [Shard], f: F)
 where

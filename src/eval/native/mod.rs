@@ -24,23 +24,29 @@ mod x64;
 use super::codegen::Code;
 use super::kernels::Frame;
 
-/// Generated code for one program, ready to run over chunks.
+/// Generated code for one program, ready to run over chunks (by any
+/// number of threads at once, each with its own [`Scratch`]).
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Native {
     /// Blocks of 16 lanes, where its offsets fit.
     wide: Option<x64::Machine>,
     /// Blocks of 8: the lanes of a chunk after its last whole block of 16.
     narrow: x64::Machine,
-    /// The spill area, as large as either machine's.
-    spill: Vec<f32>,
-    /// The history columns' addresses, refreshed before each run (both
-    /// machines list them in the same order: the order of first use).
-    table: Vec<usize>,
     /// Lanes between signal columns, fixed in the code.
     stride: usize,
     /// Columns of the signal batch and the register file the code touches.
     signal_columns: usize,
     n_regs: usize,
+}
+
+/// What a run of the code writes besides the registers: one per thread.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct Scratch {
+    /// The spill area, as large as either machine's.
+    spill: Vec<f32>,
+    /// The history columns' addresses, refreshed before each run (both
+    /// machines list them in the same order: the order of first use).
+    table: Vec<usize>,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -73,18 +79,25 @@ impl Native {
             .map(|&(r, _)| r as usize + 1)
             .max()
             .unwrap_or(0);
-        let spill_len = narrow
-            .spill_len
-            .max(wide.as_ref().map_or(0, |w| w.spill_len));
         Some(Native {
-            spill: vec![0.0; spill_len],
-            table: vec![0; narrow.history.len()],
             wide,
             narrow,
             stride,
             signal_columns,
             n_regs,
         })
+    }
+
+    /// A spill area and a pointer table for one thread's runs.
+    pub fn scratch(&self) -> Scratch {
+        let spill_len = self
+            .narrow
+            .spill_len
+            .max(self.wide.as_ref().map_or(0, |w| w.spill_len));
+        Scratch {
+            spill: vec![0.0; spill_len],
+            table: vec![0; self.narrow.history.len()],
+        }
     }
 
     /// Values the code of 8-lane blocks and that of 16-lane blocks (`None`
@@ -99,7 +112,7 @@ impl Native {
     /// registers as the kernels would; `false` (nothing done) when the
     /// chunk's lanes are not whole blocks of 8 or the signals' stride is not
     /// the one the code was generated for.
-    pub fn run(&mut self, regs: &mut [f32], frame: &Frame) -> bool {
+    pub fn run(&self, scratch: &mut Scratch, regs: &mut [f32], frame: &Frame) -> bool {
         use super::codegen::{CHUNK, Col};
         if !frame.len.is_multiple_of(8) || frame.stride != self.stride {
             return false;
@@ -111,13 +124,15 @@ impl Native {
         assert!(frame.len <= CHUNK && frame.start + frame.len <= frame.stride);
         assert!(frame.signals.len() >= self.signal_columns * frame.stride);
         assert!(regs.len() >= self.n_regs * CHUNK);
-        for (address, col) in self.table.iter_mut().zip(&self.narrow.history) {
+        assert!(scratch.table.len() == self.narrow.history.len());
+        let spill_len = self.wide.as_ref().map_or(0, |w| w.spill_len);
+        assert!(scratch.spill.len() >= self.narrow.spill_len.max(spill_len));
+        for (address, col) in scratch.table.iter_mut().zip(&self.narrow.history) {
             if let Col::Hist { slot, comp, lag } = *col {
                 let column = frame
                     .history
-                    .column(slot as usize, comp as usize, lag as usize);
-                debug_assert_eq!(column.len(), frame.stride);
-                *address = column.as_ptr() as usize;
+                    .column_ptr(slot as usize, comp as usize, lag as usize);
+                *address = column as usize;
             }
         }
         let end = frame.start + frame.len;
@@ -127,9 +142,9 @@ impl Native {
         };
         let mut args = x64::Args {
             signals: frame.signals.as_ptr(),
-            history: self.table.as_ptr() as *const *const f32,
+            history: scratch.table.as_ptr() as *const *const f32,
             regs: regs.as_mut_ptr().wrapping_sub(frame.start),
-            spill: self.spill.as_mut_ptr(),
+            spill: scratch.spill.as_mut_ptr(),
             consts: std::ptr::null(),
             begin: 0,
             end: 0,
@@ -150,9 +165,10 @@ impl Native {
             // was detected; it reads signal columns below `signal_columns`
             // and history columns of `stride` lanes at lanes `begin..end`,
             // whole blocks of its lanes within the chunk's (checked above),
+            // (the frame's lanes, which no other thread touches meanwhile)
             // and writes output registers below `n_regs` at those lanes less
-            // the chunk's first, and the spill area, which holds the larger
-            // machine's `spill_len` floats.
+            // the chunk's first, and this thread's spill area, which holds
+            // the larger machine's `spill_len` floats (both checked above).
             unsafe {
                 let entry: extern "sysv64" fn(*const x64::Args) =
                     std::mem::transmute(machine.buffer.ptr(machine.entry));
@@ -168,12 +184,19 @@ impl Native {
 pub(crate) enum Native {}
 
 #[cfg(not(target_arch = "x86_64"))]
+pub(crate) struct Scratch;
+
+#[cfg(not(target_arch = "x86_64"))]
 impl Native {
     pub fn new(_code: &Code, _stride: usize) -> Option<Native> {
         None
     }
 
-    pub fn run(&mut self, _regs: &mut [f32], _frame: &Frame) -> bool {
+    pub fn scratch(&self) -> Scratch {
+        match *self {}
+    }
+
+    pub fn run(&self, _scratch: &mut Scratch, _regs: &mut [f32], _frame: &Frame) -> bool {
         match *self {}
     }
 
