@@ -35,7 +35,7 @@ mod spatial;
 #[cfg(test)]
 mod tests;
 
-use nalgebra::{Isometry3, UnitQuaternion};
+use nalgebra::{Isometry3, Rotation3, UnitQuaternion};
 use rapier3d::prelude::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
 
@@ -326,7 +326,10 @@ impl Physics for ArticulatedWorld {
         let origin = self.robots[robot].config.position;
         out.clear();
         out.extend(ws.rotation.iter().zip(&ws.position).map(|(r, p)| {
-            let r = UnitQuaternion::from_matrix(r);
+            // A product of rotations, orthonormal to rounding: the closed
+            // form is exact for it (`from_matrix` would re-orthonormalise it
+            // by iteration from the identity, once the readout's largest cost).
+            let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
             Pose::from_parts(vector(&(origin + p)), rotation(&r))
         }));
     }

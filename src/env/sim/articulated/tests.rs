@@ -156,3 +156,29 @@ fn the_mass_matrix_is_symmetric_positive_definite_and_its_factors_solve_it() {
         }
     }
 }
+
+#[test]
+fn body_rotations_are_orthonormal_so_their_closed_form_quaternions_are_exact() {
+    // `body_poses` turns each body's rotation matrix into a quaternion in
+    // closed form, which is exact only for an orthonormal matrix; the
+    // iterative projection it replaced must give the same rotation.
+    let model = humanoid();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    for _ in 0..20 {
+        let config = random_state(&model, &mut rng, false);
+        let mut ws = Workspace::new(&model);
+        dynamics::kinematics(&model, &config, &mut ws);
+        for r in &ws.rotation {
+            let drift = (r.transpose() * r - nalgebra::Matrix3::identity())
+                .abs()
+                .max();
+            assert!(drift < 1e-13, "not orthonormal by {drift:e}");
+            let closed = nalgebra::UnitQuaternion::from_rotation_matrix(
+                &nalgebra::Rotation3::from_matrix_unchecked(*r),
+            );
+            let projected = nalgebra::UnitQuaternion::from_matrix(r);
+            let angle = closed.angle_to(&projected);
+            assert!(angle < 1e-12, "the two differ by {angle:e} rad");
+        }
+    }
+}
