@@ -88,14 +88,16 @@ impl Native {
         })
     }
 
+    /// Floats of a spill area that serves both machines.
+    fn spill_len(&self) -> usize {
+        let wide = self.wide.as_ref().map_or(0, |w| w.spill_len);
+        self.narrow.spill_len.max(wide)
+    }
+
     /// A spill area and a pointer table for one thread's runs.
     pub fn scratch(&self) -> Scratch {
-        let spill_len = self
-            .narrow
-            .spill_len
-            .max(self.wide.as_ref().map_or(0, |w| w.spill_len));
         Scratch {
-            spill: vec![0.0; spill_len],
+            spill: vec![0.0; self.spill_len()],
             table: vec![0; self.narrow.history.len()],
         }
     }
@@ -125,8 +127,7 @@ impl Native {
         assert!(frame.signals.len() >= self.signal_columns * frame.stride);
         assert!(regs.len() >= self.n_regs * CHUNK);
         assert!(scratch.table.len() == self.narrow.history.len());
-        let spill_len = self.wide.as_ref().map_or(0, |w| w.spill_len);
-        assert!(scratch.spill.len() >= self.narrow.spill_len.max(spill_len));
+        assert!(scratch.spill.len() >= self.spill_len());
         for (address, col) in scratch.table.iter_mut().zip(&self.narrow.history) {
             if let Col::Hist { slot, comp, lag } = *col {
                 let column = frame
@@ -164,8 +165,8 @@ impl Native {
             // `x64::generate` with this signature; it only runs where AVX2
             // was detected; it reads signal columns below `signal_columns`
             // and history columns of `stride` lanes at lanes `begin..end`,
-            // whole blocks of its lanes within the chunk's (checked above),
-            // (the frame's lanes, which no other thread touches meanwhile)
+            // whole blocks of its lanes within the chunk's (checked above;
+            // the frame's lanes, which no other thread touches meanwhile),
             // and writes output registers below `n_regs` at those lanes less
             // the chunk's first, and this thread's spill area, which holds
             // the larger machine's `spill_len` floats (both checked above).
