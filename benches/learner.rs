@@ -391,15 +391,19 @@ fn main() {
     } else {
         &[("f32", &config)]
     };
-    for (name, config) in precisions {
-        let mut trainer = Trainer::new(FreeEnv::new(4096), config, 0).expect("trainer");
-        trainer.iteration().expect("warm-up iteration");
-        let stats = trainer.iteration().expect("iteration");
-        println!(
-            "trainer iteration, 4096 envs x 24 steps, {name}: rollout inference {:.2} s (env {:.3} s), update (20 steps) {:.2} s",
-            stats.rollout_seconds - stats.env_seconds,
-            stats.env_seconds,
-            stats.learn_seconds
-        );
+    // And at the default job's size (the cpu profile: 512 envs), whose
+    // minibatches of 3,072 rows are an eighth of the study's.
+    for envs in [4096, 512] {
+        for (name, config) in precisions {
+            let mut trainer = Trainer::new(FreeEnv::new(envs), config, 0).expect("trainer");
+            trainer.iteration().expect("warm-up iteration");
+            let stats = trainer.iteration().expect("iteration");
+            println!(
+                "trainer iteration, {envs} envs x 24 steps, {name}: rollout inference {:.3} s (env {:.3} s), update (20 steps) {:.3} s",
+                stats.rollout_seconds - stats.env_seconds,
+                stats.env_seconds,
+                stats.learn_seconds
+            );
+        }
     }
 }
