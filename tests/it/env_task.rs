@@ -526,12 +526,20 @@ fn run(joints: Engine, threads: usize, steps: usize, per_world: usize) -> Vec<f3
     trace
 }
 
+/// One thread, as many as the pool the env is built in (that pool's threads
+/// step it), and more (a pool of the env's own).
 #[test]
-fn the_same_seed_gives_identical_trajectories_on_one_and_two_threads() {
+fn the_same_seed_gives_identical_trajectories_on_any_threads() {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     for joints in ENGINES {
         let one = run(joints, 1, 30, 3);
-        let two = run(joints, 2, 30, 3);
-        assert!(one == two, "{joints:?}: 1 and 2 threads differ");
+        let shared = pool.install(|| run(joints, 2, 30, 3));
+        assert!(one == shared, "{joints:?}: 1 and 2 (shared) threads differ");
+        let own = pool.install(|| run(joints, 3, 30, 3));
+        assert!(one == own, "{joints:?}: 1 and 3 (own pool) threads differ");
     }
 }
 

@@ -58,7 +58,22 @@ pub struct HumanoidEnv {
     fixed_command: Option<[f32; 3]>,
     noise: bool,
     pushes: bool,
-    pool: Option<rayon::ThreadPool>,
+    workers: Workers,
+}
+
+/// Where the env's parallel work (physics, resets, the reward) runs.
+#[derive(Debug)]
+enum Workers {
+    /// On the calling thread.
+    Serial,
+    /// In the pool the env is called in (rayon's global pool, from outside
+    /// any pool), which the learner uses too: when the env wants as many
+    /// threads as that pool has, one set of threads serves the physics and
+    /// the policy, instead of two sets that take turns, each waking and
+    /// going to sleep at every control step.
+    Shared,
+    /// In a pool of the env's own, of another size than the shared one.
+    Own(rayon::ThreadPool),
 }
 
 fn task_spec(config: &HumanoidConfig) -> TaskSpec {
@@ -144,19 +159,24 @@ fn build_shards(
     shards
 }
 
-/// A pool of `threads` workers (0: one per core); none for a single thread.
-fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, EnvError> {
+/// Workers for `threads` threads (0: one per core): the calling thread for
+/// one, the pool the env is built in when it has that many, else a pool of
+/// their own.
+fn workers(threads: usize) -> Result<Workers, EnvError> {
     let threads = match threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         n => n,
     };
     if threads <= 1 {
-        return Ok(None);
+        return Ok(Workers::Serial);
+    }
+    if threads == rayon::current_num_threads() {
+        return Ok(Workers::Shared);
     }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map(Some)
+        .map(Workers::Own)
         .map_err(|e| EnvError::config("threads", format!("cannot start the threads: {e}")))
 }
 
@@ -173,7 +193,7 @@ impl HumanoidEnv {
         let task = task_spec(config);
         let per_world = config.sim.robots_per_world;
         let shards = build_shards(config, &robot, n_envs, seed);
-        let pool = thread_pool(config.threads)?;
+        let workers = workers(config.threads)?;
         let obs_dim = observe::obs_dim(robot.n_joints());
         let mut env = HumanoidEnv {
             signals: SignalBatch::new(&schema, n_envs),
@@ -191,7 +211,7 @@ impl HumanoidEnv {
             fixed_command: None,
             noise: config.observations.noise,
             pushes: config.pushes.enabled,
-            pool,
+            workers,
         };
         env.reset_all();
         Ok(env)
@@ -239,7 +259,7 @@ impl HumanoidEnv {
     /// uniformly in [0, episode length).
     pub fn reset_all(&mut self) {
         let (robot, task, fixed) = (&self.robot, &self.task, self.fixed_command);
-        run_shards(self.pool.as_ref(), &mut self.shards, |_, shard| {
+        run_shards(&self.workers, &mut self.shards, |_, shard| {
             for i in 0..shard.envs.len() {
                 shard.reset(i, robot, task, fixed);
                 if task.random_initial_length {
@@ -268,7 +288,7 @@ impl HumanoidEnv {
         let push_now = self.pushes && self.common_step.is_multiple_of(self.task.push_steps);
         let (robot, task, fixed) = (&self.robot, &self.task, self.fixed_command);
         let per_world = self.robots_per_world;
-        run_shards(self.pool.as_ref(), &mut self.shards, |k, shard| {
+        run_shards(&self.workers, &mut self.shards, |k, shard| {
             let start = k * per_world * n_joints;
             let rows = &actions[start..start + shard.envs.len() * n_joints];
             shard.step(rows, robot, task, fixed, push_now);
@@ -287,7 +307,7 @@ impl HumanoidEnv {
             by_shard[s].push(i);
         }
         let (robot, task, fixed) = (&self.robot, &self.task, self.fixed_command);
-        run_shards(self.pool.as_ref(), &mut self.shards, |k, shard| {
+        run_shards(&self.workers, &mut self.shards, |k, shard| {
             for &i in &by_shard[k] {
                 shard.reset(i, robot, task, fixed);
             }
@@ -406,28 +426,35 @@ impl HumanoidEnv {
 }
 
 impl HumanoidEnv {
-    /// Threads the env steps on (1 without a pool).
+    /// Threads the env steps on.
     pub(crate) fn threads(&self) -> usize {
-        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+        match &self.workers {
+            Workers::Serial => 1,
+            Workers::Shared => rayon::current_num_threads(),
+            Workers::Own(pool) => pool.current_num_threads(),
+        }
     }
 
-    /// Runs `f` in the env's pool (for work split as the physics is, such as
-    /// the reward), or on the calling thread when there is none.
+    /// Runs `f` where the env's parallel work runs (for work split as the
+    /// physics is, such as the reward).
     pub(crate) fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.pool {
-            Some(pool) => pool.install(f),
-            None => f(),
+        match &self.workers {
+            Workers::Serial | Workers::Shared => f(),
+            Workers::Own(pool) => pool.install(f),
         }
     }
 }
 
-/// Runs `f` on every shard, on the pool's threads when there is a pool.
-fn run_shards<F>(pool: Option<&rayon::ThreadPool>, shards: &mut [Shard], f: F)
+/// Runs `f` on every shard, on the workers' threads.
+fn run_shards<F>(workers: &Workers, shards: &mut [Shard], f: F)
 where
     F: Fn(usize, &mut Shard) + Sync + Send,
 {
-    match pool {
-        Some(pool) => pool.install(|| shards.par_iter_mut().enumerate().for_each(|(k, s)| f(k, s))),
-        None => shards.iter_mut().enumerate().for_each(|(k, s)| f(k, s)),
+    let parallel =
+        |shards: &mut [Shard]| shards.par_iter_mut().enumerate().for_each(|(k, s)| f(k, s));
+    match workers {
+        Workers::Serial => shards.iter_mut().enumerate().for_each(|(k, s)| f(k, s)),
+        Workers::Shared => parallel(shards),
+        Workers::Own(pool) => pool.install(|| parallel(shards)),
     }
 }
