@@ -8,7 +8,8 @@
 //! row when it will be within [`SPECULATIVE`] of the ground, or closer
 //! than its approach covers in one step.
 
-use super::dynamics::{Configuration, Workspace, solve_lt};
+use super::dynamics::{Configuration, Lane, solve_lt};
+use super::lanes::F64x4;
 use super::model::{Model, ShapeKind};
 use super::spatial::{Force, V3};
 
@@ -57,7 +58,9 @@ pub(super) struct Rows {
     pub velocity: Vec<f64>,
     pub target: Vec<f64>,
     pub impulse: Vec<f64>,
-    /// `1 / D` of the factorised mass matrix, per DoF.
+    /// The robot's factorised mass matrix (entries along the tree) and
+    /// `1 / D`, per DoF.
+    pub mass: Vec<f64>,
     pub inverse_d: Vec<f64>,
 }
 
@@ -75,6 +78,7 @@ impl Rows {
             velocity: vec![0.0; max_rows],
             target: vec![0.0; max_rows],
             impulse: vec![0.0; max_rows],
+            mass: vec![0.0; n * n],
             inverse_d: vec![0.0; n],
         }
     }
@@ -96,12 +100,12 @@ fn target_velocity(gap: f64, slop: f64, dt: f64, max_speed: f64) -> f64 {
 /// contact candidate of `shape` whose world point is below `reach`.
 fn candidates(
     shape: &super::model::ShapeModel,
-    ws: &Workspace,
+    ws: Lane,
     base_z: f64,
     reach: f64,
     mut each: impl FnMut(usize, V3),
 ) {
-    let (r, p) = (&ws.rotation[shape.body], &ws.position[shape.body]);
+    let (r, p) = (&ws.rotation(shape.body), &ws.position(shape.body));
     let center = p + r * shape.center;
     if base_z + center.z - shape.bound > reach {
         return;
@@ -142,12 +146,13 @@ fn candidates(
     }
 }
 
-/// Builds every row of the step: contacts, then limits.
+/// Builds every row of the step: contacts, then limits. `ws` is the
+/// robot's lane of the dynamics, `v_free` the free velocities of all lanes.
 pub(super) fn build_rows(
     model: &Model,
     config: &Configuration,
-    ws: &Workspace,
-    v_free: &[f64],
+    ws: Lane,
+    v_free: &[F64x4],
     dt: f64,
     rows: &mut Rows,
 ) {
@@ -160,7 +165,7 @@ pub(super) fn build_rows(
         let b = shape.body;
         candidates(shape, ws, base_z, reach, |candidate, point| {
             // Only points that will come within SPECULATIVE this step.
-            let vz = ws.velocity[b].point_velocity(&point).z;
+            let vz = ws.velocity(b).point_velocity(&point).z;
             let gap = base_z + point.z;
             if gap + dt * vz.min(0.0) >= SPECULATIVE {
                 return;
@@ -168,17 +173,18 @@ pub(super) fn build_rows(
             let row = rows.n_rows;
             rows.constraints
                 .push(Constraint::Contact { candidate, row });
-            let directions = [V3::z(), V3::x(), V3::y()];
-            for (d, dir) in directions.iter().enumerate() {
-                let force = Force::at_point(&point, dir);
-                let jac = &mut rows.jacobian[(row + d) * n..(row + d + 1) * n];
-                jac.fill(0.0);
-                for &k in model.support(b, config.fixed) {
-                    jac[k] = ws.subspace[k].dot(&force);
+            let forces = [V3::z(), V3::x(), V3::y()].map(|dir| Force::at_point(&point, &dir));
+            let jacobian = &mut rows.jacobian[row * n..(row + 3) * n];
+            jacobian.fill(0.0);
+            for &k in model.support(b, config.fixed) {
+                // Each subspace read once for the three rows.
+                let s = ws.subspace(k);
+                for (d, force) in forces.iter().enumerate() {
+                    jacobian[d * n + k] = s.dot(force);
                 }
-                rows.body[row + d] = b;
-                rows.target[row + d] = 0.0;
             }
+            rows.body[row..row + 3].fill(b);
+            rows.target[row..row + 3].fill(0.0);
             rows.target[row] = target_velocity(gap, SLOP, dt, MAX_CORRECTION_SPEED);
             rows.n_rows += 3;
         });
@@ -209,20 +215,28 @@ pub(super) fn build_rows(
 }
 
 /// `W = L^-T J^T`, the Delassus matrix and each row's free velocity.
-fn project(model: &Model, fixed: bool, ws: &Workspace, v_free: &[f64], rows: &mut Rows) {
+fn project(model: &Model, fixed: bool, ws: Lane, v_free: &[F64x4], rows: &mut Rows) {
     let n = model.n_dofs;
     let m = rows.n_rows;
     let first = if fixed { super::model::BASE_DOFS } else { 0 };
+    if m == 0 {
+        return;
+    }
+    // The robot's factors out of its lane once, for the solves of every row.
     for k in first..n {
-        rows.inverse_d[k] = 1.0 / ws.mass[k * n + k];
+        rows.mass[k * n + k] = ws.mass(k * n + k);
+        rows.inverse_d[k] = 1.0 / rows.mass[k * n + k];
+        for &i in model.ancestors(k, fixed) {
+            rows.mass[k * n + i] = ws.mass(k * n + i);
+        }
     }
     for i in 0..m {
         let support = model.support(rows.body[i], fixed);
         let jac = &rows.jacobian[i * n..(i + 1) * n];
-        rows.velocity[i] = support.iter().map(|&k| jac[k] * v_free[k]).sum();
+        rows.velocity[i] = support.iter().map(|&k| jac[k] * v_free[k].0[ws.l]).sum();
         let w = &mut rows.w[i * n..(i + 1) * n];
         w.copy_from_slice(jac);
-        solve_lt(model, fixed, &ws.mass, support, w);
+        solve_lt(model, fixed, &rows.mass, support, w);
     }
     for i in 0..m {
         let support = model.support(rows.body[i], fixed);

@@ -2,7 +2,10 @@
 //! coordinates for tree robots with one-DoF joints standing on flat ground,
 //! which is what this project simulates.
 //!
-//! One step of one robot, one entry function per stage ([`step_robot`]):
+//! One step of four robots ([`step_group`]), one entry function per stage;
+//! stages 1-4 and the solve of 7 run for the four at once, one robot per
+//! lane of an [`F64x4`], stages 5-6 one robot at a time (their rows depend
+//! on its contacts):
 //! 1. `dynamics::kinematics`: body poses, joint motion subspaces, body
 //!    velocities, all in the step frame (world axes, base origin);
 //! 2. `dynamics::mass_matrix` (composite rigid bodies, armature on the
@@ -25,10 +28,13 @@
 //! - **The state is the configuration, velocities and last impulses**
 //!   (the warm start and the reported contact forces); it is all
 //!   serialised, so a saved world resumes bit for bit.
-//! - **Robots never interact**; each is stepped alone, in index order.
+//! - **Robots never interact, and a lane is its own robot's arithmetic**
+//!   (`lanes`): a robot's step is the same bits in any group, so neither
+//!   the grouping nor the thread count changes a trajectory.
 
 mod contact;
 mod dynamics;
+mod lanes;
 mod model;
 mod solver;
 mod spatial;
@@ -42,9 +48,11 @@ use serde::{Deserialize, Serialize};
 use super::{BaseState, BodyVelocity, PdGains, Physics, RobotState, SimSettings};
 use crate::env::urdf::RobotModel;
 use contact::{Constraint, Rows};
-use dynamics::{Configuration, Workspace};
+use dynamics::{Configuration, Lane, State, Workspace};
+use lanes::{F64x4, LANES, Real};
 use model::{BASE_DOFS, Model};
-use spatial::V3;
+use num_traits::Zero;
+use spatial::{M3, V3};
 
 /// A robot's state: configuration, velocity and the last step's impulses.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -66,28 +74,36 @@ struct Constants {
     iterations: usize,
 }
 
-/// Buffers of a step, rebuilt after a restore.
+/// Buffers of a step of four robots (one per lane), rebuilt after a restore.
 #[derive(Clone, Debug)]
 struct Scratch {
-    ws: Workspace,
+    ws: Workspace<F64x4>,
+    /// Per joint: positions and torques, gathered.
+    q: Vec<F64x4>,
+    tau: Vec<F64x4>,
+    /// Per DoF: velocities (gathered), free accelerations, free velocities,
+    /// impulse velocity changes.
+    v: Vec<F64x4>,
+    acceleration: Vec<F64x4>,
+    v_free: Vec<F64x4>,
+    dv: Vec<F64x4>,
+    /// One robot's constraint rows at a time.
     rows: Rows,
-    /// Per joint: the torque applied.
-    tau: Vec<f64>,
-    /// Per DoF: free acceleration, free velocity, impulse velocity change.
-    acceleration: Vec<f64>,
-    v_free: Vec<f64>,
-    dv: Vec<f64>,
 }
 
 impl Scratch {
     fn new(model: &Model) -> Scratch {
+        let (nj, nd) = (model.n_joints(), model.n_dofs);
+        let zeros = |n| vec![F64x4::zero(); n];
         Scratch {
             ws: Workspace::new(model),
+            q: zeros(nj),
+            tau: zeros(nj),
+            v: zeros(nd),
+            acceleration: zeros(nd),
+            v_free: zeros(nd),
+            dv: zeros(nd),
             rows: Rows::new(model),
-            tau: vec![0.0; model.n_joints()],
-            acceleration: vec![0.0; model.n_dofs],
-            v_free: vec![0.0; model.n_dofs],
-            dv: vec![0.0; model.n_dofs],
         }
     }
 }
@@ -158,7 +174,7 @@ impl ArticulatedWorld {
     /// Body poses and velocities of one robot, in a fresh workspace.
     fn frames(&self, robot: usize) -> Workspace {
         let mut ws = Workspace::new(&self.model);
-        dynamics::kinematics(&self.model, &self.robots[robot].config, &mut ws);
+        dynamics::kinematics(&self.model, &self.robots[robot].config.state(), &mut ws);
         ws
     }
 
@@ -169,67 +185,157 @@ impl ArticulatedWorld {
     }
 }
 
-/// One physics step of one robot under joint torques `tau`.
-fn step_robot(model: &Model, c: &Constants, robot: &mut Robot, tau: &[f64], s: &mut Scratch) {
-    let config = &mut robot.config;
-    let fixed = config.fixed;
+/// One physics step of the robots `group` (at most four, all fixed or all
+/// free; a lane past the group's end repeats its last robot and is
+/// dropped), their torques in `torques`. In 256-bit vectors where the
+/// processor has them (the lane code is inlined into this function so that
+/// it is compiled for them), else in 128-bit ones.
+fn step_group(
+    model: &Model,
+    c: &Constants,
+    robots: &mut [Robot],
+    group: &[usize],
+    torques: &[f32],
+    s: &mut Scratch,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { step_group_avx2(model, c, robots, group, torques, s) };
+    }
+    step_group_inline(model, c, robots, group, torques, s)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_group_avx2(
+    model: &Model,
+    c: &Constants,
+    robots: &mut [Robot],
+    group: &[usize],
+    torques: &[f32],
+    s: &mut Scratch,
+) {
+    step_group_inline(model, c, robots, group, torques, s)
+}
+
+#[inline(always)]
+fn step_group_inline(
+    model: &Model,
+    c: &Constants,
+    robots: &mut [Robot],
+    group: &[usize],
+    torques: &[f32],
+    s: &mut Scratch,
+) {
+    let fixed = robots[group[0]].config.fixed;
     let n = model.n_dofs;
     let first = if fixed { BASE_DOFS } else { 0 };
-    dynamics::kinematics(model, config, &mut s.ws);
+    let rotation = gather(model, robots, group, torques, s);
+    let (q, v) = (std::mem::take(&mut s.q), std::mem::take(&mut s.v));
+    let state = State {
+        rotation,
+        q: &q,
+        v: &v,
+        fixed,
+    };
+    free_motion(model, c, &state, s);
+    (s.q, s.v) = (q, v);
+    s.dv.fill(F64x4::zero());
+    for (l, &r) in group.iter().enumerate() {
+        constrain(model, c, &mut robots[r], l, s);
+    }
+    // v = v_free + M^-1 J^T lambda = v_free + L^-1 D^-1 (W lambda).
+    for k in first..n {
+        s.dv[k] = s.dv[k] / s.ws.mass[k * n + k];
+    }
+    dynamics::solve_l(model, fixed, &s.ws.mass, &mut s.dv);
+    for (l, &r) in group.iter().enumerate() {
+        let config = &mut robots[r].config;
+        for k in first..n {
+            config.v[k] = s.v_free[k].0[l] + s.dv[k].0[l];
+        }
+        integrate(model, c.dt, config);
+    }
+}
+
+/// The group's joint positions, velocities and torques into the lanes;
+/// returns their base rotations.
+#[inline(always)]
+fn gather(
+    model: &Model,
+    robots: &[Robot],
+    group: &[usize],
+    torques: &[f32],
+    s: &mut Scratch,
+) -> M3<F64x4> {
+    let n_joints = model.n_joints();
+    let mut rotation = M3::<F64x4>::zeros();
+    for l in 0..LANES {
+        let r = group[l.min(group.len() - 1)];
+        let config = &robots[r].config;
+        let matrix = config.rotation.to_rotation_matrix();
+        for (to, from) in rotation.iter_mut().zip(matrix.matrix().iter()) {
+            to.0[l] = *from;
+        }
+        for j in 0..n_joints {
+            s.q[j].0[l] = config.q[j];
+            s.tau[j].0[l] = torques[r * n_joints + j] as f64;
+        }
+        for (to, from) in s.v.iter_mut().zip(&config.v) {
+            to.0[l] = *from;
+        }
+    }
+    rotation
+}
+
+/// Stages 1-4 of a step, four robots at once: the dynamics up to the free
+/// velocities `v + dt M^-1 (tau - damping qd - C)`, base DoFs unforced.
+#[inline(always)]
+fn free_motion(model: &Model, c: &Constants, state: &State<F64x4>, s: &mut Scratch) {
+    let fixed = state.fixed;
+    dynamics::kinematics(model, state, &mut s.ws);
     dynamics::inertias(model, &mut s.ws);
     dynamics::mass_matrix(model, fixed, &mut s.ws);
-    dynamics::bias_forces(model, config, c.gravity, &mut s.ws);
+    dynamics::bias_forces(model, state, c.gravity, &mut s.ws);
     dynamics::factor(model, fixed, &mut s.ws.mass);
-    free_velocity(model, c, config, tau, s);
-    contact::build_rows(model, config, &s.ws, &s.v_free, c.dt, &mut s.rows);
+    let a = &mut s.acceleration;
+    for (a, bias) in a.iter_mut().zip(&s.ws.bias) {
+        *a = -*bias;
+    }
+    for (j, joint) in model.joints.iter().enumerate() {
+        let damping = F64x4::splat(joint.damping) * state.v[joint.dof];
+        a[joint.dof] += s.tau[j] - damping;
+    }
+    if fixed {
+        a[..BASE_DOFS].fill(F64x4::zero());
+    }
+    dynamics::solve(model, fixed, &s.ws.mass, a);
+    let dt = F64x4::splat(c.dt);
+    for ((free, v), a) in s.v_free.iter_mut().zip(state.v).zip(a.iter()) {
+        *free = *v + dt * *a;
+    }
+}
+
+/// Stages 5-6 and the impulses' `W lambda` of lane `l`'s robot, one robot
+/// at a time: its rows, their impulses, `dv` of its lane.
+fn constrain(model: &Model, c: &Constants, robot: &mut Robot, l: usize, s: &mut Scratch) {
+    let fixed = robot.config.fixed;
+    let n = model.n_dofs;
+    let ws = Lane { ws: &s.ws, l };
+    contact::build_rows(model, &robot.config, ws, &s.v_free, c.dt, &mut s.rows);
     warm_start(robot, &mut s.rows);
     solver::solve(&mut s.rows, c.friction, c.iterations);
     keep_impulses(robot, &s.rows);
-    // v = v_free + M^-1 J^T lambda = v_free + L^-1 D^-1 (W lambda).
     let rows = &s.rows;
-    s.dv.fill(0.0);
     for i in 0..rows.n_rows {
         let lambda = rows.impulse[i];
         if lambda != 0.0 {
             let w = &rows.w[i * n..(i + 1) * n];
             for &k in model.support(rows.body[i], fixed) {
-                s.dv[k] += w[k] * lambda;
+                s.dv[k].0[l] += w[k] * lambda;
             }
         }
-    }
-    for k in first..n {
-        s.dv[k] *= rows.inverse_d[k];
-    }
-    dynamics::solve_l(model, fixed, &s.ws.mass, &mut s.dv);
-    let config = &mut robot.config;
-    for k in first..n {
-        config.v[k] = s.v_free[k] + s.dv[k];
-    }
-    integrate(model, c.dt, config);
-}
-
-/// `v_free = v + dt M^-1 (tau - damping qd - C)`, base DoFs unforced.
-fn free_velocity(
-    model: &Model,
-    c: &Constants,
-    config: &Configuration,
-    tau: &[f64],
-    s: &mut Scratch,
-) {
-    let fixed = config.fixed;
-    let a = &mut s.acceleration;
-    for (a, bias) in a.iter_mut().zip(&s.ws.bias) {
-        *a = -bias;
-    }
-    for (j, joint) in model.joints.iter().enumerate() {
-        a[joint.dof] += tau[j] - joint.damping * config.v[joint.dof];
-    }
-    if fixed {
-        a[..BASE_DOFS].fill(0.0);
-    }
-    dynamics::solve(model, fixed, &s.ws.mass, a);
-    for ((free, v), a) in s.v_free.iter_mut().zip(&config.v).zip(a.iter()) {
-        *free = v + c.dt * a;
     }
 }
 
@@ -391,20 +497,47 @@ impl Physics for ArticulatedWorld {
             .scratch
             .get_or_insert_with(|| Box::new(Scratch::new(model)));
         let n_joints = model.n_joints();
-        let mut tau = std::mem::take(&mut scratch.tau);
-        tau.resize(n_joints, 0.0);
-        for (r, robot) in self.robots.iter_mut().enumerate() {
-            let row = r * n_joints..(r + 1) * n_joints;
+        for (r, robot) in self.robots.iter().enumerate() {
             let config = &robot.config;
             for (j, joint) in model.joints.iter().enumerate() {
                 let (q, qd) = (config.q[j] as f32, config.v[joint.dof] as f32);
-                let applied = gains.torque(j, targets[row.start + j], q, qd);
-                torques[row.start + j] = applied;
-                tau[j] = applied as f64;
+                let at = r * n_joints + j;
+                torques[at] = gains.torque(j, targets[at], q, qd);
             }
-            step_robot(model, &self.constants, robot, &tau, scratch);
         }
-        scratch.tau = tau;
+        // Four robots at a time, free and fixed ones apart: each lane is
+        // its own robot's arithmetic, so neither the grouping nor the
+        // sharding over threads changes any trajectory.
+        let mut groups = [([0; LANES], 0); 2];
+        for r in 0..self.robots.len() {
+            let (group, filled) = &mut groups[usize::from(self.robots[r].config.fixed)];
+            group[*filled] = r;
+            *filled += 1;
+            if *filled == LANES {
+                step_group(
+                    model,
+                    &self.constants,
+                    &mut self.robots,
+                    group,
+                    torques,
+                    scratch,
+                );
+                *filled = 0;
+            }
+        }
+        for (group, filled) in &groups {
+            if *filled > 0 {
+                let group = &group[..*filled];
+                step_group(
+                    model,
+                    &self.constants,
+                    &mut self.robots,
+                    group,
+                    torques,
+                    scratch,
+                );
+            }
+        }
     }
 
     fn contact_forces(&self, robot: usize, out: &mut [Vector]) {

@@ -278,12 +278,3 @@ impl Model {
         if fixed { &s[BASE_DOFS..] } else { s }
     }
 }
-
-/// Rotation of a joint's child relative to the joint frame: `angle` about the
-/// axis for a revolute joint, none for a prismatic one.
-pub(super) fn joint_motion(joint: &JointModel, q: f64) -> (M3, V3) {
-    match joint.kind {
-        JointKind::Revolute => (super::spatial::axis_angle(&joint.axis, q), V3::zeros()),
-        JointKind::Prismatic => (M3::identity(), joint.axis * q),
-    }
-}

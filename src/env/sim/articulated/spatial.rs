@@ -5,44 +5,50 @@
 //! Every quantity of a step is expressed in the same frame (world axes,
 //! origin at the robot's base origin at the start of the step), so no
 //! per-level coordinate transform is ever needed: parents and children add
-//! their vectors and inertias directly.
+//! their vectors and inertias directly. Generic over the number type, so
+//! the same code steps one robot (`f64`) or four ([`super::lanes::F64x4`]).
 
 use nalgebra::{Matrix3, Vector3};
 
-pub(super) type V3 = Vector3<f64>;
-pub(super) type M3 = Matrix3<f64>;
+use super::lanes::Real;
+
+pub(super) type V3<T = f64> = Vector3<T>;
+pub(super) type M3<T = f64> = Matrix3<T>;
 
 /// A spatial motion vector: angular velocity and the linear velocity of the
 /// body point at the frame's origin.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct Motion {
-    pub angular: V3,
-    pub linear: V3,
+pub(super) struct Motion<T: Real = f64> {
+    pub angular: V3<T>,
+    pub linear: V3<T>,
 }
 
 /// A spatial force vector: moment about the frame's origin and force.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct Force {
-    pub moment: V3,
-    pub force: V3,
+pub(super) struct Force<T: Real = f64> {
+    pub moment: V3<T>,
+    pub force: V3<T>,
 }
 
-impl Motion {
-    pub const ZERO: Motion = Motion {
-        angular: V3::new(0.0, 0.0, 0.0),
-        linear: V3::new(0.0, 0.0, 0.0),
-    };
+impl<T: Real> Motion<T> {
+    #[inline(always)]
+    pub fn zero() -> Motion<T> {
+        Motion {
+            angular: V3::zeros(),
+            linear: V3::zeros(),
+        }
+    }
 
-    #[inline]
-    pub fn scaled(&self, s: f64) -> Motion {
+    #[inline(always)]
+    pub fn scaled(&self, s: T) -> Motion<T> {
         Motion {
             angular: self.angular * s,
             linear: self.linear * s,
         }
     }
 
-    #[inline]
-    pub(crate) fn add(&self, other: &Motion) -> Motion {
+    #[inline(always)]
+    pub(crate) fn add(&self, other: &Motion<T>) -> Motion<T> {
         Motion {
             angular: self.angular + other.angular,
             linear: self.linear + other.linear,
@@ -50,8 +56,8 @@ impl Motion {
     }
 
     /// `self x m`: the rate of change of `m` carried by a body moving at `self`.
-    #[inline]
-    pub(crate) fn cross_motion(&self, m: &Motion) -> Motion {
+    #[inline(always)]
+    pub(crate) fn cross_motion(&self, m: &Motion<T>) -> Motion<T> {
         Motion {
             angular: self.angular.cross(&m.angular),
             linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
@@ -59,8 +65,8 @@ impl Motion {
     }
 
     /// `self x* f`: the rate of change of `f` carried by a body moving at `self`.
-    #[inline]
-    pub(crate) fn cross_force(&self, f: &Force) -> Force {
+    #[inline(always)]
+    pub(crate) fn cross_force(&self, f: &Force<T>) -> Force<T> {
         Force {
             moment: self.angular.cross(&f.moment) + self.linear.cross(&f.force),
             force: self.angular.cross(&f.force),
@@ -68,28 +74,28 @@ impl Motion {
     }
 
     /// The power `self . f`.
-    #[inline]
-    pub(crate) fn dot(&self, f: &Force) -> f64 {
+    #[inline(always)]
+    pub(crate) fn dot(&self, f: &Force<T>) -> T {
         self.angular.dot(&f.moment) + self.linear.dot(&f.force)
     }
 
     /// Velocity of the material point at `r` (relative to the frame's origin).
-    #[inline]
-    pub(crate) fn point_velocity(&self, r: &V3) -> V3 {
+    #[inline(always)]
+    pub(crate) fn point_velocity(&self, r: &V3<T>) -> V3<T> {
         self.linear + self.angular.cross(r)
     }
 }
 
-impl Force {
-    #[inline]
-    pub(crate) fn add_assign(&mut self, other: &Force) {
+impl<T: Real> Force<T> {
+    #[inline(always)]
+    pub(crate) fn add_assign(&mut self, other: &Force<T>) {
         self.moment += other.moment;
         self.force += other.force;
     }
 
     /// A pure force `f` acting through the point `r`.
-    #[inline]
-    pub(crate) fn at_point(r: &V3, f: &V3) -> Force {
+    #[inline(always)]
+    pub(crate) fn at_point(r: &V3<T>, f: &V3<T>) -> Force<T> {
         Force {
             moment: r.cross(f),
             force: *f,
@@ -100,17 +106,31 @@ impl Force {
 /// A rigid body's spatial inertia about the frame's origin: mass, first
 /// moment `h = m c` and rotational inertia `I_o = I_c + m (|c|^2 1 - c c^T)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct Inertia {
-    pub mass: f64,
-    pub h: V3,
-    pub rotational: M3,
+pub(super) struct Inertia<T: Real = f64> {
+    pub mass: T,
+    pub h: V3<T>,
+    pub rotational: M3<T>,
 }
 
-impl Inertia {
+impl<T: Real> Inertia<T> {
     /// A body of `mass` with centre of mass at `c` and inertia `about_com`
     /// about it (world axes).
-    pub fn new(mass: f64, c: &V3, about_com: &M3) -> Inertia {
-        let parallel = M3::identity() * c.norm_squared() - c * c.transpose();
+    #[inline(always)]
+    pub fn new(mass: T, c: &V3<T>, about_com: &M3<T>) -> Inertia<T> {
+        // |c|^2 1 - c c^T, written out.
+        let d = c.dot(c);
+        let (x, y, z) = (c.x, c.y, c.z);
+        let parallel = M3::new(
+            d - x * x,
+            -(x * y),
+            -(x * z),
+            -(y * x),
+            d - y * y,
+            -(y * z),
+            -(z * x),
+            -(z * y),
+            d - z * z,
+        );
         Inertia {
             mass,
             h: c * mass,
@@ -118,28 +138,69 @@ impl Inertia {
         }
     }
 
-    #[inline]
-    pub(crate) fn add_assign(&mut self, other: &Inertia) {
+    #[inline(always)]
+    pub(crate) fn add_assign(&mut self, other: &Inertia<T>) {
         self.mass += other.mass;
         self.h += other.h;
         self.rotational += other.rotational;
     }
 
     /// The momentum `I v` of a body moving at `v`.
-    #[inline]
-    pub(crate) fn apply(&self, v: &Motion) -> Force {
+    #[inline(always)]
+    pub(crate) fn apply(&self, v: &Motion<T>) -> Force<T> {
         Force {
-            moment: self.rotational * v.angular + self.h.cross(&v.linear),
+            moment: times(&self.rotational, &v.angular) + self.h.cross(&v.linear),
             force: v.linear * self.mass - self.h.cross(&v.angular),
         }
     }
 }
 
-/// Rotation matrix of angle `angle` about unit `axis` (Rodrigues).
-pub(super) fn axis_angle(axis: &V3, angle: f64) -> M3 {
+/// `a b`, written out: nalgebra's generic product is not inlined for the
+/// lane type, and a call per 3x3 product costs more than the product.
+#[inline(always)]
+pub(super) fn product<T: Real>(a: &M3<T>, b: &M3<T>) -> M3<T> {
+    let e =
+        |i: usize, j: usize| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)];
+    M3::new(
+        e(0, 0),
+        e(0, 1),
+        e(0, 2),
+        e(1, 0),
+        e(1, 1),
+        e(1, 2),
+        e(2, 0),
+        e(2, 1),
+        e(2, 2),
+    )
+}
+
+/// `a v`, written out for the same reason.
+#[inline(always)]
+pub(super) fn times<T: Real>(a: &M3<T>, v: &V3<T>) -> V3<T> {
+    let e = |i: usize| a[(i, 0)] * v.x + a[(i, 1)] * v.y + a[(i, 2)] * v.z;
+    V3::new(e(0), e(1), e(2))
+}
+
+/// Rotation matrix of angle `angle` about unit `axis` (Rodrigues, closed
+/// form: `c 1 + s [a]x + (1 - c) a a^T`).
+#[inline(always)]
+pub(super) fn axis_angle<T: Real>(axis: &V3, angle: T) -> M3<T> {
     let (s, c) = angle.sin_cos();
-    let k = axis.cross_matrix();
-    M3::identity() + k * s + k * k * (1.0 - c)
+    let t = T::one() - c;
+    let [x, y, z] = [axis.x, axis.y, axis.z].map(T::splat);
+    let (tx, ty, tz) = (t * x, t * y, t * z);
+    let (sx, sy, sz) = (s * x, s * y, s * z);
+    M3::new(
+        c + tx * x,
+        tx * y - sz,
+        tx * z + sy,
+        tx * y + sz,
+        c + ty * y,
+        ty * z - sx,
+        tx * z - sy,
+        ty * z + sx,
+        c + tz * z,
+    )
 }
 
 #[cfg(test)]

@@ -40,7 +40,7 @@ fn random_state(model: &Model, rng: &mut ChaCha8Rng, fixed: bool) -> Configurati
 /// The full symmetric mass matrix (`n x n`) of `config`.
 fn mass_matrix(model: &Model, config: &Configuration) -> (Vec<f64>, Workspace) {
     let mut ws = Workspace::new(model);
-    dynamics::kinematics(model, config, &mut ws);
+    dynamics::kinematics(model, &config.state(), &mut ws);
     dynamics::inertias(model, &mut ws);
     dynamics::mass_matrix(model, config.fixed, &mut ws);
     let n = model.n_dofs;
@@ -65,12 +65,12 @@ fn the_mass_matrix_equals_inverse_dynamics_column_by_column() {
         let (full, mut ws) = mass_matrix(&model, &config);
         let n = model.n_dofs;
         let first = if fixed { BASE_DOFS } else { 0 };
-        dynamics::inverse_dynamics(&model, &config, None, 9.81, &mut ws);
+        dynamics::inverse_dynamics(&model, &config.state(), None, 9.81, &mut ws);
         let bias = ws.bias.clone();
         for k in first..n {
             let mut unit = vec![0.0; n];
             unit[k] = 1.0;
-            dynamics::inverse_dynamics(&model, &config, Some(&unit), 9.81, &mut ws);
+            dynamics::inverse_dynamics(&model, &config.state(), Some(&unit), 9.81, &mut ws);
             for i in first..n {
                 let armature = if i == k && k >= BASE_DOFS {
                     model.joints.iter().find(|j| j.dof == k).unwrap().armature
@@ -167,7 +167,7 @@ fn body_rotations_are_orthonormal_so_their_closed_form_quaternions_are_exact() {
     for _ in 0..20 {
         let config = random_state(&model, &mut rng, false);
         let mut ws = Workspace::new(&model);
-        dynamics::kinematics(&model, &config, &mut ws);
+        dynamics::kinematics(&model, &config.state(), &mut ws);
         for r in &ws.rotation {
             let drift = (r.transpose() * r - nalgebra::Matrix3::identity())
                 .abs()
@@ -180,5 +180,64 @@ fn body_rotations_are_orthonormal_so_their_closed_form_quaternions_are_exact() {
             let angle = closed.angle_to(&projected);
             assert!(angle < 1e-12, "the two differ by {angle:e} rad");
         }
+    }
+}
+
+/// Each lane of a group of four is its own robot's arithmetic: seven robots
+/// stepped together (five free, two fixed: groups of four, one and two)
+/// end bit for bit where each ends stepped alone, through falls and
+/// contacts.
+#[test]
+fn a_robot_steps_the_same_alone_and_in_a_group() {
+    use super::super::{PdGains, Physics, RobotState, SimSettings};
+    use super::ArticulatedWorld;
+    let urdf = parse_urdf(MIT_HUMANOID_URDF).unwrap();
+    let settings = SimSettings::default();
+    let bases: Vec<nalgebra::Isometry3<f64>> = (0..7)
+        .map(|r| nalgebra::Isometry3::translation(0.1 * r as f64, 0.0, 0.62 + 0.02 * r as f64))
+        .collect();
+    let mut together = ArticulatedWorld::new(&urdf, &bases, &settings);
+    let mut alone: Vec<ArticulatedWorld> = (bases.iter())
+        .map(|base| ArticulatedWorld::new(&urdf, &[*base], &settings))
+        .collect();
+    let nj = together.n_joints();
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for (r, world) in alone.iter_mut().enumerate() {
+        let state = RobotState {
+            base: together.base_state(r),
+            q: (0..nj).map(|_| rng.random_range(-0.3..0.3)).collect(),
+            qd: (0..nj).map(|_| rng.random_range(-1.0..1.0)).collect(),
+        };
+        together.set_state(r, &state);
+        world.set_state(0, &state);
+        if r == 2 || r == 5 {
+            together.set_base_fixed(r, true);
+            world.set_base_fixed(0, true);
+        }
+    }
+    let gains = PdGains {
+        kp: vec![30.0; nj],
+        kd: vec![5.0; nj],
+        effort: vec![60.0; nj],
+    };
+    let mut torques = vec![0.0; 7 * nj];
+    let mut one = vec![0.0; nj];
+    let mut contacts = 0;
+    for _ in 0..400 {
+        let targets: Vec<f32> = (0..7 * nj).map(|_| rng.random_range(-0.5..0.5)).collect();
+        together.step_pd(&targets, &gains, &mut torques);
+        for (r, world) in alone.iter_mut().enumerate() {
+            world.step_pd(&targets[r * nj..(r + 1) * nj], &gains, &mut one);
+        }
+        let impulses = together.robots.iter().flat_map(|r| &r.impulses);
+        contacts += impulses.filter(|i| i[0] != 0.0).count();
+    }
+    assert!(
+        contacts > 1000,
+        "only {contacts} contact steps: nothing was tested"
+    );
+    for (r, world) in alone.iter().enumerate() {
+        let (a, b) = (&together.robots[r], &world.robots[0]);
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "robot {r} differs");
     }
 }
