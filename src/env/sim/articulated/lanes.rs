@@ -1,12 +1,13 @@
-//! The number types the dynamics runs on: `f64` for one robot, [`F64x4`]
-//! for four robots at once (one per lane), and the one sine and cosine both
-//! use, so that a robot's step is the same to the bit in either.
+//! The number types the dynamics runs on: `f64` for one robot (the
+//! readout of body frames, the tests), [`F64x4`] for four robots stepped at
+//! once (one per lane), and the one sine and cosine both use.
 //!
-//! Why not `std`'s `sin_cos` or a SIMD crate's: the lane type must compute
-//! exactly what the scalar computes, operation by operation, or a robot's
-//! trajectory would depend on which robots it was grouped with (and so on
-//! the thread count). Plain `+ - * /` are IEEE-exact in both; the sine is
-//! written here once, as a sequence of such operations.
+//! Why a sine of its own: it is inlined into the step, where `std`'s was a
+//! libm call per lane and joint (4 % of the engine's profile), and the same
+//! operations in `f64` and in every lane keep the readout's body frames the
+//! bits the step computed. Plain `+ - * /` lane by lane, never fused, so a
+//! lane is exactly its own robot's arithmetic: a robot's step does not
+//! depend on the robots it is grouped with, nor on the thread count.
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
