@@ -127,17 +127,8 @@ impl Real for F64x4 {
 
     #[inline(always)]
     fn sin_cos(self) -> (F64x4, F64x4) {
-        let x = self.0;
-        if x.iter().all(|x| x.abs() <= REDUCIBLE) {
-            let (s0, c0) = reduced_sin_cos(x[0]);
-            let (s1, c1) = reduced_sin_cos(x[1]);
-            let (s2, c2) = reduced_sin_cos(x[2]);
-            let (s3, c3) = reduced_sin_cos(x[3]);
-            (F64x4([s0, s1, s2, s3]), F64x4([c0, c1, c2, c3]))
-        } else {
-            let [a, b, c, d] = x.map(sin_cos);
-            (F64x4([a.0, b.0, c.0, d.0]), F64x4([a.1, b.1, c.1, d.1]))
-        }
+        let [a, b, c, d] = self.0.map(sin_cos);
+        (F64x4([a.0, b.0, c.0, d.0]), F64x4([a.1, b.1, c.1, d.1]))
     }
 }
 

@@ -89,6 +89,8 @@ struct Scratch {
     dv: Vec<F64x4>,
     /// One robot's constraint rows at a time.
     rows: Rows,
+    /// Robot indices, free ones first, in the groups they step in.
+    order: Vec<usize>,
 }
 
 impl Scratch {
@@ -104,6 +106,7 @@ impl Scratch {
             v_free: zeros(nd),
             dv: zeros(nd),
             rows: Rows::new(model),
+            order: Vec::new(),
         }
     }
 }
@@ -508,36 +511,24 @@ impl Physics for ArticulatedWorld {
         // Four robots at a time, free and fixed ones apart: each lane is
         // its own robot's arithmetic, so neither the grouping nor the
         // sharding over threads changes any trajectory.
-        let mut groups = [([0; LANES], 0); 2];
-        for r in 0..self.robots.len() {
-            let (group, filled) = &mut groups[usize::from(self.robots[r].config.fixed)];
-            group[*filled] = r;
-            *filled += 1;
-            if *filled == LANES {
-                step_group(
-                    model,
-                    &self.constants,
-                    &mut self.robots,
-                    group,
-                    torques,
-                    scratch,
-                );
-                *filled = 0;
-            }
+        let mut order = std::mem::take(&mut scratch.order);
+        order.clear();
+        let robots = &self.robots;
+        order.extend((0..robots.len()).filter(|&r| !robots[r].config.fixed));
+        let n_free = order.len();
+        order.extend((0..robots.len()).filter(|&r| robots[r].config.fixed));
+        let (free, fixed) = order.split_at(n_free);
+        for group in free.chunks(LANES).chain(fixed.chunks(LANES)) {
+            step_group(
+                model,
+                &self.constants,
+                &mut self.robots,
+                group,
+                torques,
+                scratch,
+            );
         }
-        for (group, filled) in &groups {
-            if *filled > 0 {
-                let group = &group[..*filled];
-                step_group(
-                    model,
-                    &self.constants,
-                    &mut self.robots,
-                    group,
-                    torques,
-                    scratch,
-                );
-            }
-        }
+        scratch.order = order;
     }
 
     fn contact_forces(&self, robot: usize, out: &mut [Vector]) {
