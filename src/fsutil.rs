@@ -149,8 +149,9 @@ impl FileLock {
 /// sleeps until killed), so that tests can kill it exactly there;
 /// `<point>@<seconds>` pauses that long and goes on. Points:
 /// `rename:<file name>` (an atomic write, synced, before its rename) and
-/// `mid-append:<file name>` (half a metrics line written). Release builds
-/// ignore the variable.
+/// `mid-append:<file name>` (half a metrics line written) and `interrupted`
+/// (a training has seen its interrupt, before its checkpoint; so that a test's
+/// second signal surely comes first). Release builds ignore the variable.
 pub fn test_hook(point: &str) {
     #[cfg(debug_assertions)]
     if let Some(pause) = test_hook_pause(point) {

@@ -500,6 +500,7 @@ pub fn train(
     while session.trainer.iterations_done() < total {
         if interrupt.load(Ordering::SeqCst) {
             bar.finish_and_clear();
+            crate::fsutil::test_hook("interrupted");
             let path = session.checkpoint()?;
             let iteration = session.trainer.iterations_done();
             session

@@ -410,7 +410,9 @@ fn sigint_twice_quits_at_once_and_sigterm_saves_a_checkpoint() {
     let scratch = Scratch::new("dur-signals");
     let run = scratch.path("run");
     let n = 200;
-    let mut running = Running::spawn(&start_args(&run, n), None);
+    // The train pauses once it has seen the first signal, so that the
+    // second one comes before its checkpoint (a tiny iteration ends at once).
+    let mut running = Running::spawn(&start_args(&run, n), Some("interrupted"));
     wait_for_checkpoint(&mut running, &run, 1);
     running.signal(libc::SIGINT);
     assert!(
