@@ -31,7 +31,7 @@ pub struct PlaySettings {
     /// animation) and its every signal (for `pbrsc eval`).
     pub frames_of_env: Option<usize>,
     /// The engine to play on; `None`: the one the run trained on if its
-    /// joints are exact, else the articulated engine ([`played_engine`]).
+    /// joints are exact, else the articulated engine (`played_engine`).
     pub engine: Option<Engine>,
 }
 

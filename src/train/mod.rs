@@ -13,7 +13,7 @@
 //!        ─ backward (fused ELU'/bias grad, gemm) ─ clip ─ Adam in place
 //! ```
 //!
-//! [`reference`] holds the same model and loss written with candle's
+//! [`reference`](mod@reference) holds the same model and loss written with candle's
 //! autograd: the tests check the hand-written gradients against it, and the
 //! learner benchmark measures both.
 

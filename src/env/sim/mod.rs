@@ -2,7 +2,7 @@
 //! state in and out, body velocities, contact forces. One API, three engines
 //! behind it ([`Engine`]): pbrsc's own articulated-body engine
 //! (`articulated/`, the default) and two rapier models (`rapier/`), each
-//! reading as itself behind the [`Physics`] trait; [`RobotWorld`] dispatches
+//! reading as itself behind the `Physics` trait; [`RobotWorld`] dispatches
 //! in one place.
 //!
 //! Conventions every engine keeps: world frame, z up, the ground the plane
