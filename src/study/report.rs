@@ -95,6 +95,15 @@ pub(super) fn mean_std(spread: Option<Spread>, decimals: usize) -> String {
     }
 }
 
+/// `n` and the noun, plural unless `n` is one: "1 seed", "3 seeds".
+fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 fn header(input: &ReportInput, groups: &[Group]) -> String {
     let study = input.study;
     let seeds: Vec<String> = study.seeds.iter().map(u64::to_string).collect();
@@ -108,24 +117,29 @@ fn header(input: &ReportInput, groups: &[Group]) -> String {
     };
     let spec = shown_spec(study);
     let mut md = format!("# {title}: `{spec}`\n\n");
-    let noun = match study.kind {
-        StudyKind::Bench { .. } => "variants",
-        StudyKind::Sweep { .. } => "scales",
+    // A sweep's groups are its cells, one per form and scale.
+    let groups_shown = match &study.kind {
+        StudyKind::Bench { .. } => counted(groups.len(), "variant"),
+        StudyKind::Sweep { forms, scales, .. } => format!(
+            "{} ({} x {})",
+            counted(groups.len(), "cell"),
+            counted(forms.len(), "form"),
+            counted(scales.len(), "scale")
+        ),
     };
     let _ = writeln!(
         md,
-        "{} {noun} x {} seeds ({}) of `{}`: profile `{}`, {} envs, {} iterations per run, \
-         {} runs. Every number and figure here is computed from those runs' files \
+        "{groups_shown} x {} ({}) of `{}`: profile `{}`, {} envs, {} iterations per run, \
+         {}. Every number and figure here is computed from those runs' files \
          (`metrics.jsonl` and checkpoints in `runs/`, or the records made from them in \
          `records/`) by pbrsc {} (commit {}) at {}.{}\n",
-        groups.len(),
-        study.seeds.len(),
+        counted(study.seeds.len(), "seed"),
         seeds.join(", "),
         spec,
         config.profile,
         config.n_envs,
         input.target,
-        input.runs.len(),
+        counted(input.runs.len(), "run"),
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
         crate::run::utc_now(),

@@ -440,6 +440,10 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     check_figures(out, &["sweep", "learning_curves"]);
     // The spec's direct weight of `height` is 2.0, its potential weight 1.0.
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    assert!(
+        report.contains("4 cells (2 forms x 2 scales) x 2 seeds (1, 2) of `specs/shaped.reward`"),
+        "{report}"
+    );
     for row in [
         "| drs-x0.5 | 1.0000 |",
         "| drs-x4 | 8.0000 |",
