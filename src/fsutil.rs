@@ -148,7 +148,7 @@ impl FileLock {
 /// stop at that point (it prints `pbrsc test hook: paused at <point>` and
 /// sleeps until killed), so that tests can kill it exactly there;
 /// `<point>@<seconds>` pauses that long and goes on. Points:
-/// `rename:<file name>` (an atomic write, synced, before its rename) and
+/// `rename:<file name>` (an atomic write, synced, before its rename),
 /// `mid-append:<file name>` (half a metrics line written) and `interrupted`
 /// (a training has seen its interrupt, before its checkpoint; so that a test's
 /// second signal surely comes first). Release builds ignore the variable.
