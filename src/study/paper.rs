@@ -10,7 +10,7 @@ use std::fmt::Write;
 
 use super::collect::{LIMIT_PROBES, PAPER_REACH, PAPER_REACH_PROBE, RunData};
 use super::figures::Group;
-use super::report::{ReportInput, spread};
+use super::report::{ReportInput, counted, spread};
 use super::stats::{
     SIGNIFICANCE, Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval,
 };
@@ -94,10 +94,10 @@ fn scale_line(input: &ReportInput) -> String {
     };
     format!(
         "Scale: the paper {PAPER_SEEDS} seeds per variant, {PAPER_ENVS} robots, \
-         {PAPER_ITERATIONS} iterations of {PAPER_STEPS} steps ({:.1}M steps per run); here {} \
-         seeds, {} robots, {} iterations of {steps} steps ({:.1}M steps per run).\n",
+         {PAPER_ITERATIONS} iterations of {PAPER_STEPS} steps ({:.1}M steps per run); here {}, \
+         {} robots, {} iterations of {steps} steps ({:.1}M steps per run).\n",
         per_run(PAPER_ENVS, PAPER_ITERATIONS, PAPER_STEPS),
-        input.study.seeds.len(),
+        counted(input.study.seeds.len(), "seed"),
         config.n_envs,
         input.target,
         per_run(config.n_envs, input.target, steps),

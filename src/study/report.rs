@@ -96,7 +96,7 @@ pub(super) fn mean_std(spread: Option<Spread>, decimals: usize) -> String {
 }
 
 /// `n` and the noun, plural unless `n` is one: "1 seed", "3 seeds".
-fn counted(n: usize, noun: &str) -> String {
+pub(super) fn counted(n: usize, noun: &str) -> String {
     if n == 1 {
         format!("1 {noun}")
     } else {

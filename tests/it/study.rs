@@ -496,6 +496,10 @@ fn a_run_trained_on_the_studys_ranges_is_played_at_the_papers_reach() {
     );
     let reach = &limits[3]["summary"];
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+    assert!(
+        report.contains("1 variant x 1 seed (1) of") && report.contains("; here 1 seed, "),
+        "{report}"
+    );
     let row = format!(
         "| pbrs | the paper's reach | 3.50 m/s, 1.50 rad/s | {} | {} | ",
         three(reach["mean_vx"].as_f64().unwrap()),
