@@ -204,7 +204,8 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(draw_error)?;
         }
     }
-    draw_legend(&mut chart, panel)
+    let corner = legend_corner(panel, ((x0, x1), (y0, y1)), area.dim_in_pixel());
+    draw_legend(&mut chart, panel, corner)
 }
 
 fn draw_line<'a, DB: DrawingBackend + 'a>(
@@ -234,16 +235,86 @@ fn draw_line<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// The corner of the plot whose legend box covers the fewest data: points,
+/// band edges and points along each line's segments, so that no marker hides
+/// behind the legend. Ties go to the first of upper left, upper right,
+/// lower left, lower right. The box is estimated from the labels' length
+/// and count at the legend's font (about 7 px a character, 17 px a row).
+fn legend_corner(
+    panel: &Panel,
+    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+    (width, height): (u32, u32),
+) -> SeriesLabelPosition {
+    let labels: Vec<&str> = panel
+        .series
+        .iter()
+        .map(|s| s.label.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    // The plot area: the panel less its axis labels, caption and margins.
+    let plot_w = (f64::from(width) - 84.0).max(1.0);
+    let plot_h = (f64::from(height) - 94.0).max(1.0);
+    let box_w = ((longest * 7 + 45) as f64 / plot_w).min(1.0);
+    let box_h = ((labels.len() * 17 + 12) as f64 / plot_h).min(1.0);
+    let mut covered = [0usize; 4];
+    let mut count = |x: f64, y: f64| {
+        let fx = (x - x0) / (x1 - x0);
+        let fy = (y - y0) / (y1 - y0);
+        let (left, right) = (fx <= box_w, fx >= 1.0 - box_w);
+        let (top, bottom) = (fy >= 1.0 - box_h, fy <= box_h);
+        for (i, inside) in [left && top, right && top, left && bottom, right && bottom]
+            .into_iter()
+            .enumerate()
+        {
+            covered[i] += usize::from(inside);
+        }
+    };
+    for series in &panel.series {
+        let points: Vec<(f64, f64)> = series
+            .points
+            .iter()
+            .map(|&(x, y)| (transform_x(panel, x), y))
+            .collect();
+        for pair in points.windows(2) {
+            let ((xa, ya), (xb, yb)) = (pair[0], pair[1]);
+            for k in 0..8 {
+                let t = f64::from(k) / 8.0;
+                count(xa + (xb - xa) * t, ya + (yb - ya) * t);
+            }
+        }
+        if let Some(&(x, y)) = points.last() {
+            count(x, y);
+        }
+        for &(x, lo, hi) in &series.band {
+            count(transform_x(panel, x), lo);
+            count(transform_x(panel, x), hi);
+        }
+    }
+    // `min_by_key` keeps the first of equal counts.
+    [
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::LowerLeft,
+        SeriesLabelPosition::LowerRight,
+    ]
+    .into_iter()
+    .zip(covered)
+    .min_by_key(|&(_, n)| n)
+    .map_or(SeriesLabelPosition::UpperLeft, |(corner, _)| corner)
+}
+
 fn draw_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Axes>,
     panel: &Panel,
+    corner: SeriesLabelPosition,
 ) -> Result<(), PlotError> {
     if panel.series.iter().any(|s| !s.label.is_empty()) {
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(corner)
             .draw()
             .map_err(draw_error)?;
     }
@@ -335,12 +406,39 @@ fn draw_histogram<DB: DrawingBackend>(
             .draw_series(LineSeries::new(steps, c.stroke_width(1)))
             .map_err(draw_error)?;
     }
-    draw_legend(&mut chart, panel)
+    // Densities of centred distributions leave the upper left free.
+    draw_legend(&mut chart, panel, SeriesLabelPosition::UpperLeft)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn markers(points: &[(f64, f64)]) -> Panel {
+        let mut panel = Panel {
+            kind: PanelKind::Markers,
+            ..Panel::lines("t", "x", "y")
+        };
+        panel
+            .series
+            .push(Series::new("PBRS".to_string(), points.to_vec()));
+        panel
+    }
+
+    #[test]
+    fn the_legend_goes_to_the_corner_the_data_leave_free() {
+        let size = (640, 440);
+        let ranges = ((0.0, 1.0), (0.0, 1.0));
+        // A marker in the upper left (the sweep's PBRS at 0.1): upper right.
+        let corner = legend_corner(&markers(&[(0.02, 0.98), (0.5, 0.5)]), ranges, size);
+        assert_eq!(corner, SeriesLabelPosition::UpperRight);
+        // Both upper corners taken by a line along the top: lower left.
+        let corner = legend_corner(&markers(&[(0.0, 0.98), (1.0, 0.98)]), ranges, size);
+        assert_eq!(corner, SeriesLabelPosition::LowerLeft);
+        // Nothing in the way: the usual upper left.
+        let corner = legend_corner(&markers(&[(0.5, 0.5)]), ranges, size);
+        assert_eq!(corner, SeriesLabelPosition::UpperLeft);
+    }
 
     #[test]
     fn short_numbers_keep_three_significant_digits() {
