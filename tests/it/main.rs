@@ -25,6 +25,7 @@ mod study;
 mod study_resume;
 mod study_weights;
 mod terms;
+mod tidy;
 mod train_checkpoint;
 mod train_config;
 mod train_gradients;

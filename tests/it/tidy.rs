@@ -1,0 +1,138 @@
+//! The repository's own rules, checked over its files: every Rust file says
+//! what it is for in a `//!` line and stays under the length a reader can
+//! hold, and no committed text names a directory of the machine it was made
+//! on (a run's path in a report, a figure or a record).
+
+use std::path::{Path, PathBuf};
+
+/// The longest a Rust file may grow before it is split.
+const MAX_LINES: usize = 800;
+
+/// Starts of absolute paths that exist only on some machine.
+const MACHINE_PATHS: [&str; 6] = ["/work/", "/tmp/", "/root/", "/home/", "/Users/", "C:\\"];
+
+/// Text files by extension: what the checks read (images are binary; their
+/// text is in the SVG drawn beside each PNG).
+const TEXT: [&str; 14] = [
+    "rs", "md", "toml", "json", "jsonl", "csv", "svg", "py", "reward", "txt", "pest", "sh", "yml",
+    "snap",
+];
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Folders that `.gitignore` keeps out of the repository.
+const IGNORED: [&str; 5] = ["target", "runs", "studies", "plots", "__pycache__"];
+
+/// Every file under `dir`, skipping ignored folders and hidden ones but the
+/// CI scripts'.
+fn files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if path.is_dir() {
+            let hidden = name.starts_with('.') && name != ".ci";
+            if !hidden && !IGNORED.contains(&name.as_str()) {
+                files(&path, out);
+            }
+        } else {
+            out.push(path);
+        }
+    }
+}
+
+fn repository_files() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    files(&root(), &mut out);
+    out.sort();
+    out
+}
+
+fn is_rust(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e == "rs")
+}
+
+/// A text file by its extension, or a CI script (which has none).
+fn is_text(path: &Path) -> bool {
+    let in_ci = path.parent().and_then(Path::file_name) == Some(".ci".as_ref());
+    in_ci
+        || path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| TEXT.contains(&e))
+}
+
+fn relative(path: &Path) -> String {
+    path.strip_prefix(root())
+        .unwrap_or(path)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn every_rust_file_starts_with_what_it_is_for_and_is_not_too_long() {
+    let mut wrong = Vec::new();
+    for path in repository_files() {
+        if !is_rust(&path) || path.starts_with(root().join("tests/data")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("a Rust file is UTF-8");
+        if !text.starts_with("//!") {
+            wrong.push(format!(
+                "{}: does not start with a `//!` line",
+                relative(&path)
+            ));
+        }
+        let lines = text.lines().count();
+        if lines > MAX_LINES {
+            wrong.push(format!(
+                "{}: {lines} lines, more than {MAX_LINES}: split it",
+                relative(&path)
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "\n{}", wrong.join("\n"));
+}
+
+#[test]
+fn no_committed_text_names_a_machines_directory() {
+    let mut wrong = Vec::new();
+    let mut read = 0;
+    for path in repository_files() {
+        if !is_text(&path) {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        read += 1;
+        for (i, line) in text.lines().enumerate() {
+            // This file names the paths it looks for.
+            if path.ends_with("tests/it/tidy.rs") {
+                break;
+            }
+            if let Some(found) = MACHINE_PATHS.iter().find(|p| line.contains(*p)) {
+                wrong.push(format!("{}:{}: `{found}`", relative(&path), i + 1));
+            }
+        }
+    }
+    assert!(
+        read > 100,
+        "read only {read} text files: is the walk wrong?"
+    );
+    assert!(wrong.is_empty(), "machine paths:\n{}", wrong.join("\n"));
+}
+
+#[test]
+fn the_checks_see_what_they_look_for() {
+    let mut found = Vec::new();
+    files(&root().join("src"), &mut found);
+    assert!(found.iter().any(|p| p.ends_with("src/lib.rs")));
+    assert!(is_text(Path::new("docs/study.md")) && is_text(Path::new(".ci/run")));
+    assert!(!is_text(Path::new("assets/figure.png")) && !is_rust(Path::new(".ci/run")));
+    assert!(MACHINE_PATHS.iter().any(|p| "out /tmp/x/run".contains(p)));
+}
