@@ -35,6 +35,39 @@ pub fn export_policy(
     }
     let schema = schema::by_name(program.env())
         .ok_or_else(|| RunError::invalid(format!("no schema for `{}`", program.env())))?;
+    let policy = humanoid_policy(checkpoint, &schema)?;
+    let default_pose = loaded
+        .config
+        .env
+        .default_pose(&schema)
+        .map_err(|source| RunError::Env {
+            what: format!("{root}: the run's default pose"),
+            source,
+        })?;
+    let info = ModelInfo {
+        doc: format!(
+            "pbrsc policy of {root} at iteration {iteration}: `{}` [batch, {}] \
+             observation rows as `observation_layout` lays them out (no noise); `{}` \
+             [batch, {}] the mean action. Joint targets are default_pose + action_scale * \
+             clip(action, +-action_clip) in joint_order; torques kp (target - q) - kd qd.",
+            onnx::INPUT,
+            policy.obs_dim(),
+            onnx::OUTPUT,
+            policy.action_dim()
+        ),
+        metadata: metadata(loaded, &schema, &default_pose, iteration),
+    };
+    onnx::policy_model(&policy.layers(), &info).map_err(|e| {
+        RunError::invalid(format!(
+            "{}: the policy cannot be exported: {e}",
+            checkpoint.display()
+        ))
+    })
+}
+
+/// The checkpoint's policy, checked to map the humanoid's observations to
+/// its joints.
+fn humanoid_policy(checkpoint: &Path, schema: &schema::Schema) -> Result<Policy, RunError> {
     // The seed only drives sampled actions, which the export leaves out.
     let policy = Policy::from_checkpoint(checkpoint, 0).map_err(|source| RunError::Checkpoint {
         what: format!("cannot read the policy in {}", checkpoint.display()),
@@ -50,11 +83,17 @@ pub fn export_policy(
             schema.joints.len()
         )));
     }
+    Ok(policy)
+}
+
+/// The model's metadata (the keys of this module's doc), as text.
+fn metadata(
+    loaded: &LoadedRun,
+    schema: &schema::Schema,
+    default_pose: &[f64],
+    iteration: u64,
+) -> Vec<(String, String)> {
     let env = &loaded.config.env;
-    let default_pose = env.default_pose(&schema).map_err(|source| RunError::Env {
-        what: format!("{root}: the run's default pose"),
-        source,
-    })?;
     let mut offset = 0;
     let layout: Vec<serde_json::Value> = OBSERVATION_LAYOUT
         .iter()
@@ -65,7 +104,7 @@ pub fn export_policy(
         .collect();
     let joints: Vec<&str> = schema.joints.iter().map(|j| j.full).collect();
     let text = |v: f64| v.to_string();
-    let metadata: Vec<(&str, String)> = vec![
+    let metadata: [(&str, String); 15] = [
         (
             "observation_layout",
             serde_json::Value::from(layout).to_string(),
@@ -81,29 +120,15 @@ pub fn export_policy(
         ("height_scale", text(env.observations.height_scale)),
         ("phase_frequency", text(env.observations.phase_frequency)),
         ("spec_fingerprint", loaded.spec.fingerprint.clone()),
-        ("variant", program.variant().label().to_owned()),
+        (
+            "variant",
+            loaded.compiled.program.variant().label().to_owned(),
+        ),
         ("spec", super::run_label(&loaded.spec.main)),
         ("iteration", iteration.to_string()),
     ];
-    let info = ModelInfo {
-        doc: format!(
-            "pbrsc policy of {root} at iteration {iteration}: `{}` [batch, {obs_dim}] \
-             observation rows as `observation_layout` lays them out (no noise); `{}` \
-             [batch, {}] the mean action. Joint targets are default_pose + action_scale * \
-             clip(action, +-action_clip) in joint_order; torques kp (target - q) - kd qd.",
-            onnx::INPUT,
-            onnx::OUTPUT,
-            joints.len()
-        ),
-        metadata: metadata
-            .into_iter()
-            .map(|(k, v)| (k.to_owned(), v))
-            .collect(),
-    };
-    onnx::policy_model(&policy.layers(), &info).map_err(|e| {
-        RunError::invalid(format!(
-            "{}: the policy cannot be exported: {e}",
-            checkpoint.display()
-        ))
-    })
+    metadata
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .collect()
 }

@@ -305,6 +305,30 @@ fn resume(
     metrics.rewrite(&kept.rows)?;
     // The event file follows the metrics as they were just cut back.
     let events = EventsWriter::open(&folder, &kept.rows)?;
+    announce_resume(&folder, root, &start, total, &notices, &trainer, out)?;
+    Ok(Resumed::Session(Box::new(Session {
+        wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),
+        folder,
+        _lock: lock,
+        config,
+        trainer,
+        metrics,
+        events,
+        term_names,
+    })))
+}
+
+/// Says where the resume starts and what it changed, on `out` and in the
+/// run's log.
+fn announce_resume(
+    folder: &RunFolder,
+    root: &Path,
+    start: &Start,
+    total: u64,
+    notices: &[String],
+    trainer: &Trainer<SpecEnv>,
+    out: &mut dyn Write,
+) -> Result<(), RunError> {
     let from = match &start.checkpoint {
         Some(path) => format!("{} (iteration {})", path.display(), start.iteration),
         None => {
@@ -317,7 +341,7 @@ fn resume(
         "resuming {} from {from} to {total} iterations, with the settings in its config.toml",
         root.display()
     );
-    for notice in &notices {
+    for notice in notices {
         let _ = writeln!(out, "note: {notice}");
         folder.log(&format!("note: {notice}"))?;
     }
@@ -325,18 +349,9 @@ fn resume(
         "resume: pbrsc {} ({}), from {from}, to {total} iterations, {}",
         env!("CARGO_PKG_VERSION"),
         crate::COMMIT,
-        precision_label(&trainer)
+        precision_label(trainer)
     ))?;
-    Ok(Resumed::Session(Box::new(Session {
-        wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),
-        folder,
-        _lock: lock,
-        config,
-        trainer,
-        metrics,
-        events,
-        term_names,
-    })))
+    Ok(())
 }
 
 /// The trainer a resume goes on with: restored from its checkpoint, or a
@@ -417,6 +432,31 @@ impl Session {
         self.folder
             .prune_checkpoints(self.config.keep_checkpoints)?;
         Ok(path)
+    }
+
+    /// Writes an iteration's row (metrics, events, log); returns its log line.
+    fn record(&self, row: &MetricsRow, total: u64) -> Result<String, RunError> {
+        self.metrics.append(row)?;
+        self.events.append(row)?;
+        let line = format!(
+            "iteration {}/{total}: {}",
+            row.iteration,
+            Session::summary(row)
+        );
+        self.folder.log(&line)?;
+        Ok(line)
+    }
+
+    /// Saves a checkpoint on an interrupt and ends the session there.
+    fn stop_interrupted(&self, folder: PathBuf) -> Result<TrainOutcome, RunError> {
+        crate::fsutil::test_hook("interrupted");
+        let path = self.checkpoint()?;
+        self.folder
+            .log(&format!("interrupted: checkpoint {}", path.display()))?;
+        Ok(TrainOutcome::Interrupted {
+            folder,
+            iteration: self.trainer.iterations_done(),
+        })
     }
 
     /// One line of live figures.
@@ -500,16 +540,7 @@ pub fn train(
     while session.trainer.iterations_done() < total {
         if interrupt.load(Ordering::SeqCst) {
             bar.finish_and_clear();
-            crate::fsutil::test_hook("interrupted");
-            let path = session.checkpoint()?;
-            let iteration = session.trainer.iterations_done();
-            session
-                .folder
-                .log(&format!("interrupted: checkpoint {}", path.display()))?;
-            return Ok(TrainOutcome::Interrupted {
-                folder: root,
-                iteration,
-            });
+            return session.stop_interrupted(root);
         }
         let stats = match session.trainer.iteration() {
             Ok(stats) => stats,
@@ -517,14 +548,7 @@ pub fn train(
         };
         let wall = session.wall_before + started.elapsed().as_secs_f64();
         let row = MetricsRow::new(&stats, &session.term_names, wall, control_dt);
-        session.metrics.append(&row)?;
-        session.events.append(&row)?;
-        let line = format!(
-            "iteration {}/{total}: {}",
-            row.iteration,
-            Session::summary(&row)
-        );
-        session.folder.log(&line)?;
+        let line = session.record(&row, total)?;
         bar.set_position(row.iteration);
         bar.set_message(Session::summary(&row));
         if !progress && (row.iteration.is_multiple_of(report_every) || row.iteration == total) {

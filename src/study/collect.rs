@@ -241,18 +241,7 @@ fn collect_run(
     let shaping_at = settings.shaping_iteration.unwrap_or(target).min(target);
     let (shaping_iteration, shaping_checkpoint) = checkpoint(&loaded, shaping_at)?;
     let (policy, final_shaping) = probe(&loaded, &final_checkpoint, settings, None)?;
-    let limits = LIMIT_PROBES
-        .iter()
-        .zip(limit_commands(&loaded.config))
-        .map(|(name, command)| {
-            let (summary, _) = probe(&loaded, &final_checkpoint, settings, Some(command))?;
-            Ok(LimitProbe {
-                name: name.to_string(),
-                command,
-                summary,
-            })
-        })
-        .collect::<Result<Vec<_>, StudyError>>()?;
+    let limits = limit_probes(&loaded, &final_checkpoint, settings)?;
     let shaping = if shaping_checkpoint == final_checkpoint {
         final_shaping
     } else {
@@ -270,19 +259,43 @@ fn collect_run(
         policy,
         shaping_iteration,
         shaping,
-        weights: loaded
-            .compiled
-            .program
-            .terms()
-            .iter()
-            .zip(loaded.compiled.program.term_defs())
-            .map(|(meta, def)| (meta.name.clone(), def.weight))
-            .collect(),
+        weights: weights(&loaded),
         limits,
         commits: logged_commits(
             &std::fs::read_to_string(loaded.folder.root().join("log.txt")).unwrap_or_default(),
         ),
     })
+}
+
+/// The final policy played at each limit of its command ranges.
+fn limit_probes(
+    loaded: &LoadedRun,
+    checkpoint: &Path,
+    settings: &ProbeSettings,
+) -> Result<Vec<LimitProbe>, StudyError> {
+    LIMIT_PROBES
+        .iter()
+        .zip(limit_commands(&loaded.config))
+        .map(|(name, command)| {
+            let (summary, _) = probe(loaded, checkpoint, settings, Some(command))?;
+            Ok(LimitProbe {
+                name: name.to_string(),
+                command,
+                summary,
+            })
+        })
+        .collect()
+}
+
+/// Each term's weight in the run's program, by name.
+fn weights(loaded: &LoadedRun) -> Vec<(String, f64)> {
+    let program = &loaded.compiled.program;
+    program
+        .terms()
+        .iter()
+        .zip(program.term_defs())
+        .map(|(meta, def)| (meta.name.clone(), def.weight))
+        .collect()
 }
 
 /// The newest checkpoint at or before `iteration`.
