@@ -366,10 +366,11 @@ fn report(
     out: &mut dyn Write,
 ) -> Result<PathBuf, StudyError> {
     let played = planned.iter().filter(|r| has_checkpoint(r)).count();
+    let policies = if played == 1 { "policy" } else { "policies" };
     let _ = writeln!(
         out,
-        "playing {played} policies for the report, reading {} records",
-        planned.len() - played
+        "playing {played} {policies} for the report, reading {}",
+        super::report::counted(planned.len() - played, "record")
     );
     let runs: Vec<RunData> = collect(planned, target, probe, &study.records_dir())?;
     let smooth = options.report_options.smooth;

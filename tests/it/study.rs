@@ -521,12 +521,16 @@ fn a_run_trained_on_the_studys_ranges_is_played_at_the_papers_reach() {
 fn a_sweep_in_a_bench_folder_takes_the_bench_runs_as_its_scale_one() {
     let scratch = Scratch::new("study-sweep-unit");
     let out = scratch.0.as_path();
-    pbrsc_ok(&study_args(
+    let stdout = pbrsc_ok(&study_args(
         "bench",
         "specs/shaped.reward",
         out,
         &["--variants", "drs", "--seeds", "1"],
     ));
+    assert!(
+        stdout.contains("playing 1 policy for the report, reading 0 records"),
+        "{stdout}"
+    );
     let bench_final = final_baseline_from_metrics(&out.join("runs/drs-seed1"));
     let sweep = study_args(
         "sweep",

@@ -151,7 +151,11 @@ fn a_study_goes_on_from_its_records_when_its_run_folders_are_gone() {
     // Without the run folders, the report is made from the records alone,
     // with the same numbers, and says so.
     std::fs::remove_dir_all(out.join("runs")).unwrap();
-    pbrsc_ok(&bench("1", &["--report-only"]));
+    let stdout = pbrsc_ok(&bench("1", &["--report-only"]));
+    assert!(
+        stdout.contains("playing 0 policies for the report, reading 2 records"),
+        "{stdout}"
+    );
     assert_eq!(run_numbers(out), first);
     let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
     assert!(
