@@ -114,6 +114,67 @@ fn v3(v: &nalgebra::Vector3<f64>) -> V3 {
     V3::new(v.x, v.y, v.z)
 }
 
+/// The DoFs' tree: per body the DoFs that move it (its support), per DoF
+/// its ancestors, and how many of those are not the base's.
+struct DofTree {
+    support: Vec<Vec<usize>>,
+    ancestors: Vec<Vec<usize>>,
+    fixed_ancestors: Vec<usize>,
+}
+
+impl DofTree {
+    fn new(bodies: &[BodyModel], body_dof: &[usize], n_dofs: usize) -> DofTree {
+        let n_bodies = bodies.len();
+        let mut dof_parent_free: Vec<usize> = (0..n_dofs).map(|k| k.wrapping_sub(1)).collect();
+        dof_parent_free[0] = NONE;
+        let mut support = vec![(0..BASE_DOFS).collect::<Vec<usize>>(); n_bodies];
+        for b in 1..n_bodies {
+            let parent = bodies[b].parent;
+            dof_parent_free[body_dof[b]] = body_dof[parent];
+            let mut s = support[parent].clone();
+            s.push(body_dof[b]);
+            support[b] = s;
+        }
+        let ancestors: Vec<Vec<usize>> = (0..n_dofs)
+            .map(|k| {
+                let mut list = Vec::new();
+                let mut i = dof_parent_free[k];
+                while i != NONE {
+                    list.push(i);
+                    i = dof_parent_free[i];
+                }
+                list
+            })
+            .collect();
+        let fixed_ancestors = (ancestors.iter())
+            .map(|list| list.iter().filter(|&&i| i >= BASE_DOFS).count())
+            .collect();
+        DofTree {
+            support,
+            ancestors,
+            fixed_ancestors,
+        }
+    }
+}
+
+/// Every shape's contact model, and the body of each contact candidate
+/// (candidates numbered shape by shape).
+fn shape_models(robot: &RobotModel) -> (Vec<ShapeModel>, Vec<usize>) {
+    let mut shapes = Vec::new();
+    let mut n_candidates = 0;
+    let mut candidate_body = Vec::new();
+    for (b, body) in robot.bodies.iter().enumerate() {
+        for shape in &body.shapes {
+            let mut model = shape_model(b, &shape.pose, &shape.geometry);
+            model.first = n_candidates;
+            n_candidates += model.n_candidates();
+            candidate_body.extend(std::iter::repeat_n(b, model.n_candidates()));
+            shapes.push(model);
+        }
+    }
+    (shapes, candidate_body)
+}
+
 fn shape_model(body: usize, pose: &Isometry3<f64>, geometry: &Geometry) -> ShapeModel {
     let at = |x: f64, y: f64, z: f64| pose * nalgebra::Point3::new(x, y, z);
     let center = pose.translation.vector;
@@ -207,52 +268,18 @@ impl Model {
                 }
             })
             .collect();
-        let mut dof_parent_free: Vec<usize> = (0..n_dofs).map(|k| k.wrapping_sub(1)).collect();
-        dof_parent_free[0] = NONE;
-        let mut support = vec![(0..BASE_DOFS).collect::<Vec<usize>>(); n_bodies];
-        for b in 1..n_bodies {
-            let parent = bodies[b].parent;
-            dof_parent_free[body_dof[b]] = body_dof[parent];
-            let mut s = support[parent].clone();
-            s.push(body_dof[b]);
-            support[b] = s;
-        }
-        let ancestors: Vec<Vec<usize>> = (0..n_dofs)
-            .map(|k| {
-                let mut list = Vec::new();
-                let mut i = dof_parent_free[k];
-                while i != NONE {
-                    list.push(i);
-                    i = dof_parent_free[i];
-                }
-                list
-            })
-            .collect();
-        let fixed_ancestors = (ancestors.iter())
-            .map(|list| list.iter().filter(|&&i| i >= BASE_DOFS).count())
-            .collect();
-        let mut shapes = Vec::new();
-        let mut n_candidates = 0;
-        let mut candidate_body = Vec::new();
-        for (b, body) in robot.bodies.iter().enumerate() {
-            for shape in &body.shapes {
-                let mut model = shape_model(b, &shape.pose, &shape.geometry);
-                model.first = n_candidates;
-                n_candidates += model.n_candidates();
-                candidate_body.extend(std::iter::repeat_n(b, model.n_candidates()));
-                shapes.push(model);
-            }
-        }
+        let tree = DofTree::new(&bodies, &body_dof, n_dofs);
+        let (shapes, candidate_body) = shape_models(robot);
         Model {
             bodies,
             joints,
             shapes,
-            n_candidates,
+            n_candidates: candidate_body.len(),
             candidate_body,
             n_dofs,
-            ancestors,
-            fixed_ancestors,
-            support,
+            ancestors: tree.ancestors,
+            fixed_ancestors: tree.fixed_ancestors,
+            support: tree.support,
             body_dof,
         }
     }
