@@ -131,10 +131,8 @@ fn start_new(
         })?
         .with_spec_hash(record.fingerprint.clone())
         .with_run_config(config.to_toml());
-    let term_names = term_names(&trainer);
-    let metrics = MetricsWriter::new(&folder, &term_names);
-    metrics.rewrite(&[])?;
-    let events = EventsWriter::open(&folder, &[])?;
+    let session = Session::open(folder, lock, config, trainer, &[])?;
+    let (folder, config) = (&session.folder, &session.config);
     folder.log(&format!(
         "start: pbrsc {} ({}), spec {} ({}, program {}), profile {}, {} envs, {} iterations, seed {}, {}",
         env!("CARGO_PKG_VERSION"),
@@ -146,20 +144,11 @@ fn start_new(
         config.n_envs,
         config.iterations,
         config.seed,
-        precision_label(&trainer)
+        precision_label(&session.trainer)
     ))?;
     // Last: a folder is a run folder once its config.toml exists.
     write(&folder.config_path(), config.to_toml().as_bytes())?;
-    Ok(Session {
-        folder,
-        _lock: lock,
-        config,
-        trainer,
-        metrics,
-        events,
-        term_names,
-        wall_before: 0.0,
-    })
+    Ok(session)
 }
 
 fn term_names(trainer: &Trainer<SpecEnv>) -> Vec<String> {
@@ -300,22 +289,17 @@ fn resume(
             "iterations: {before} -> {total} (config.toml updated)"
         ));
     }
-    let term_names = term_names(&trainer);
-    let metrics = MetricsWriter::new(&folder, &term_names);
-    metrics.rewrite(&kept.rows)?;
-    // The event file follows the metrics as they were just cut back.
-    let events = EventsWriter::open(&folder, &kept.rows)?;
-    announce_resume(&folder, root, &start, total, &notices, &trainer, out)?;
-    Ok(Resumed::Session(Box::new(Session {
-        wall_before: kept.rows.last().map_or(0.0, |r| r.wall_seconds),
-        folder,
-        _lock: lock,
-        config,
-        trainer,
-        metrics,
-        events,
-        term_names,
-    })))
+    let session = Session::open(folder, lock, config, trainer, &kept.rows)?;
+    announce_resume(
+        &session.folder,
+        root,
+        &start,
+        total,
+        &notices,
+        &session.trainer,
+        out,
+    )?;
+    Ok(Resumed::Session(Box::new(session)))
 }
 
 /// Says where the resume starts and what it changed, on `out` and in the
@@ -421,6 +405,32 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
 }
 
 impl Session {
+    /// The session of `trainer` in `folder`, its metrics and event files
+    /// rewritten to `rows` (the rows a resume keeps; none for a new run).
+    fn open(
+        folder: RunFolder,
+        lock: FileLock,
+        config: RunConfig,
+        trainer: Trainer<SpecEnv>,
+        rows: &[MetricsRow],
+    ) -> Result<Session, RunError> {
+        let term_names = term_names(&trainer);
+        let metrics = MetricsWriter::new(&folder, &term_names);
+        metrics.rewrite(rows)?;
+        // The event file follows the metrics as they were just cut back.
+        let events = EventsWriter::open(&folder, rows)?;
+        Ok(Session {
+            wall_before: rows.last().map_or(0.0, |r| r.wall_seconds),
+            folder,
+            _lock: lock,
+            config,
+            trainer,
+            metrics,
+            events,
+            term_names,
+        })
+    }
+
     /// Writes a checkpoint, which commits the metrics rows before it.
     fn checkpoint(&self) -> Result<PathBuf, RunError> {
         self.metrics.sync()?;
