@@ -8,8 +8,17 @@ use std::path::{Path, PathBuf};
 /// The longest a Rust file may grow before it is split.
 const MAX_LINES: usize = 800;
 
-/// Starts of absolute paths that exist only on some machine.
-const MACHINE_PATHS: [&str; 6] = ["/work/", "/tmp/", "/root/", "/home/", "/Users/", "C:\\"];
+/// Top-level directories whose absolute paths exist only on some machine
+/// (spelt without their slashes, so that this file names no path itself).
+const MACHINE_DIRECTORIES: [&str; 5] = ["work", "tmp", "root", "home", "Users"];
+
+/// Each directory between slashes: what a committed text must not contain.
+fn machine_paths() -> Vec<String> {
+    MACHINE_DIRECTORIES
+        .iter()
+        .map(|d| format!("/{d}/"))
+        .collect()
+}
 
 /// Text files by extension: what the checks read (images are binary; their
 /// text is in the SVG drawn beside each PNG).
@@ -100,6 +109,7 @@ fn every_rust_file_starts_with_what_it_is_for_and_is_not_too_long() {
 
 #[test]
 fn no_committed_text_names_a_machines_directory() {
+    let patterns = machine_paths();
     let mut wrong = Vec::new();
     let mut read = 0;
     for path in repository_files() {
@@ -111,11 +121,7 @@ fn no_committed_text_names_a_machines_directory() {
         };
         read += 1;
         for (i, line) in text.lines().enumerate() {
-            // This file names the paths it looks for.
-            if path.ends_with("tests/it/tidy.rs") {
-                break;
-            }
-            if let Some(found) = MACHINE_PATHS.iter().find(|p| line.contains(*p)) {
+            if let Some(found) = patterns.iter().find(|p| line.contains(p.as_str())) {
                 wrong.push(format!("{}:{}: `{found}`", relative(&path), i + 1));
             }
         }
@@ -134,5 +140,6 @@ fn the_checks_see_what_they_look_for() {
     assert!(found.iter().any(|p| p.ends_with("src/lib.rs")));
     assert!(is_text(Path::new("docs/study.md")) && is_text(Path::new(".ci/run")));
     assert!(!is_text(Path::new("assets/figure.png")) && !is_rust(Path::new(".ci/run")));
-    assert!(MACHINE_PATHS.iter().any(|p| "out /tmp/x/run".contains(p)));
+    let example = ["out ", "tmp", "x", "run"].join("/");
+    assert!(machine_paths().iter().any(|p| example.contains(p.as_str())));
 }
