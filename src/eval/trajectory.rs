@@ -114,6 +114,41 @@ pub fn read_trajectory(
         Ok(h) => h.clone(),
         Err(e) => return error(format!("cannot read the header row: {e}")),
     };
+    let columns = read_columns(&headers, schema, required)?;
+    // `done` marks the end of an episode: 0 or 1, nothing else.
+    let done = schema.lookup("done");
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => return error(format!("malformed CSV: {e}")),
+        };
+        let line = record.position().map_or(0, |p| p.line());
+        let mut row = SignalBatch::new(schema, 1);
+        for (cell, &(signal, component)) in record.iter().zip(&columns) {
+            let is_done = Some(signal) == done;
+            let value = read_cell(cell, is_done).map_err(|why| {
+                TrajectoryError(format!(
+                    "line {line}, column `{}`: `{cell}` {why}",
+                    component_name(schema, signal, component)
+                ))
+            })?;
+            row.set(signal, component, 0, value);
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return error("the file has a header but no rows: there is no step to evaluate".into());
+    }
+    Ok(Trajectory { rows })
+}
+
+/// The column of each header, every `required` component among them, none twice.
+fn read_columns(
+    headers: &csv::StringRecord,
+    schema: &Schema,
+    required: &[SignalId],
+) -> Result<Vec<(SignalId, usize)>, TrajectoryError> {
     let mut columns = Vec::with_capacity(headers.len());
     let mut seen: HashMap<(SignalId, usize), String> = HashMap::new();
     for header in headers.iter() {
@@ -135,47 +170,18 @@ pub fn read_trajectory(
             }
         }
     }
-    // `done` marks the end of an episode: 0 or 1, nothing else.
-    let done = schema.lookup("done");
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => return error(format!("malformed CSV: {e}")),
-        };
-        let line = record.position().map_or(0, |p| p.line());
-        let mut row = SignalBatch::new(schema, 1);
-        for (cell, &(signal, component)) in record.iter().zip(&columns) {
-            let header = || component_name(schema, signal, component);
-            match cell.parse::<f32>() {
-                Ok(v) if !v.is_finite() => {
-                    return error(format!(
-                        "line {line}, column `{}`: `{cell}` is not a finite number (a logged \
-                         signal is always finite)",
-                        header()
-                    ));
-                }
-                Ok(v) if Some(signal) == done && v != 0.0 && v != 1.0 => {
-                    return error(format!(
-                        "line {line}, column `{}`: `{cell}` is neither 0 nor 1 (1 ends an episode)",
-                        header()
-                    ));
-                }
-                Ok(v) => row.set(signal, component, 0, v),
-                Err(_) => {
-                    return error(format!(
-                        "line {line}, column `{}`: `{cell}` is not a number",
-                        header()
-                    ));
-                }
-            }
-        }
-        rows.push(row);
+    Ok(columns)
+}
+
+/// A cell's value, or why it is not one: a finite number, and for `done`
+/// (the end of an episode) 0 or 1, nothing else.
+fn read_cell(cell: &str, is_done: bool) -> Result<f32, &'static str> {
+    match cell.parse::<f32>() {
+        Ok(v) if !v.is_finite() => Err("is not a finite number (a logged signal is always finite)"),
+        Ok(v) if is_done && v != 0.0 && v != 1.0 => Err("is neither 0 nor 1 (1 ends an episode)"),
+        Ok(v) => Ok(v),
+        Err(_) => Err("is not a number"),
     }
-    if rows.is_empty() {
-        return error("the file has a header but no rows: there is no step to evaluate".into());
-    }
-    Ok(Trajectory { rows })
 }
 
 /// `[total, term...]` for each row, with episodes starting at the first row

@@ -85,25 +85,7 @@ pub fn run_study(
     for run in &planned {
         check_consistent(run)?;
     }
-    let mut todo: Vec<&PlannedRun> = Vec::new();
-    for run in &planned {
-        let state = RunState::of(&run.folder, target);
-        let described = match state {
-            RunState::New => match finished_record(&study, run, target, &probe)? {
-                Some(line) => line,
-                None => {
-                    todo.push(run);
-                    state.describe()
-                }
-            },
-            RunState::Finished { .. } => state.describe(),
-            _ => {
-                todo.push(run);
-                state.describe()
-            }
-        };
-        let _ = writeln!(out, "{}: {described}", run.name);
-    }
+    let todo = survey(&study, &planned, target, &probe, out)?;
     // Each run is recorded as soon as its job finishes (on this machine), so
     // that its results outlive a study stopped later, and its folder.
     let mut record = |index: usize, out: &mut dyn Write| {
@@ -128,6 +110,37 @@ pub fn run_study(
     Ok(StudyOutcome::Done {
         report: Some(report),
     })
+}
+
+/// The runs still to train, each run's state written to `out` on the way
+/// (a run without a folder whose record holds it finished is not trained).
+fn survey<'a>(
+    study: &Study,
+    planned: &'a [PlannedRun],
+    target: u64,
+    probe: &ProbeSettings,
+    out: &mut dyn Write,
+) -> Result<Vec<&'a PlannedRun>, StudyError> {
+    let mut todo = Vec::new();
+    for run in planned {
+        let state = RunState::of(&run.folder, target);
+        let described = match state {
+            RunState::New => match finished_record(study, run, target, probe)? {
+                Some(line) => line,
+                None => {
+                    todo.push(run);
+                    state.describe()
+                }
+            },
+            RunState::Finished { .. } => state.describe(),
+            _ => {
+                todo.push(run);
+                state.describe()
+            }
+        };
+        let _ = writeln!(out, "{}: {described}", run.name);
+    }
+    Ok(todo)
 }
 
 /// Every finished run of `runs` without a whole record gets one (its
@@ -254,15 +267,7 @@ fn train(
             if todo.is_empty() {
                 return Ok(Vec::new());
             }
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let (parallel, threads) = local_sizing(cores, todo.len(), *jobs, *threads_per_job);
-            // Every job checks its own run; the jobs at once must fit together.
-            if let Some(largest) = todo.iter().max_by_key(|r| r.config.memory_estimate()) {
-                largest
-                    .config
-                    .check_memory(parallel)
-                    .map_err(StudyError::Settings)?;
-            }
+            let (parallel, threads) = local_plan(todo, *jobs, *threads_per_job)?;
             let _ = writeln!(
                 out,
                 "training {} runs, {parallel} at a time with {threads} thread(s) each",
@@ -291,6 +296,25 @@ fn train(
             follow(&job, slurm.poll, interrupt, out)
         }
     }
+}
+
+/// Jobs at once and threads per job on this machine, checked to fit in
+/// memory together.
+fn local_plan(
+    todo: &[&PlannedRun],
+    jobs: Option<usize>,
+    threads_per_job: Option<usize>,
+) -> Result<(usize, usize), StudyError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (parallel, threads) = local_sizing(cores, todo.len(), jobs, threads_per_job);
+    // Every job checks its own run; the jobs at once must fit together.
+    if let Some(largest) = todo.iter().max_by_key(|r| r.config.memory_estimate()) {
+        largest
+            .config
+            .check_memory(parallel)
+            .map_err(StudyError::Settings)?;
+    }
+    Ok((parallel, threads))
 }
 
 /// The job of each run: `[nice -n N] pbrsc study-job ... -- train ...`.

@@ -12,7 +12,8 @@ use super::collect::{LIMIT_PROBES, PAPER_REACH, PAPER_REACH_PROBE, RunData};
 use super::figures::Group;
 use super::report::{ReportInput, counted, spread};
 use super::stats::{
-    SIGNIFICANCE, Spread, brown_forsythe, final_mean, fixed, smoothed, variance_interval,
+    EqualVariances, SIGNIFICANCE, Spread, brown_forsythe, final_mean, fixed, smoothed,
+    variance_interval,
 };
 use crate::check::Shaping;
 
@@ -109,17 +110,8 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
     let _ = writeln!(md, "## Against the paper\n");
     md.push_str(&scale_line(input));
     let window = input.probe.final_window.max(1);
-    let converged =
-        |r: &RunData| final_failure_rate(r, window).is_some_and(|f| f < CONVERGED_FAILURE_RATE);
-    let unconverged_of = |v: Shaping| -> Vec<String> {
-        by_variant(groups)
-            .iter()
-            .filter(|(s, _)| *s == v)
-            .flat_map(|(_, g)| g.runs.iter().filter(|r| !converged(r)))
-            .map(|r| format!("`{}`", r.name))
-            .collect()
-    };
-    let all_unconverged: Vec<String> = Shaping::ALL.into_iter().flat_map(unconverged_of).collect();
+    let unconverged = |variants: &[Shaping]| unconverged_runs(groups, window, variants);
+    let all_unconverged = unconverged(&Shaping::ALL);
     let _ = writeln!(
         md,
         "\nA run counts as converged when its training failure rate over the final {window} \
@@ -137,10 +129,7 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
         md,
         "| finding | paper | measured | verdict |\n|---|---|---|---|"
     );
-    let shaped: Vec<String> = [Shaping::Direct, Shaping::Potential]
-        .into_iter()
-        .flat_map(unconverged_of)
-        .collect();
+    let shaped = unconverged(&[Shaping::Direct, Shaping::Potential]);
     let gate = |verdict: Verdict| {
         if shaped.is_empty() {
             verdict
@@ -148,7 +137,7 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
             Verdict::NotComparable(format!("not converged: {}", shaped.join(", ")))
         }
     };
-    let left_out = !unconverged_of(Shaping::Off).is_empty();
+    let left_out = !unconverged(&[Shaping::Off]).is_empty();
     let rows = [
         (
             "variance of the final baseline return over seeds",
@@ -171,8 +160,29 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
             gate(verdict).cell()
         );
     }
-    let _ = writeln!(
-        md,
+    md.push_str(&bench_rules());
+}
+
+/// The runs of these variants whose final failure rate is not below the
+/// threshold, as code spans, in the variants' order.
+fn unconverged_runs(groups: &[Group], window: u64, variants: &[Shaping]) -> Vec<String> {
+    let converged =
+        |r: &RunData| final_failure_rate(r, window).is_some_and(|f| f < CONVERGED_FAILURE_RATE);
+    variants
+        .iter()
+        .flat_map(|&v| {
+            by_variant(groups)
+                .into_iter()
+                .filter(move |(s, _)| *s == v)
+                .flat_map(|(_, g)| g.runs.iter().filter(|r| !converged(r)))
+                .map(|r| format!("`{}`", r.name))
+        })
+        .collect()
+}
+
+/// The paragraph under the bench's table: the rule behind every verdict.
+fn bench_rules() -> String {
+    format!(
         "\nRules: variance, reproduced when PBRS has the lowest sample variance of the \
          converged variants with {VARIANCE_SEEDS} seeds or more (the test of \
          equal variances is Brown-Forsythe's, intervals are 95 % percentile bootstraps of \
@@ -184,11 +194,11 @@ pub(crate) fn bench_section(input: &ReportInput, groups: &[Group], md: &mut Stri
          every seed pooled); {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
          PBRS leaves them free to move); limits reached, when every variant played at the \
-         paper's reach keeps {:.0} % of its speed and of its yaw rate.\n",
+         paper's reach keeps {:.0} % of its speed and of its yaw rate.\n\n",
         CONVERGED_FAILURE_RATE * 100.0,
         super::shaping::rule(),
         REACHES * 100.0
-    );
+    )
 }
 
 pub(super) type Row = (String, String, Verdict);
@@ -215,8 +225,6 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
     let (left_out, variants): (Vec<_>, Vec<_>) = by_variant(groups)
         .into_iter()
         .partition(|(v, _)| baseline_left_out && *v == Shaping::Off);
-    let finals =
-        |g: &Group| -> Vec<f64> { g.runs.iter().filter_map(|r| r.final_baseline).collect() };
     let mut cells = Vec::new();
     for (v, g) in &left_out {
         let variance = Spread::of(&finals(g)).and_then(|s| s.variance);
@@ -253,13 +261,28 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
         },
     );
     let measured = format!("{}; {test_text}", cells.join(", "));
+    let verdict = variance_verdict(variances, test, baseline_left_out);
+    (paper, measured, verdict)
+}
+
+/// The final baseline returns of a group's runs.
+fn finals(group: &Group) -> Vec<f64> {
+    group.runs.iter().filter_map(|r| r.final_baseline).collect()
+}
+
+/// The variance finding's verdict from the variances of the variants that
+/// count (those with enough seeds) and the test of equal variances.
+fn variance_verdict(
+    mut variances: Vec<(Shaping, f64)>,
+    test: Option<EqualVariances>,
+    baseline_left_out: bool,
+) -> Verdict {
     let needed = if baseline_left_out { 2 } else { 3 };
     if variances.len() < needed {
-        let why = format!(
+        return Verdict::NotComparable(format!(
             "fewer than {needed} converged variants with {VARIANCE_SEEDS} seeds or more \
              (the variance of two finals is their one difference, too little to order)"
-        );
-        return (paper, measured, Verdict::NotComparable(why));
+        ));
     }
     variances.sort_by(|a, b| a.1.total_cmp(&b.1));
     let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
@@ -279,19 +302,18 @@ fn variance_row(groups: &[Group], baseline_left_out: bool) -> Row {
             ""
         }
     );
-    let verdict = if lowest {
+    if lowest {
         Verdict::Reproduced(why)
     } else {
         Verdict::NotReproduced(why)
-    };
-    (paper, measured, verdict)
+    }
 }
 
 fn convergence_row(groups: &[Group], smooth: usize) -> Row {
     let paper =
         "PBRS converges marginally faster, to a slightly higher baseline return".to_string();
     let mut cells = Vec::new();
-    let mut stats: Vec<(Shaping, Option<f64>, Option<f64>)> = Vec::new();
+    let mut stats: Vec<ConvergenceStats> = Vec::new();
     for (v, g) in by_variant(groups) {
         let at: Vec<f64> = g
             .runs
@@ -319,26 +341,25 @@ fn convergence_row(groups: &[Group], smooth: usize) -> Row {
         ));
         stats.push((v, mean_at, mean_final));
     }
-    let measured = cells.join("; ");
+    (paper, cells.join("; "), convergence_verdict(&stats))
+}
+
+/// Per variant: the mean iteration from which it stays converged (`None`
+/// if a run never does) and the mean final baseline return.
+type ConvergenceStats = (Shaping, Option<f64>, Option<f64>);
+
+fn convergence_verdict(stats: &[ConvergenceStats]) -> Verdict {
     let Some(pbrs) = stats.iter().find(|s| s.0 == Shaping::Potential) else {
-        return (
-            paper,
-            measured,
-            Verdict::NotComparable("no PBRS runs".into()),
-        );
+        return Verdict::NotComparable("no PBRS runs".into());
     };
     let others: Vec<_> = stats.iter().filter(|s| s.0 != Shaping::Potential).collect();
     let (Some(at), Some(value)) = (pbrs.1, pbrs.2) else {
-        return (
-            paper,
-            measured,
-            Verdict::NotComparable("a PBRS run never fell below the threshold".into()),
-        );
+        return Verdict::NotComparable("a PBRS run never fell below the threshold".into());
     };
     // Strictly: a tie is neither faster nor higher.
     let first = others.iter().all(|o| o.1.is_none_or(|x| at < x));
     let highest = others.iter().all(|o| o.2.is_none_or(|x| value > x));
-    let verdict = match (first, highest) {
+    match (first, highest) {
         (true, true) => Verdict::Reproduced("PBRS converges first and ends highest".into()),
         (true, false) => {
             Verdict::NotReproduced("PBRS converges first but does not end highest".into())
@@ -349,8 +370,7 @@ fn convergence_row(groups: &[Group], smooth: usize) -> Row {
         (false, false) => {
             Verdict::NotReproduced("PBRS neither converges first nor ends highest".into())
         }
-    };
-    (paper, measured, verdict)
+    }
 }
 
 fn height_row(groups: &[Group]) -> Row {

@@ -86,46 +86,12 @@ pub(crate) fn read_record(
         what: format!("{} is not a run record", path.display()),
         source,
     })?;
-    let refuse = |why: String| {
-        Err(StudyError::invalid(format!(
+    if let Some(why) = mismatch(&record, run, target, probe) {
+        return Err(StudyError::invalid(format!(
             "{} is not a record of the run this study plans: {why}; remove it, or give the \
              study's settings",
             path.display()
-        )))
-    };
-    if record.format != FORMAT {
-        return refuse(format!(
-            "its format is {}, this pbrsc reads {FORMAT}",
-            record.format
-        ));
-    }
-    if record.data.name != run.name || record.data.seed != run.seed {
-        return refuse(format!(
-            "it records `{}` (seed {})",
-            record.data.name, record.data.seed
-        ));
-    }
-    if record.fingerprint != run.fingerprint {
-        return refuse(format!(
-            "its run trained on program {}, the spec compiles to {} now",
-            record.fingerprint, run.fingerprint
-        ));
-    }
-    if let Some(mismatch) = run.settings_mismatch(&record.config, "recorded") {
-        return refuse(mismatch);
-    }
-    if record.target != target {
-        return refuse(format!(
-            "it was collected at {} iterations, the study asks {target}, and without the run \
-             folder the run cannot be trained further or read at another iteration",
-            record.target
-        ));
-    }
-    if record.probe != *probe {
-        return refuse(format!(
-            "its policies were played with other probe settings ({:?}, asked {probe:?})",
-            record.probe
-        ));
+        )));
     }
     let mut data = record.data;
     // A sweep's scale-1 run is a bench's run: the same run, in another group.
@@ -133,4 +99,49 @@ pub(crate) fn read_record(
     data.folder = run.folder.clone();
     data.recorded = true;
     Ok(Some(data))
+}
+
+/// Why `record` is not the record of `run` collected at `target` with
+/// `probe` (`None` when it is).
+fn mismatch(
+    record: &RunRecord,
+    run: &PlannedRun,
+    target: u64,
+    probe: &ProbeSettings,
+) -> Option<String> {
+    if record.format != FORMAT {
+        return Some(format!(
+            "its format is {}, this pbrsc reads {FORMAT}",
+            record.format
+        ));
+    }
+    if record.data.name != run.name || record.data.seed != run.seed {
+        return Some(format!(
+            "it records `{}` (seed {})",
+            record.data.name, record.data.seed
+        ));
+    }
+    if record.fingerprint != run.fingerprint {
+        return Some(format!(
+            "its run trained on program {}, the spec compiles to {} now",
+            record.fingerprint, run.fingerprint
+        ));
+    }
+    if let Some(mismatch) = run.settings_mismatch(&record.config, "recorded") {
+        return Some(mismatch);
+    }
+    if record.target != target {
+        return Some(format!(
+            "it was collected at {} iterations, the study asks {target}, and without the run \
+             folder the run cannot be trained further or read at another iteration",
+            record.target
+        ));
+    }
+    if record.probe != *probe {
+        return Some(format!(
+            "its policies were played with other probe settings ({:?}, asked {probe:?})",
+            record.probe
+        ));
+    }
+    None
 }
