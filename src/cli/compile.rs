@@ -1,9 +1,9 @@
 //! `pbrsc compile FILE [--shaping direct|potential|off] [--weight NAME=SCALE]... [--emit ir|python] [--out FILE]`: the program's IR, or the reward as a Python module.
 
-use super::{CliError, Io, ShapingArg};
+use super::{CliError, Io, ShapingArg, compile_reporting};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
+use pbrsc::driver::{CompileOptions, WeightScale};
 use pbrsc::python::{ModuleInfo, emit_python};
 use pbrsc::{fsutil, run};
 use std::path::PathBuf;
@@ -41,16 +41,9 @@ pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         shaping: args.shaping.map(|s| s.0),
         weight_scales: args.weight.clone(),
     };
-    let compiled = match compile_file(&args.file, &options) {
-        Ok(compiled) => compiled,
-        Err(failure) => {
-            writeln!(io.err, "{}", failure.render(io.color))?;
-            return Ok(ExitCode::FAILURE);
-        }
+    let Some(compiled) = compile_reporting(&args.file, &options, io)? else {
+        return Ok(ExitCode::FAILURE);
     };
-    if !compiled.warnings.is_empty() {
-        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
-    }
     let program = &compiled.program;
     let text = match args.emit {
         Emit::Ir => format!(

@@ -6,11 +6,11 @@
 //! crosses an episode boundary and the history starts at zero. Output:
 //! `step,total,<term>...`, one row per input row; nothing is written on error.
 
-use super::{CliError, Io, ShapingArg};
+use super::{CliError, Io, ShapingArg, compile_reporting};
 use anyhow::Context;
 use anyhow::anyhow;
 use clap::Args;
-use pbrsc::driver::{CompileOptions, compile_file};
+use pbrsc::driver::CompileOptions;
 use pbrsc::eval::{Evaluator, read_trajectory, rewards_along};
 use pbrsc::fsutil;
 use pbrsc::schema;
@@ -40,16 +40,9 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         shaping: args.shaping.map(|s| s.0),
         ..CompileOptions::default()
     };
-    let compiled = match compile_file(&args.file, &options) {
-        Ok(c) => c,
-        Err(failure) => {
-            writeln!(io.err, "{}", failure.render(io.color))?;
-            return Ok(ExitCode::FAILURE);
-        }
+    let Some(compiled) = compile_reporting(&args.file, &options, io)? else {
+        return Ok(ExitCode::FAILURE);
     };
-    if !compiled.warnings.is_empty() {
-        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
-    }
     let program = &compiled.program;
     let schema = schema::by_name(program.env())
         .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;

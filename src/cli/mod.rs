@@ -133,6 +133,28 @@ pub struct Io<'a> {
 /// are): the library's typed error with the context the command adds.
 pub type CliError = anyhow::Error;
 
+/// Compiles `file` for a command that goes on with the program: its
+/// warnings printed, or its errors printed and `None` (the command then
+/// exits with failure, the diagnostics being the whole message).
+fn compile_reporting(
+    file: &std::path::Path,
+    options: &pbrsc::driver::CompileOptions,
+    io: &mut Io,
+) -> Result<Option<pbrsc::driver::Compiled>, CliError> {
+    match pbrsc::driver::compile_file(file, options) {
+        Ok(compiled) => {
+            if !compiled.warnings.is_empty() {
+                writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
+            }
+            Ok(Some(compiled))
+        }
+        Err(failure) => {
+            writeln!(io.err, "{}", failure.render(io.color))?;
+            Ok(None)
+        }
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: &Cli, io: &mut Io) -> Result<ExitCode, CliError> {
     match &cli.command {

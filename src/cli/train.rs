@@ -1,9 +1,9 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
-use super::{CliError, Io, ShapingArg};
+use super::{CliError, Io, ShapingArg, compile_reporting};
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
-use pbrsc::driver::{CompileOptions, WeightScale, compile_file};
+use pbrsc::driver::{CompileOptions, WeightScale};
 use pbrsc::run::{self, Overrides, Profile, TrainOptions, TrainOutcome};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -166,16 +166,9 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         shaping,
         weight_scales: args.weight.clone(),
     };
-    let compiled = match compile_file(&spec, &options) {
-        Ok(compiled) => compiled,
-        Err(failure) => {
-            writeln!(io.err, "{}", failure.render(io.color))?;
-            return Ok(None);
-        }
+    let Some(compiled) = compile_reporting(&spec, &options, io)? else {
+        return Ok(None);
     };
-    if !compiled.warnings.is_empty() {
-        writeln!(io.err, "{}", compiled.render_warnings(io.color))?;
-    }
     if compiled.program.env() != "humanoid" {
         return Err(anyhow!(
             "{}: `pbrsc train` trains the humanoid; this spec is for `{}`",

@@ -9,23 +9,14 @@ use crate::diag::{Code, Diagnostic};
 use crate::source::{SourceId, Span};
 use pest::error::{Error, ErrorVariant, InputLocation};
 
-const KEYWORDS: &[&str] = &[
-    "env",
-    "include",
-    "let",
-    "state",
-    "fn",
-    "reward",
-    "potential",
-    "shape",
-    "if",
-    "then",
-    "else",
-    "and",
-    "or",
-    "not",
-    "except",
-];
+/// The words that open an expression's parts; with the items' keywords
+/// (`super::ITEM_KEYWORDS`), every word the grammar reserves.
+pub(super) const EXPRESSION_KEYWORDS: &[&str] =
+    &["if", "then", "else", "and", "or", "not", "except"];
+
+fn is_keyword(word: &str) -> bool {
+    super::ITEM_KEYWORDS.contains(&word) || EXPRESSION_KEYWORDS.contains(&word)
+}
 
 /// What pest wanted, in words, in a stable order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -118,7 +109,7 @@ fn join_words(items: &[Expected]) -> String {
 
 fn hint(expected: &[Expected], found: Option<&str>) -> Option<String> {
     let found = found?;
-    if KEYWORDS.contains(&found) && expected.contains(&Expected::Name) {
+    if is_keyword(found) && expected.contains(&Expected::Name) {
         return Some(format!(
             "`{found}` is a keyword and cannot be used as a name"
         ));

@@ -213,3 +213,24 @@ fn units_states_and_functions_parse() {
         .collect();
     assert_eq!(kinds, ["state air", "fn half/1", "let f true"]);
 }
+
+/// The grammar's `keyword` rule is the home of the reserved words; the
+/// recovery and the diagnostics read them from these two lists.
+#[test]
+fn the_keyword_lists_are_the_grammars_reserved_words() {
+    let grammar = include_str!("../../grammar/reward.pest");
+    let rule = grammar
+        .split("\nkeyword = @{")
+        .nth(1)
+        .and_then(|rest| rest.split('}').next())
+        .expect("the grammar has a keyword rule");
+    let mut reserved: Vec<&str> = rule.split('"').skip(1).step_by(2).collect();
+    let mut listed: Vec<&str> = ITEM_KEYWORDS
+        .iter()
+        .chain(errors::EXPRESSION_KEYWORDS)
+        .copied()
+        .collect();
+    reserved.sort_unstable();
+    listed.sort_unstable();
+    assert_eq!(listed, reserved);
+}
