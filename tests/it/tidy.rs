@@ -1,7 +1,8 @@
 //! The repository's own rules, checked over its files: every Rust file says
 //! what it is for in a `//!` line and stays under the length a reader can
 //! hold, and no committed text names a directory of the machine it was made
-//! on (a run's path in a report, a figure or a record).
+//! on (a run's path in a report, a figure or a record); ARCHITECTURE.md's
+//! code map stays true to the tree.
 
 use std::path::{Path, PathBuf};
 
@@ -142,4 +143,56 @@ fn the_checks_see_what_they_look_for() {
     assert!(!is_text(Path::new("assets/figure.png")) && !is_rust(Path::new(".ci/run")));
     let example = ["out ", "tmp", "x", "run"].join("/");
     assert!(machine_paths().iter().any(|p| example.contains(p.as_str())));
+}
+
+/// Paths in backticks that start at one of the repository's top-level
+/// folders, as ARCHITECTURE.md writes them (patterns with `<...>` left out).
+fn named_paths(text: &str) -> Vec<&str> {
+    const TOP: [&str; 7] = [
+        "src/", "tests/", "benches/", "grammar/", "docs/", "specs/", "assets/",
+    ];
+    text.split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|span| TOP.iter().any(|t| span.starts_with(t)))
+        .filter(|span| !span.contains(['<', ' ', '*']))
+        .collect()
+}
+
+#[test]
+fn architecture_names_only_paths_that_exist_and_maps_every_source_folder() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let mut wrong: Vec<String> = named_paths(&text)
+        .into_iter()
+        .filter(|p| !root().join(p.trim_end_matches('/')).exists())
+        .map(|p| format!("`{p}` is named but does not exist"))
+        .collect();
+    let map = text
+        .split("## Code map")
+        .nth(1)
+        .and_then(|rest| rest.split("\n## ").next())
+        .expect("ARCHITECTURE.md has a code map");
+    let mut folders = Vec::new();
+    let mut stack = vec![root().join("src")];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("src/ reads").flatten() {
+            if entry.path().is_dir() {
+                folders.push(format!("{}/", relative(&entry.path())));
+                stack.push(entry.path());
+            }
+        }
+    }
+    assert!(folders.len() > 10, "found only {folders:?}");
+    for folder in folders {
+        if !map.contains(&format!("`{folder}")) {
+            wrong.push(format!("the code map has no row for `{folder}`"));
+        }
+    }
+    assert!(wrong.is_empty(), "ARCHITECTURE.md:\n{}", wrong.join("\n"));
+}
+
+#[test]
+fn named_paths_are_read_from_backticks() {
+    let text = "see `src/a.rs` and `tests/data/bad/` but not `docs/codes/<id>.md`, `x.rs`, `a b`";
+    assert_eq!(named_paths(text), ["src/a.rs", "tests/data/bad/"]);
 }
