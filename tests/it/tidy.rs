@@ -1,8 +1,8 @@
 //! The repository's own rules, checked over its files: every Rust file says
 //! what it is for in a `//!` line and stays under the length a reader can
 //! hold, and no committed text names a directory of the machine it was made
-//! on (a run's path in a report, a figure or a record); ARCHITECTURE.md's
-//! code map stays true to the tree.
+//! on (a run's path in a report, a figure or a record); the documents name
+//! only paths that exist, and ARCHITECTURE.md's code map covers the tree.
 
 use std::path::{Path, PathBuf};
 
@@ -146,7 +146,7 @@ fn the_checks_see_what_they_look_for() {
 }
 
 /// Paths in backticks that start at one of the repository's top-level
-/// folders, as ARCHITECTURE.md writes them (patterns with `<...>` left out).
+/// folders, as the documents write them (patterns with `<...>` left out).
 fn named_paths(text: &str) -> Vec<&str> {
     const TOP: [&str; 7] = [
         "src/", "tests/", "benches/", "grammar/", "docs/", "specs/", "assets/",
@@ -160,13 +160,31 @@ fn named_paths(text: &str) -> Vec<&str> {
 }
 
 #[test]
-fn architecture_names_only_paths_that_exist_and_maps_every_source_folder() {
+fn the_documents_name_only_paths_that_exist() {
+    let mut wrong = Vec::new();
+    let mut read = 0;
+    for path in repository_files() {
+        if path.extension().is_none_or(|e| e != "md") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("a Markdown file is UTF-8");
+        read += 1;
+        for named in named_paths(&text) {
+            if !root().join(named.trim_end_matches('/')).exists() {
+                wrong.push(format!("{}: `{named}` does not exist", relative(&path)));
+            }
+        }
+    }
+    assert!(
+        read > 10,
+        "read only {read} Markdown files: is the walk wrong?"
+    );
+    assert!(wrong.is_empty(), "\n{}", wrong.join("\n"));
+}
+
+#[test]
+fn the_code_map_has_a_row_for_every_source_folder() {
     let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
-    let mut wrong: Vec<String> = named_paths(&text)
-        .into_iter()
-        .filter(|p| !root().join(p.trim_end_matches('/')).exists())
-        .map(|p| format!("`{p}` is named but does not exist"))
-        .collect();
     let map = text
         .split("## Code map")
         .nth(1)
@@ -183,12 +201,14 @@ fn architecture_names_only_paths_that_exist_and_maps_every_source_folder() {
         }
     }
     assert!(folders.len() > 10, "found only {folders:?}");
-    for folder in folders {
-        if !map.contains(&format!("`{folder}")) {
-            wrong.push(format!("the code map has no row for `{folder}`"));
-        }
-    }
-    assert!(wrong.is_empty(), "ARCHITECTURE.md:\n{}", wrong.join("\n"));
+    let missing: Vec<String> = folders
+        .into_iter()
+        .filter(|folder| !map.contains(&format!("`{folder}")))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "the code map has no row for {missing:?}"
+    );
 }
 
 #[test]
