@@ -162,50 +162,60 @@ fn draw_panel<DB: DrawingBackend>(
     }
     mesh.draw().map_err(draw_error)?;
     for series in &panel.series {
-        let c = colour(series.colour);
-        let points: Vec<(f64, f64)> = series
-            .points
-            .iter()
-            .map(|&(x, y)| (transform_x(panel, x), y))
-            .collect();
-        let band: Vec<(f64, f64, f64)> = series
-            .band
-            .iter()
-            .map(|&(x, lo, hi)| (transform_x(panel, x), lo, hi))
-            .collect();
-        if panel.kind == PanelKind::Lines && band.len() > 1 {
-            let outline: Vec<(f64, f64)> = band
-                .iter()
-                .map(|&(x, _, hi)| (x, hi))
-                .chain(band.iter().rev().map(|&(x, lo, _)| (x, lo)))
-                .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(outline, c.mix(0.18).filled())))
-                .map_err(draw_error)?;
-        }
-        draw_line(&mut chart, series, &points, c)?;
-        // A line through one point draws nothing: a curve of a one-iteration
-        // run would be invisible.
-        if panel.kind == PanelKind::Lines && points.len() == 1 {
-            chart
-                .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))
-                .map_err(draw_error)?;
-        }
-        if panel.kind == PanelKind::Markers {
-            chart
-                .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))
-                .map_err(draw_error)?;
-            chart
-                .draw_series(
-                    band.iter().map(|&(x, lo, hi)| {
-                        ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, c, 8)
-                    }),
-                )
-                .map_err(draw_error)?;
-        }
+        draw_one(&mut chart, panel, series)?;
     }
     let corner = legend_corner(panel, ((x0, x1), (y0, y1)), area.dim_in_pixel());
     draw_legend(&mut chart, panel, corner)
+}
+
+/// One series of a lines or markers panel: its band or error bars, its
+/// line, its points.
+fn draw_one<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Axes>,
+    panel: &Panel,
+    series: &Series,
+) -> Result<(), PlotError> {
+    let c = colour(series.colour);
+    let points: Vec<(f64, f64)> = series
+        .points
+        .iter()
+        .map(|&(x, y)| (transform_x(panel, x), y))
+        .collect();
+    let band: Vec<(f64, f64, f64)> = series
+        .band
+        .iter()
+        .map(|&(x, lo, hi)| (transform_x(panel, x), lo, hi))
+        .collect();
+    if panel.kind == PanelKind::Lines && band.len() > 1 {
+        let outline: Vec<(f64, f64)> = band
+            .iter()
+            .map(|&(x, _, hi)| (x, hi))
+            .chain(band.iter().rev().map(|&(x, lo, _)| (x, lo)))
+            .collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(outline, c.mix(0.18).filled())))
+            .map_err(draw_error)?;
+    }
+    draw_line(chart, series, &points, c)?;
+    // A line through one point draws nothing: a curve of a one-iteration
+    // run would be invisible.
+    if panel.kind == PanelKind::Lines && points.len() == 1 {
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))
+            .map_err(draw_error)?;
+    }
+    if panel.kind == PanelKind::Markers {
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled())))
+            .map_err(draw_error)?;
+        chart
+            .draw_series(
+                band.iter()
+                    .map(|&(x, lo, hi)| ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, c, 8)),
+            )
+            .map_err(draw_error)?;
+    }
+    Ok(())
 }
 
 fn draw_line<'a, DB: DrawingBackend + 'a>(
