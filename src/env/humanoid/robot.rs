@@ -96,28 +96,7 @@ impl RobotSpec {
             Some(path) => load_urdf(path)?,
             None => parse_urdf(MIT_HUMANOID_URDF)?,
         };
-        let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
-        let expected: Vec<&str> = schema.joints.iter().map(|j| j.full).collect();
-        if names != expected {
-            return Err(EnvError::Schema(format!(
-                "the robot's actuated joints are {names:?}, the `{}` schema expects {expected:?}",
-                schema.env
-            )));
-        }
-        let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
-        let schema_bodies = schema
-            .bodies
-            .iter()
-            .map(|b| bodies.iter().position(|n| *n == b.full))
-            .collect::<Option<Vec<usize>>>()
-            .filter(|found| found.len() == bodies.len())
-            .ok_or_else(|| {
-                let expected: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
-                EnvError::Schema(format!(
-                    "the robot's bodies are {bodies:?}, the `{}` schema expects {expected:?}",
-                    schema.env
-                ))
-            })?;
+        let schema_bodies = match_schema(&model, schema)?;
         let q_default = config.default_pose(schema)?;
         let reset_ranges = per_joint(
             &config.reset.joint_positions,
@@ -158,4 +137,31 @@ impl RobotSpec {
             model,
         })
     }
+}
+
+/// Checks that the robot's actuated joints are the schema's, in its order,
+/// and finds each of the schema's bodies among the robot's.
+fn match_schema(model: &RobotModel, schema: &Schema) -> Result<Vec<usize>, EnvError> {
+    let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    let expected: Vec<&str> = schema.joints.iter().map(|j| j.full).collect();
+    if names != expected {
+        return Err(EnvError::Schema(format!(
+            "the robot's actuated joints are {names:?}, the `{}` schema expects {expected:?}",
+            schema.env
+        )));
+    }
+    let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+    schema
+        .bodies
+        .iter()
+        .map(|b| bodies.iter().position(|n| *n == b.full))
+        .collect::<Option<Vec<usize>>>()
+        .filter(|found| found.len() == bodies.len())
+        .ok_or_else(|| {
+            let expected: Vec<&str> = schema.bodies.iter().map(|b| b.full).collect();
+            EnvError::Schema(format!(
+                "the robot's bodies are {bodies:?}, the `{}` schema expects {expected:?}",
+                schema.env
+            ))
+        })
 }
