@@ -195,3 +195,25 @@ fn bad_rotor_inertia_is_an_error_naming_the_joint() {
     assert_eq!(element, "joint `j`");
     assert!(message.contains("rotor_inertia"), "{message}");
 }
+
+#[test]
+fn a_robot_that_is_not_the_schemas_is_an_error_naming_both_joint_lists() {
+    let dir = crate::support::binary::Scratch::new("env-robot");
+    let path = dir.path("two_links.urdf");
+    let text = robot("1", r#"<box size="0.1 0.1 0.1"/>"#, "revolute", "b");
+    std::fs::write(&path, text).unwrap();
+    let mut config = pbrsc::env::HumanoidConfig::default();
+    config.robot.urdf = Some(path);
+    let err = match pbrsc::env::HumanoidEnv::new(&config, 1, 0) {
+        Err(err) => err,
+        Ok(_) => panic!("a two-link robot made a humanoid env"),
+    };
+    assert!(matches!(err, EnvError::Schema(_)), "{err}");
+    let text = err.to_string();
+    assert!(
+        text.contains(r#"actuated joints are ["j"]"#)
+            && text.contains("the `humanoid` schema expects")
+            && text.contains(HUMANOID_JOINTS[0].full),
+        "{text}"
+    );
+}
