@@ -76,6 +76,22 @@ fn is_text(path: &Path) -> bool {
             .is_some_and(|e| TEXT.contains(&e))
 }
 
+/// The repository's files that `keep` selects, with their text, checked
+/// to be at least `at_least` (a walk that finds too few is itself wrong).
+fn texts(keep: impl Fn(&Path) -> bool, at_least: usize) -> Vec<(PathBuf, String)> {
+    let found: Vec<(PathBuf, String)> = repository_files()
+        .into_iter()
+        .filter(|path| keep(path))
+        .filter_map(|path| Some((path.clone(), std::fs::read_to_string(&path).ok()?)))
+        .collect();
+    assert!(
+        found.len() >= at_least,
+        "read only {} files: is the walk wrong?",
+        found.len()
+    );
+    found
+}
+
 fn relative(path: &Path) -> String {
     path.strip_prefix(root())
         .unwrap_or(path)
@@ -112,25 +128,13 @@ fn every_rust_file_starts_with_what_it_is_for_and_is_not_too_long() {
 fn no_committed_text_names_a_machines_directory() {
     let patterns = machine_paths();
     let mut wrong = Vec::new();
-    let mut read = 0;
-    for path in repository_files() {
-        if !is_text(&path) {
-            continue;
-        }
-        let Ok(text) = std::fs::read_to_string(&path) else {
-            continue;
-        };
-        read += 1;
+    for (path, text) in texts(is_text, 100) {
         for (i, line) in text.lines().enumerate() {
             if let Some(found) = patterns.iter().find(|p| line.contains(p.as_str())) {
                 wrong.push(format!("{}:{}: `{found}`", relative(&path), i + 1));
             }
         }
     }
-    assert!(
-        read > 100,
-        "read only {read} text files: is the walk wrong?"
-    );
     assert!(wrong.is_empty(), "machine paths:\n{}", wrong.join("\n"));
 }
 
@@ -161,24 +165,15 @@ fn named_paths(text: &str) -> Vec<&str> {
 
 #[test]
 fn the_documents_name_only_paths_that_exist() {
+    let is_markdown = |path: &Path| path.extension().is_some_and(|e| e == "md");
     let mut wrong = Vec::new();
-    let mut read = 0;
-    for path in repository_files() {
-        if path.extension().is_none_or(|e| e != "md") {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).expect("a Markdown file is UTF-8");
-        read += 1;
+    for (path, text) in texts(is_markdown, 10) {
         for named in named_paths(&text) {
             if !root().join(named.trim_end_matches('/')).exists() {
                 wrong.push(format!("{}: `{named}` does not exist", relative(&path)));
             }
         }
     }
-    assert!(
-        read > 10,
-        "read only {read} Markdown files: is the walk wrong?"
-    );
     assert!(wrong.is_empty(), "\n{}", wrong.join("\n"));
 }
 
