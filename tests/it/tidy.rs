@@ -101,12 +101,9 @@ fn relative(path: &Path) -> String {
 
 #[test]
 fn every_rust_file_starts_with_what_it_is_for_and_is_not_too_long() {
+    let is_ours = |path: &Path| is_rust(path) && !path.starts_with(root().join("tests/data"));
     let mut wrong = Vec::new();
-    for path in repository_files() {
-        if !is_rust(&path) || path.starts_with(root().join("tests/data")) {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).expect("a Rust file is UTF-8");
+    for (path, text) in texts(is_ours, 100) {
         if !text.starts_with("//!") {
             wrong.push(format!(
                 "{}: does not start with a `//!` line",
@@ -185,16 +182,15 @@ fn the_code_map_has_a_row_for_every_source_folder() {
         .nth(1)
         .and_then(|rest| rest.split("\n## ").next())
         .expect("ARCHITECTURE.md has a code map");
-    let mut folders = Vec::new();
-    let mut stack = vec![root().join("src")];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).expect("src/ reads").flatten() {
-            if entry.path().is_dir() {
-                folders.push(format!("{}/", relative(&entry.path())));
-                stack.push(entry.path());
-            }
-        }
-    }
+    // The folders below `src/`, as the folders that hold its files.
+    let mut sources = Vec::new();
+    files(&root().join("src"), &mut sources);
+    let folders: std::collections::BTreeSet<String> = sources
+        .iter()
+        .filter_map(|path| path.parent())
+        .filter(|dir| *dir != root().join("src"))
+        .map(|dir| format!("{}/", relative(dir)))
+        .collect();
     assert!(folders.len() > 10, "found only {folders:?}");
     let missing: Vec<String> = folders
         .into_iter()
