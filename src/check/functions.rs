@@ -30,41 +30,10 @@ const NAME_CODES: &[Code] = &[
 impl Checker<'_> {
     pub(crate) fn check_fn(&mut self, def: &FnDef) {
         let key = canonical(&def.name.name).into_owned();
-        let clash = if self.functions.contains_key(&key) {
-            Some("a function of this name is already defined".to_string())
-        } else if super::builtins::function(&def.name.name).is_some() {
-            Some(format!("`{}` is a built-in function", def.name.name))
-        } else {
-            None
-        };
-        if let Some(why) = clash {
-            self.report(
-                Diagnostic::new(
-                    Code::BadFunction,
-                    format!("`{}` cannot be defined here", def.name.name),
-                )
-                .label(def.name.span, why)
-                .help("choose another name"),
-            );
+        if let Some(d) = self.undefinable(def, &key) {
+            self.report(d);
             return;
         }
-        let mut seen: Vec<&str> = Vec::new();
-        for p in &def.params {
-            if seen.contains(&p.name.as_str()) {
-                self.report(
-                    Diagnostic::new(
-                        Code::BadFunction,
-                        format!("the parameter `{}` is given twice", p.name),
-                    )
-                    .label(p.span, "again here")
-                    .help("give each parameter its own name"),
-                );
-                return;
-            }
-            seen.push(&p.name);
-        }
-        // Resolve the body's names once, with scalar stand-ins for the
-        // parameters; keep only the diagnostics that do not depend on them.
         // The function is known inside its own body, so that a call of
         // itself is reported as recursion.
         self.functions.insert(
@@ -75,7 +44,55 @@ impl Checker<'_> {
                 broken: false,
             },
         );
-        self.inlining.push(key.clone());
+        let kept = self.resolve_body(def, &key);
+        let info = self.functions.get_mut(&key).expect("inserted above");
+        info.broken = kept.iter().any(Diagnostic::is_error);
+        info.used = false;
+        self.diagnostics.extend(kept);
+    }
+
+    /// Why `def` cannot be defined: its name is taken, or a parameter is
+    /// given twice.
+    fn undefinable(&self, def: &FnDef, key: &str) -> Option<Diagnostic> {
+        let clash = if self.functions.contains_key(key) {
+            Some("a function of this name is already defined".to_string())
+        } else if super::builtins::function(&def.name.name).is_some() {
+            Some(format!("`{}` is a built-in function", def.name.name))
+        } else {
+            None
+        };
+        if let Some(why) = clash {
+            return Some(
+                Diagnostic::new(
+                    Code::BadFunction,
+                    format!("`{}` cannot be defined here", def.name.name),
+                )
+                .label(def.name.span, why)
+                .help("choose another name"),
+            );
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for p in &def.params {
+            if seen.contains(&p.name.as_str()) {
+                return Some(
+                    Diagnostic::new(
+                        Code::BadFunction,
+                        format!("the parameter `{}` is given twice", p.name),
+                    )
+                    .label(p.span, "again here")
+                    .help("give each parameter its own name"),
+                );
+            }
+            seen.push(&p.name);
+        }
+        None
+    }
+
+    /// Resolves the body's names once, with scalar stand-ins for the
+    /// parameters, and returns only the diagnostics that do not depend on
+    /// them; the HIR built on the way is dropped.
+    fn resolve_body(&mut self, def: &FnDef, key: &str) -> Vec<Diagnostic> {
+        self.inlining.push(key.to_string());
         let (hir_len, facts_len, diag_len) =
             (self.hir.len(), self.facts.len(), self.diagnostics.len());
         let stand_ins: Vec<ExprId> = def
@@ -97,14 +114,10 @@ impl Checker<'_> {
         self.hir.truncate(hir_len);
         self.facts.truncate(facts_len);
         let found: Vec<Diagnostic> = self.diagnostics.drain(diag_len..).collect();
-        let kept: Vec<Diagnostic> = found
+        found
             .into_iter()
             .filter(|d| NAME_CODES.contains(&d.code))
-            .collect();
-        let info = self.functions.get_mut(&key).expect("inserted above");
-        info.broken = kept.iter().any(Diagnostic::is_error);
-        info.used = false;
-        self.diagnostics.extend(kept);
+            .collect()
     }
 
     /// Runs `f` with the parameters of `def` bound to `args`, then unbinds them.

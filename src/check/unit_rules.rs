@@ -264,23 +264,7 @@ impl Checker<'_> {
                 Unit::Of(d) => d.pow(0.5).map_or(Unit::ONE, Unit::Of),
             }),
             Builtin::Sqexp => {
-                // exp(-x^2 / σ): σ is in the square of x's unit.
-                let sigma = self.units_of(args[1]).to_vec();
-                let bad = (0..width).find_map(|i| {
-                    let x = at(&first, i);
-                    let ratio = Unit::over(Unit::times(x, x), at(&sigma, i));
-                    (!ratio.is_one()).then_some(ratio)
-                });
-                if let Some(ratio) = bad {
-                    self.report(
-                        Diagnostic::new(
-                            Code::UnitArgument,
-                            format!("`sqexp(x, σ)` needs σ in the square of x's unit; x^2 / σ is in {ratio}"),
-                        )
-                        .label(self.span(args[1]), "the kernel width σ")
-                        .help("give σ the square of x's unit, as in `let σ = 0.5 m^2`"),
-                    );
-                }
+                self.expect_sqexp_width(&first, args[1], width);
                 vec![Unit::ONE]
             }
             Builtin::Atan2 => {
@@ -295,16 +279,41 @@ impl Checker<'_> {
             Builtin::Min | Builtin::Max | Builtin::Sum | Builtin::Mean | Builtin::Norm => {
                 vec![self.reduced_unit(args, span, name)]
             }
-            Builtin::Prod => {
-                let mut unit = Unit::Bare;
-                for &a in args {
-                    for i in 0..self.ty(a).width() {
-                        unit = Unit::times(unit, at(self.units_of(a), i));
-                    }
-                }
-                vec![unit]
+            Builtin::Prod => vec![self.product_unit(args)],
+        }
+    }
+
+    /// `exp(-x^2 / σ)`: σ is in the square of x's unit.
+    fn expect_sqexp_width(&mut self, x_units: &[Unit], sigma: ExprId, width: usize) {
+        let sigma_units = self.units_of(sigma).to_vec();
+        let bad = (0..width).find_map(|i| {
+            let x = at(x_units, i);
+            let ratio = Unit::over(Unit::times(x, x), at(&sigma_units, i));
+            (!ratio.is_one()).then_some(ratio)
+        });
+        if let Some(ratio) = bad {
+            self.report(
+                Diagnostic::new(
+                    Code::UnitArgument,
+                    format!(
+                        "`sqexp(x, σ)` needs σ in the square of x's unit; x^2 / σ is in {ratio}"
+                    ),
+                )
+                .label(self.span(sigma), "the kernel width σ")
+                .help("give σ the square of x's unit, as in `let σ = 0.5 m^2`"),
+            );
+        }
+    }
+
+    /// The unit of the product of every component of `args`.
+    fn product_unit(&self, args: &[ExprId]) -> Unit {
+        let mut unit = Unit::Bare;
+        for &a in args {
+            for i in 0..self.ty(a).width() {
+                unit = Unit::times(unit, at(self.units_of(a), i));
             }
         }
+        unit
     }
 
     /// The one unit of every component a reduction reads.

@@ -20,6 +20,30 @@ struct Lowerer<'a> {
 }
 
 impl Lowerer<'_> {
+    /// Lowers every `let` in order, so that a `let` refers to the handles of
+    /// earlier ones and lowering never recurses from one `let` into another;
+    /// returns the state lets.
+    fn lower_lets(&mut self) -> Vec<StateInfo> {
+        let spec = self.spec;
+        let mut states = Vec::new();
+        for (i, def) in spec.lets.iter().enumerate() {
+            if def.state {
+                self.state_index
+                    .insert(LetId(i as u32), states.len() as u16);
+            }
+            let h = self.expr(def.expr);
+            self.lets.push(h);
+            if def.state {
+                self.b.state_values.insert(h, states.len() as u16);
+                states.push(StateInfo {
+                    name: def.name.clone(),
+                    value: h,
+                });
+            }
+        }
+        states
+    }
+
     fn expr(&mut self, id: ExprId) -> Handle {
         if let Some(&h) = self.memo.get(&id) {
             return h;
@@ -188,23 +212,7 @@ pub fn lower_scaled(
         lets: Vec::new(),
         state_index: HashMap::new(),
     };
-    // In order, so that a `let` refers to the handles of earlier ones and
-    // lowering never recurses from one `let` into another.
-    let mut states = Vec::new();
-    for (i, def) in spec.lets.iter().enumerate() {
-        if def.state {
-            l.state_index.insert(LetId(i as u32), states.len() as u16);
-        }
-        let h = l.expr(def.expr);
-        l.lets.push(h);
-        if def.state {
-            l.b.state_values.insert(h, states.len() as u16);
-            states.push(StateInfo {
-                name: def.name.clone(),
-                value: h,
-            });
-        }
-    }
+    let states = l.lower_lets();
     let values: Vec<Handle> = variant.terms.iter().map(|t| l.expr(t.expr)).collect();
     let (nodes, values, states) = compact(l.b.nodes, &values, states);
     let terms = variant
@@ -230,17 +238,7 @@ pub fn lower_scaled(
     let has_potential = variant.terms.iter().any(|t| t.form == Form::Potential);
     Program {
         env: spec.schema.env.to_string(),
-        signals: spec
-            .schema
-            .signals
-            .iter()
-            .enumerate()
-            .map(|(i, s)| SignalInfo {
-                name: s.name.to_string(),
-                width: spec.schema.width(crate::schema::SignalId(i as u32)),
-                component_names: component_names(&spec.schema, &s.layout),
-            })
-            .collect(),
+        signals: signal_infos(&spec.schema),
         nodes,
         terms,
         defs,
@@ -252,6 +250,20 @@ pub fn lower_scaled(
         done: spec.done_signal.filter(|_| has_potential),
         only_positive: spec.settings.only_positive,
     }
+}
+
+/// The schema's signals as the program describes them to its callers.
+fn signal_infos(schema: &crate::schema::Schema) -> Vec<SignalInfo> {
+    schema
+        .signals
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SignalInfo {
+            name: s.name.to_string(),
+            width: schema.width(crate::schema::SignalId(i as u32)),
+            component_names: component_names(schema, &s.layout),
+        })
+        .collect()
 }
 
 fn component_names(schema: &crate::schema::Schema, layout: &Layout) -> Option<Vec<String>> {
