@@ -156,28 +156,7 @@ impl Checker<'_> {
         let (def, broken) = (info.def.clone(), info.broken);
         let checked: Vec<Option<ExprId>> = args.iter().map(|a| self.expr(a)).collect();
         if args.len() != def.params.len() {
-            let names: Vec<&str> = def.params.iter().map(|p| p.name.as_str()).collect();
-            self.report(
-                Diagnostic::new(
-                    Code::WrongArity,
-                    format!(
-                        "`{}` takes {} argument{} ({}), but {} {} given",
-                        def.name.name,
-                        names.len(),
-                        if names.len() == 1 { "" } else { "s" },
-                        names.join(", "),
-                        args.len(),
-                        if args.len() == 1 { "was" } else { "were" }
-                    ),
-                )
-                .label(span, format!("{} arguments", args.len()))
-                .label(def.name.span, "defined here")
-                .help(format!(
-                    "call it as `{}({})`",
-                    def.name.name,
-                    names.join(", ")
-                )),
-            );
+            self.report(arity_error(&def, args.len(), span));
             return None;
         }
         let args: Vec<ExprId> = checked.into_iter().collect::<Option<_>>()?;
@@ -210,4 +189,28 @@ impl Checker<'_> {
         }
         out
     }
+}
+
+/// A call of `def` with `given` arguments, not as many as it has parameters.
+fn arity_error(def: &FnDef, given: usize, span: Span) -> Diagnostic {
+    let names: Vec<&str> = def.params.iter().map(|p| p.name.as_str()).collect();
+    Diagnostic::new(
+        Code::WrongArity,
+        format!(
+            "`{}` takes {} argument{} ({}), but {} {} given",
+            def.name.name,
+            names.len(),
+            if names.len() == 1 { "" } else { "s" },
+            names.join(", "),
+            given,
+            if given == 1 { "was" } else { "were" }
+        ),
+    )
+    .label(span, format!("{given} arguments"))
+    .label(def.name.span, "defined here")
+    .help(format!(
+        "call it as `{}({})`",
+        def.name.name,
+        names.join(", ")
+    ))
 }
