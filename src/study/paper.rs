@@ -8,7 +8,7 @@
 
 use std::fmt::Write;
 
-use super::collect::{LIMIT_PROBES, PAPER_REACH, PAPER_REACH_PROBE, RunData};
+use super::collect::{PAPER_REACH, PAPER_REACH_PROBE, RunData};
 use super::figures::Group;
 use super::report::{ReportInput, counted, spread};
 use super::stats::{
@@ -328,7 +328,7 @@ fn convergence_row(groups: &[Group], smooth: usize) -> Row {
         let from = match mean_at {
             Some(_) => format!("from iteration {}", fixed(mean_at, 0)),
             None => format!(
-                "{} of {} runs ending above {:.0} %",
+                "{} of {} runs whose smoothed failure rate ends above {:.0} %",
                 g.runs.len() - at.len(),
                 g.runs.len(),
                 CONVERGED_FAILURE_RATE * 100.0
@@ -517,50 +517,6 @@ fn reach_row(groups: &[Group]) -> Row {
     (paper, measured, verdict)
 }
 
-/// The commands at the limits of the training ranges: one row per group and probe.
-pub(crate) fn limits_table(groups: &[Group], md: &mut String) {
-    let _ = writeln!(
-        md,
-        "Each run's final policy played at fixed commands at the edges of the ranges it \
-         trained on (the top forward speed; the largest yaw rate each way at half that \
-         speed; and the paper's reach, {} m/s with {} rad/s, where those ranges hold it), \
-         on the robots and for the time above. Mean ± std over seeds:\n",
-        PAPER_REACH[0], PAPER_REACH[2]
-    );
-    let _ = writeln!(
-        md,
-        "| group | probe | command (v_x, yaw) | v_x (m/s) | yaw rate (rad/s) | robots that fell |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for group in groups {
-        for name in LIMIT_PROBES {
-            let probes: Vec<_> = group
-                .runs
-                .iter()
-                .filter_map(|r| r.limits.iter().find(|l| l.name == name))
-                .collect();
-            let Some(first) = probes.first() else {
-                continue;
-            };
-            let of = |f: fn(&crate::run::PlaySummary) -> f64| {
-                let values: Vec<f64> = probes.iter().map(|p| f(&p.summary)).collect();
-                Spread::of(&values)
-            };
-            let _ = writeln!(
-                md,
-                "| {} | {name} | {:.2} m/s, {:.2} rad/s | {} | {} | {} % |",
-                group.label,
-                first.command[0],
-                first.command[2],
-                super::report::mean_std(of(|s| s.mean_vx), 3),
-                super::report::mean_std(of(|s| s.mean_yaw_rate), 3),
-                super::report::mean_std(of(|s| s.fall_rate * 100.0), 1),
-            );
-        }
-    }
-    md.push('\n');
-}
-
 /// The sweep's section: how much each form's final return moves over the
 /// scales (Fig. 6), and for the orientation term, where the worst case is.
 pub(crate) fn sweep_section(
@@ -677,6 +633,7 @@ fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
 pub(super) mod tests {
     use super::*;
     use crate::run::PlaySummary;
+    use crate::study::collect::CurveRow;
 
     pub(in crate::study) fn run(group: &str, seed: u64, final_baseline: f64) -> RunData {
         let policy = PlaySummary {
@@ -767,6 +724,42 @@ pub(super) mod tests {
             matches!(&verdict, Verdict::NotComparable(why) if why.contains("3 seeds or more")),
             "{verdict:?}"
         );
+    }
+
+    /// A run whose training failure rate is `rates`, one iteration each.
+    fn falling(group: &str, seed: u64, final_baseline: f64, rates: &[f64]) -> RunData {
+        let mut r = run(group, seed, final_baseline);
+        r.rows = (1..)
+            .zip(rates)
+            .map(|(iteration, &rate)| CurveRow {
+                iteration,
+                env_steps: iteration * 100,
+                wall_seconds: iteration as f64,
+                baseline_return: Some(final_baseline),
+                failure_rate: Some(rate),
+                episode_seconds: Some(1.0),
+                shaping: Vec::new(),
+            })
+            .collect();
+        r
+    }
+
+    #[test]
+    fn the_convergence_row_says_which_curves_end_above_the_threshold() {
+        let runs = [
+            falling("baseline", 1, 50.0, &[0.5, 0.2, 0.15, 0.12]),
+            falling("baseline", 2, 52.0, &[0.5, 0.2, 0.05, 0.04]),
+            falling("drs", 1, 53.0, &[0.5, 0.2, 0.08, 0.06]),
+            falling("pbrs", 1, 57.0, &[0.5, 0.09, 0.05, 0.04]),
+        ];
+        let groups = variant_groups(&runs);
+        let (_, measured, verdict) = convergence_row(&groups, 1);
+        assert_eq!(
+            measured,
+            "baseline 1 of 2 runs whose smoothed failure rate ends above 10 %, final 51.000; \
+             DRS from iteration 3, final 53.000; PBRS from iteration 2, final 57.000"
+        );
+        assert!(matches!(verdict, Verdict::Reproduced(_)), "{verdict:?}");
     }
 
     #[test]

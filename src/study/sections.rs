@@ -5,12 +5,13 @@ use std::fmt::Write;
 use std::path::Path;
 
 use super::StudyError;
-use super::collect::RunData;
+use super::collect::{LIMIT_PROBES, PAPER_REACH, RunData};
 use super::figures::{Group, SweepPanel, SweepPoint, sweep_figure};
 use super::report::{
-    ReportInput, curves_section, final_return_table, policy_table, save, shaping_section, spread,
+    ReportInput, curves_section, final_return_table, mean_std, policy_table, save, shaping_section,
+    spread,
 };
-use super::stats::fixed;
+use super::stats::{Spread, fixed};
 use crate::check::Shaping;
 
 /// Final returns, the policies, learning curves (Fig. 3), shaping functions (Fig. 4).
@@ -30,7 +31,7 @@ pub(crate) fn bench_body(
     let _ = writeln!(md, "## Trained policies\n");
     policy_table(input, groups, "variant", md);
     let _ = writeln!(md, "## Commands at the limits (Fig. 5)\n");
-    super::paper::limits_table(groups, md);
+    limits_table(groups, md);
     let _ = writeln!(md, "## Learning curves (Fig. 3)\n");
     curves_section(input, groups, dir, md)?;
     let _ = writeln!(md, "## Shaping rewards during training (Fig. 4)\n");
@@ -39,6 +40,50 @@ pub(crate) fn bench_body(
     shaping_section(groups, input.runs, dir, md)?;
     super::paper::bench_section(input, groups, md);
     Ok(())
+}
+
+/// The commands at the limits of the training ranges: one row per group and probe.
+fn limits_table(groups: &[Group], md: &mut String) {
+    let _ = writeln!(
+        md,
+        "Each run's final policy played at fixed commands at the edges of the ranges it \
+         trained on (the top forward speed; the largest yaw rate each way at half that \
+         speed; and the paper's reach, {} m/s with {} rad/s, where those ranges hold it), \
+         on the robots and for the time above. Mean ± std over seeds:\n",
+        PAPER_REACH[0], PAPER_REACH[2]
+    );
+    let _ = writeln!(
+        md,
+        "| group | probe | command (v_x, yaw) | v_x (m/s) | yaw rate (rad/s) | robots that fell |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for group in groups {
+        for name in LIMIT_PROBES {
+            let probes: Vec<_> = group
+                .runs
+                .iter()
+                .filter_map(|r| r.limits.iter().find(|l| l.name == name))
+                .collect();
+            let Some(first) = probes.first() else {
+                continue;
+            };
+            let of = |f: fn(&crate::run::PlaySummary) -> f64| {
+                let values: Vec<f64> = probes.iter().map(|p| f(&p.summary)).collect();
+                Spread::of(&values)
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {name} | {:.2} m/s, {:.2} rad/s | {} | {} | {} % |",
+                group.label,
+                first.command[0],
+                first.command[2],
+                mean_std(of(|s| s.mean_vx), 3),
+                mean_std(of(|s| s.mean_yaw_rate), 3),
+                mean_std(of(|s| s.fall_rate * 100.0), 1),
+            );
+        }
+    }
+    md.push('\n');
 }
 
 /// The sensitivity table and plot (Fig. 6), then the policies and curves per scale.
