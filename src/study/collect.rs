@@ -45,7 +45,7 @@ pub struct ShapingValues {
 }
 
 /// What the report reads of one iteration's metrics.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CurveRow {
     pub iteration: u64,
     pub env_steps: u64,

@@ -733,12 +733,8 @@ pub(super) mod tests {
             .zip(rates)
             .map(|(iteration, &rate)| CurveRow {
                 iteration,
-                env_steps: iteration * 100,
-                wall_seconds: iteration as f64,
-                baseline_return: Some(final_baseline),
                 failure_rate: Some(rate),
-                episode_seconds: Some(1.0),
-                shaping: Vec::new(),
+                ..CurveRow::default()
             })
             .collect();
         r

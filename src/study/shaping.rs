@@ -348,16 +348,12 @@ mod tests {
             .enumerate()
             .map(|(i, &(mean, std))| CurveRow {
                 iteration: i as u64 + 1,
-                env_steps: 0,
-                wall_seconds: 0.0,
-                baseline_return: None,
-                failure_rate: None,
-                episode_seconds: None,
                 shaping: vec![crate::run::StepTerm {
                     term: "height".into(),
                     mean,
                     std,
                 }],
+                ..CurveRow::default()
             })
             .collect()
     }

@@ -233,12 +233,8 @@ mod tests {
     fn row(iteration: u64, baseline: Option<f64>) -> CurveRow {
         CurveRow {
             iteration,
-            env_steps: 0,
-            wall_seconds: 0.0,
             baseline_return: baseline,
-            failure_rate: None,
-            episode_seconds: None,
-            shaping: Vec::new(),
+            ..CurveRow::default()
         }
     }
 
