@@ -33,6 +33,7 @@ mod plan;
 mod record;
 mod report;
 mod sections;
+mod sensitivity;
 mod shaping;
 mod slurm;
 mod state;

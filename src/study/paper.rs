@@ -50,7 +50,7 @@ pub(super) enum Verdict {
 }
 
 impl Verdict {
-    fn cell(&self) -> String {
+    pub(super) fn cell(&self) -> String {
         match self {
             Verdict::Reproduced(why) => format!("**reproduced**: {why}"),
             Verdict::NotReproduced(why) => format!("**not reproduced**: {why}"),
@@ -87,7 +87,7 @@ fn stays_below(curve: &[(f64, f64)]) -> Option<u64> {
     finite.get(from).map(|&(iteration, _)| iteration as u64)
 }
 
-fn scale_line(input: &ReportInput) -> String {
+pub(super) fn scale_line(input: &ReportInput) -> String {
     let config = &input.planned[0].config;
     let steps = config.ppo.num_steps_per_env;
     let per_run = |envs: usize, iterations: u64, steps: usize| {
@@ -515,118 +515,6 @@ fn reach_row(groups: &[Group]) -> Row {
         cells.join("; ")
     };
     (paper, measured, verdict)
-}
-
-/// The sweep's section: how much each form's final return moves over the
-/// scales (Fig. 6), and for the orientation term, where the worst case is.
-pub(crate) fn sweep_section(
-    input: &ReportInput,
-    groups: &[Group],
-    term: &str,
-    forms: &[Shaping],
-    md: &mut String,
-) {
-    let _ = writeln!(md, "## Against the paper\n");
-    md.push_str(&scale_line(input));
-    let _ = writeln!(
-        md,
-        "\nThe sensitivity of a form is the range of its mean final baseline return over \
-         the scales, divided by the magnitude of its mean at the nominal weight (x1). \
-         Unconverged runs are kept: falling at some weights is what sensitivity means.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| finding | paper | measured | verdict |\n|---|---|---|---|"
-    );
-    let sensitivity: Vec<(Shaping, Option<f64>)> = forms
-        .iter()
-        .map(|&f| (f, form_sensitivity(input, groups, f)))
-        .collect();
-    let measured: Vec<String> = sensitivity
-        .iter()
-        .map(|(f, s)| format!("{} {}", f.label(), fixed(*s, 3)))
-        .collect();
-    let of = |s: Shaping| sensitivity.iter().find(|x| x.0 == s).and_then(|x| x.1);
-    let both = forms.contains(&Shaping::Direct) && forms.contains(&Shaping::Potential);
-    let verdict = match (of(Shaping::Potential), of(Shaping::Direct)) {
-        (Some(p), Some(d)) if p < d => {
-            Verdict::Reproduced(format!("PBRS {:.1}x less sensitive", d / p.max(1e-12)))
-        }
-        (Some(_), Some(_)) => Verdict::NotReproduced("PBRS is not less sensitive than DRS".into()),
-        _ if !both => Verdict::NotComparable(
-            "this sweep has one form; sweep both (`--form direct,potential`) to compare".into(),
-        ),
-        _ => Verdict::NotComparable(
-            "a form lacks finished runs at the nominal weight (x1) and another scale".into(),
-        ),
-    };
-    let _ = writeln!(
-        md,
-        "| weight sensitivity of `{term}` | PBRS terms far less sensitive than DRS terms | {} | {} |",
-        measured.join(", "),
-        verdict.cell()
-    );
-    if term == "orientation" {
-        let (measured, verdict) = worst_case(input, groups);
-        let _ = writeln!(
-            md,
-            "| worst case | DRS orientation at high weight | {measured} | {} |",
-            verdict.cell()
-        );
-    }
-    md.push('\n');
-}
-
-/// `(scale, mean final baseline return)` of one form's groups.
-fn form_means(input: &ReportInput, groups: &[Group], form: Shaping) -> Vec<(f64, f64)> {
-    super::sections::points(input, groups, form, |r| r.final_baseline)
-        .into_iter()
-        .filter_map(|p| p.spread.map(|s| (p.scale, s.mean)))
-        .collect()
-}
-
-fn form_sensitivity(input: &ReportInput, groups: &[Group], form: Shaping) -> Option<f64> {
-    let means = form_means(input, groups, form);
-    let nominal = means.iter().find(|(s, _)| *s == 1.0)?.1;
-    let max = means.iter().map(|m| m.1).fold(f64::NEG_INFINITY, f64::max);
-    let min = means.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);
-    (means.len() >= 2 && nominal != 0.0).then(|| (max - min) / nominal.abs())
-}
-
-/// Where the lowest mean final return is, over every form and scale.
-fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
-    let mut all: Vec<(Shaping, f64, f64)> = Vec::new();
-    for form in [Shaping::Direct, Shaping::Potential] {
-        for (scale, mean) in form_means(input, groups, form) {
-            all.push((form, scale, mean));
-        }
-    }
-    let Some(&(form, scale, mean)) = all.iter().min_by(|a, b| a.2.total_cmp(&b.2)) else {
-        return (
-            "-".into(),
-            Verdict::NotComparable("no finished runs".into()),
-        );
-    };
-    let top = all
-        .iter()
-        .filter(|a| a.0 == Shaping::Direct)
-        .map(|a| a.1)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let measured = format!(
-        "lowest: {} x{scale}, {}",
-        form.label(),
-        fixed(Some(mean), 3)
-    );
-    let verdict = if form == Shaping::Direct && scale == top {
-        Verdict::Reproduced("the lowest return is DRS at its highest weight".into())
-    } else if all.iter().any(|a| a.0 == Shaping::Direct)
-        && all.iter().any(|a| a.0 == Shaping::Potential)
-    {
-        Verdict::NotReproduced(format!("the lowest return is {} x{scale}", form.label()))
-    } else {
-        Verdict::NotComparable("needs both forms".into())
-    };
-    (measured, verdict)
 }
 
 #[cfg(test)]

@@ -141,7 +141,7 @@ pub(crate) fn sweep_body(
         "![Sweep](sweep.png)\n\nMean over seeds with error bars of one standard deviation, \
          the scale on a log axis. ([SVG](sweep.svg))\n"
     );
-    super::paper::sweep_section(input, groups, term, forms, md);
+    super::sensitivity::sweep_section(input, groups, term, forms, md);
     let _ = writeln!(md, "## Trained policies\n");
     policy_table(input, groups, "scale", md);
     let _ = writeln!(md, "## Learning curves\n");

@@ -454,7 +454,7 @@ fn a_tiny_sweep_reports_each_scale_with_its_weight() {
     }
     // Both forms are compared; without an x1 run neither has a sensitivity.
     assert!(
-        report.contains("| weight sensitivity of `height` | PBRS terms far less sensitive than DRS terms | DRS -, PBRS - | **not comparable at this scale**"),
+        report.contains("| weight sensitivity of `height` | PBRS terms far less sensitive than DRS terms | DRS -, PBRS - over x0.5, x4 | **not comparable at this scale**"),
         "{report}"
     );
     let run = out.join("runs/drs-height-x4-seed1");
