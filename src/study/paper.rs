@@ -1,5 +1,6 @@
-//! The study's published figures as data, and the reports' "Against the
-//! paper" sections that set each next to the measured one with a verdict.
+//! The study's published figures as data, and the bench report's "Against
+//! the paper" section that sets each next to the measured one with a
+//! verdict (a sweep's section is `sensitivity.rs`).
 //!
 //! Source of every figure here: Jeon et al., "Benchmarking Potential Based
 //! Rewards for Learning Humanoid Locomotion", ICRA 2023, as docs/study.md

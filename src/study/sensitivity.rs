@@ -24,8 +24,10 @@ pub(crate) fn sweep_section(
     let _ = writeln!(
         md,
         "\nThe sensitivity of a form is the range of its mean final baseline return over \
-         the scales, divided by the magnitude of its mean at the nominal weight (x1). \
-         Unconverged runs are kept: falling at some weights is what sensitivity means.\n"
+         the scales that every form has finished runs at, divided by the magnitude of its \
+         mean at the nominal weight (x1). The worst case is compared once the highest DRS \
+         weight the sweep plans has finished runs. Unconverged runs are kept: falling at \
+         some weights is what sensitivity means.\n"
     );
     let _ = writeln!(
         md,
