@@ -63,6 +63,12 @@ pub struct PlannedRun {
 }
 
 impl PlannedRun {
+    /// The weight scale the run trains at: 1 in a bench and at a sweep's
+    /// nominal weight.
+    pub(crate) fn scale(&self) -> f64 {
+        self.weight.as_ref().map_or(1.0, |w| w.scale)
+    }
+
     /// How the settings a run was trained with (`found`, as the `what` of
     /// them says: "found", "recorded") differ from the planned ones, and the
     /// `--set` pairs that plan that run instead; `None` when they agree.

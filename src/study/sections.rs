@@ -163,7 +163,7 @@ pub(crate) fn points(
         .filter_map(|g| {
             let planned = input.planned.iter().find(|r| r.group == g.label)?;
             (planned.shaping == form).then(|| SweepPoint {
-                scale: planned.weight.as_ref().map_or(1.0, |w| w.scale),
+                scale: planned.scale(),
                 spread: spread(g, value),
             })
         })

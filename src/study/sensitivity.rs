@@ -6,6 +6,7 @@ use std::fmt::Write;
 
 use super::figures::Group;
 use super::paper::{Verdict, scale_line};
+use super::plan::PlannedRun;
 use super::report::ReportInput;
 use super::stats::fixed;
 use crate::check::Shaping;
@@ -134,10 +135,8 @@ fn worst_case(input: &ReportInput, groups: &[Group]) -> (String, Verdict) {
         .planned
         .iter()
         .filter(|r| r.shaping == Shaping::Direct)
-        .map(|r| r.weight.as_ref().map_or(1.0, |w| w.scale))
-        .fold(None, |top: Option<f64>, s| {
-            Some(top.map_or(s, |t| t.max(s)))
-        });
+        .map(PlannedRun::scale)
+        .max_by(f64::total_cmp);
     worst_verdict(&cells, planned_top)
 }
 
