@@ -11,7 +11,7 @@ use anyhow::anyhow;
 use clap::Args;
 use pbrsc::env::sim::Engine;
 use pbrsc::plot::{self, AnimationOptions, Frame, tracking};
-use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary};
+use pbrsc::run::{self, LoadedRun, PlayRecord, PlaySettings, PlaySummary, SETTLE_S};
 use pbrsc::{fsutil, schema};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -339,6 +339,36 @@ fn eval_hint(loaded: &LoadedRun, trajectory: &Path) -> Option<String> {
     ))
 }
 
+/// The tracking once the robots walk: the whole-run means above include
+/// each start from standing.
+fn print_settled(out: &mut dyn std::io::Write, summary: &PlaySummary) -> Result<(), CliError> {
+    let Some(s) = &summary.settled else {
+        let why = if summary.seconds < SETTLE_S {
+            "the playback is shorter than"
+        } else {
+            "every robot fell within"
+        };
+        writeln!(out, "  settled           none: {why} {SETTLE_S} s")?;
+        return Ok(());
+    };
+    writeln!(
+        out,
+        "  settled, from {SETTLE_S} s into each episode ({:.0}% of the steps):",
+        s.share * 100.0
+    )?;
+    writeln!(
+        out,
+        "    forward velocity  actual {:+.3} m/s    mean |error| {:.3} m/s",
+        s.mean_vx, s.mean_abs_vx_error
+    )?;
+    writeln!(
+        out,
+        "    yaw rate          actual {:+.3} rad/s  mean |error| {:.3} rad/s",
+        s.mean_yaw_rate, s.mean_abs_yaw_rate_error
+    )?;
+    Ok(())
+}
+
 fn print_summary(io: &mut Io, report: &PlayReport, mode: &str) -> Result<(), CliError> {
     let s = &report.summary;
     let out = &mut io.out;
@@ -362,6 +392,7 @@ fn print_summary(io: &mut Io, report: &PlayReport, mode: &str) -> Result<(), Cli
         "  yaw rate          commanded {:+.3} rad/s  actual {:+.3} rad/s  mean |error| {:.3} rad/s",
         s.mean_command_yaw_rate, s.mean_yaw_rate, s.mean_abs_yaw_rate_error
     )?;
+    print_settled(&mut **out, s)?;
     writeln!(out, "  base height       mean {:.3} m", s.mean_height)?;
     let fallen = (s.fall_rate * s.n_envs as f64).round() as usize;
     writeln!(

@@ -31,7 +31,9 @@ pub use export::export_policy;
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub(crate) use folder::{foreign_entries, utc_now};
 pub use metrics::{MetricsLog, MetricsRow, StepTerm, read_metrics, read_metrics_log};
-pub use playback::{PlayRecord, PlaySettings, PlaySummary, RobotPose, TraceRow, play};
+pub use playback::{
+    PlayRecord, PlaySettings, PlaySummary, RobotPose, SETTLE_S, Settled, TraceRow, play,
+};
 pub use spec::{SpecRecord, load_spec, save_spec};
 pub use train::{TrainOptions, TrainOutcome, build_env, train};
 pub use verify::{intact_checkpoints_before, older_checkpoints_hint, verify_checkpoint};

@@ -128,6 +128,25 @@ fn one_env(schema: &Schema, signals: &SignalBatch, e: usize) -> SignalBatch {
     row
 }
 
+/// How long after its start (or its reset after a fall) a robot counts as
+/// up to speed: every robot starts standing, and the study's policies reach
+/// a 1 m/s walk within about a second, after which their error stays level
+/// (docs/benchmarks.md). The settled figures leave these steps out.
+pub const SETTLE_S: f64 = 1.0;
+
+/// Tracking over the settled steps only: those at least [`SETTLE_S`] into
+/// their episode. What a velocity-tracking error means once the robot walks;
+/// the whole-run means add the start from standing to it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Settled {
+    /// The settled share of all steps.
+    pub share: f64,
+    pub mean_vx: f64,
+    pub mean_abs_vx_error: f64,
+    pub mean_yaw_rate: f64,
+    pub mean_abs_yaw_rate_error: f64,
+}
+
 /// The figures `play` reports.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlaySummary {
@@ -146,6 +165,10 @@ pub struct PlaySummary {
     pub falls: usize,
     /// Fraction of robots that fell at least once.
     pub fall_rate: f64,
+    /// `None` when no step is settled (a playback of at most [`SETTLE_S`])
+    /// and in summaries written before pbrsc measured it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settled: Option<Settled>,
 }
 
 impl PlayRecord {
@@ -181,7 +204,45 @@ impl PlayRecord {
             mean_height: mean(&|i| f64::from(self.height[i])),
             falls: self.failed.iter().filter(|&&f| f).count(),
             fall_rate: fell.iter().filter(|&&f| f).count() as f64 / self.n_envs.max(1) as f64,
+            settled: self.settled(),
         }
+    }
+
+    /// Whether each step (`[step * n_envs + env]`) ended at least
+    /// [`SETTLE_S`] after its episode began.
+    fn settled_steps(&self) -> Vec<bool> {
+        let settle_steps = (SETTLE_S / self.control_dt).round() as usize;
+        let mut into_episode = vec![0_usize; self.n_envs];
+        let mut settled = Vec::with_capacity(self.n_steps * self.n_envs);
+        for step in 0..self.n_steps {
+            for (env, steps) in into_episode.iter_mut().enumerate() {
+                *steps += 1;
+                settled.push(*steps >= settle_steps);
+                if self.failed[self.at(step, env)] {
+                    *steps = 0;
+                }
+            }
+        }
+        settled
+    }
+
+    fn settled(&self) -> Option<Settled> {
+        let steps: Vec<usize> = (self.settled_steps().into_iter().enumerate())
+            .filter_map(|(i, settled)| settled.then_some(i))
+            .collect();
+        if steps.is_empty() {
+            return None;
+        }
+        let n = steps.len() as f64;
+        let mean =
+            |f: &dyn Fn(usize) -> f32| steps.iter().map(|&i| f64::from(f(i))).sum::<f64>() / n;
+        Some(Settled {
+            share: n / (self.n_steps * self.n_envs) as f64,
+            mean_vx: mean(&|i| self.lin_vel[i][0]),
+            mean_abs_vx_error: mean(&|i| (self.lin_vel[i][0] - self.command[i][0]).abs()),
+            mean_yaw_rate: mean(&|i| self.yaw_rate[i]),
+            mean_abs_yaw_rate_error: mean(&|i| (self.yaw_rate[i] - self.command[i][2]).abs()),
+        })
     }
 }
 
@@ -398,5 +459,59 @@ fn robot_pose(humanoid: &HumanoidEnv, e: usize) -> RobotPose {
     RobotPose {
         bodies: humanoid.body_poses(e),
         feet_on_ground: [on_ground(0), on_ground(1)],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two robots for six steps of 0.25 s (settled from the 4th step of an
+    /// episode); robot 1 falls on its 2nd step and starts again.
+    fn record() -> PlayRecord {
+        let (n_steps, n_envs) = (6, 2);
+        let mut record = PlayRecord {
+            control_dt: 0.25,
+            n_envs,
+            n_steps,
+            ..PlayRecord::default()
+        };
+        for step in 0..n_steps {
+            for env in 0..n_envs {
+                let vx = if env == 0 { 0.2 * step as f32 } else { -1.0 };
+                record.command.push([1.0, 0.0, 0.5]);
+                record.lin_vel.push([vx, 0.0, 0.0]);
+                record.yaw_rate.push(0.25 * env as f32);
+                record.height.push(0.6);
+                record.failed.push(env == 1 && step == 1);
+            }
+        }
+        record
+    }
+
+    #[test]
+    fn settled_steps_restart_after_a_fall() {
+        let settled = record().settled_steps();
+        let of = |env: usize| (0..6).map(|s| settled[s * 2 + env]).collect::<Vec<_>>();
+        assert_eq!(of(0), [false, false, false, true, true, true]);
+        assert_eq!(of(1), [false, false, false, false, false, true]);
+    }
+
+    #[test]
+    fn settled_figures_average_the_settled_steps_only() {
+        let s = record().summary().settled.expect("four steps are settled");
+        assert_eq!(s.share, 4.0 / 12.0);
+        // Robot 0 at 0.6, 0.8 and 1.0 m/s, robot 1 at -1.0 m/s.
+        assert!((s.mean_vx - (0.6 + 0.8 + 1.0 - 1.0) / 4.0).abs() < 1e-6);
+        assert!((s.mean_abs_vx_error - (0.4 + 0.2 + 0.0 + 2.0) / 4.0).abs() < 1e-6);
+        assert!((s.mean_yaw_rate - 0.25 / 4.0).abs() < 1e-6);
+        assert!((s.mean_abs_yaw_rate_error - (0.5 * 3.0 + 0.25) / 4.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_playback_too_short_to_settle_has_no_settled_figures() {
+        let mut short = record();
+        short.n_steps = 3;
+        assert_eq!(short.summary().settled, None);
     }
 }

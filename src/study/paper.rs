@@ -537,6 +537,7 @@ pub(super) mod tests {
             mean_height: 0.6,
             falls: 0,
             fall_rate: 0.0,
+            settled: None,
         };
         RunData {
             name: format!("{group}-seed{seed}"),

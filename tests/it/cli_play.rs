@@ -38,6 +38,11 @@ fn play_writes_a_summary_that_its_tracking_csv_and_plot_agree_with() {
         printed.contains("forward velocity  commanded +1.000 m/s"),
         "{printed}"
     );
+    // Its robots fall within the second played: nothing is settled.
+    assert!(
+        printed.contains("settled           none: every robot fell within 1 s"),
+        "{printed}"
+    );
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["iteration"], 2);
     assert_eq!(summary["steps"], 100);
@@ -93,6 +98,74 @@ fn play_writes_a_summary_that_its_tracking_csv_and_plot_agree_with() {
     let frames = gif_frames(&out.join("robot.gif"));
     assert_eq!(frames, 25 + robot0_fell_off_grid);
     assert_eq!(animation["frames"], frames);
+}
+
+#[test]
+fn play_reports_the_tracking_from_a_second_into_each_episode() {
+    let scratch = Scratch::new("play-settled");
+    // A tiny run's robots fall within a second; without terminations none
+    // ends its episode, so a 2-s playback has settled steps.
+    let run = scratch.path("run");
+    train_tiny(
+        &run,
+        &[
+            "--set",
+            "env.terminations.contact_links=[]",
+            "--set",
+            "env.terminations.max_tilt=1.0",
+            "--set",
+            "env.terminations.min_height=-10",
+        ],
+    );
+    let out = scratch.path("play");
+    let printed = pbrsc_ok(&[
+        "play",
+        str_of(&run),
+        "--seconds",
+        "2",
+        "--envs",
+        "3",
+        "--out",
+        str_of(&out),
+        "--no-animation",
+        "--command",
+        "0.5,0,0.3",
+    ]);
+    let summary = read_json(&out.join("summary.json"));
+    let settled = &summary["settled"];
+    let f = |key: &str| settled[key].as_f64().unwrap();
+    assert!(
+        printed.contains("settled, from 1 s into each episode"),
+        "{printed}"
+    );
+    assert!(printed.contains(&format!("mean |error| {:.3} m/s", f("mean_abs_vx_error"))));
+
+    // Recount from the tracking rows: a robot's episode restarts after the
+    // step it fell on, and a step is settled from its 100th (1 s at 100 Hz).
+    let (header, rows) = read_csv(&out.join("tracking.csv"));
+    let vx: Vec<f64> = column(&header, &rows, "vx");
+    let yaw_rate: Vec<f64> = column(&header, &rows, "yaw_rate");
+    let failed: Vec<u8> = column(&header, &rows, "failed");
+    let robot: Vec<usize> = column(&header, &rows, "robot");
+    let mut into_episode = [0_usize; 3];
+    let mut settled_rows = Vec::new();
+    for i in 0..rows.len() {
+        into_episode[robot[i]] += 1;
+        if into_episode[robot[i]] >= 100 {
+            settled_rows.push(i);
+        }
+        if failed[i] == 1 {
+            into_episode[robot[i]] = 0;
+        }
+    }
+    assert!(!settled_rows.is_empty(), "no robot stayed up for a second");
+    let over =
+        |g: &dyn Fn(usize) -> f64| mean(&settled_rows.iter().map(|&i| g(i)).collect::<Vec<_>>());
+    assert_eq!(f("share"), settled_rows.len() as f64 / rows.len() as f64);
+    assert!((over(&|i| vx[i]) - f("mean_vx")).abs() < 1e-6);
+    assert!((over(&|i| (vx[i] - 0.5).abs()) - f("mean_abs_vx_error")).abs() < 1e-6);
+    assert!((over(&|i| yaw_rate[i]) - f("mean_yaw_rate")).abs() < 1e-6);
+    assert!((over(&|i| (yaw_rate[i] - 0.3).abs()) - f("mean_abs_yaw_rate_error")).abs() < 1e-6);
 }
 
 /// The rows of robot 0's trajectory that are played steps (not reset states),
