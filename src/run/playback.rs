@@ -165,8 +165,9 @@ pub struct PlaySummary {
     pub falls: usize,
     /// Fraction of robots that fell at least once.
     pub fall_rate: f64,
-    /// `None` when no step is settled (a playback of at most [`SETTLE_S`])
-    /// and in summaries written before pbrsc measured it.
+    /// `None` when no step is settled (a playback shorter than
+    /// [`SETTLE_S`], or every robot fell sooner) and in summaries written
+    /// before pbrsc measured it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settled: Option<Settled>,
 }
