@@ -2,7 +2,8 @@
 
 use super::{CliError, Io};
 use clap::Args;
-use pbrsc_lang::driver::{CompileOptions, compile_file};
+use pbrsc_lang::driver::{CompileOptions, compile_with};
+use pbrsc_run::robots::RobotLoader;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -21,7 +22,7 @@ pub fn run(args: &CheckArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let mut failed = false;
     for path in &args.files {
         let name = path.display();
-        match compile_file(path, &CompileOptions::default()) {
+        match compile_with(&RobotLoader, path, &CompileOptions::default()) {
             Ok(compiled) => {
                 if !compiled.warnings.is_empty() {
                     writeln!(io.err, "{}", compiled.render_warnings(io.color))?;

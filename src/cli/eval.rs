@@ -42,8 +42,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         return Ok(ExitCode::FAILURE);
     };
     let program = &compiled.program;
-    let schema = pbrsc_schema::by_name(program.env())
-        .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;
+    let schema = compiled.checked.schema.clone();
     let trajectory_name = args.trajectory.display();
     let text = std::fs::read_to_string(&args.trajectory)
         .with_context(|| format!("cannot read `{trajectory_name}`"))?;

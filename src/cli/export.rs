@@ -32,19 +32,21 @@ pub fn run(args: &ExportArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let loaded = pbrsc_run::load_run(&args.run)?;
     let which = args.checkpoint.map_or(Which::Newest, Which::Exactly);
     let (iteration, checkpoint) = loaded.folder.checkpoint(which)?;
-    let bytes = pbrsc_run::export_policy(&loaded, iteration, &checkpoint)?;
+    let exported = pbrsc_run::export_policy(&loaded, iteration, &checkpoint)?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| default_out(&args.run, iteration));
-    pbrsc_files::write_atomic(&out, &bytes)
+    pbrsc_files::write_atomic(&out, &exported.bytes)
         .with_context(|| format!("cannot write {}", out.display()))?;
     writeln!(
         io.out,
-        "wrote {} ({} bytes): the policy of {} at iteration {iteration}, input `obs` [batch, 38], output `actions` [batch, 10]",
+        "wrote {} ({} bytes): the policy of {} at iteration {iteration}, input `obs` [batch, {}], output `actions` [batch, {}]",
         out.display(),
-        bytes.len(),
-        args.run.display()
+        exported.bytes.len(),
+        args.run.display(),
+        exported.obs_dim,
+        exported.action_dim
     )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -141,7 +141,7 @@ fn compile_reporting(
     options: &pbrsc_lang::driver::CompileOptions,
     io: &mut Io,
 ) -> Result<Option<pbrsc_lang::driver::Compiled>, CliError> {
-    match pbrsc_lang::driver::compile_file(file, options) {
+    match pbrsc_lang::driver::compile_with(&pbrsc_run::robots::RobotLoader, file, options) {
         Ok(compiled) => {
             if !compiled.warnings.is_empty() {
                 writeln!(io.err, "{}", compiled.render_warnings(io.color))?;

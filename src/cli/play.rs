@@ -134,7 +134,12 @@ fn default_out(run: &Path, iteration: u64, args: &PlayArgs) -> PathBuf {
 fn eval_hint(loaded: &LoadedRun, trajectory: &Path) -> Option<String> {
     let spec = &loaded.spec;
     let main = spec.files.iter().find(|f| f.path == spec.main)?;
-    let path = loaded.folder.spec_dir().join(&main.copy);
+    // The run's copy names its robot file by a path the copy does not carry
+    // beside it: a robot file's run is evaluated from the spec it was trained from.
+    let path = match loaded.config.env.robot.urdf {
+        None => loaded.folder.spec_dir().join(&main.copy),
+        Some(_) => spec.main.clone(),
+    };
     let shaping = spec
         .shaping
         .as_ref()
@@ -223,13 +228,6 @@ pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         .checkpoint
         .map_or(pbrsc_run::Which::Newest, pbrsc_run::Which::Exactly);
     let (iteration, checkpoint) = (loaded.folder.checkpoint(which)).map_err(anyhow::Error::new)?;
-    if loaded.compiled.program.env() != "humanoid" {
-        return Err(anyhow!(
-            "{}: `pbrsc play` plays the humanoid; this run's spec is for `{}`",
-            args.run.display(),
-            loaded.compiled.program.env()
-        ));
-    }
     let control_dt = loaded.config.env.control_dt();
     if (args.seconds / control_dt).round() < 1.0 {
         return Err(anyhow!(

@@ -1,7 +1,6 @@
 //! `pbrsc train SPEC ...`: train a policy on a reward spec; `--resume RUN` continues a run.
 
 use super::{CliError, Io, ShapingArg, compile_reporting};
-use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use pbrsc_lang::driver::{CompileOptions, WeightScale};
@@ -160,14 +159,13 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         .clone()
         .expect("clap requires SPEC without --resume");
     let overrides = Overrides {
+        robot: None,
         config_file: args.run.config.clone(),
         set: args.run.set.clone(),
         seed: args.seed,
         n_envs: args.run.n_envs,
         iterations: args.run.iterations,
     };
-    let config =
-        pbrsc_run::resolve(args.run.profile.into(), &overrides).map_err(anyhow::Error::new)?;
     let shaping = args.shaping.map(|s| s.0);
     let options = CompileOptions {
         shaping,
@@ -176,13 +174,13 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
     let Some(compiled) = compile_reporting(&spec, &options, io)? else {
         return Ok(None);
     };
-    if compiled.program.env() != "humanoid" {
-        return Err(anyhow!(
-            "{}: `pbrsc train` trains the humanoid; this spec is for `{}`",
-            spec.display(),
-            compiled.program.env()
-        ));
-    }
+    let robot = (compiled.checked.robot_file.as_deref())
+        .map(pbrsc_run::robots::read_robot_file)
+        .transpose()
+        .map_err(anyhow::Error::new)?;
+    let overrides = Overrides { robot, ..overrides };
+    let config =
+        pbrsc_run::resolve(args.run.profile.into(), &overrides).map_err(anyhow::Error::new)?;
     Ok(Some(TrainOptions::New {
         compiled: Box::new(compiled),
         shaping,

@@ -268,5 +268,5 @@ fn signals_lists_the_schema_with_units() {
     assert!(table.contains("| `heading` |  | scalar | rad |"));
     let bad = pbrsc(&["signals", "quadruped"]);
     assert_ne!(bad.status.code(), Some(0));
-    assert!(text(&bad.stderr).contains("unknown environment `quadruped`"));
+    assert!(text(&bad.stderr).contains("unknown robot `quadruped`"));
 }

@@ -1,8 +1,10 @@
 //! Golden tests of diagnostics: every spec in `tests/data/bad` renders (without
 //! colour) as its reviewed snapshot, and together they use every code.
 
+use pbrsc_lang::CompileOptions;
 use pbrsc_lang::diag::Code;
-use pbrsc_lang::{CompileOptions, compile_file};
+use pbrsc_lang::driver::compile_with;
+use pbrsc_run::robots::RobotLoader;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -12,7 +14,8 @@ fn corpus() -> Vec<PathBuf> {
 
 /// Every diagnostic of a spec, rendered plain, and their codes.
 fn diagnose(path: &Path) -> (String, Vec<Code>) {
-    match compile_file(path, &CompileOptions::default()) {
+    // As `pbrsc check` compiles: robot files read.
+    match compile_with(&RobotLoader, path, &CompileOptions::default()) {
         Ok(compiled) => (
             compiled.render_warnings(false),
             compiled.warnings.iter().map(|d| d.code).collect(),

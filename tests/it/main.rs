@@ -20,6 +20,7 @@ mod no_alloc;
 mod ports;
 mod props;
 mod python_reward;
+mod robots;
 mod sim_joints;
 mod spec_env;
 mod specs;

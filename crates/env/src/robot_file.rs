@@ -53,7 +53,8 @@ pub struct RobotFileError {
 
 /// legged_gym's defaults (its `LeggedRobotCfg`) for what a robot file leaves
 /// out: 200 Hz physics with decimation 4, 20 s episodes, commands of +-1 in
-/// every direction drawn every 10 s, pushes of up to 1 m/s every 15 s, the
+/// every direction drawn every 10 s, no pushes (legged_gym's, when asked: up
+/// to 1 m/s every 15 s), the
 /// default pose scaled by 0.5-1.5 at reset, legged_gym's observation row and
 /// scales, its noise (in the observation's units), no domain randomisation.
 pub fn generic() -> EnvConfig {
@@ -79,6 +80,9 @@ pub fn generic() -> EnvConfig {
     commands.yaw = [-1.0, 1.0];
     commands.min_xy = 0.2;
     commands.min_yaw = 0.0;
+    // Pushes are domain randomisation: off unless the robot file asks
+    // (legged_gym pushes by default; its interval and speed are kept).
+    config.pushes.enabled = false;
     config.pushes.interval_s = 15.0;
     config.pushes.max_vx = 1.0;
     config.pushes.max_vy = 1.0;
@@ -89,7 +93,8 @@ pub fn generic() -> EnvConfig {
     reset.max_joint_vel = 0.0;
     reset.joint_scale = [0.5, 1.5];
     let terminations = &mut config.terminations;
-    terminations.contact_links = vec!["base".into()];
+    // The root body's link, once the URDF is read (`parse`).
+    terminations.contact_links = Vec::new();
     // No velocity, tilt or height terminations: legged_gym has none.
     terminations.max_lin_vel = 100.0;
     terminations.max_ang_vel = 100.0;
@@ -180,6 +185,7 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
             ));
         }
     }
+    let root_terminates = !has_key(&written, "terminations.contact_links");
     let mut merged = toml::Table::try_from(generic()).expect("the defaults serialise");
     merge(&mut merged, written);
     let mut config: EnvConfig =
@@ -193,9 +199,17 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
     for path in robot.packages.values_mut() {
         *path = dir.join(&*path);
     }
+    if root_terminates {
+        // legged_gym ends an episode when the base touches the ground,
+        // whatever the URDF calls it: the root body's link.
+        config.terminations.contact_links.clear();
+    }
     config.validate()?;
     // The robot itself: its URDF loads, the labels, feet and per-joint keys fit it.
-    Robot::new(&config)?;
+    let robot = Robot::new(&config)?;
+    if root_terminates {
+        config.terminations.contact_links = vec![robot.model.bodies[0].name.clone()];
+    }
     Ok(config)
 }
 
@@ -207,7 +221,12 @@ pub fn load(reference: &str, relative_to: &Path) -> Result<EnvConfig, RobotFileE
         let file = PathBuf::from(format!("{name} (built-in)"));
         return parse(text, Path::new(""), true).map_err(|source| located(file, text, source));
     }
-    let path = relative_to.join(reference);
+    load_file(&relative_to.join(reference))
+}
+
+/// Reads the robot file at `path` (never a built-in robot, whatever its name).
+pub fn load_file(path: &Path) -> Result<EnvConfig, RobotFileError> {
+    let path = path.to_path_buf();
     let text = read(&path).map_err(|source| RobotFileError {
         file: path.clone(),
         line: None,
@@ -216,6 +235,7 @@ pub fn load(reference: &str, relative_to: &Path) -> Result<EnvConfig, RobotFileE
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut config = parse(&text, &dir, false).map_err(|e| located(path.clone(), &text, e))?;
     if !has_key(&text.parse().unwrap_or_default(), "robot.name") {
+        let dir = std::path::absolute(&dir).unwrap_or(dir);
         config.robot.name = dir
             .file_name()
             .map_or("robot".into(), |n| n.to_string_lossy().into_owned());

@@ -14,6 +14,7 @@ pub use crate::ir::WeightScale;
 use crate::ir::{self, Program};
 use crate::source::{SourceFile, SourceId, Sources};
 use crate::syntax::{self, ast};
+use pbrsc_schema::Schema;
 use std::collections::HashMap;
 use std::io;
 use std::path::{Component, Path, PathBuf};
@@ -79,6 +80,15 @@ pub trait SourceLoader {
     /// A key that is equal for two paths to the same file.
     fn identity(&self, path: &Path) -> PathBuf {
         normalize(path)
+    }
+    /// The schema of the robot file at `path`, which an `env` line names
+    /// (resolved against that line's file), or why it cannot be used. The
+    /// language knows no robot files: a loader that can read them says so.
+    fn robot(&self, path: &Path) -> Result<Schema, String> {
+        Err(format!(
+            "{}: robot files are read by the pbrsc command, not by this compilation",
+            path.display()
+        ))
     }
 }
 
@@ -204,6 +214,7 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
         order,
         mut diagnostics,
         incomplete,
+        loader,
         ..
     } = loaded;
     if incomplete {
@@ -213,10 +224,17 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
             sources,
         });
     }
+    let locate = |env: &ast::EnvName| {
+        let dir = sources.get(env.span.source).dir();
+        normalize(&dir.join(&env.name))
+    };
+    let robots = |path: &Path| loader.robot(path);
     let input = check::Input {
         items: order.iter().map(|&(f, i)| &files[f].items[i]).collect(),
         broken: files.iter().flat_map(|f| f.broken.iter()).collect(),
         root: SourceId(0),
+        locate: &locate,
+        robots: &robots,
     };
     let (checked, check_diagnostics) = check::check(&input);
     diagnostics.extend(check_diagnostics);

@@ -374,6 +374,9 @@ fn cpu_profile() -> RunConfig {
 /// The layers on top of a profile's defaults.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
+    /// The env settings of the robot file the spec names, in place of the
+    /// profile's (which are the built-in humanoid's); `None`: the humanoid.
+    pub robot: Option<EnvConfig>,
     /// A TOML file with any subset of the run's keys.
     pub config_file: Option<std::path::PathBuf>,
     /// `key=value` pairs, keys dotted (`ppo.gamma=0.98`), values TOML literals
@@ -386,8 +389,13 @@ pub struct Overrides {
 
 /// Resolves a run's settings: profile defaults, then the overrides in order.
 pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, RunError> {
-    let mut merged =
-        toml::Table::try_from(RunConfig::for_profile(profile)).expect("defaults serialise");
+    let mut defaults = RunConfig::for_profile(profile);
+    if let Some(robot) = &overrides.robot {
+        // A robot file's commands, gains and rates are its own: the profile's
+        // choices for the humanoid (the cpu profile's walking range) do not apply.
+        defaults.env = robot.clone();
+    }
+    let mut merged = toml::Table::try_from(defaults).expect("defaults serialise");
     if let Some(path) = &overrides.config_file {
         let layer = read_layer(path)?;
         merge(&mut merged, layer);

@@ -19,12 +19,19 @@ use pbrsc_env::legged::observation_layout;
 
 use pbrsc_ppo::Policy;
 
+/// A policy as an ONNX model, and the sizes of its input and output rows.
+pub struct ExportedPolicy {
+    pub bytes: Vec<u8>,
+    pub obs_dim: usize,
+    pub action_dim: usize,
+}
+
 /// The run's policy at `checkpoint` (iteration `iteration`) as ONNX bytes.
 pub fn export_policy(
     loaded: &LoadedRun,
     iteration: u64,
     checkpoint: &Path,
-) -> Result<Vec<u8>, RunError> {
+) -> Result<ExportedPolicy, RunError> {
     // How the run and its spec are named in the model: never a machine's absolute path.
     let root = loaded.folder.label();
     let robot = Robot::new(&loaded.config.env).map_err(|source| RunError::Env {
@@ -50,9 +57,14 @@ pub fn export_policy(
         ),
         metadata: metadata(loaded, &robot, &layout, iteration),
     };
-    onnx::policy_model(&policy.layers(), &info).map_err(|e| RunError::Export {
+    let bytes = onnx::policy_model(&policy.layers(), &info).map_err(|e| RunError::Export {
         checkpoint: checkpoint.to_path_buf(),
         why: e.to_string(),
+    })?;
+    Ok(ExportedPolicy {
+        bytes,
+        obs_dim: policy.obs_dim(),
+        action_dim: policy.action_dim(),
     })
 }
 

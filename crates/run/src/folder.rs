@@ -11,13 +11,14 @@ use pbrsc_files::{self, FileLock};
 /// What a start writes before `config.toml`, the file that makes a folder a
 /// run folder (written last): a folder holding only these is a start that
 /// was killed, and is cleared by the next start.
-const START_FILES: [&str; 7] = [
+const START_FILES: [&str; 8] = [
     "program.ir",
     "metrics.csv",
     "metrics.jsonl",
     super::EVENTS_FILE,
     "log.txt",
     "spec",
+    super::robots::ROBOT_DIR,
     "checkpoints",
 ];
 const LOCK_FILE: &str = ".lock";

@@ -25,6 +25,7 @@ mod metrics;
 pub mod onnx;
 mod play_outputs;
 mod playback;
+pub mod robots;
 mod spec;
 pub mod spec_env;
 mod train;
@@ -43,7 +44,7 @@ pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("PBRSC_C
 
 pub use config::{Overrides, Profile, RunConfig, parse_set, resolve};
 pub use events::{EVENTS_FILE, scalars};
-pub use export::export_policy;
+pub use export::{ExportedPolicy, export_policy};
 pub use folder::{RunFolder, Which, checkpoint_name, run_label};
 pub use folder::{foreign_entries, utc_now};
 pub use metrics::{MetricsLog, MetricsRow, StepTerm, read_metrics, read_metrics_log};
@@ -85,6 +86,9 @@ pub enum RunError {
     },
     #[error(transparent)]
     Ppo(#[from] ConfigError),
+    /// A robot file that cannot be used (its error names the file and line).
+    #[error(transparent)]
+    RobotFile(Box<pbrsc_env::RobotFileError>),
     /// The trainer could not start, resume or save.
     #[error("{what}")]
     Train {
@@ -273,6 +277,12 @@ pub struct LoadedRun {
     pub spec: SpecRecord,
 }
 
+impl From<pbrsc_env::RobotFileError> for RunError {
+    fn from(e: pbrsc_env::RobotFileError) -> Self {
+        RunError::RobotFile(Box::new(e))
+    }
+}
+
 /// Opens a run folder and compiles its copy of the spec (checking it gives
 /// the program the run was trained on).
 pub fn load_run(root: &std::path::Path) -> Result<LoadedRun, RunError> {
@@ -280,8 +290,21 @@ pub fn load_run(root: &std::path::Path) -> Result<LoadedRun, RunError> {
     let path = folder.config_path();
     let text = std::fs::read_to_string(&path)
         .map_err(|e| RunError::io(format!("cannot read {}", path.display()), e))?;
-    let config = RunConfig::from_toml(&text, &path.display().to_string())?;
-    let (compiled, spec) = load_spec(&folder.spec_dir())?;
+    let mut config = RunConfig::from_toml(&text, &path.display().to_string())?;
+    // The robot's copy in `robot/` is found below the run folder, wherever it is now.
+    config.env.robot.base = Some(folder.root().to_path_buf());
+    let robot = match config.env.robot.urdf {
+        None => None,
+        Some(_) => Some(
+            pbrsc_env::Robot::new(&config.env)
+                .map_err(|source| RunError::Env {
+                    what: format!("{}: the run's robot", folder.root().display()),
+                    source: Box::new(source),
+                })?
+                .schema,
+        ),
+    };
+    let (compiled, spec) = load_spec(&folder.spec_dir(), robot)?;
     Ok(LoadedRun {
         folder,
         config,

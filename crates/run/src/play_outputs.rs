@@ -126,8 +126,7 @@ impl PlayOutputs {
         animation: bool,
     ) -> Result<PlayOutputs, RunError> {
         let program = &loaded.compiled.program;
-        let schema = pbrsc_schema::by_name(program.env())
-            .ok_or_else(|| RunError::UnknownEnv(program.env().to_string()))?;
+        let schema = &loaded.compiled.checked.schema;
         let title = format!(
             "{} at iteration {iteration}: {}",
             loaded.folder.label(),
@@ -163,7 +162,7 @@ impl PlayOutputs {
         Ok(PlayOutputs {
             report,
             tracking_csv: record.tracking_csv(),
-            trajectory_csv: record.trajectory_csv(&schema),
+            trajectory_csv: record.trajectory_csv(schema),
             plot,
             gif,
         })

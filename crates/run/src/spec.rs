@@ -8,7 +8,9 @@ use std::path::{Component, Path, PathBuf};
 
 use super::RunError;
 use pbrsc_lang::Shaping;
-use pbrsc_lang::driver::{CompileOptions, Compiled, MemoryLoader, WeightScale, compile_with};
+use pbrsc_lang::driver::{
+    CompileOptions, Compiled, MemoryLoader, SourceLoader, WeightScale, compile_with,
+};
 
 /// `spec/manifest.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -90,8 +92,34 @@ pub fn save_spec(
     Ok(record)
 }
 
-/// Compiles the copies in `dir` and checks they give the recorded program.
-pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
+/// The run's spec copies, and the schema of the run's robot for the robot
+/// file the `env` line names (the run's copy stands for it).
+struct CopiesLoader {
+    files: MemoryLoader,
+    robot: Option<pbrsc_schema::Schema>,
+}
+
+impl SourceLoader for CopiesLoader {
+    fn load(&self, path: &Path) -> std::io::Result<String> {
+        self.files.load(path)
+    }
+
+    fn robot(&self, path: &Path) -> Result<pbrsc_schema::Schema, String> {
+        self.robot.clone().ok_or_else(|| {
+            format!(
+                "{}: the run was trained on a built-in robot, not on a robot file",
+                path.display()
+            )
+        })
+    }
+}
+
+/// Compiles the copies in `dir` and checks they give the recorded program;
+/// `robot` is the schema of the run's robot when it came from a robot file.
+pub fn load_spec(
+    dir: &Path,
+    robot: Option<pbrsc_schema::Schema>,
+) -> Result<(Compiled, SpecRecord), RunError> {
     let manifest = dir.join("manifest.json");
     let text = std::fs::read_to_string(&manifest)
         .map_err(|e| RunError::io(format!("cannot read {}", manifest.display()), e))?;
@@ -111,6 +139,10 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
         Some(name) => Some(Shaping::from_keyword(name).ok_or_else(|| {
             RunError::SpecCopy(format!("{}: unknown shaping `{name}`", manifest.display()))
         })?),
+    };
+    let loader = CopiesLoader {
+        files: loader,
+        robot,
     };
     let compiled = compile_with(
         &loader,

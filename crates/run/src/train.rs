@@ -114,13 +114,14 @@ fn start_new(
     compiled: &Compiled,
     shaping: Option<Shaping>,
     spec_path: &Path,
-    config: RunConfig,
+    mut config: RunConfig,
     out: Option<PathBuf>,
 ) -> Result<Session, RunError> {
     let program = &compiled.program;
     config.check_memory(1)?;
     let root = out.unwrap_or_else(|| default_folder(spec_path, program.variant(), config.seed));
     let (folder, lock) = RunFolder::create(&root)?;
+    crate::robots::save_robot(folder.root(), &mut config.env)?;
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
     write(&folder.program_path(), program.dump().as_bytes())?;
     let trainer = Trainer::new(run_env(&config, program)?, &config.ppo, config.seed)

@@ -51,6 +51,21 @@ pub struct RobotConfig {
     pub feet: Vec<String>,
     /// The point of a foot that `foot_pos` and `foot_vel` follow.
     pub foot_point: FootPoint,
+    /// Where a relative `urdf` or package path starts: the run folder that
+    /// holds the robot's copy. Not a setting (never written); `None`: the
+    /// working directory.
+    #[serde(skip)]
+    pub base: Option<PathBuf>,
+}
+
+impl RobotConfig {
+    /// `path` as the robot's files are found: below `base` when relative.
+    pub fn locate(&self, path: &std::path::Path) -> PathBuf {
+        match &self.base {
+            Some(base) if path.is_relative() => base.join(path),
+            _ => path.to_path_buf(),
+        }
+    }
 }
 
 /// Which point of a foot its signals follow.
@@ -89,6 +104,7 @@ impl Default for RobotConfig {
             },
             feet: vec!["left_foot".into(), "right_foot".into()],
             foot_point: FootPoint::Com,
+            base: None,
         }
     }
 }

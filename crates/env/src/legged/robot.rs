@@ -10,7 +10,7 @@ use super::labels::{matches, resolve};
 use crate::EnvError;
 use pbrsc_schema::{PartName, RobotParts, Schema, intern, legged};
 use pbrsc_sim::PdGains;
-use pbrsc_sim::urdf::{RobotModel, load_urdf, parse_urdf};
+use pbrsc_sim::urdf::{LoadOptions, RobotModel, load_urdf_with, parse_urdf};
 
 /// The built-in MIT Humanoid, compiled in so the env needs no files at run time.
 pub const MIT_HUMANOID_URDF: &str = include_str!("../../../../assets/mit_humanoid.urdf");
@@ -58,7 +58,15 @@ impl Robot {
 fn load_model(config: &EnvConfig) -> Result<RobotModel, EnvError> {
     let robot = &config.robot;
     Ok(match &robot.urdf {
-        Some(path) => load_urdf(path)?,
+        Some(path) => {
+            let options = LoadOptions {
+                package_dirs: (robot.packages.iter())
+                    .map(|(name, dir)| (name.clone(), robot.locate(dir)))
+                    .collect(),
+                ..LoadOptions::default()
+            };
+            load_urdf_with(&robot.locate(path), &options)?
+        }
         None => match builtin_urdf(&robot.name) {
             Some(text) => parse_urdf(text)?,
             None => {

@@ -8,18 +8,21 @@ use super::value::Value;
 use super::{CheckedSpec, CheckedTerm, Input, LetDef, TermWeights};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
-use crate::syntax::ast::{self, Ident, Item, TermKind, Weight};
+use crate::syntax::ast::{self, EnvName, Ident, Item, TermKind, Weight};
 use pbrsc_schema::{self, Schema, SignalKind};
 use std::collections::HashMap;
+use std::path::PathBuf;
 
-/// The schema named by the spec's `env` lines, or the diagnostics that say why there is none.
-pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
+/// The schema named by the spec's `env` lines (and the robot file it was
+/// read from, when a line names one by path), or the diagnostics that say
+/// why there is none.
+pub fn resolve_env(input: &Input) -> Result<(Schema, Option<PathBuf>), Vec<Diagnostic>> {
     if input.broken.iter().any(|b| b.keyword == "env") {
         // The `env` line did not parse; its error is reported, and nothing
         // can be checked without knowing the environment.
         return Err(Vec::new());
     }
-    let envs: Vec<&Ident> = input
+    let envs: Vec<&EnvName> = input
         .items
         .iter()
         .filter_map(|i| match i {
@@ -28,23 +31,21 @@ pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
         })
         .collect();
     let Some(first) = envs.first() else {
-        let d = Diagnostic::new(
-            Code::MissingEnv,
-            "the spec does not say which environment it is for",
-        )
-        .label(
-            Span::new(input.root, 0, 0),
-            "no `env` line in this file or its includes",
-        )
-        .help(format!(
-            "start the spec with `env {}`",
-            pbrsc_schema::ENV_NAMES[0]
-        ));
-        return Err(vec![d]);
+        return Err(vec![missing_env(input)]);
     };
-    let mut errors: Vec<Diagnostic> = envs[1..]
+    // Two lines agree when they name the same built-in environment or the
+    // same robot file (however each writes its path).
+    let key = |env: &EnvName| match env.path {
+        true => Some((input.locate)(env)),
+        false => None,
+    };
+    let first_key = (key(first), &first.name);
+    let errors: Vec<Diagnostic> = envs[1..]
         .iter()
-        .filter(|other| other.name != first.name)
+        .filter(|other| {
+            let k = key(other);
+            k != first_key.0 || (k.is_none() && other.name != *first_key.1)
+        })
         .map(|other| {
             Diagnostic::new(
                 Code::ConflictingEnv,
@@ -55,17 +56,50 @@ pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
             .help("a spec and every file it includes must be for the same environment")
         })
         .collect();
-    match pbrsc_schema::by_name(&first.name) {
-        Some(schema) if errors.is_empty() => Ok(schema),
-        Some(_) => Err(errors),
-        None => {
-            errors.insert(0, unknown_env(first));
-            Err(errors)
-        }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    match first_key.0 {
+        None => match pbrsc_schema::by_name(&first.name) {
+            Some(schema) => Ok((schema, None)),
+            None => Err(vec![unknown_env(first)]),
+        },
+        Some(path) => match (input.robots)(&path) {
+            Ok(schema) => Ok((schema, Some(path))),
+            Err(why) => Err(vec![bad_robot_file(first, why)]),
+        },
     }
 }
 
-fn unknown_env(name: &Ident) -> Diagnostic {
+fn bad_robot_file(env: &EnvName, why: String) -> Diagnostic {
+    Diagnostic::new(
+        Code::BadRobotFile,
+        format!("cannot use the robot file `{}`", env.name),
+    )
+    .label(env.span, "this robot file")
+    .note(why)
+    .help(
+        "the path is relative to the file this `env` line is in; docs/robots.md describes \
+         robot files",
+    )
+}
+
+fn missing_env(input: &Input) -> Diagnostic {
+    Diagnostic::new(
+        Code::MissingEnv,
+        "the spec does not say which environment it is for",
+    )
+    .label(
+        Span::new(input.root, 0, 0),
+        "no `env` line in this file or its includes",
+    )
+    .help(format!(
+        "start the spec with `env {}`, or `env \"path/to/robot.toml\"` for a robot file",
+        pbrsc_schema::ENV_NAMES[0]
+    ))
+}
+
+fn unknown_env(name: &EnvName) -> Diagnostic {
     Diagnostic::new(
         Code::UnknownEnv,
         format!("unknown environment `{}`", name.name),
@@ -76,7 +110,7 @@ fn unknown_env(name: &Ident) -> Diagnostic {
         pbrsc_schema::ENV_NAMES.iter().copied(),
     ))
     .note(format!(
-        "the environments are {}",
+        "the built-in environments are {}; a robot file is named by its path, in quotes",
         pbrsc_schema::ENV_NAMES.join(", ")
     ))
 }

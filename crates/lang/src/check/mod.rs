@@ -33,7 +33,8 @@ use crate::diag::Diagnostic;
 use crate::source::{SourceId, Span};
 use pbrsc_schema::{Schema, SignalId};
 
-use crate::syntax::ast::{Broken, Item, TermKind};
+use crate::syntax::ast::{self, Broken, Item, TermKind};
+use std::path::{Path, PathBuf};
 
 /// How `shape` terms are compiled: the study's three variants. The one home
 /// of their names: the spec keyword (`potential`), the folder tag (`pbrs`)
@@ -186,6 +187,8 @@ pub struct CheckedTerm {
 #[derive(Clone, Debug)]
 pub struct CheckedSpec {
     pub schema: Schema,
+    /// The robot file the `env` line names by path (`None`: a built-in environment).
+    pub robot_file: Option<PathBuf>,
     pub hir: Hir,
     pub lets: Vec<LetDef>,
     pub terms: Vec<CheckedTerm>,
@@ -302,12 +305,29 @@ pub struct Input<'a> {
     pub broken: Vec<&'a Broken>,
     /// The file being compiled, for diagnostics about the spec as a whole.
     pub root: SourceId,
+    /// Where the robot file an `env` line names by its path is (resolved
+    /// against the file the line is in).
+    pub locate: &'a dyn Fn(&ast::EnvName) -> PathBuf,
+    /// Reads the robot file at a located path: its schema, or why not.
+    pub robots: &'a dyn Fn(&Path) -> Result<Schema, String>,
+}
+
+/// Input's `robots` where no robot file can be read (tests, built-in environments only).
+pub fn no_robot_files(path: &Path) -> Result<Schema, String> {
+    Err(format!(
+        "`{}`: this compilation reads no robot files",
+        path.display()
+    ))
 }
 
 /// Checks a spec against the schema its `env` line names.
 pub fn check(input: &Input) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
     match items::resolve_env(input) {
-        Ok(schema) => items::check_items(input, &schema),
+        Ok((schema, robot_file)) => {
+            let (spec, diagnostics) = items::check_items(input, &schema);
+            let spec = spec.map(|spec| CheckedSpec { robot_file, ..spec });
+            (spec, diagnostics)
+        }
         Err(diagnostics) => (None, diagnostics),
     }
 }

@@ -13,6 +13,8 @@ fn run(text: &str, schema: Option<&Schema>) -> (Option<CheckedSpec>, Vec<Diagnos
         items: file.items.iter().collect(),
         broken: file.broken.iter().collect(),
         root: SourceId(0),
+        locate: &|env| PathBuf::from(&env.name),
+        robots: &no_robot_files,
     };
     let (spec, more) = match schema {
         Some(s) => check_against(&input, s),

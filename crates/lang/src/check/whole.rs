@@ -60,6 +60,7 @@ pub fn finish(
     let lets = let_defs(&checker);
     let spec = CheckedSpec {
         schema: checker.schema.clone(),
+        robot_file: None,
         hir: std::mem::take(&mut checker.hir),
         lets,
         terms,

@@ -79,6 +79,7 @@ codes! {
     LetParameters       "E0033" Error   "a `let` with parameters (functions are `fn`)",
     BadFunction         "E0034" Error   "a user function defined twice, with a repeated parameter, or recursive",
     StateShape          "E0035" Error   "a `state` whose shape depends on itself",
+    BadRobotFile        "E0036" Error   "the robot file an `env` line names cannot be used",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
     UnusedLet           "W0003" Warning "a `let` that nothing uses",

@@ -12,6 +12,17 @@ pub struct Ident {
     pub span: Span,
 }
 
+/// What an `env` line names: a built-in environment (`env humanoid`) or a
+/// robot file (`env "robots/go2/robot.toml"`, relative to the spec).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvName {
+    /// The name, or the path as written.
+    pub name: String,
+    pub span: Span,
+    /// Written as a string: a robot file's path.
+    pub path: bool,
+}
+
 /// One parsed file.
 #[derive(Clone, Debug, Default)]
 pub struct File {
@@ -31,7 +42,7 @@ pub struct Broken {
 
 #[derive(Clone, Debug)]
 pub enum Item {
-    Env(Ident),
+    Env(EnvName),
     Include(Include),
     Let(Let),
     /// `state NAME = EXPR`: a value carried from step to step.

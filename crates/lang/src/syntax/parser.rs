@@ -38,7 +38,7 @@ impl Builder<'_> {
     pub fn items(&mut self, chunk: Pair<Rule>, out: &mut Vec<Item>) {
         for pair in chunk.into_inner() {
             let item = match pair.as_rule() {
-                Rule::env_decl => Item::Env(self.ident(first_inner(pair, Rule::name))),
+                Rule::env_decl => Item::Env(self.env_name(pair)),
                 Rule::include_decl => self.include(pair),
                 Rule::let_decl => self.let_decl(pair),
                 Rule::state_decl => match self.let_decl(pair) {
@@ -51,6 +51,30 @@ impl Builder<'_> {
                 _ => continue, // EOI
             };
             out.push(item);
+        }
+    }
+
+    fn env_name(&self, pair: Pair<Rule>) -> EnvName {
+        let named = pair
+            .into_inner()
+            .find(|p| matches!(p.as_rule(), Rule::string | Rule::name))
+            .expect("an env line names its environment");
+        let span = self.span(&named);
+        match named.as_rule() {
+            Rule::string => EnvName {
+                name: named
+                    .into_inner()
+                    .next()
+                    .map(|p| p.as_str().to_string())
+                    .unwrap_or_default(),
+                span,
+                path: true,
+            },
+            _ => EnvName {
+                name: named.as_str().to_string(),
+                span,
+                path: false,
+            },
         }
     }
 

@@ -81,7 +81,7 @@ impl<'a> Meshes<'a> {
     }
 
     /// The file a mesh's `filename` names, which must exist.
-    fn resolve(&self, element: &str, filename: &str) -> Result<PathBuf, SimError> {
+    pub(super) fn resolve(&self, element: &str, filename: &str) -> Result<PathBuf, SimError> {
         let path = if let Some(rest) = filename.strip_prefix("package://") {
             let (package, rest) = rest.split_once('/').unwrap_or((rest, ""));
             self.package_dir(element, filename, package)?.join(rest)

@@ -76,6 +76,34 @@ pub fn load_urdf_with(path: &Path, options: &LoadOptions) -> Result<RobotModel, 
     parse_urdf_with(&text, Some(dir), options).map_err(|e| e.in_file(path.to_path_buf()))
 }
 
+/// The collision meshes the URDF file at `path` names: each `filename` as
+/// written, and the file it resolves to (which exists), once each, in the
+/// URDF's order. What a copy of the robot must carry beside its URDF.
+pub fn collision_mesh_files(
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<Vec<(String, PathBuf)>, SimError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SimError::urdf("file", format!("cannot read it: {e}")).in_file(path.to_path_buf())
+    })?;
+    let robot = urdf_rs::read_from_string(&text)
+        .map_err(|e| SimError::urdf("robot", format!("malformed URDF: {e}")))?;
+    let meshes = Meshes::new(Some(path.parent().unwrap_or(Path::new("."))), options);
+    let mut files: Vec<(String, PathBuf)> = Vec::new();
+    for link in &robot.links {
+        for collision in &link.collision {
+            if let urdf_rs::Geometry::Mesh { filename, .. } = &collision.geometry
+                && !files.iter().any(|(written, _)| written == filename)
+            {
+                let element = format!("link `{}` collision", link.name);
+                let file = meshes.resolve(&element, filename)?;
+                files.push((filename.clone(), file));
+            }
+        }
+    }
+    Ok(files)
+}
+
 /// Parses and checks URDF text that names no mesh by a relative path.
 pub fn parse_urdf(text: &str) -> Result<RobotModel, SimError> {
     parse_urdf_with(text, None, &LoadOptions::default())

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::StudyError;
 use pbrsc_lang::check::Shaping;
-use pbrsc_lang::driver::{CompileOptions, Compiled, WeightScale, compile_file};
+use pbrsc_lang::driver::{CompileOptions, Compiled, WeightScale, compile_with};
 use pbrsc_run::{Overrides, Profile, RunConfig, resolve};
 
 /// The `pbrsc train` flags every run of a study shares.
@@ -152,6 +152,9 @@ impl Study {
             if matches!(self.kind, StudyKind::Bench { .. }) {
                 require_shape_terms(&self.train.spec, &compiled)?;
             }
+            let robot = (compiled.checked.robot_file.as_deref())
+                .map(pbrsc_run::robots::read_robot_file)
+                .transpose()?;
             for &seed in &self.seeds {
                 let name = match &weight {
                     None => format!("{}-seed{seed}", shaping.tag()),
@@ -171,7 +174,7 @@ impl Study {
                     shaping,
                     seed,
                     weight: weight.clone(),
-                    config: self.resolve(seed, threads_per_job)?,
+                    config: self.resolve(seed, threads_per_job, robot.clone())?,
                     fingerprint: compiled.program.fingerprint(),
                 });
             }
@@ -208,8 +211,14 @@ impl Study {
     }
 
     /// The settings `pbrsc train` will resolve for this seed.
-    fn resolve(&self, seed: u64, threads: usize) -> Result<RunConfig, StudyError> {
+    fn resolve(
+        &self,
+        seed: u64,
+        threads: usize,
+        robot: Option<pbrsc_run::robots::EnvConfig>,
+    ) -> Result<RunConfig, StudyError> {
         let overrides = Overrides {
+            robot,
             config_file: self.train.config.clone(),
             set: self.set_pairs(threads),
             seed: Some(seed),
@@ -258,8 +267,10 @@ impl Study {
 }
 
 fn compile(spec: &Path, options: &CompileOptions) -> Result<Compiled, StudyError> {
-    compile_file(spec, options).map_err(|failure| StudyError::Compile {
-        diagnostics: failure.render_plain(),
+    compile_with(&pbrsc_run::robots::RobotLoader, spec, options).map_err(|failure| {
+        StudyError::Compile {
+            diagnostics: failure.render_plain(),
+        }
     })
 }
 
