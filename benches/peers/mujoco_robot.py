@@ -284,8 +284,16 @@ def initial_states(model, n, rng):
         mujoco.mj_resetData(model, data)
         data.qpos[:3] = [0.0, 0.0, RESET_HEIGHT]
         mujoco.mju_euler2Quat(data.qpos[3:7], rng.uniform(-RESET_RPY, RESET_RPY, 3), "XYZ")
-        data.qvel[:3] = rng.uniform(-RESET_LIN, RESET_LIN, 3)
-        data.qvel[3:6] = rng.uniform(-RESET_ANG, RESET_ANG, 3)
+        # pbrsc draws the base's centre-of-mass velocity and the angular
+        # velocity in the world frame; MuJoCo's free joint takes the body
+        # origin's velocity (world frame) and the angular velocity in the body frame.
+        v_com = rng.uniform(-RESET_LIN, RESET_LIN, 3)
+        w_world = rng.uniform(-RESET_ANG, RESET_ANG, 3)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, data.qpos[3:7])
+        rot = rot.reshape(3, 3)
+        data.qvel[:3] = v_com - np.cross(w_world, rot @ model.body_ipos[1])
+        data.qvel[3:6] = rot.T @ w_world
         for name in names:
             lo, hi = RESET_RANGES[_part(name)]
             data.qpos[model.jnt_qposadr[model.joint(name).id]] = rng.uniform(lo, hi)

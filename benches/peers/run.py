@@ -19,6 +19,8 @@ import sys
 import venv
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 VENV = ROOT / "target" / "peers-venv"
@@ -137,6 +139,48 @@ def physics(rounds, quick):
             print(f"    pbrsc {s:<8} {span(ours[s], rate):>13}  {ratio_span(ours[s], mj, max):>12} of MuJoCo   {what}")
 
 
+def export_robot(robot):
+    """pbrsc's MJCF of a robot file and its driving description, in target/peers-robots/."""
+    out = ROOT / "target" / "peers-robots" / Path(robot).parent.name
+    out.mkdir(parents=True, exist_ok=True)
+    xml, meta = out / "robot.xml", out / "meta.json"
+    cargo(["bench", "--bench", "env", "--", "--mjcf", str(xml), str(meta)],
+          env={"PBRSC_BENCH_ROBOT": str(Path(robot).resolve())})
+    return xml, meta
+
+
+def robot_physics(robot, rounds):
+    """One robot file: speed against MuJoCo on the MJCF pbrsc writes, and the
+    behaviour protocol on both engines."""
+    import json
+    import mujoco_exported
+
+    env = {"PBRSC_BENCH_ROBOT": str(Path(robot).resolve())}
+    model, meta = mujoco_exported.load(*export_robot(robot))
+    print(f"\n{robot}: {meta['robot']}, {len(meta['joint_order'])} joints, {meta['bodies']} bodies, "
+          f"{meta['mass']:.2f} kg, physics {1 / meta['dt']:.0f} Hz, decimation {meta['decimation']}")
+    steps = max(1, round(0.5 / (meta["dt"] * meta["decimation"])))
+    for threads in (1, 2):
+        mj, ours = [], []
+        for _ in range(rounds):
+            mj.append(mujoco_exported.measure(model, meta, N_ROBOTS, threads, steps, repeats=2)[1])
+            out = cargo(["bench", "--bench", "env", "--", "--steps", "articulated", str(N_ROBOTS), str(threads), str(steps)], env=env)
+            ours.append(float(re.search(r"([0-9.]+) physics robot-steps/s", out).group(1)))
+        print(f"  {threads} thread{'s' if threads > 1 else ''}: MuJoCo {span(mj, rate)}, pbrsc articulated "
+              f"{span(ours, rate)}: {ratio_span(ours, mj, max)} of MuJoCo")
+    theirs = mujoco_exported.behaviour(model, meta)
+    ours = json.loads(cargo(["bench", "--bench", "env", "--", "--behaviour"], env=env).strip().splitlines()[-1])
+    print("  behaviour, 64 robots from reset states (mean +- sd over robots): pbrsc | MuJoCo")
+    for key, fig, what in [("settle", "final_z", "settle 2 s: base height (m)"),
+                           ("settle", "final_q_err", "settle 2 s: mean |q - q_default| (rad)"),
+                           ("settle", "fail_time", "settle 2 s: time to failure (s, 2 = none)"),
+                           ("random", "fail_time", "random actions 4 s: time to failure (s, 4 = none)"),
+                           ("random", "mean_z", "random actions: mean base height (m)"),
+                           ("random", "mean_foot_force", "random actions: mean vertical foot force (N)")]:
+        a, b = np.asarray(ours[key][fig]), np.asarray(theirs[key][fig])
+        print(f"    {what:<52} {a.mean():8.3f} +- {a.std():6.3f} | {b.mean():8.3f} +- {b.std():6.3f}")
+
+
 def learner(rounds):
     import torch_learner
 
@@ -191,6 +235,8 @@ def main():
     parser.add_argument("--quick", action="store_true", help="one round, the default engine only")
     parser.add_argument("--only", choices=["reward", "learner", "physics"],
                         help="measure one of the three only (physics needs mujoco and numpy alone)")
+    parser.add_argument("--robot", action="append", default=[], metavar="ROBOT.toml",
+                        help="also measure this robot file against MuJoCo (speed and behaviour); repeatable")
     parser.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rounds < 1:
@@ -209,6 +255,8 @@ def main():
             learner(rounds)
         if args.only in (None, "physics"):
             physics(rounds, args.quick)
+            for robot in args.robot:
+                robot_physics(robot, rounds)
         print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     except PeersError as e:
         sys.exit(f"peers: {e}")

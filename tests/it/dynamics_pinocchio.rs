@@ -25,7 +25,7 @@ use crate::support::binary::Scratch;
 use crate::support::python::run_python;
 
 /// Random states per robot.
-const STATES: usize = 40;
+pub(crate) const STATES: usize = 40;
 /// The agreement asked for: relative to the largest entry of each quantity.
 const TOLERANCE: f64 = 1e-9;
 
@@ -142,7 +142,7 @@ pub const TOY_BIPED_URDF: &str = r#"<robot name="toy_biped">
 /// Every robot checked: the MIT Humanoid, the toy biped, each URDF under
 /// `robots/*/` and those `PBRSC_PINOCCHIO_URDFS` lists (`:`-separated; for
 /// a check by hand of a robot the repository does not ship).
-fn robot_urdfs(scratch: &Scratch) -> Vec<PathBuf> {
+pub(crate) fn robot_urdfs(scratch: &Scratch) -> Vec<PathBuf> {
     let toy = scratch.path("toy_biped.urdf");
     std::fs::write(&toy, TOY_BIPED_URDF).unwrap();
     let mut urdfs = vec![PathBuf::from("assets/mit_humanoid.urdf"), toy];
@@ -172,7 +172,7 @@ fn robot_urdfs(scratch: &Scratch) -> Vec<PathBuf> {
 }
 
 /// A random state: any orientation, joints within their limits.
-fn random_state(model: &RobotModel, rng: &mut ChaCha8Rng) -> GeneralizedState {
+pub(crate) fn random_state(model: &RobotModel, rng: &mut ChaCha8Rng) -> GeneralizedState {
     let quaternion = nalgebra::Quaternion::new(
         rng.random_range(-1.0..1.0),
         rng.random_range(-1.0..1.0),
@@ -210,7 +210,7 @@ fn base_change(n: usize, r: &Matrix3<f64>) -> DMatrix<f64> {
 }
 
 /// The largest relative difference of `ours` from `theirs`.
-fn relative(ours: &[f64], theirs: &[f64]) -> f64 {
+pub(crate) fn relative(ours: &[f64], theirs: &[f64]) -> f64 {
     let largest = theirs.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
     let gap = (ours.iter().zip(theirs)).fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
     gap / largest

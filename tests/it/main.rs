@@ -16,6 +16,7 @@ mod env_task;
 mod eval_reference;
 mod events;
 mod export;
+mod mjcf_mujoco;
 mod no_alloc;
 mod ports;
 mod props;

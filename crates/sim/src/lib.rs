@@ -15,6 +15,7 @@
 mod articulated;
 mod error;
 pub mod math;
+pub mod mjcf;
 #[cfg(feature = "rapier")]
 mod rapier;
 mod settings;

@@ -52,6 +52,25 @@ impl Robot {
     pub fn n_joints(&self) -> usize {
         self.model.joints.len()
     }
+
+    /// The robot as MuJoCo's MJCF: its model, its PD gains and effort limits
+    /// as position actuators, `config`'s physics step and ground friction,
+    /// the base at its reset height; `solref` MuJoCo's contact time constant
+    /// and damping ratio (`None`: MuJoCo's default).
+    pub fn mjcf(&self, config: &EnvConfig, solref: Option<[f64; 2]>) -> String {
+        let f64s = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
+        let options = pbrsc_sim::mjcf::MjcfOptions {
+            dt: config.sim.dt,
+            friction: config.sim.friction,
+            base_height: config.reset.height,
+            kp: f64s(&self.gains.kp),
+            kd: f64s(&self.gains.kd),
+            effort: f64s(&self.gains.effort),
+            solref,
+        };
+        pbrsc_sim::mjcf::write_mjcf(&self.model, &options)
+            .expect("a robot's gains have one value per joint")
+    }
 }
 
 /// The robot's model: the robot file's URDF, or a built-in robot's.
