@@ -1,4 +1,5 @@
-//! `pbrsc export RUN [--checkpoint N] [--out FILE]`: a run's policy as an ONNX model.
+//! `pbrsc export RUN [--checkpoint N] [--out FILE | --mujoco DIR]`: a run's
+//! policy as an ONNX model, or with what plays it in MuJoCo.
 //!
 //! The checkpoint is chosen by the one rule (`RunFolder::checkpoint`); the
 //! model is built in memory and then written atomically, so bad input writes
@@ -21,6 +22,10 @@ pub struct ExportArgs {
     /// The ONNX file to write (default: RUN/policy_iter_NNNNNN.onnx).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Also write, into DIR, what plays the policy in MuJoCo: the model, the
+    /// robot as MJCF with pbrsc's actuators, and `run_mujoco.py`.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub mujoco: Option<PathBuf>,
 }
 
 fn default_out(run: &Path, iteration: u64) -> PathBuf {
@@ -32,6 +37,23 @@ pub fn run(args: &ExportArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let loaded = pbrsc_run::load_run(&args.run)?;
     let which = args.checkpoint.map_or(Which::Newest, Which::Exactly);
     let (iteration, checkpoint) = loaded.folder.checkpoint(which)?;
+    if let Some(dir) = &args.mujoco {
+        let written =
+            pbrsc_run::sim_to_sim::write_sim_to_sim(&loaded, iteration, &checkpoint, dir)?;
+        writeln!(
+            io.out,
+            "wrote {}: {} (the policy of {} at iteration {iteration}: `obs` [batch, {}], `actions` \
+             [batch, {}]; robot.xml's ground contact time constant {} s). Play it: python {}",
+            written.dir.display(),
+            pbrsc_run::sim_to_sim::FILES.join(", "),
+            args.run.display(),
+            written.obs_dim,
+            written.action_dim,
+            written.timeconst,
+            written.dir.join("run_mujoco.py").display()
+        )?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let exported = pbrsc_run::export_policy(&loaded, iteration, &checkpoint)?;
     let out = args
         .out

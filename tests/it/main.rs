@@ -23,6 +23,7 @@ mod props;
 mod python_reward;
 mod robots;
 mod sim_joints;
+mod sim_to_sim;
 mod spec_env;
 mod specs;
 mod study;

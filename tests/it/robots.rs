@@ -60,7 +60,7 @@ shape upright 1.0 -sum(g.xy^2)
 "#;
 
 /// Tiny runs: 8 robots, 8 steps per iteration, short episodes, small networks.
-const TINY: [&str; 14] = [
+pub(crate) const TINY: [&str; 14] = [
     "--envs",
     "8",
     "--set",
@@ -112,6 +112,13 @@ fn box_stl() -> Vec<u8> {
         out.extend_from_slice(&[0, 0]);
     }
     out
+}
+
+/// The toy robot and its spec written into `dir`; the spec's path.
+pub(crate) fn write_toy_in(dir: &Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    write_toy(dir, TOY_ROBOT);
+    dir.join("walk.reward")
 }
 
 /// Writes the toy robot into `dir/robot/` and its spec as `dir/walk.reward`.

@@ -235,7 +235,11 @@ pub fn load_file(path: &Path) -> Result<EnvConfig, RobotFileError> {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut config = parse(&text, &dir, false).map_err(|e| located(path.clone(), &text, e))?;
     if !has_key(&text.parse().unwrap_or_default(), "robot.name") {
-        let dir = std::path::absolute(&dir).unwrap_or(dir);
+        let dir = match dir.as_os_str().is_empty() {
+            true => Path::new("."),
+            false => dir.as_path(),
+        };
+        let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
         config.robot.name = dir
             .file_name()
             .map_or("robot".into(), |n| n.to_string_lossy().into_owned());

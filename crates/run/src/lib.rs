@@ -26,6 +26,7 @@ pub mod onnx;
 mod play_outputs;
 mod playback;
 pub mod robots;
+pub mod sim_to_sim;
 mod spec;
 pub mod spec_env;
 mod train;

@@ -23,6 +23,9 @@ fn builtin_urdf(name: &str) -> Option<&'static str> {
     }
 }
 
+/// The most bodies a robot may have: the readout keeps their contact forces on the stack.
+pub const MAX_BODIES: usize = 64;
+
 /// A robot ready for the task: what its robot file and URDF say, resolved.
 #[derive(Clone, Debug)]
 pub struct Robot {
@@ -235,6 +238,16 @@ impl Robot {
     /// Loads and resolves the robot `config.robot` describes.
     pub fn new(config: &EnvConfig) -> Result<Self, EnvError> {
         let mut model = load_model(config)?;
+        if model.bodies.len() > MAX_BODIES {
+            return Err(EnvError::setting(
+                "robot.urdf",
+                format!(
+                    "the robot has {} bodies after fixed joints are fused; the env reads at most \
+                     {MAX_BODIES} (weld the links a policy does not move with fixed joints)",
+                    model.bodies.len()
+                ),
+            ));
+        }
         let schema_bodies = depth_first(&model);
         reorder_joints(&mut model, &config.robot.joints.order)?;
         let joints = config.joint_names(&model)?;

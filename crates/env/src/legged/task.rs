@@ -312,7 +312,7 @@ pub(crate) fn readout(
     read_world_frame(&mut out, &base);
     read_feet(&mut out, world, i, robot);
     let mut contact_failure = false;
-    let mut forces = [Vector::ZERO; 64];
+    let mut forces = [Vector::ZERO; super::robot::MAX_BODIES];
     let forces = &mut forces[..robot.n_bodies];
     if after_step {
         world.contact_forces(i, forces);
