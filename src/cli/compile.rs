@@ -52,9 +52,7 @@ pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
         ),
         Emit::Python => {
             // The header names the spec without a machine's absolute path.
-            let info = ModuleInfo {
-                spec: pbrsc_run::run_label(&args.file),
-            };
+            let info = ModuleInfo::new(pbrsc_run::run_label(&args.file), &compiled.checked.schema);
             emit_python(program, &info)
         }
     };

@@ -84,9 +84,7 @@ fn job(dir: &Path, spec: &Path, shaping: Shaping, seed: u64) -> Job {
         shaping.tag()
     );
     let module = dir.join(format!("{name}.py"));
-    let info = ModuleInfo {
-        spec: spec.display().to_string(),
-    };
+    let info = ModuleInfo::new(spec.display().to_string(), &compiled.checked.schema);
     std::fs::write(&module, emit_python(program, &info)).unwrap();
     let schema = humanoid();
     let mut eval = Evaluator::new(program, &schema, N_ENVS).unwrap();
@@ -238,7 +236,15 @@ fn compile_emits_python_to_a_file_and_bad_input_writes_nothing() {
     assert!(module.contains(&format!("FINGERPRINT = \"{fingerprint}\"")));
     assert!(module.contains("VARIANT = \"PBRS\""));
     assert!(module.contains("def legged_gym_compute_reward(env, reward"));
-    assert!(module.contains("def isaaclab_term("));
+    assert!(module.contains("def isaaclab_wire("));
+    assert!(module.contains("def mjlab_wire("));
+    // The robot's joints, in the order of per-joint signals, for the adapters to map by name.
+    assert!(module.contains("ROBOT = \"humanoid\""));
+    assert!(
+        module.contains("JOINTS = (\"left_hip_yaw\", \"left_hip_abad\""),
+        "{}",
+        &module[..200]
+    );
     // The variant follows --shaping; stdout without --out.
     let drs = pbrsc_ok(&[
         "compile",
@@ -284,4 +290,43 @@ fn compile_emits_python_to_a_file_and_bad_input_writes_nothing() {
         text(&result.stderr)
     );
     assert!(!nowhere.exists());
+}
+
+#[test]
+#[cfg_attr(
+    not(pbrsc_test_python),
+    ignore = "needs Python: set PBRSC_TEST_PYTHON=1 (.ci/run installs tests/requirements.txt)"
+)]
+fn the_adapters_map_a_frameworks_joints_by_name_and_refuse_a_mismatch_naming_both() {
+    let dir = crate::support::binary::Scratch::new("adapter-names");
+    let out = dir.path("reward.py");
+    pbrsc_ok(&[
+        "compile",
+        "specs/pbrs.reward",
+        "--emit",
+        "python",
+        "--out",
+        str_of(&out),
+    ]);
+    let script = r#"
+import sys
+sys.path.insert(0, sys.argv[1])
+import reward
+theirs = list(reversed(reward.JOINTS))
+order = reward._order(theirs, reward.JOINTS, "joints", "the asset", {})
+assert [theirs[i] for i in order] == list(reward.JOINTS), order
+renamed = ["L_" + j for j in reward.JOINTS]
+order = reward._order(renamed, reward.JOINTS, "joints", "the asset", {j: "L_" + j for j in reward.JOINTS})
+assert order == list(range(len(renamed)))
+try:
+    reward._order(["a", "b"], reward.JOINTS, "joints", "mjlab's `robot`", {})
+except ValueError as e:
+    print(e)
+"#;
+    let said = crate::support::python::run_python(script, &[str_of(&dir.0)], &dir.0);
+    assert!(
+        said.contains("the spec's robot `humanoid` has joints left_hip_yaw")
+            && said.contains("that mjlab's `robot` lacks; it has: a, b"),
+        "{said}"
+    );
 }

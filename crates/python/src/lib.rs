@@ -49,9 +49,14 @@ self.num_envs)` after `_prepare_reward_function`, and
         reward.legged_gym_compute_reward(self, self.pbrsc)
 
 and at the end of `reset_idx(env_ids)`: `reward.legged_gym_reset(self, self.pbrsc,
-env_ids)`. Isaac Lab: `rewards.pbrsc = reward.isaaclab_term(signals_fn)` in the
-task's rewards config (a RewardTermCfg of weight 1; `isaaclab_signals` is a
-starting `signals_fn`). Both adapters are at the end of this module.
+env_ids)`. mjlab: `reward.mjlab_wire(env_cfg, command="twist")` before
+building the env; Isaac Lab: `reward.isaaclab_wire(env_cfg, command="base_velocity")`.
+Each adds one reward term per pbrsc term (logged as `Episode_Reward/<term>`),
+maps the framework's joints onto the spec's robot by name (`JOINTS`), and
+starts episodes once the framework's reset is complete (commands resampled,
+state written), so that a potential starts from the state the agent does;
+call `env.reset()` before the first step (rsl_rl's wrappers do). The
+adapters are at the end of this module.
 """
 "#;
 
@@ -60,6 +65,24 @@ starting `signals_fn`). Both adapters are at the end of this module.
 pub struct ModuleInfo {
     /// How the spec is named in the header (a relative path or a file name).
     pub spec: String,
+    /// The robot's joints (the URDF's names) in the order of per-joint
+    /// signals, and its bodies in the order of per-body ones: the adapters
+    /// map a framework's joints and bodies onto these by name.
+    pub joints: Vec<String>,
+    pub bodies: Vec<String>,
+}
+
+impl ModuleInfo {
+    /// The module of a spec for `schema`'s robot.
+    pub fn new(spec: String, schema: &pbrsc_schema::Schema) -> Self {
+        let names =
+            |parts: &[pbrsc_schema::PartName]| parts.iter().map(|p| p.full.to_string()).collect();
+        ModuleInfo {
+            spec,
+            joints: names(&schema.joints),
+            bodies: names(&schema.bodies),
+        }
+    }
 }
 
 /// A history slot: the node whose value is recorded and how many steps are kept.
@@ -320,6 +343,10 @@ fn tables(
     let _ = writeln!(out, "SPEC = {:?}", info.spec);
     let _ = writeln!(out, "FINGERPRINT = {:?}", program.fingerprint());
     let _ = writeln!(out, "VARIANT = {:?}", program.variant().label());
+    let _ = writeln!(out, "ROBOT = {:?}", program.env());
+    let quoted_all = |names: &[String]| names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>();
+    let _ = writeln!(out, "JOINTS = {}", tuple(&quoted_all(&info.joints)));
+    let _ = writeln!(out, "BODIES = {}", tuple(&quoted_all(&info.bodies)));
     let signals: BTreeMap<usize, String> = program
         .signals_read()
         .iter()
