@@ -664,3 +664,81 @@ fn config_files_reject_unknown_keys_and_out_of_range_values() {
         assert!(message.contains(key), "`{message}` does not name `{key}`");
     }
 }
+
+/// Roll, pitch and yaw of large reset orientations rebuild the base's rotation as z-y-x.
+#[test]
+fn roll_pitch_yaw_are_intrinsic_z_y_x() {
+    let mut config = quiet();
+    config.reset.max_rpy = 1.2;
+    let env = LeggedEnv::new(&config, 16, 7).unwrap();
+    let mut largest = 0.0f32;
+    for e in 0..16 {
+        let base = env.base_state(e).rotation;
+        let [r, p, y] = [0, 1, 2].map(|k| value(&env, "rpy", k, e));
+        largest = largest.max(r.abs()).max(p.abs());
+        let rebuilt = Rotation::from_rotation_z(y)
+            * Rotation::from_rotation_y(p)
+            * Rotation::from_rotation_x(r);
+        let base_r = Rotation::from_xyzw(base.x, base.y, base.z, base.w);
+        assert!(
+            1.0 - rebuilt.dot(base_r).abs() < 1e-6,
+            "env {e}: {r} {p} {y}"
+        );
+    }
+    assert!(largest > 0.5, "the resets drew no large angle ({largest})");
+}
+
+/// The body kinematics signals against the env's own poses: each body's
+/// origin and orientation, the base's quaternion and roll/pitch/yaw, the
+/// yaw-frame offsets, the episode's step and time.
+#[test]
+fn body_kinematics_signals_are_the_bodies_poses_and_velocities() {
+    let mut env = LeggedEnv::new(&quiet(), 3, 5).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let n_bodies = env.schema().bodies.len();
+    for step in 1..=6 {
+        let actions: Vec<f32> = (0..3 * env.action_dim())
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        env.step(&actions);
+        for e in 0..3 {
+            let poses = env.body_poses(e);
+            let schema_bodies = env.robot().schema_bodies.clone();
+            for (b, &m) in schema_bodies.iter().enumerate().take(n_bodies) {
+                for k in 0..3 {
+                    let want = poses[m].translation.to_array()[k];
+                    assert!((value(&env, "body_pos", 3 * b + k, e) - want).abs() < 1e-6);
+                }
+                let q = poses[m].rotation;
+                let got: Vec<f32> = (0..4)
+                    .map(|k| value(&env, "body_quat", 4 * b + k, e))
+                    .collect();
+                assert!(
+                    (got[0] - q.w).abs() < 1e-6 && (got[1] - q.x).abs() < 1e-6,
+                    "{got:?}"
+                );
+            }
+            // The base's own offset in the yaw frame is zero; its quaternion is the base's.
+            for k in 0..3 {
+                assert!(value(&env, "body_pos_yaw", k, e).abs() < 1e-6);
+            }
+            let base = env.base_state(e).rotation;
+            let quat: Vec<f32> = (0..4).map(|k| value(&env, "quat", k, e)).collect();
+            assert!((quat[0] - base.w).abs() < 1e-6 && (quat[3] - base.z).abs() < 1e-6);
+            // Roll, pitch, yaw rebuild the rotation (z-y-x).
+            let [r, p, y] = [0, 1, 2].map(|k| value(&env, "rpy", k, e));
+            let rebuilt = Rotation::from_rotation_z(y)
+                * Rotation::from_rotation_y(p)
+                * Rotation::from_rotation_x(r);
+            let base_r = Rotation::from_xyzw(base.x, base.y, base.z, base.w);
+            // (acos near 1 is coarse in f32: compare the quaternions' dot product.)
+            assert!(1.0 - rebuilt.dot(base_r).abs() < 1e-6, "{r} {p} {y}");
+            // The heading is the yaw.
+            assert!((value(&env, "heading", 0, e) - y).abs() < 1e-4);
+            let steps = value(&env, "episode_step", 0, e);
+            assert_eq!(steps, step as f32);
+            let dt = value(&env, "dt", 0, e);
+            assert!((value(&env, "episode_time", 0, e) - steps * dt).abs() < 1e-6);
+        }
+    }
+}

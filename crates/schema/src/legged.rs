@@ -141,6 +141,19 @@ pub fn legged(parts: &RobotParts) -> Schema {
         signal("failed", &[], Scalar, "1", Episode, "1 when this step ended the episode by a failure (not a time-out), else 0"),
         signal("timeout", &[], Scalar, "1", Episode, "1 when this step ended the episode by reaching its length, else 0"),
         signal("done", &[], Scalar, "1", Episode, "1 when this step ended the episode (failure or time-out), else 0"),
+        // Added after the study's signals, so that their columns keep their places.
+        signal("quat", &[], Layout::Named(vec!["w", "x", "y", "z"]), "1", State, "base orientation as a unit quaternion (w, x, y, z), world frame"),
+        signal("rpy", &[], Layout::Named(vec!["roll", "pitch", "yaw"]), "rad", State,
+            "base roll, pitch and yaw (intrinsic z-y-x: yaw, then pitch, then roll), in (-pi, pi]"),
+        signal("body_pos", &[], every_body(), "m", State, "each body frame's origin in the world frame; `.z` is its height above the ground"),
+        signal("body_vel", &[], every_body(), "m/s", State, "velocity of each body frame's origin in the world frame"),
+        signal("body_omega", &["body_ω"], every_body(), "rad/s", State, "angular velocity of each body in the world frame"),
+        signal("body_quat", &[], Layout::Bodies { bodies: (0..parts.bodies.len() as u16).collect(), axes: vec!["w", "x", "y", "z"] },
+            "1", State, "each body's orientation as a unit quaternion (w, x, y, z), world frame"),
+        signal("body_pos_yaw", &[], every_body(), "m", State,
+            "each body frame's origin relative to the base's, in the yaw-aligned frame (forward, left, up)"),
+        signal("episode_step", &[], Scalar, "1", Task, "control steps since the episode began (1 on its first evaluated step)"),
+        signal("episode_time", &[], Scalar, "s", Task, "time since the episode began: episode_step times dt"),
     ];
     Schema {
         env: parts.env,

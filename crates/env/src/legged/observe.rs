@@ -65,10 +65,19 @@ pub(crate) struct SignalIds {
     force: SignalId,
     foot_pos: SignalId,
     foot_vel: SignalId,
+    quat: SignalId,
+    rpy: SignalId,
+    body_pos: SignalId,
+    body_vel: SignalId,
+    body_omega: SignalId,
+    body_quat: SignalId,
+    body_pos_yaw: SignalId,
+    episode_step: SignalId,
+    episode_time: SignalId,
 }
 
 /// How many signals the env fills (every one of the schema).
-const N_SIGNALS: usize = 28;
+const N_SIGNALS: usize = 37;
 
 impl SignalIds {
     /// Resolves every signal the env fills; `None` names a missing one.
@@ -107,6 +116,15 @@ impl SignalIds {
             force: id("force")?,
             foot_pos: id("foot_pos")?,
             foot_vel: id("foot_vel")?,
+            quat: id("quat")?,
+            rpy: id("rpy")?,
+            body_pos: id("body_pos")?,
+            body_vel: id("body_vel")?,
+            body_omega: id("body_omega")?,
+            body_quat: id("body_quat")?,
+            body_pos_yaw: id("body_pos_yaw")?,
+            episode_step: id("episode_step")?,
+            episode_time: id("episode_time")?,
         };
         if schema.signals.len() != N_SIGNALS {
             return Err(format!(
@@ -164,10 +182,34 @@ pub(crate) fn write_signals(
         batch.set(ids.contact, foot, i, c);
     }
     batch.set(ids.phase, 0, i, env.phase);
+    write_bodies(batch, ids, i, r);
+    batch.set(ids.episode_step, 0, i, env.episode_step as f32);
+    batch.set(ids.episode_time, 0, i, env.episode_step as f32 * control_dt);
     batch.set(ids.dt, 0, i, control_dt);
     batch.set(ids.failed, 0, i, f32::from(r.failed));
     batch.set(ids.timeout, 0, i, f32::from(r.timeout));
     batch.set(ids.done, 0, i, f32::from(r.failed || r.timeout));
+}
+
+/// The base's orientation and every body's pose and velocity.
+fn write_bodies(batch: &mut SignalBatch, ids: &SignalIds, i: usize, r: &super::task::Readout) {
+    for k in 0..4 {
+        batch.set(ids.quat, k, i, r.quat[k]);
+    }
+    for k in 0..3 {
+        batch.set(ids.rpy, k, i, r.rpy[k]);
+    }
+    for (b, pos) in r.body_pos.iter().enumerate() {
+        for k in 0..3 {
+            batch.set(ids.body_pos, b * 3 + k, i, pos[k]);
+            batch.set(ids.body_vel, b * 3 + k, i, r.body_vel[b][k]);
+            batch.set(ids.body_omega, b * 3 + k, i, r.body_omega[b][k]);
+            batch.set(ids.body_pos_yaw, b * 3 + k, i, r.body_pos_yaw[b][k]);
+        }
+        for k in 0..4 {
+            batch.set(ids.body_quat, b * 4 + k, i, r.body_quat[b][k]);
+        }
+    }
 }
 
 /// Writes env `i`'s observation row, drawing its noise from the env's

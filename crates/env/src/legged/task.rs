@@ -77,6 +77,25 @@ pub(crate) struct Readout {
     /// Each foot's point (`robot.foot_point`), and its velocity (world frame).
     pub foot_pos: Vec<[f32; 3]>,
     pub foot_vel: Vec<[f32; 3]>,
+    /// Per schema body: its frame's origin, that point's velocity, its
+    /// angular velocity, its orientation (w, x, y, z), all world frame, and
+    /// its origin relative to the base's in the yaw-aligned frame. Saved
+    /// states from before these existed read them empty.
+    #[serde(default)]
+    pub body_pos: Vec<[f32; 3]>,
+    #[serde(default)]
+    pub body_vel: Vec<[f32; 3]>,
+    #[serde(default)]
+    pub body_omega: Vec<[f32; 3]>,
+    #[serde(default)]
+    pub body_quat: Vec<[f32; 4]>,
+    #[serde(default)]
+    pub body_pos_yaw: Vec<[f32; 3]>,
+    /// The base's orientation (w, x, y, z) and roll, pitch, yaw.
+    #[serde(default)]
+    pub quat: [f32; 4],
+    #[serde(default)]
+    pub rpy: [f32; 3],
     pub failed: bool,
     pub timeout: bool,
 }
@@ -339,6 +358,38 @@ pub(crate) fn readout(
     out
 }
 
+/// Every schema body's pose and velocity, and the base's orientation.
+fn read_bodies(
+    out: &mut Readout,
+    poses: &[pbrsc_sim::Pose],
+    velocities: &[pbrsc_sim::BodyVelocity],
+    robot: &Robot,
+) {
+    let quat = |r: pbrsc_sim::Rotation| [r.w, r.x, r.y, r.z];
+    let base = poses[0];
+    let unyaw = pbrsc_sim::Rotation::from_rotation_z(-out.heading);
+    out.body_pos.clear();
+    out.body_vel.clear();
+    out.body_omega.clear();
+    out.body_quat.clear();
+    out.body_pos_yaw.clear();
+    for &b in &robot.schema_bodies {
+        out.body_pos.push(poses[b].translation.to_array());
+        out.body_vel.push(velocities[b].linear.to_array());
+        out.body_omega.push(velocities[b].angular.to_array());
+        out.body_quat.push(quat(poses[b].rotation));
+        out.body_pos_yaw
+            .push((unyaw * (poses[b].translation - base.translation)).to_array());
+    }
+    let [w, x, y, z] = quat(base.rotation);
+    out.quat = [w, x, y, z];
+    out.rpy = [
+        (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y)),
+        (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin(),
+        (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)),
+    ];
+}
+
 /// Heading and the base's world- and yaw-frame velocities.
 fn read_world_frame(out: &mut Readout, base: &pbrsc_sim::BaseState) {
     // The heading of the base's forward axis, as legged_gym and Isaac Lab take it.
@@ -353,11 +404,14 @@ fn read_world_frame(out: &mut Readout, base: &pbrsc_sim::BaseState) {
 }
 
 /// The feet's points and their velocities, from the bodies' poses and
-/// velocities (of their frames' origins) and each foot's point on its body.
+/// velocities (of their frames' origins) and each foot's point on its body;
+/// every body's pose and velocity in the schema's order; the base's
+/// orientation.
 fn read_feet(out: &mut Readout, world: &RobotWorld, i: usize, robot: &Robot) {
     let (mut poses, mut velocities) = (Vec::new(), Vec::new());
     world.body_poses(i, &mut poses);
     world.body_velocities(i, &mut velocities);
+    read_bodies(out, &poses, &velocities, robot);
     out.foot_pos.clear();
     out.foot_vel.clear();
     for (&body, p) in robot.feet.iter().zip(&robot.foot_points) {
