@@ -199,15 +199,22 @@ fn write_bodies(batch: &mut SignalBatch, ids: &SignalIds, i: usize, r: &super::t
     for k in 0..3 {
         batch.set(ids.rpy, k, i, r.rpy[k]);
     }
-    for (b, pos) in r.body_pos.iter().enumerate() {
-        for k in 0..3 {
-            batch.set(ids.body_pos, b * 3 + k, i, pos[k]);
-            batch.set(ids.body_vel, b * 3 + k, i, r.body_vel[b][k]);
-            batch.set(ids.body_omega, b * 3 + k, i, r.body_omega[b][k]);
-            batch.set(ids.body_pos_yaw, b * 3 + k, i, r.body_pos_yaw[b][k]);
+    let rows = [
+        (ids.body_pos, &r.body_pos),
+        (ids.body_vel, &r.body_vel),
+        (ids.body_omega, &r.body_omega),
+        (ids.body_pos_yaw, &r.body_pos_yaw),
+    ];
+    for (id, values) in rows {
+        for (b, row) in values.iter().enumerate() {
+            for (k, &x) in row.iter().enumerate() {
+                batch.set(id, b * 3 + k, i, x);
+            }
         }
-        for k in 0..4 {
-            batch.set(ids.body_quat, b * 4 + k, i, r.body_quat[b][k]);
+    }
+    for (b, row) in r.body_quat.iter().enumerate() {
+        for (k, &x) in row.iter().enumerate() {
+            batch.set(ids.body_quat, b * 4 + k, i, x);
         }
     }
 }
