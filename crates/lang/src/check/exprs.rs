@@ -369,12 +369,48 @@ impl Checker<'_> {
             );
             return None;
         }
+        if reduces && let Some(&rows) = args.iter().find(|&&a| self.several_rows(a)) {
+            self.reduce_over_rows(def.name, rows, span);
+            return None;
+        }
         let (ty, labels) = if reduces {
             (Ty::Scalar, Labels::None)
         } else {
             self.broadcast(&args)?
         };
         Some(self.add(HKind::Call(builtin, args), ty, span, labels))
+    }
+
+    /// Rows of several bodies with several components each (`force[foot]`).
+    fn several_rows(&self, e: ExprId) -> bool {
+        matches!(&self.facts(e).labels, Labels::Bodies { bodies, axes } if bodies.len() > 1 && axes.len() > 1)
+    }
+
+    /// A reduction would fold every component of several bodies' rows into
+    /// one number, where the field means one per body: refused, with both idioms.
+    fn reduce_over_rows(&mut self, name: &str, rows: ExprId, span: Span) {
+        let Labels::Bodies { bodies, axes } = self.facts(rows).labels.clone() else {
+            return;
+        };
+        let per_axis: Vec<String> = axes.iter().map(|a| format!("x.{a}^2")).collect();
+        let d = Diagnostic::new(
+            Code::ReduceOverRows,
+            format!(
+                "`{name}` would reduce the rows of {} bodies ({} components each) into one number",
+                bodies.len(),
+                axes.len()
+            ),
+        )
+        .label(self.span(rows), "rows of several bodies")
+        .label(span, "one number for all of them")
+        .help(format!(
+            "per body, combine its components first (each body's norm is `sqrt({})`, one value \
+             per body), then reduce over the bodies; for every component of every body at once, \
+             reduce each axis (`x.{}`, ...) and combine those",
+            per_axis.join(" + "),
+            axes[0]
+        ));
+        self.report(d);
     }
 
     fn unknown_function(&mut self, func: &ast::Ident, args: &[ast::Expr]) {

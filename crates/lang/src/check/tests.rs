@@ -197,3 +197,21 @@ fn potentials_may_read_state_task_and_history_but_not_actions() {
     assert_eq!(codes("env humanoid\npotential p 1 done"), ["E0018"]);
     assert!(codes("env humanoid\nreward p 1 sum(a) * done").is_empty());
 }
+
+#[test]
+fn a_reduction_over_several_bodies_rows_asks_which_is_meant() {
+    // Rows of two feet, three axes each: refused for every reduction.
+    for f in ["norm", "sum", "mean", "prod", "min", "max", "any", "all"] {
+        let spec = format!("env humanoid\nreward r 1 {f}(force[foot]) / 1 N");
+        assert!(codes(&spec).contains(&"E0042"), "{f}: {:?}", codes(&spec));
+    }
+    // One axis of several bodies, one body's row, and the per-body idiom reduce as vectors do.
+    for ok in [
+        "sum(force[foot].z) / 1 N",
+        "norm(force[L.foot]) / 1 N",
+        "sum(sqrt(force[foot].x^2 + force[foot].y^2 + force[foot].z^2)) / 1 N",
+    ] {
+        let spec = format!("env humanoid\nreward r 1 {ok}");
+        assert!(!codes(&spec).contains(&"E0042"), "{ok}: {:?}", codes(&spec));
+    }
+}

@@ -80,6 +80,7 @@ codes! {
     BadFunction         "E0034" Error   "a user function defined twice, with a repeated parameter, or recursive",
     StateShape          "E0035" Error   "a `state` whose shape depends on itself",
     BadRobotFile        "E0036" Error   "the robot file an `env` line names cannot be used",
+    ReduceOverRows      "E0042" Error   "a reduction over the rows of several bodies at once",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
     UnusedLet           "W0003" Warning "a `let` that nothing uses",
@@ -88,6 +89,7 @@ codes! {
     SettingNoEffect     "W0006" Warning "a setting that has no effect on this spec",
     UnitArgument        "W0007" Warning "a function's argument has a unit it does not take (`exp` of metres)",
     UnusedFunction      "W0008" Warning "a user function that nothing calls",
+    ElseTakesIn         "W0009" Warning "an `else` branch continued by an operator on the next line",
 }
 
 impl Code {

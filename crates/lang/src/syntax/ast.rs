@@ -170,8 +170,7 @@ pub enum BinaryOp {
 }
 
 impl BinaryOp {
-    /// The operator as written (the parser tests print trees with it).
-    #[cfg(test)]
+    /// The operator as written (diagnostics, and the parser tests' trees).
     pub fn symbol(self) -> &'static str {
         match self {
             BinaryOp::Add => "+",

@@ -238,6 +238,13 @@ impl Builder<'_> {
     }
 
     fn expr_with_depth(&mut self, pair: Pair<Rule>) -> (Expr, u32) {
+        let (base, text) = (self.offset + pair.as_span().start(), pair.as_str());
+        let built = self.climb(pair);
+        warn_else_takes_in(&built.0, base, text, self.sink);
+        built
+    }
+
+    fn climb(&mut self, pair: Pair<Rule>) -> (Expr, u32) {
         let mut climber = Climber::default();
         for token in pair.into_inner() {
             if token.as_rule() == Rule::operand {
@@ -435,6 +442,53 @@ fn unary_precedence(op: UnaryOp) -> u8 {
         UnaryOp::Not => 3, // `not a < b` is `not (a < b)`
         UnaryOp::Neg => 7, // `-x^2` is `-(x^2)`, `-x * y` is `(-x) * y`
     }
+}
+
+/// The trap of `if c then a else b` followed, on the next line, by `* gate`:
+/// the `else` branch extends as far as it can, so the gate gates `b` alone,
+/// though it reads as gating the whole `if`. A warning (W0009) where an
+/// `else` branch is an operator whose right operand begins on a later line
+/// than its left one ends. Walks the nodes this expression's operators made
+/// (parenthesised parts and arguments were checked as expressions of their own).
+fn warn_else_takes_in(expr: &Expr, base: usize, text: &str, sink: &mut Sink) {
+    let mut stack = vec![expr];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            ExprKind::Unary(_, x) => stack.push(x),
+            ExprKind::Binary(_, a, b) => stack.extend([&**a, &**b]),
+            ExprKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                if let ExprKind::Binary(op, lhs, rhs) = &otherwise.kind {
+                    let (from, to) = (lhs.span.end as usize, rhs.span.start as usize);
+                    let between = text.get(from.saturating_sub(base)..to.saturating_sub(base));
+                    if between.is_some_and(|t| t.contains('\n')) {
+                        sink.push(else_warning(*op, rhs.span, e.span));
+                    }
+                }
+                stack.extend([&**cond, &**then, &**otherwise]);
+            }
+            _ => {}
+        }
+    }
+}
+
+fn else_warning(op: BinaryOp, rhs: Span, whole: Span) -> Diagnostic {
+    Diagnostic::new(
+        Code::ElseTakesIn,
+        format!(
+            "the `else` branch takes in the `{}` on the next line",
+            op.symbol()
+        ),
+    )
+    .label(rhs, "this is part of the `else` branch only")
+    .label(whole, "not of this whole `if`")
+    .help(
+        "to apply it to the whole `if`, write `(if ... then ... else ...) * gate`; to keep it \
+         in the branch, put it on the branch's line or in parentheses",
+    )
 }
 
 /// An entry of the operator stack.
