@@ -215,6 +215,8 @@ fn unary(op: UnOp, out: &mut [f32], a: Src) {
         UnOp::Sin => map(out, a, f32::sin),
         UnOp::Cos => map(out, a, f32::cos),
         UnOp::Tan => map(out, a, f32::tan),
+        UnOp::Asin => map(out, a, f32::asin),
+        UnOp::Acos => map(out, a, f32::acos),
         UnOp::Tanh => map(out, a, f32::tanh),
         UnOp::Floor => map(out, a, f32::floor),
         UnOp::Erf => map(out, a, fastmath::erf),

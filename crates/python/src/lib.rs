@@ -173,6 +173,8 @@ fn unary(op: UnOp, x: &str) -> String {
         | UnOp::Sin
         | UnOp::Cos
         | UnOp::Tan
+        | UnOp::Asin
+        | UnOp::Acos
         | UnOp::Tanh
         | UnOp::Floor
         | UnOp::Erf

@@ -119,6 +119,12 @@ class _Ops:
     def tan(self, x):
         return self.xp.tan(x)
 
+    def asin(self, x):
+        return self.xp.asin(x) if self.torch else self.xp.arcsin(x)
+
+    def acos(self, x):
+        return self.xp.acos(x) if self.torch else self.xp.arccos(x)
+
     def tanh(self, x):
         return self.xp.tanh(x)
 

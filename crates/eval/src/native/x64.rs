@@ -94,7 +94,14 @@ pub(crate) fn supports(op: &Op) -> bool {
         Op::Input(_) | Op::Select(..) => true,
         Op::Unary(op, _) => !matches!(
             op,
-            UnOp::Log | UnOp::Sin | UnOp::Cos | UnOp::Tan | UnOp::Tanh | UnOp::Erf
+            UnOp::Log
+                | UnOp::Sin
+                | UnOp::Cos
+                | UnOp::Tan
+                | UnOp::Asin
+                | UnOp::Acos
+                | UnOp::Tanh
+                | UnOp::Erf
         ),
         Op::Binary(op, _, _) => !matches!(op, BinOp::Pow | BinOp::Atan2),
     }
@@ -522,7 +529,14 @@ impl Gen<'_> {
             }
             UnOp::Exp => self.exp(d, a),
             UnOp::Wrap => self.wrap(d, a),
-            UnOp::Log | UnOp::Sin | UnOp::Cos | UnOp::Tan | UnOp::Tanh | UnOp::Erf => {
+            UnOp::Log
+            | UnOp::Sin
+            | UnOp::Cos
+            | UnOp::Tan
+            | UnOp::Asin
+            | UnOp::Acos
+            | UnOp::Tanh
+            | UnOp::Erf => {
                 unreachable!("not generated (see `supports`)")
             }
         }

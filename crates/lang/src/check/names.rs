@@ -139,6 +139,8 @@ const FOREIGN_FUNCTIONS: &[(&str, &str)] = &[
     ("maximum", "`max(a, b)`"),
     ("wrap_to_pi", "`wrap(angle)`"),
     ("arctan2", "`atan2(y, x)`"),
+    ("arcsin", "`asin(x)`"),
+    ("arccos", "`acos(x)`"),
 ];
 
 /// What to write for a name from legged_gym or Isaac Lab.

@@ -215,3 +215,12 @@ fn a_reduction_over_several_bodies_rows_asks_which_is_meant() {
         assert!(!codes(&spec).contains(&"E0042"), "{ok}: {:?}", codes(&spec));
     }
 }
+
+#[test]
+fn asin_and_acos_take_numbers_and_give_radians() {
+    assert!(codes("env humanoid\nreward r 1 acos(clamp(-g.z, -1, 1)) / 1 rad").is_empty());
+    assert!(codes("env humanoid\nreward r 1 asin(g.x) / 1 rad").is_empty());
+    // An angle is not their argument; their result is one.
+    assert!(!codes("env humanoid\nreward r 1 asin(heading) / 1 rad").is_empty());
+    assert!(codes("env humanoid\nreward r 1 acos(g.z) + z").contains(&"E0030"));
+}

@@ -253,6 +253,10 @@ impl Checker<'_> {
                 self.expect_angle(args[0], &format!("`{name}`"));
                 each(&Unit::number_like)
             }
+            Builtin::Asin | Builtin::Acos => {
+                self.expect_number(args[0], &format!("the argument of `{name}`"));
+                each(&|_| Unit::Of(Dim::RAD))
+            }
             Builtin::Wrap => {
                 self.expect_angle(args[0], "`wrap`");
                 first
