@@ -242,6 +242,7 @@ fn binary(op: BinOp, out: &mut [f32], a: Src, b: Src) {
         BinOp::And => zip(out, a, b, |x, y| flag(x != 0.0 && y != 0.0)),
         BinOp::Or => zip(out, a, b, |x, y| flag(x != 0.0 || y != 0.0)),
         BinOp::Atan2 => zip(out, a, b, f32::atan2),
+        BinOp::Mod => zip(out, a, b, floored_mod),
     }
 }
 
@@ -292,5 +293,16 @@ fn accumulate(out: &mut [f32], src: Src, f: impl Fn(f32, f32) -> f32) {
                 *o = f(*o, x);
             }
         }
+    }
+}
+
+/// The floored remainder, as `pbrsc_lang::check::floored_mod` in f32.
+#[inline(always)]
+fn floored_mod(a: f32, b: f32) -> f32 {
+    let r = a % b;
+    if r != 0.0 && (r < 0.0) != (b < 0.0) {
+        r + b
+    } else {
+        r
     }
 }

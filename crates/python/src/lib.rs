@@ -200,6 +200,7 @@ fn binary(op: BinOp, a: &str, b: &str) -> String {
         BinOp::And => format!("o.and_({a}, {b})"),
         BinOp::Or => format!("o.or_({a}, {b})"),
         BinOp::Atan2 => format!("o.atan2({a}, {b})"),
+        BinOp::Mod => format!("o.mod({a}, {b})"),
     }
 }
 

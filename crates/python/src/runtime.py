@@ -146,6 +146,12 @@ class _Ops:
             return self.xp.pow(self.tensor(a), b) if not isinstance(b, float) else self.xp.pow(a, b)
         return self.xp.power(a, b)
 
+    def mod(self, a, b):
+        """The floored remainder (the sign of b), as pbrsc computes it."""
+        if self.torch:
+            return self.xp.remainder(self.tensor(a), self.tensor(b))
+        return self.xp.remainder(a, b)
+
     def atan2(self, y, x):
         if self.torch:
             return self.xp.atan2(self.tensor(y), self.tensor(x))

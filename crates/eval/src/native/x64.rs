@@ -103,7 +103,7 @@ pub(crate) fn supports(op: &Op) -> bool {
                 | UnOp::Tanh
                 | UnOp::Erf
         ),
-        Op::Binary(op, _, _) => !matches!(op, BinOp::Pow | BinOp::Atan2),
+        Op::Binary(op, _, _) => !matches!(op, BinOp::Pow | BinOp::Atan2 | BinOp::Mod),
     }
 }
 
@@ -488,7 +488,9 @@ impl Gen<'_> {
                 }
                 self.flag(d, T0);
             }
-            BinOp::Pow | BinOp::Atan2 => unreachable!("not generated (see `supports`)"),
+            BinOp::Pow | BinOp::Atan2 | BinOp::Mod => {
+                unreachable!("not generated (see `supports`)")
+            }
         }
     }
 

@@ -35,6 +35,8 @@ pub enum Builtin {
     Select,
     /// `atan2(y, x)`: the angle of the point `(x, y)`, in (-pi, pi]
     Atan2,
+    /// `mod(a, b)`, written `a % b` too: the floored remainder, with the sign of `b`.
+    Mod,
     /// `min(a, b, ...)` of two or more arguments
     MinOf,
     MaxOf,
@@ -109,6 +111,7 @@ pub const FUNCTIONS: &[FunctionDef] = &[
     def("erf", Signature::Map, "x", Some(Builtin::Erf)),
     def("wrap", Signature::Map, "angle", Some(Builtin::Wrap)),
     def("atan2", Signature::Broadcast(2), "y, x", Some(Builtin::Atan2)),
+    def("mod", Signature::Broadcast(2), "a, b", Some(Builtin::Mod)),
     def("sqexp", Signature::Broadcast(2), "x, σ", Some(Builtin::Sqexp)),
     def("clamp", Signature::Broadcast(3), "x, lo, hi", Some(Builtin::Clamp)),
     def("select", Signature::Broadcast(3), "condition, a, b", Some(Builtin::Select)),
@@ -160,6 +163,7 @@ impl Builtin {
             Builtin::Erf => "erf",
             Builtin::Wrap => "wrap",
             Builtin::Atan2 => "atan2",
+            Builtin::Mod => "mod",
             Builtin::Sqexp => "sqexp",
             Builtin::Clamp => "clamp",
             Builtin::Select => "select",
@@ -229,6 +233,7 @@ pub fn binary(op: BinaryOp, a: f64, b: f64) -> f64 {
         BinaryOp::Sub => a - b,
         BinaryOp::Mul => a * b,
         BinaryOp::Div => a / b,
+        BinaryOp::Rem => floored_mod(a, b),
         BinaryOp::Pow => a.powf(b),
         BinaryOp::Lt => flag(a < b),
         BinaryOp::Le => flag(a <= b),
@@ -316,5 +321,16 @@ mod tests {
         assert!((wrap(-PI) - PI).abs() < 1e-12);
         assert!((wrap(0.5) - 0.5).abs() < 1e-15);
         assert!((wrap(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-12);
+    }
+}
+
+/// The floored remainder `a - b floor(a / b)`, computed from the truncated
+/// one (exact where that is): the sign of `b`, as Python's `%`; NaN for `b = 0`.
+pub fn floored_mod(a: f64, b: f64) -> f64 {
+    let r = a % b;
+    if r != 0.0 && (r < 0.0) != (b < 0.0) {
+        r + b
+    } else {
+        r
     }
 }

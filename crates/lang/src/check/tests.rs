@@ -224,3 +224,17 @@ fn asin_and_acos_take_numbers_and_give_radians() {
     assert!(!codes("env humanoid\nreward r 1 asin(heading) / 1 rad").is_empty());
     assert!(codes("env humanoid\nreward r 1 acos(g.z) + z").contains(&"E0030"));
 }
+
+#[test]
+fn the_remainder_is_floored_and_its_operands_share_a_unit() {
+    assert_eq!(super::builtins::floored_mod(-7.0, 3.0), 2.0);
+    assert_eq!(super::builtins::floored_mod(7.0, -3.0), -2.0);
+    assert_eq!(super::builtins::floored_mod(6.0, 3.0), 0.0);
+    assert!(super::builtins::floored_mod(1.0, 0.0).is_nan());
+    assert!(codes("env humanoid\nreward r 1 (episode_time % 0.8 s) / 1 s").is_empty());
+    assert!(codes("env humanoid\nreward r 1 mod(heading, 2 rad) / 1 rad").is_empty());
+    assert!(codes("env humanoid\nreward r 1 (episode_time % 2 m) / 1 s").contains(&"E0030"));
+    // `%` binds as `*` and `/`: 1 + 7 % 3 is 1 + 1.
+    let s = spec("env humanoid\nreward r 1 (1 + 7 % 3) * z / 1 m");
+    assert_eq!(s.terms.len(), 1);
+}

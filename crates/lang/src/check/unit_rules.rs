@@ -145,6 +145,7 @@ impl Checker<'_> {
     ) -> Vec<Unit> {
         match op {
             BinaryOp::Add | BinaryOp::Sub => self.agreeing(&[a, b], width, span, "the operands"),
+            BinaryOp::Rem => self.agreeing(&[a, b], width, span, "the operands of `%`"),
             BinaryOp::Lt
             | BinaryOp::Le
             | BinaryOp::Gt
@@ -275,6 +276,7 @@ impl Checker<'_> {
                 self.agreeing(args, width, span, "the arguments of `atan2`");
                 vec![Unit::Of(Dim::RAD)]
             }
+            Builtin::Mod => self.agreeing(args, width, span, "the arguments of `mod`"),
             Builtin::Clamp | Builtin::MinOf | Builtin::MaxOf => {
                 self.agreeing(args, width, span, &format!("the arguments of `{name}`"))
             }

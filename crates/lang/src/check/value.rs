@@ -163,6 +163,7 @@ fn call(builtin: Builtin, ty: Ty, args: &[Value]) -> Value {
         }
         Builtin::Norm => Value::Scalar(concat(args).iter().map(|x| x * x).sum::<f64>().sqrt()),
         Builtin::Atan2 => elementwise(ty, |i| at(0, i).atan2(at(1, i))),
+        Builtin::Mod => elementwise(ty, |i| super::builtins::floored_mod(at(0, i), at(1, i))),
         Builtin::Any => Value::Scalar(flag(concat(args).into_iter().any(truth))),
         Builtin::All => Value::Scalar(flag(concat(args).into_iter().all(truth))),
         map => elementwise(ty, |i| map.map(at(0, i)).expect("a one-argument function")),

@@ -101,6 +101,7 @@ impl Lowerer<'_> {
             BinaryOp::Sub => (BinOp::Sub, a, b),
             BinaryOp::Mul => (BinOp::Mul, a, b),
             BinaryOp::Div => (BinOp::Div, a, b),
+            BinaryOp::Rem => (BinOp::Mod, a, b),
             BinaryOp::Pow => (BinOp::Pow, a, b),
             BinaryOp::Lt => (BinOp::Lt, a, b),
             BinaryOp::Le => (BinOp::Le, a, b),
@@ -132,6 +133,7 @@ impl Lowerer<'_> {
             }
             Builtin::Select => self.b.select(args[0], args[1], args[2]),
             Builtin::Atan2 => self.b.binary(BinOp::Atan2, args[0], args[1]),
+            Builtin::Mod => self.b.binary(BinOp::Mod, args[0], args[1]),
             Builtin::Any | Builtin::All => {
                 // The truth of each component (`x != 0`), then its max or min.
                 let all = self.b.pack(args.to_vec());

@@ -71,6 +71,8 @@ pub enum BinOp {
     Or,
     /// `atan2(a, b)`: the angle of the point `(b, a)`.
     Atan2,
+    /// The floored remainder `a - b floor(a / b)` (the sign of `b`).
+    Mod,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -247,6 +249,7 @@ impl BinOp {
             BinOp::And => "and",
             BinOp::Or => "or",
             BinOp::Atan2 => "atan2",
+            BinOp::Mod => "mod",
         }
     }
 
@@ -281,6 +284,7 @@ impl BinOp {
             BinOp::And => hir(HirBinary::And),
             BinOp::Or => hir(HirBinary::Or),
             BinOp::Atan2 => a.atan2(b),
+            BinOp::Mod => builtins::floored_mod(a, b),
         }
     }
 }

@@ -158,6 +158,8 @@ pub enum BinaryOp {
     Sub,
     Mul,
     Div,
+    /// `a % b`: the floored remainder, as `mod(a, b)`.
+    Rem,
     Pow,
     Lt,
     Le,
@@ -177,6 +179,7 @@ impl BinaryOp {
             BinaryOp::Sub => "-",
             BinaryOp::Mul => "*",
             BinaryOp::Div => "/",
+            BinaryOp::Rem => "%",
             BinaryOp::Pow => "^",
             BinaryOp::Lt => "<",
             BinaryOp::Le => "<=",

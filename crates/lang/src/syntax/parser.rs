@@ -410,6 +410,7 @@ fn binary_op(rule: Rule) -> BinaryOp {
         Rule::sub => BinaryOp::Sub,
         Rule::mul => BinaryOp::Mul,
         Rule::div => BinaryOp::Div,
+        Rule::rem => BinaryOp::Rem,
         Rule::pow => BinaryOp::Pow,
         Rule::lt => BinaryOp::Lt,
         Rule::le => BinaryOp::Le,
@@ -432,7 +433,7 @@ fn binary_precedence(op: BinaryOp) -> u8 {
             4
         }
         BinaryOp::Add | BinaryOp::Sub => 5,
-        BinaryOp::Mul | BinaryOp::Div => 6,
+        BinaryOp::Mul | BinaryOp::Div | BinaryOp::Rem => 6,
         BinaryOp::Pow => 8,
     }
 }
