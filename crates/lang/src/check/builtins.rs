@@ -295,6 +295,17 @@ pub fn wrap(x: f64) -> f64 {
     if turned <= -PI { turned + TAU } else { turned }
 }
 
+/// The floored remainder `a - b floor(a / b)`, computed from the truncated
+/// one (exact where that is): the sign of `b`, as Python's `%`; NaN for `b = 0`.
+pub fn floored_mod(a: f64, b: f64) -> f64 {
+    let r = a % b;
+    if r != 0.0 && (r < 0.0) != (b < 0.0) {
+        r + b
+    } else {
+        r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -321,16 +332,5 @@ mod tests {
         assert!((wrap(-PI) - PI).abs() < 1e-12);
         assert!((wrap(0.5) - 0.5).abs() < 1e-15);
         assert!((wrap(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-12);
-    }
-}
-
-/// The floored remainder `a - b floor(a / b)`, computed from the truncated
-/// one (exact where that is): the sign of `b`, as Python's `%`; NaN for `b = 0`.
-pub fn floored_mod(a: f64, b: f64) -> f64 {
-    let r = a % b;
-    if r != 0.0 && (r < 0.0) != (b < 0.0) {
-        r + b
-    } else {
-        r
     }
 }
