@@ -157,8 +157,12 @@ impl fmt::Display for Interval {
     }
 }
 
-/// `value`, used as an f64, if it lies in `allowed`.
+/// `value`, used as an f64, if it lies in `allowed` and is not subnormal
+/// (a subnormal setting is a 0 that lost its precision, never meant).
 pub fn f64_in(key: &str, value: f64, allowed: Interval) -> Result<f64, SettingError> {
+    if value.is_subnormal() {
+        return Err(unrepresentable(key, value, "f64", allowed));
+    }
     if allowed.contains(value) {
         Ok(value)
     } else {
@@ -170,15 +174,9 @@ pub fn f64_in(key: &str, value: f64, allowed: Interval) -> Result<f64, SettingEr
 /// too large for f32, or one that rounds to 0 where 0 is not allowed, is refused.
 pub fn f32_in(key: &str, value: f64, allowed: Interval) -> Result<f32, SettingError> {
     let used = value as f32;
-    if !used.is_finite() && value.is_finite() {
-        return Err(SettingError::new(
-            key,
-            Problem::Unrepresentable {
-                found: number(value),
-                ty: "f32",
-                allowed: allowed.to_string(),
-            },
-        ));
+    let lost = used.is_subnormal() || (used == 0.0 && value != 0.0);
+    if (!used.is_finite() && value.is_finite()) || lost {
+        return Err(unrepresentable(key, value, "f32", allowed));
     }
     if allowed.contains(f64::from(used)) {
         Ok(used)
@@ -213,6 +211,32 @@ pub fn f32_range(key: &str, value: [f64; 2], allowed: Interval) -> Result<[f32; 
     }
 }
 
+/// Every number of the TOML `table` (keys dotted below `prefix`), checked
+/// before the table is read into settings, where an f32 field would take
+/// `1e-320` as 0 and `1e39` as infinity unseen: a nonzero number must be
+/// an f32 of normal size (|v| at least f32's smallest normal, 1.2e-38; at
+/// most its largest, 3.4e38). A setting used as f64 is no wider in practice.
+pub fn table_numbers(prefix: &str, table: &toml::Table) -> Result<(), SettingError> {
+    for (name, value) in table {
+        let key = if prefix.is_empty() {
+            name.clone()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        value_numbers(&key, value)?;
+    }
+    Ok(())
+}
+
+fn value_numbers(key: &str, value: &toml::Value) -> Result<(), SettingError> {
+    match value {
+        toml::Value::Float(v) => f32_in(key, *v, Interval::FINITE).map(drop),
+        toml::Value::Array(items) => items.iter().try_for_each(|v| value_numbers(key, v)),
+        toml::Value::Table(inner) => table_numbers(key, inner),
+        _ => Ok(()),
+    }
+}
+
 /// A whole number in `low..=high`.
 pub fn count(key: &str, value: usize, low: usize, high: usize) -> Result<usize, SettingError> {
     if (low..=high).contains(&value) {
@@ -235,6 +259,17 @@ pub fn rule(ok: bool, key: &str, words: impl Into<String>) -> Result<(), Setting
     } else {
         Err(SettingError::rule(key, words))
     }
+}
+
+fn unrepresentable(key: &str, value: f64, ty: &'static str, allowed: Interval) -> SettingError {
+    SettingError::new(
+        key,
+        Problem::Unrepresentable {
+            found: number(value),
+            ty,
+            allowed: allowed.to_string(),
+        },
+    )
 }
 
 fn out_of_range(key: &str, allowed: Interval, value: f64) -> SettingError {
@@ -309,6 +344,10 @@ mod tests {
             f64_in("g", 1e-300, Interval::left_open(0.0, 1.0)),
             Ok(1e-300)
         );
+        // Subnormal: a 0 that lost its precision, in either type.
+        assert!(f64_in("g", 1e-320, Interval::left_open(0.0, 1.0)).is_err());
+        assert!(f32_in("g", 1e-40, Interval::FINITE).is_err());
+        assert_eq!(f32_in("g", 0.0, Interval::FINITE), Ok(0.0));
     }
 
     #[test]
@@ -351,6 +390,25 @@ mod tests {
             SettingError::rule("gamma", "x").within("ppo").to_string(),
             "invalid setting `ppo.gamma`: x"
         );
+    }
+
+    #[test]
+    fn a_table_s_numbers_are_checked_before_f32_fields_take_them() {
+        let table: toml::Table = "[ppo]\ngamma = 1e-320\n".parse().unwrap();
+        let err = table_numbers("", &table).unwrap_err().to_string();
+        assert!(
+            err.starts_with("invalid setting `ppo.gamma`: 1e-320 does not fit in f32"),
+            "{err}"
+        );
+        let table: toml::Table = "a = [0.0, 1e39]\nb = 0.5\n".parse().unwrap();
+        assert!(
+            table_numbers("env", &table)
+                .unwrap_err()
+                .to_string()
+                .contains("`env.a`")
+        );
+        let fine: toml::Table = "a = [0.0, -2.5]\nb = { c = 1e-3 }\n".parse().unwrap();
+        assert!(table_numbers("", &fine).is_ok());
     }
 
     #[test]

@@ -6,6 +6,13 @@
 //! here, so an interrupted run never leaves a truncated file behind and a
 //! failed write never clobbers the previous version.
 
+mod bounded;
+
+pub use bounded::{
+    DATA_LIMIT, FileError, LOG_LIMIT, TEXT_LIMIT, check_output, kind_of, open_input, read_input,
+    read_text,
+};
+
 use std::fs::{self, File, TryLockError};
 use std::io::{self, BufWriter, Read, Seek, Write};
 use std::path::{Path, PathBuf};
@@ -16,11 +23,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 }
 
 /// Writes to `path` atomically through `fill`. If `fill` fails, `path` is
-/// left as it was and the temporary file is removed.
-pub(crate) fn write_atomic_with<F>(path: &Path, fill: F) -> io::Result<()>
+/// left as it was and the temporary file is removed. Only a regular file or
+/// a new path is written: the rename would replace anything else (a device,
+/// a FIFO, a directory, a symbolic link) with a file, so that is refused.
+pub fn write_atomic_with<F>(path: &Path, fill: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
+    check_output(path)?;
     let tmp = temporary_sibling(path);
     let result = (|| {
         let mut w = BufWriter::new(File::create(&tmp)?);
@@ -230,6 +240,24 @@ mod tests {
         assert_eq!(holder.pid, Some(std::process::id()));
         drop(held);
         assert!(FileLock::try_acquire(&path).unwrap().is_ok());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn only_a_regular_file_or_a_new_path_is_written() {
+        let dir = scratch_dir("kinds");
+        let link = dir.join("link");
+        std::os::unix::fs::symlink(dir.join("target"), &link).unwrap();
+        let err = write_atomic(&link, b"x").unwrap_err().to_string();
+        assert!(err.starts_with("it is a symbolic link;"), "{err}");
+        assert!(
+            fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert!(write_atomic(&dir, b"x").is_err() && dir.is_dir());
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
         fs::remove_dir_all(&dir).unwrap();
     }
 
