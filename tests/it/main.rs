@@ -16,6 +16,8 @@ mod env_task;
 mod eval_reference;
 mod events;
 mod export;
+mod fuzz;
+mod lang_hostile;
 mod no_alloc;
 mod ports;
 mod props;

@@ -1,7 +1,8 @@
 //! The hot paths allocate nothing per call: the evaluator's `eval` and
 //! `reset`, and a physics step of the articulated engine, run under a
 //! counting allocator (per thread, so tests running side by side do not
-//! count each other) without a single allocation.
+//! count each other) without a single allocation. The allocator also keeps
+//! each thread's peak of live bytes, which the fuzz test bounds.
 
 use pbrsc_eval::Evaluator;
 use pbrsc_lang::{CompileOptions, Shaping, compile_file};
@@ -14,6 +15,21 @@ struct Counting;
 
 thread_local! {
     static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    /// Bytes this thread allocated and has not freed (freed by another
+    /// thread: not subtracted here, so the figure errs high).
+    static LIVE: Cell<isize> = const { Cell::new(0) };
+    static PEAK: Cell<isize> = const { Cell::new(0) };
+}
+
+/// Starts this thread's peak of live bytes afresh, at what is live now.
+pub fn reset_peak() {
+    let _ = LIVE.try_with(|l| l.set(0));
+    let _ = PEAK.try_with(|p| p.set(0));
+}
+
+/// The most bytes this thread had live at once since [`reset_peak`].
+pub fn peak_bytes() -> usize {
+    PEAK.try_with(Cell::get).unwrap_or(0).max(0) as usize
 }
 
 /// Allocations made so far by this thread.
@@ -25,10 +41,16 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         // `try_with`: the thread's counter may already be gone at its exit.
         let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+        let _ = LIVE.try_with(|l| {
+            let live = l.get() + layout.size() as isize;
+            l.set(live);
+            let _ = PEAK.try_with(|p| p.set(p.get().max(live)));
+        });
         unsafe { System.alloc(layout) }
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        let _ = LIVE.try_with(|l| l.set(l.get() - layout.size() as isize));
         unsafe { System.dealloc(ptr, layout) }
     }
 }

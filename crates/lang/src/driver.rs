@@ -41,6 +41,19 @@ pub struct Compiled {
     pub checked: CheckedSpec,
     pub warnings: Vec<Diagnostic>,
     pub sources: Sources,
+    /// Includes that named a file already read by another path.
+    pub aliases: Vec<Alias>,
+}
+
+/// An include that named a file already read through another path (a
+/// symbolic link, say): the file is read once, and a copy of the spec
+/// elsewhere must read `path` as `file` again.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Alias {
+    /// The path the include resolved to.
+    pub path: PathBuf,
+    /// The path the file was read from.
+    pub file: PathBuf,
 }
 
 impl Compiled {
@@ -123,6 +136,8 @@ fn line_column(bytes: &[u8], at: usize) -> (usize, usize) {
 #[derive(Default)]
 pub struct MemoryLoader {
     pub files: HashMap<PathBuf, String>,
+    /// Paths that are other names of a file of `files` (see [`Alias`]).
+    pub aliases: HashMap<PathBuf, PathBuf>,
 }
 
 impl MemoryLoader {
@@ -130,14 +145,26 @@ impl MemoryLoader {
         self.files.insert(normalize(&path.into()), text.into());
         self
     }
+
+    /// `alias` is another name of the file `file`.
+    pub fn with_alias(mut self, alias: impl Into<PathBuf>, file: impl Into<PathBuf>) -> Self {
+        self.aliases
+            .insert(normalize(&alias.into()), normalize(&file.into()));
+        self
+    }
 }
 
 impl SourceLoader for MemoryLoader {
     fn load(&self, path: &Path) -> io::Result<String> {
         self.files
-            .get(&normalize(path))
+            .get(&self.identity(path))
             .cloned()
             .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no such file"))
+    }
+
+    fn identity(&self, path: &Path) -> PathBuf {
+        let path = normalize(path);
+        self.aliases.get(&path).cloned().unwrap_or(path)
     }
 }
 
@@ -204,6 +231,7 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
         order,
         mut diagnostics,
         incomplete,
+        aliases,
         ..
     } = loaded;
     if incomplete {
@@ -221,18 +249,23 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
     let (checked, check_diagnostics) = check::check(&input);
     diagnostics.extend(check_diagnostics);
     sort_by_position(&mut diagnostics);
+    let options = match &checked {
+        Some(checked) => resolve_scale_names(checked, options),
+        None => options.clone(),
+    };
     if let Some(checked) = &checked {
-        diagnostics.extend(check_weight_scales(checked, options));
+        diagnostics.extend(check_weight_scales(checked, &options));
     }
     match checked {
         Some(checked) if !diag::has_errors(&diagnostics) => {
             let program = ir::lower_scaled(&checked, options.shaping, &options.weight_scales);
             Ok(Compiled {
                 program,
-                options: options.clone(),
+                options,
                 checked,
                 warnings: diagnostics,
                 sources,
+                aliases,
             })
         }
         _ => Err(CompileFailure {
@@ -242,8 +275,26 @@ fn finish(loaded: Loaded, options: &CompileOptions) -> Result<Compiled, CompileF
     }
 }
 
+/// The options with each `--weight` naming its term as the spec spells it:
+/// term names are canonical like every name (`--weight sigma=2` scales `σ`).
+fn resolve_scale_names(checked: &CheckedSpec, options: &CompileOptions) -> CompileOptions {
+    let mut options = options.clone();
+    for ws in &mut options.weight_scales {
+        let key = check::canonical(&ws.term);
+        if let Some(t) = checked
+            .terms
+            .iter()
+            .find(|t| check::canonical(&t.name) == key)
+        {
+            ws.term = t.name.clone();
+        }
+    }
+    options
+}
+
 /// Every `--weight NAME=SCALE` must name a term of the variant being
-/// compiled, once, with a positive finite factor.
+/// compiled, once, with a positive finite factor, and the scaled weight
+/// must be a finite f32 (the type the evaluator multiplies by).
 fn check_weight_scales(checked: &CheckedSpec, options: &CompileOptions) -> Vec<Diagnostic> {
     let variant = checked.variant(options.shaping);
     let mut diagnostics = Vec::new();
@@ -278,7 +329,9 @@ fn check_weight_scales(checked: &CheckedSpec, options: &CompileOptions) -> Vec<D
                 )
                 .help(help),
             );
-        } else if !variant.terms.iter().any(|t| t.name == ws.term) {
+        } else if let Some(t) = variant.terms.iter().find(|t| t.name == ws.term) {
+            diagnostics.extend(scaled_weight_problem(t.weight * ws.scale, &flag));
+        } else {
             diagnostics.push(
                 Diagnostic::new(
                     Code::UnknownTerm,
@@ -296,6 +349,19 @@ fn check_weight_scales(checked: &CheckedSpec, options: &CompileOptions) -> Vec<D
         }
     }
     diagnostics
+}
+
+/// Why the weight `scaled` that `flag` (`--weight NAME=SCALE`) makes is no
+/// weight the evaluator can use: it multiplies by it as an f32.
+fn scaled_weight_problem(scaled: f64, flag: &str) -> Option<Diagnostic> {
+    let e = pbrsc_config::f32_in(flag, scaled, pbrsc_config::Interval::FINITE).err()?;
+    Some(
+        Diagnostic::new(
+            Code::BadWeight,
+            format!("`{flag}`: the scaled weight is {}", e.problem),
+        )
+        .help("the evaluator multiplies by the weight as an f32"),
+    )
 }
 
 fn sort_by_position(diagnostics: &mut [Diagnostic]) {
@@ -316,6 +382,8 @@ struct Loaded<'l> {
     /// An include could not be read: the spec's items are incomplete, and
     /// checking them would only report what the missing file defines.
     incomplete: bool,
+    /// Includes of a file read already, by another path.
+    aliases: Vec<Alias>,
 }
 
 impl<'l> Loaded<'l> {
@@ -328,6 +396,7 @@ impl<'l> Loaded<'l> {
             diagnostics: Vec::new(),
             seen: HashMap::new(),
             incomplete: false,
+            aliases: Vec::new(),
         }
     }
 
@@ -364,18 +433,30 @@ impl<'l> Loaded<'l> {
 
     fn include(&mut self, from: SourceId, include: &ast::Include, stack: &mut Vec<SourceId>) {
         let from_file = self.sources.get(from);
-        let path = normalize(&from_file.dir().join(&include.path));
-        let name = normalize(
+        // `include "."` names the including file's folder: `.`, never an empty path.
+        let dot = |p: PathBuf| {
+            if p.as_os_str().is_empty() {
+                PathBuf::from(".")
+            } else {
+                p
+            }
+        };
+        let path = dot(normalize(&from_file.dir().join(&include.path)));
+        let name = dot(normalize(
             &Path::new(&from_file.name)
                 .parent()
                 .unwrap_or(Path::new(""))
                 .join(&include.path),
-        )
+        ))
         .display()
         .to_string();
         if let Some(&seen) = self.seen.get(&self.loader.identity(&path)) {
             if stack.contains(&seen) {
                 self.diagnostics.push(self.cycle(include, seen, stack));
+            }
+            let file = self.sources.get(seen).path.clone();
+            if normalize(&file) != path && !self.aliases.iter().any(|a| a.path == path) {
+                self.aliases.push(Alias { path, file });
             }
             return; // read once: its items are already in the order
         }

@@ -195,8 +195,9 @@ class Reward:
     """The spec's reward for `n_envs` envs, with its per-env state (history of
     `prev`, states, previous potentials), on NumPy arrays or PyTorch tensors.
 
-    Call `reset(None, signals)` once before the first step (every env starts
-    an episode), `step(signals)` after every env step with the signals after
+    Call `reset(None, signals)` (or `reset(ids, signals)` with ids naming every
+    env, as legged_gym's and Isaac Lab's first `reset_idx` does) once before
+    the first step (every env starts an episode), `step(signals)` after every env step with the signals after
     it (`done`, `failed`, `timeout` set where the episode ended), then
     `reset(env_ids, signals)` with the signals of the envs just reset.
     """
@@ -236,8 +237,10 @@ class Reward:
         o, s = self._signals(signals)
         ids = o.ids(env_ids)
         if self._history is None:
-            if env_ids is not None:
-                raise RuntimeError("the first reset must be of every env: reset(None, signals)")
+            if env_ids is not None and not self._every_env(o, ids):
+                raise RuntimeError(
+                    "the first reset must be of every env: reset(None, signals), or "
+                    "reset(ids, signals) with ids naming all %d envs" % self.n_envs)
             self._history = [o.zeros(depth, self.n_envs, width) for width, depth in _SLOTS]
             self._potentials = [o.zeros(self.n_envs) for _ in _POTENTIALS]
         for ring in self._history:
@@ -246,6 +249,12 @@ class Reward:
             values = _reset_values(o, s)
         for p, value in enumerate(values):
             self._potentials[p][ids] = o.column(value)[ids]
+
+    def _every_env(self, o, ids):
+        """Whether the indices `ids` name every one of the envs."""
+        covered = o.zeros(self.n_envs)
+        covered[ids] = 1.0
+        return bool((covered > 0).all())
 
     def step(self, signals):
         """The rewards of the step whose resulting signals are `signals`:

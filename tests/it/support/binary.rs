@@ -34,6 +34,20 @@ pub fn pbrsc_ok(args: &[&str]) -> String {
     text(&out.stdout)
 }
 
+/// Runs `pbrsc args`, insists it failed (exit 1, no panic) saying `needle`;
+/// returns its standard error.
+pub fn refused(args: &[&str], needle: &str) -> String {
+    let out = pbrsc(args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: expected `{needle}` in {err}"
+    );
+    err
+}
+
 pub use super::scratch::Scratch;
 
 pub fn str_of(path: &Path) -> &str {

@@ -106,6 +106,12 @@ pub struct Checker<'s> {
     pub functions: HashMap<String, FnInfo>,
     /// Functions being inlined, innermost last (to refuse recursion).
     pub inlining: Vec<String>,
+    /// Expression nodes made inside inlined bodies so far, over the whole
+    /// spec: bounded by `functions::MAX_INLINED_NODES`, so that functions
+    /// calling functions several times cannot grow without end.
+    pub inlined_nodes: usize,
+    /// Whether the limit on inlined nodes was reported (it is, once).
+    pub inline_limit_reported: bool,
     /// The assumed shape of the state being defined, while its definition is checked.
     pub state_shape: Option<StateShape>,
 }
@@ -131,6 +137,8 @@ impl<'s> Checker<'s> {
             diagnostics: Vec::new(),
             functions: HashMap::new(),
             inlining: Vec::new(),
+            inlined_nodes: 0,
+            inline_limit_reported: false,
             state_shape: None,
         }
     }
@@ -158,6 +166,9 @@ impl<'s> Checker<'s> {
     /// Adds a node, working out its facts from its operands. Constants are
     /// folded here; one that is not finite is reported where it first appears.
     pub fn add(&mut self, kind: HKind, ty: Ty, span: Span, labels: Labels) -> ExprId {
+        if !self.inlining.is_empty() {
+            self.inlined_nodes += 1;
+        }
         let units = self.derive_units(&kind, ty, span);
         self.add_with_units(kind, ty, span, labels, units)
     }

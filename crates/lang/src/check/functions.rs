@@ -16,6 +16,10 @@ use crate::syntax::ast::{self, FnDef};
 
 /// Deepest chain of user-function calls inside user functions.
 pub const MAX_INLINE_DEPTH: usize = 16;
+/// Most expression nodes all inlined bodies of a spec may make together:
+/// without it, functions that call others several times grow exponentially
+/// (twelve levels of four calls: 4^11 copies of the innermost body).
+pub const MAX_INLINED_NODES: usize = 100_000;
 
 /// Codes that do not depend on the arguments' shapes or units: the ones a
 /// definition is checked for.
@@ -25,6 +29,8 @@ const NAME_CODES: &[Code] = &[
     Code::WrongArity,
     Code::SelfReference,
     Code::BadFunction,
+    Code::TooDeep,
+    Code::InlineLimit,
 ];
 
 impl Checker<'_> {
@@ -163,15 +169,11 @@ impl Checker<'_> {
         if broken {
             return None;
         }
-        if self.inlining.contains(&key) || self.inlining.len() >= MAX_INLINE_DEPTH {
-            self.report(
-                Diagnostic::new(
-                    Code::BadFunction,
-                    format!("`{}` calls itself", def.name.name),
-                )
-                .label(span, "this call goes back into a function being expanded")
-                .help("functions are inlined, so they cannot be recursive; write the steps out"),
-            );
+        if let Err(refusal) = self.inlinable(&key, &def, span) {
+            // `None`: the limit on inlined nodes, reported already.
+            if let Some(d) = refusal {
+                self.report(d);
+            }
             return None;
         }
         self.inlining.push(key);
@@ -188,6 +190,62 @@ impl Checker<'_> {
             }
         }
         out
+    }
+}
+
+impl Checker<'_> {
+    /// Whether the call of `def` (canonical name `key`) at `span` can be
+    /// inlined; if not, why: recursion, a chain of calls too deep, or the
+    /// spec's inlined bodies too large already (said once, then `None`).
+    fn inlinable(&mut self, key: &str, def: &FnDef, span: Span) -> Result<(), Option<Diagnostic>> {
+        if self.inlining.iter().any(|k| k == key) {
+            return Err(Some(
+                Diagnostic::new(
+                    Code::BadFunction,
+                    format!("`{}` calls itself", def.name.name),
+                )
+                .label(span, "this call goes back into a function being expanded")
+                .help("functions are inlined, so they cannot be recursive; write the steps out"),
+            ));
+        }
+        if self.inlining.len() >= MAX_INLINE_DEPTH {
+            let chain = self.inlining.join(" -> ");
+            return Err(Some(
+                Diagnostic::new(
+                    Code::TooDeep,
+                    format!("user functions call each other more than {MAX_INLINE_DEPTH} deep"),
+                )
+                .label(
+                    span,
+                    format!("this call of `{}` is one too many", def.name.name),
+                )
+                .note(format!("the calls: {chain} -> {}", def.name.name))
+                .help("write some of the steps out, or name intermediate values with `let`"),
+            ));
+        }
+        if self.inlined_nodes <= MAX_INLINED_NODES {
+            return Ok(());
+        }
+        if std::mem::replace(&mut self.inline_limit_reported, true) {
+            return Err(None);
+        }
+        Err(Some(
+            Diagnostic::new(
+                Code::InlineLimit,
+                format!("user functions inlined to more than {MAX_INLINED_NODES} expression nodes"),
+            )
+            .label(
+                span,
+                format!(
+                    "the spec's calls grow too large by this call of `{}`",
+                    def.name.name
+                ),
+            )
+            .help(
+                "functions are inlined at every call, so one that calls another several times \
+                 multiplies its size; compute a shared value once with `let`",
+            ),
+        ))
     }
 }
 

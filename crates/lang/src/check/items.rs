@@ -12,6 +12,11 @@ use crate::syntax::ast::{self, Ident, Item, TermKind, Weight};
 use pbrsc_schema::{self, Schema, SignalKind};
 use std::collections::HashMap;
 
+const FINITE: pbrsc_config::Interval = pbrsc_config::Interval::FINITE;
+
+/// The columns `pbrsc eval` writes before the terms': no term may take their names.
+pub const RESERVED_TERM_NAMES: [&str; 2] = ["step", "total"];
+
 /// The schema named by the spec's `env` lines, or the diagnostics that say why there is none.
 pub fn resolve_env(input: &Input) -> Result<Schema, Vec<Diagnostic>> {
     if input.broken.iter().any(|b| b.keyword == "env") {
@@ -204,14 +209,7 @@ impl Checker<'_> {
                 break;
             }
             if pass == 2 {
-                self.report(
-                    Diagnostic::new(
-                        Code::StateShape,
-                        format!("the shape of `{}` depends on itself", l.name.name),
-                    )
-                    .label(l.value.span, format!("this is {}", got.ty.describe()))
-                    .help("make the value's shape clear without `prev`, e.g. by adding a vector of zeros"),
-                );
+                self.report(unsettled_state(l, &shape, &got));
                 break;
             }
             self.hir.truncate(marks.0);
@@ -242,7 +240,11 @@ impl Checker<'_> {
             Some(Value::Vector(_)) => "this is a vector".to_string(),
             // A non-finite constant was reported where it arose.
             Some(Value::Scalar(w)) if !w.is_finite() => return None,
-            Some(Value::Scalar(w)) => return Some(*w),
+            // Judged as the f32 the evaluator multiplies by.
+            Some(Value::Scalar(w)) => match pbrsc_config::f32_in("weight", *w, FINITE) {
+                Ok(_) => return Some(*w),
+                Err(e) => e.problem.to_string(),
+            },
         };
         self.report(
             Diagnostic::new(Code::BadWeight, "a weight must be a finite constant")
@@ -341,7 +343,21 @@ impl Checker<'_> {
         term: &ast::Term,
         names: &mut HashMap<String, Span>,
     ) -> Option<CheckedTerm> {
-        if let Some(&first) = names.get(&term.name.name) {
+        let key = canonical(&term.name.name).into_owned();
+        if RESERVED_TERM_NAMES.contains(&key.as_str()) {
+            self.report(
+                Diagnostic::new(
+                    Code::ReservedTermName,
+                    format!("a term cannot be named `{}`", term.name.name),
+                )
+                .label(
+                    term.name.span,
+                    "a column `pbrsc eval` writes beside the terms",
+                )
+                .help("`step` and `total` head eval's own columns; choose another name"),
+            );
+        }
+        if let Some(&first) = names.get(&key) {
             self.report(
                 Diagnostic::new(
                     Code::DuplicateTerm,
@@ -352,7 +368,7 @@ impl Checker<'_> {
                 .help("term names label logs and plots, so they must be unique"),
             );
         } else {
-            names.insert(term.name.name.clone(), term.name.span);
+            names.insert(key, term.name.span);
         }
         let weights = self.weights(term);
         let expr = self.expr(&term.expr)?;
@@ -535,4 +551,38 @@ pub fn let_defs(checker: &Checker) -> Vec<LetDef> {
             state: l.state,
         })
         .collect()
+}
+
+/// Why a state's shape or unit never settles: its expression, with
+/// `prev(NAME)` taken as `was`, gives `got`. When only the unit moves
+/// (`state s = prev(s) * z + 1`), the unit is blamed, not the shape.
+fn unsettled_state(l: &ast::Let, was: &StateShape, got: &StateShape) -> Diagnostic {
+    if was.ty == got.ty && was.labels == got.labels {
+        let unit = |s: &StateShape| {
+            s.units
+                .iter()
+                .find(|u| !matches!(u, Unit::Bare))
+                .map_or_else(|| "a pure number".to_string(), |u| u.to_string())
+        };
+        return Diagnostic::new(
+            Code::UnitMismatch,
+            format!("the unit of `{}` depends on itself", l.name.name),
+        )
+        .label(
+            l.value.span,
+            format!(
+                "with `prev({})` in {}, this is in {}",
+                l.name.name,
+                unit(was),
+                unit(got)
+            ),
+        )
+        .help("a state keeps one unit from step to step: check the formula's units");
+    }
+    Diagnostic::new(
+        Code::StateShape,
+        format!("the shape of `{}` depends on itself", l.name.name),
+    )
+    .label(l.value.span, format!("this is {}", got.ty.describe()))
+    .help("make the value's shape clear without `prev`, e.g. by adding a vector of zeros")
 }

@@ -134,6 +134,7 @@ pub struct Settings {
     pub scale_by_dt: bool,
     /// Clip the total at 0 (terms in `clip_exempt` are added after the clip).
     pub only_positive: bool,
+    /// Canonical term names (`sigma` for `σ`).
     pub clip_exempt: Vec<String>,
 }
 
@@ -271,7 +272,10 @@ impl CheckedSpec {
                     expr: t.expr,
                     baseline,
                     clipped: self.settings.only_positive
-                        && !self.settings.clip_exempt.contains(&t.name),
+                        && !self
+                            .settings
+                            .clip_exempt
+                            .contains(&names::canonical(&t.name).into_owned()),
                 })
             })
             .collect();

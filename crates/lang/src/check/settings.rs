@@ -8,6 +8,9 @@ use crate::source::Span;
 use crate::syntax::ast::{Ident, Setting, SettingValue};
 use std::collections::HashMap;
 
+/// The values `gamma_s` takes: (0, 1].
+const GAMMA: pbrsc_config::Interval = pbrsc_config::Interval::left_open(0.0, 1.0);
+
 /// Every setting, with what it accepts (for messages).
 pub const SETTINGS: &[(&str, &str)] = &[
     ("shaping", "`direct`, `potential` or `off`"),
@@ -130,10 +133,15 @@ impl Checker<'_> {
 
     fn gamma_value(&mut self, value: &SettingValue, accepts: &str) -> Option<f64> {
         match value {
-            SettingValue::Number(g, _) if *g > 0.0 && *g <= 1.0 => Some(*g),
+            // Judged as the f32 the evaluator uses: 1e-320 is 0 there.
             SettingValue::Number(g, span) if g.is_finite() => {
-                self.bad_value(*span, "gamma_s", accepts, &format!("{g} is outside (0, 1]"));
-                None
+                match pbrsc_config::f32_in("gamma_s", *g, GAMMA) {
+                    Ok(_) => Some(*g),
+                    Err(e) => {
+                        self.bad_value(*span, "gamma_s", accepts, &e.problem.to_string());
+                        None
+                    }
+                }
             }
             SettingValue::Number(..) => None, // already reported as a bad number
             SettingValue::Word(w) => {

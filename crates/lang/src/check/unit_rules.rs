@@ -5,7 +5,7 @@
 use super::builtins::Builtin;
 use super::context::Checker;
 use super::hir::{BinaryOp, ExprId, HKind, Ty, UnaryOp};
-use super::units::{self, Dim, Unit};
+use super::units::{self, Dim, MAX_HALVES, PowerProblem, Unit};
 use super::value::Value;
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
@@ -157,16 +157,20 @@ impl Checker<'_> {
             BinaryOp::And | BinaryOp::Or => vec![Unit::ONE],
             BinaryOp::Mul | BinaryOp::Div => {
                 let (ua, ub) = (self.units_of(a).to_vec(), self.units_of(b).to_vec());
-                (0..width)
+                let units: Vec<Option<Unit>> = (0..width)
                     .map(|i| {
                         let (x, y) = (at(&ua, i), at(&ub, i));
                         if op == BinaryOp::Mul {
-                            Unit::times(x, y)
+                            Unit::checked_times(x, y)
                         } else {
-                            Unit::over(x, y)
+                            Unit::checked_over(x, y)
                         }
                     })
-                    .collect()
+                    .collect();
+                if units.iter().any(Option::is_none) {
+                    self.unit_too_large(span, "this product or quotient");
+                }
+                units.into_iter().map(|u| u.unwrap_or(Unit::Bare)).collect()
             }
             BinaryOp::Pow => self.power_units(a, b, width),
         }
@@ -184,11 +188,15 @@ impl Checker<'_> {
         (0..width)
             .map(|i| match (at(&ua, i), power) {
                 (Unit::Bare, _) => Unit::Bare,
-                (Unit::Of(d), Some(p)) => match d.pow(p) {
-                    Some(d) => Unit::Of(d),
-                    None => {
+                (Unit::Of(d), Some(p)) => match d.checked_pow(p) {
+                    Ok(d) => Unit::Of(d),
+                    Err(PowerProblem::Fractional) => {
                         self.expect_number(a, "the base of a fractional power");
                         Unit::ONE
+                    }
+                    Err(PowerProblem::TooLarge) => {
+                        self.unit_too_large(self.span(b), "this power");
+                        Unit::Bare
                     }
                 },
                 (Unit::Of(_), None) => {
@@ -197,6 +205,20 @@ impl Checker<'_> {
                 }
             })
             .collect()
+    }
+
+    /// An error: the unit at `span` would pass the power 50 (`m^50`), the
+    /// largest a unit is written or computed with.
+    fn unit_too_large(&mut self, span: Span, what: &str) {
+        let largest = MAX_HALVES / 2;
+        self.report(
+            Diagnostic::new(
+                Code::UnitMismatch,
+                format!("the unit of {what} is too large: a power beyond {largest}"),
+            )
+            .label(span, format!("a unit here would pass m^{largest}"))
+            .help("divide by a constant with a unit (`x / 1 m`) before the power, or check the formula"),
+        );
     }
 
     /// Warns when `id` is not a pure number (a bare number is one).

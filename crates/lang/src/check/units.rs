@@ -15,6 +15,16 @@ use std::fmt;
 /// Base units, in the order of [`Dim`]'s exponents.
 const BASE: [&str; 4] = ["m", "s", "kg", "rad"];
 
+/// The largest exponent of a unit, in halves: `m^50`.
+pub const MAX_HALVES: u8 = 100;
+
+/// Why a power of a unit has no unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PowerProblem {
+    Fractional,
+    TooLarge,
+}
+
 /// Exponents (in halves) of m, s, kg, rad.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Dim([i8; 4]);
@@ -27,10 +37,14 @@ impl Dim {
         self == Dim::ONE
     }
 
+    /// The product's unit, if every exponent stays within the power 50 (a
+    /// unit can be written up to `m^50`).
     pub fn times(self, other: Dim) -> Option<Dim> {
         let mut out = [0i8; 4];
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.0[i].checked_add(other.0[i])?;
+            *o = self.0[i]
+                .checked_add(other.0[i])
+                .filter(|h| h.unsigned_abs() <= MAX_HALVES)?;
         }
         Some(Dim(out))
     }
@@ -43,17 +57,27 @@ impl Dim {
         Some(Dim(out))
     }
 
-    /// `self ^ power`, if every exponent stays a whole number of halves.
+    /// `self ^ power`, if every exponent stays a whole number of halves
+    /// within the power 50.
     pub fn pow(self, power: f64) -> Option<Dim> {
+        self.checked_pow(power).ok()
+    }
+
+    /// `self ^ power`, or why it has no unit: a fractional exponent, or one
+    /// beyond the power 50.
+    pub fn checked_pow(self, power: f64) -> Result<Dim, PowerProblem> {
         let mut out = [0i8; 4];
         for (i, o) in out.iter_mut().enumerate() {
             let halves = self.0[i] as f64 * power;
-            if halves.fract() != 0.0 || halves.abs() > 100.0 {
-                return None;
+            if halves.fract() != 0.0 {
+                return Err(PowerProblem::Fractional);
+            }
+            if halves.abs() > f64::from(MAX_HALVES) {
+                return Err(PowerProblem::TooLarge);
             }
             *o = halves as i8;
         }
-        Some(Dim(out))
+        Ok(Dim(out))
     }
 
     /// Whether this is an angle or a pure number (what `sin` and `wrap` take).
@@ -98,20 +122,30 @@ impl Unit {
 
     /// The unit of a product; bare factors are dimensionless.
     pub fn times(a: Unit, b: Unit) -> Unit {
-        match (a, b) {
-            (Unit::Bare, Unit::Bare) => Unit::Bare,
-            _ => a.dim().times(b.dim()).map_or(Unit::Bare, Unit::Of),
-        }
+        Unit::checked_times(a, b).unwrap_or(Unit::Bare)
     }
 
     pub fn over(a: Unit, b: Unit) -> Unit {
+        Unit::checked_over(a, b).unwrap_or(Unit::Bare)
+    }
+
+    /// The unit of a product, `None` if an exponent passes the power 50.
+    pub fn checked_times(a: Unit, b: Unit) -> Option<Unit> {
         match (a, b) {
-            (Unit::Bare, Unit::Bare) => Unit::Bare,
+            (Unit::Bare, Unit::Bare) => Some(Unit::Bare),
+            _ => a.dim().times(b.dim()).map(Unit::Of),
+        }
+    }
+
+    /// The unit of a quotient, `None` if an exponent passes the power 50.
+    pub fn checked_over(a: Unit, b: Unit) -> Option<Unit> {
+        match (a, b) {
+            (Unit::Bare, Unit::Bare) => Some(Unit::Bare),
             _ => b
                 .dim()
                 .inverse()
                 .and_then(|inv| a.dim().times(inv))
-                .map_or(Unit::Bare, Unit::Of),
+                .map(Unit::Of),
         }
     }
 

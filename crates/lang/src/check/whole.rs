@@ -77,8 +77,10 @@ fn exempt_terms(
 ) -> Vec<String> {
     let mut exempt = Vec::new();
     for ident in except {
-        if term_names.contains_key(&ident.name) {
-            exempt.push(ident.name.clone());
+        // Term names are keyed by their canonical spelling (`σ` is `sigma`).
+        let key = super::names::canonical(&ident.name).into_owned();
+        if term_names.contains_key(&key) {
+            exempt.push(key);
             continue;
         }
         let mut names: Vec<&str> = term_names.keys().map(String::as_str).collect();
@@ -102,7 +104,8 @@ fn warn_clipped_episode_terms(checker: &mut Checker, terms: &[CheckedTerm], sett
         return;
     }
     for t in terms {
-        if t.reads_episode && !settings.clip_exempt.contains(&t.name) {
+        let key = super::names::canonical(&t.name).into_owned();
+        if t.reads_episode && !settings.clip_exempt.contains(&key) {
             checker.report(
                 Diagnostic::new(
                     Code::ClippedEpisodeTerm,

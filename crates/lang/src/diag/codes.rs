@@ -79,6 +79,8 @@ codes! {
     LetParameters       "E0033" Error   "a `let` with parameters (functions are `fn`)",
     BadFunction         "E0034" Error   "a user function defined twice, with a repeated parameter, or recursive",
     StateShape          "E0035" Error   "a `state` whose shape depends on itself",
+    InlineLimit         "E0040" Error   "user functions that inline to more than the limit",
+    ReservedTermName    "E0041" Error   "a term named after a column pbrsc writes beside the terms",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
     UnusedLet           "W0003" Warning "a `let` that nothing uses",

@@ -98,6 +98,27 @@ fn token_at(text: &str, at: usize) -> Option<&str> {
     Some(&rest[..len])
 }
 
+/// A found token as the message shows it: in backticks, or, when it is a
+/// character that shows as nothing (a byte-order mark, a NUL, a control or
+/// format character), by its code point and what it is.
+fn shown(token: &str) -> String {
+    let mut chars = token.chars();
+    let (Some(c), None) = (chars.next(), chars.next()) else {
+        return format!("`{token}`");
+    };
+    let what = match c {
+        '\u{feff}' => "a byte-order mark; save the file as UTF-8 without one",
+        '\0' => "a NUL byte",
+        _ if c.is_control() => "a control character",
+        '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2064}' => {
+            "an invisible character"
+        }
+        '\u{a0}' => "a no-break space",
+        _ => return format!("`{token}`"),
+    };
+    format!("U+{:04X} ({what})", c as u32)
+}
+
 fn join_words(items: &[Expected]) -> String {
     let words: Vec<String> = items.iter().map(|e| e.words()).collect();
     match words.len() {
@@ -191,7 +212,7 @@ pub(super) fn from_pest(
         }
     };
     let found_words = match found {
-        Some(token) => format!("`{token}`"),
+        Some(token) => shown(token),
         None => "the end of the file".into(),
     };
     let message = format!("expected {}, found {found_words}", join_words(&expected));

@@ -107,7 +107,7 @@ fn too_deep_bracket(text: &str) -> Option<usize> {
 /// The keyword (and a `let`'s name) of a chunk that did not parse.
 fn broken_item(source: SourceId, chunk: &str, offset: usize) -> Option<ast::Broken> {
     let mut at = 0;
-    for line in chunk.split_inclusive('\n') {
+    for line in chunk.split_inclusive(['\n', '\r']) {
         let trimmed = line.trim_start();
         if trimmed.is_empty() || trimmed.starts_with('#') {
             at += line.len();
@@ -159,7 +159,7 @@ fn is_word_char(c: char) -> bool {
 fn item_starts(text: &str) -> Vec<usize> {
     let mut starts = vec![0];
     let mut line_start = 0;
-    for line in text.split_inclusive('\n') {
+    for line in text.split_inclusive(['\n', '\r']) {
         let trimmed = line.trim_start();
         let at = line_start + (line.len() - trimmed.len());
         let word_len = trimmed

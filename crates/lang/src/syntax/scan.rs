@@ -1,7 +1,7 @@
 //! The one scanner of brackets outside comments and strings, for the checks made before and after pest.
 //!
 //! The grammar (`grammar/reward.pest`) defines comments (`#` to the end of
-//! the line) and strings (`"..."` on one line); this scanner follows the same
+//! the line, which ends at LF or CR) and strings (`"..."` on one line); this scanner follows the same
 //! two rules, so the nesting limit checked before parsing and the unclosed
 //! bracket named after a parse error agree with what pest saw.
 
@@ -11,7 +11,8 @@ pub(super) fn brackets(text: &str) -> impl Iterator<Item = (usize, char)> + '_ {
     let mut in_string = false;
     text.char_indices().filter(move |&(_, c)| {
         match c {
-            '\n' => {
+            // A line ends at LF or a lone CR (classic Mac files), as in the grammar.
+            '\n' | '\r' => {
                 in_comment = false;
                 in_string = false;
             }
