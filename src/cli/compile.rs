@@ -58,6 +58,9 @@ pub fn run(args: &CompileArgs, io: &mut Io) -> Result<ExitCode, CliError> {
             emit_python(program, &info)
         }
     };
+    if let Some(out) = &args.out {
+        pbrsc_run::check_out(out)?;
+    }
     match &args.out {
         Some(out) => {
             pbrsc_files::write_atomic(out, text.as_bytes())

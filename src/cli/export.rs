@@ -29,9 +29,13 @@ fn default_out(run: &Path, iteration: u64) -> PathBuf {
 }
 
 pub fn run(args: &ExportArgs, io: &mut Io) -> Result<ExitCode, CliError> {
+    if let Some(out) = &args.out {
+        pbrsc_run::check_out(out)?;
+    }
     let loaded = pbrsc_run::load_run(&args.run)?;
     let which = args.checkpoint.map_or(Which::Newest, Which::Exactly);
-    let (iteration, checkpoint) = loaded.folder.checkpoint(which)?;
+    // Checked to be this run's: a checkpoint copied in from another is refused.
+    let (iteration, checkpoint) = loaded.checkpoint(which)?;
     let bytes = pbrsc_run::export_policy(&loaded, iteration, &checkpoint)?;
     let out = args
         .out

@@ -18,7 +18,7 @@ use std::process::ExitCode;
 /// The longest playback: its records are held in memory.
 const MAX_SECONDS: f64 = 600.0;
 /// The most robots played at once (the study's batch): records grow with it.
-const MAX_ENVS: usize = 4096;
+pub(crate) const MAX_ENVS: usize = 4096;
 
 #[derive(Args, Debug)]
 pub struct PlayArgs {
@@ -222,7 +222,8 @@ pub fn run(args: &PlayArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let which = args
         .checkpoint
         .map_or(pbrsc_run::Which::Newest, pbrsc_run::Which::Exactly);
-    let (iteration, checkpoint) = (loaded.folder.checkpoint(which)).map_err(anyhow::Error::new)?;
+    // Checked to be this run's: a checkpoint copied in from another is refused.
+    let (iteration, checkpoint) = loaded.checkpoint(which).map_err(anyhow::Error::new)?;
     if loaded.compiled.program.env() != "humanoid" {
         return Err(anyhow!(
             "{}: `pbrsc play` plays the humanoid; this run's spec is for `{}`",

@@ -19,6 +19,7 @@ mod export;
 mod fuzz;
 mod lang_hostile;
 mod no_alloc;
+mod ownership;
 mod ports;
 mod props;
 mod python_reward;

@@ -472,10 +472,14 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// A checkpoint's bytes: a regular file within the data limit (never a FIFO
+/// or a device, never read past the limit).
 fn read_bytes(path: &Path) -> Result<Vec<u8>, CheckpointError> {
-    std::fs::read(path).map_err(|source| CheckpointError::Io {
-        path: path.to_owned(),
-        source,
+    pbrsc_files::read_input(path, pbrsc_files::DATA_LIMIT, "a checkpoint").map_err(|e| {
+        CheckpointError::Io {
+            path: path.to_owned(),
+            source: e.into(),
+        }
     })
 }
 

@@ -140,6 +140,7 @@ impl RunConfig {
             ));
         }
         let mut written: toml::Table = text.parse().map_err(|e| RunError::settings(origin, e))?;
+        pbrsc_config::table_numbers("", &written)?;
         let config: RunConfig = if fill_added_keys(&mut written) {
             toml::Value::Table(written.clone())
                 .try_into()
@@ -396,6 +397,7 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
         let layer = parse_set(pair)?;
         merge(&mut merged, layer);
     }
+    pbrsc_config::table_numbers("", &merged)?;
     let mut config: RunConfig = merged
         .try_into()
         .map_err(|e: toml::de::Error| RunError::settings("invalid settings", e))?;
@@ -416,8 +418,8 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
 /// A `--config` file, checked on its own so that errors point into it.
 fn read_layer(path: &Path) -> Result<toml::Table, RunError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| RunError::io(format!("cannot read the config file {origin}"), e))?;
+    let text = pbrsc_files::read_text(path, pbrsc_files::TEXT_LIMIT, "a config file")
+        .map_err(|e| RunError::io(format!("cannot read the config file {origin}"), e.into()))?;
     check_layer(&text, &origin)?;
     text.parse::<toml::Table>()
         .map_err(|e| RunError::settings(&origin, e))

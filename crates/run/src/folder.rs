@@ -8,19 +8,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use super::RunError;
 use pbrsc_files::{self, FileLock};
 
-/// What a start writes before `config.toml`, the file that makes a folder a
-/// run folder (written last): a folder holding only these is a start that
-/// was killed, and is cleared by the next start.
-const START_FILES: [&str; 7] = [
-    "program.ir",
-    "metrics.csv",
-    "metrics.jsonl",
-    super::EVENTS_FILE,
-    "log.txt",
-    "spec",
-    "checkpoints",
-];
-const LOCK_FILE: &str = ".lock";
+use super::owned::{self, LOCK_FILE, START_DIRS, START_FILES, START_MARK};
 
 /// A run folder on disk.
 #[derive(Clone, Debug)]
@@ -71,23 +59,83 @@ pub enum Which {
 impl RunFolder {
     /// Makes a new run folder and locks it; an existing run folder is an
     /// error, so a run never overwrites another. A folder left by a start
-    /// that was killed before it wrote `config.toml` is cleared first.
+    /// that was killed before it wrote `config.toml` is cleared first (only
+    /// what its marker names); a folder holding anything else is an error,
+    /// found before anything is written (not even the lock).
     pub fn create(root: &Path) -> Result<(RunFolder, FileLock), RunError> {
-        fs::create_dir_all(root)
-            .map_err(|e| RunError::io(format!("cannot create {}", root.display()), e))?;
         let folder = RunFolder {
             root: root.to_path_buf(),
         };
-        let lock = folder.lock()?;
-        if folder.config_path().exists() {
-            return Err(RunError::RunExists(root.to_path_buf()));
+        // Checked before anything is written (the lock file included), unless
+        // the lock exists: then who holds it is said first (a start running).
+        let has_lock = fs::symlink_metadata(root.join(LOCK_FILE)).is_ok_and(|m| m.is_file());
+        if !has_lock {
+            folder.check_startable()?;
         }
-        folder.clear_killed_start()?;
-        for dir in [folder.checkpoints_dir(), folder.spec_dir()] {
+        fs::create_dir_all(root)
+            .map_err(|e| RunError::io(format!("cannot create {}", root.display()), e))?;
+        let lock = folder.lock()?;
+        // Again under the lock: another process may have written since.
+        folder.check_startable()?;
+        owned::clear_claims(root)?;
+        folder.claim(&[])?;
+        for dir in START_DIRS {
+            let dir = root.join(dir);
             fs::create_dir_all(&dir)
                 .map_err(|e| RunError::io(format!("cannot create {}", dir.display()), e))?;
         }
         Ok((folder, lock))
+    }
+
+    /// Whether a start may use the folder: absent, empty, or a killed start.
+    fn check_startable(&self) -> Result<(), RunError> {
+        match fs::metadata(&self.root) {
+            Ok(meta) if !meta.is_dir() => {
+                return Err(RunError::NotARun {
+                    root: self.root.clone(),
+                    why: format!("it is {}", pbrsc_files::kind_of(meta.file_type())),
+                });
+            }
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => {
+                return Err(RunError::io(
+                    format!("cannot read {}", self.root.display()),
+                    e,
+                ));
+            }
+        }
+        if self.config_path().exists() {
+            return Err(RunError::RunExists(self.root.clone()));
+        }
+        let foreign = foreign_entries(&self.root)?;
+        if foreign.is_empty() {
+            return Ok(());
+        }
+        let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+        let more = match foreign.len() - shown.len() {
+            0 => String::new(),
+            n => format!(" and {n} more"),
+        };
+        Err(RunError::NotARun {
+            root: self.root.clone(),
+            why: format!(
+                "it has no config.toml, and holds files not made by a start of pbrsc ({}{more}); \
+                 nothing was removed: choose another --out, or move them away",
+                shown.join(", ")
+            ),
+        })
+    }
+
+    /// Records in the start's marker that the start writes the fixed start
+    /// files and `spec_files` (relative to `spec/`), before it writes them.
+    pub(crate) fn claim(&self, spec_files: &[PathBuf]) -> Result<(), RunError> {
+        let mut claims: Vec<PathBuf> = START_FILES.iter().map(PathBuf::from).collect();
+        claims.push(PathBuf::from("spec/manifest.json"));
+        claims.extend(spec_files.iter().map(|f| Path::new("spec").join(f)));
+        let path = self.root.join(START_MARK);
+        pbrsc_files::write_atomic(&path, owned::marker_text(&claims).as_bytes())
+            .map_err(|e| RunError::io(format!("cannot write {}", path.display()), e))
     }
 
     /// Takes the folder's lock: one process writes a run folder at a time.
@@ -102,33 +150,6 @@ impl RunFolder {
             }),
             Err(e) => Err(RunError::io(format!("cannot lock {}", path.display()), e)),
         }
-    }
-
-    /// Removes what a killed start left (only [`START_FILES`] and
-    /// temporaries; anything else is an error, and nothing is removed).
-    /// The caller holds the lock.
-    fn clear_killed_start(&self) -> Result<(), RunError> {
-        let foreign = foreign_entries(&self.root)?;
-        if !foreign.is_empty() {
-            return Err(RunError::NotARun {
-                root: self.root.clone(),
-                why: format!(
-                    "it has no config.toml, and holds {}; choose another --out, or move it away",
-                    foreign.join(", ")
-                ),
-            });
-        }
-        let fail = |p: &Path, e| RunError::io(format!("cannot remove {}", p.display()), e);
-        for name in START_FILES {
-            let path = self.root.join(name);
-            if path.is_dir() {
-                fs::remove_dir_all(&path).map_err(|e| fail(&path, e))?;
-            } else if path.exists() {
-                fs::remove_file(&path).map_err(|e| fail(&path, e))?;
-            }
-        }
-        pbrsc_files::remove_temporaries(&self.root).map_err(|e| fail(&self.root, e))?;
-        Ok(())
     }
 
     /// Removes the temporaries of writes that were killed before their
@@ -290,34 +311,7 @@ impl RunFolder {
     }
 }
 
-/// What a folder without `config.toml` holds that no start of a run writes
-/// (a checkpoint counts: a start writes none); empty for a killed start.
-pub fn foreign_entries(root: &Path) -> Result<Vec<String>, RunError> {
-    let names = |dir: &Path| -> Result<Vec<String>, RunError> {
-        match fs::read_dir(dir) {
-            Ok(entries) => Ok(entries
-                .flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
-            Err(e) => Err(RunError::io(format!("cannot read {}", dir.display()), e)),
-        }
-    };
-    let mut foreign: Vec<String> = names(root)?
-        .into_iter()
-        .filter(|n| n != LOCK_FILE && !START_FILES.contains(&n.as_str()))
-        .filter(|n| !pbrsc_files::is_temporary(n))
-        .collect();
-    let checkpoints = root.join("checkpoints");
-    foreign.extend(
-        names(&checkpoints)?
-            .into_iter()
-            .filter(|n| !pbrsc_files::is_temporary(n))
-            .map(|n| format!("checkpoints/{n}")),
-    );
-    foreign.sort();
-    Ok(foreign)
-}
+pub use owned::foreign_entries;
 
 /// `2026-12-12T14:03:09Z`.
 pub fn utc_now() -> String {

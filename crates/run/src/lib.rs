@@ -23,6 +23,7 @@ pub mod figures;
 mod folder;
 mod metrics;
 pub mod onnx;
+mod owned;
 mod play_outputs;
 mod playback;
 mod spec;
@@ -51,7 +52,7 @@ pub use play_outputs::{AnimationInfo, PlayOutputs, PlayReport, describe_mode};
 pub use playback::{
     PlayRecord, PlaySettings, PlaySummary, RobotPose, SETTLE_S, Settled, TraceRow, play,
 };
-pub use spec::{SpecRecord, load_spec, save_spec};
+pub use spec::{SpecRecord, load_spec, save_spec, spec_copies};
 pub use train::{Lines, Progress, TrainOptions, TrainOutcome, build_env, train};
 pub use verify::{intact_checkpoints_before, older_checkpoints_hint, verify_checkpoint};
 
@@ -163,6 +164,23 @@ pub enum RunError {
         wanted: String,
         /// The iterations it has, `none` when it has none.
         have: Option<String>,
+    },
+    /// A `--out` that names a file of a run folder, which would replace it.
+    #[error(
+        "--out {}: it is a file inside the run folder {}, which pbrsc does not replace with \
+         another command's output; choose a path outside it, or a new one",
+        path.display(), root.display()
+    )]
+    OutInsideRun {
+        path: std::path::PathBuf,
+        root: std::path::PathBuf,
+    },
+    /// A `--out` that is not a regular file or a new path.
+    #[error("--out {}: {source}", path.display())]
+    BadOut {
+        path: std::path::PathBuf,
+        #[source]
+        source: pbrsc_files::FileError,
     },
     /// A checkpoint that is not this run's, and why.
     #[error("the checkpoint {} does not belong to {}: {why}", path.display(), root.display())]
@@ -278,8 +296,7 @@ pub struct LoadedRun {
 pub fn load_run(root: &std::path::Path) -> Result<LoadedRun, RunError> {
     let folder = RunFolder::open(root)?;
     let path = folder.config_path();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| RunError::io(format!("cannot read {}", path.display()), e))?;
+    let text = read_text(&path, "a run's config.toml")?;
     let config = RunConfig::from_toml(&text, &path.display().to_string())?;
     let (compiled, spec) = load_spec(&folder.spec_dir())?;
     Ok(LoadedRun {
@@ -288,6 +305,59 @@ pub fn load_run(root: &std::path::Path) -> Result<LoadedRun, RunError> {
         compiled,
         spec,
     })
+}
+
+/// The text of `path`, a regular file within the text limit.
+pub(crate) fn read_text(path: &std::path::Path, what: &'static str) -> Result<String, RunError> {
+    pbrsc_files::read_text(path, pbrsc_files::TEXT_LIMIT, what)
+        .map_err(|e| RunError::io(format!("cannot read {}", path.display()), e.into()))
+}
+
+impl LoadedRun {
+    /// The checkpoint `which` names, checked to be this run's (checksum,
+    /// iteration, settings and program): what `play`, `export` and a study's
+    /// report use, so that one copied in from another run is refused.
+    pub fn checkpoint(&self, which: Which) -> Result<(u64, std::path::PathBuf), RunError> {
+        let (iteration, path) = self.folder.checkpoint(which)?;
+        let info = verify_checkpoint(&self.folder, &self.config, iteration, &path)?;
+        if !info.spec_hash.is_empty() && info.spec_hash != self.spec.fingerprint {
+            return Err(RunError::ForeignCheckpoint {
+                path,
+                root: self.folder.root().to_path_buf(),
+                why: format!(
+                    "it was trained on program {}, the run's spec is program {}",
+                    info.spec_hash, self.spec.fingerprint
+                ),
+            });
+        }
+        Ok((iteration, path))
+    }
+}
+
+/// Whether a command may write its output to `path`, a `--out` the user
+/// named: a regular file or a new path (never a device, a FIFO, a directory
+/// or a link), and not an existing file inside a run folder.
+pub fn check_out(path: &std::path::Path) -> Result<(), RunError> {
+    pbrsc_files::check_output(path).map_err(|source| RunError::BadOut {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if !path.exists() {
+        return Ok(());
+    }
+    let absolute = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    for dir in absolute.ancestors().skip(1) {
+        let owned = ["config.toml", ".pbrsc-start"]
+            .iter()
+            .any(|f| dir.join(f).is_file());
+        if owned && dir.join("spec").is_dir() {
+            return Err(RunError::OutInsideRun {
+                path: path.to_path_buf(),
+                root: dir.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -225,10 +225,17 @@ pub fn read_metrics(folder: &RunFolder) -> Result<Vec<MetricsRow>, RunError> {
 /// and an iteration out of order or repeated, is an error naming file and line.
 pub fn read_metrics_log(folder: &RunFolder) -> Result<MetricsLog, RunError> {
     let path = folder.metrics_jsonl();
-    let text = match std::fs::read(&path) {
+    let text = match pbrsc_files::read_input(&path, pbrsc_files::LOG_LIMIT, "a metrics log") {
         Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(MetricsLog::default()),
-        Err(e) => return Err(RunError::io(format!("cannot read {}", path.display()), e)),
+        Err(pbrsc_files::FileError::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(MetricsLog::default());
+        }
+        Err(e) => {
+            return Err(RunError::io(
+                format!("cannot read {}", path.display()),
+                e.into(),
+            ));
+        }
     };
     let lines: Vec<(usize, &str)> = text
         .lines()

@@ -8,7 +8,9 @@ use std::path::{Component, Path, PathBuf};
 
 use super::RunError;
 use pbrsc_lang::Shaping;
-use pbrsc_lang::driver::{CompileOptions, Compiled, MemoryLoader, WeightScale, compile_with};
+use pbrsc_lang::driver::{
+    Alias, CompileOptions, Compiled, MemoryLoader, WeightScale, compile_with,
+};
 
 /// `spec/manifest.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,6 +25,10 @@ pub struct SpecRecord {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub weight_scales: Vec<WeightScale>,
     pub files: Vec<SpecFile>,
+    /// Includes that named an already read file by another path (a
+    /// symbolic link): the reload reads them as that file again.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub aliases: Vec<Alias>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,10 +40,13 @@ pub struct SpecFile {
 }
 
 /// Where a source file's copy goes: its path relative to the main spec's
-/// directory when it lies below it, else a numbered name.
+/// directory when it lies below it (and is not the manifest's name), else a
+/// numbered name.
 fn copy_name(main_dir: &Path, path: &Path, index: usize) -> PathBuf {
     if let Ok(rel) = path.strip_prefix(main_dir)
         && rel.components().all(|c| matches!(c, Component::Normal(_)))
+        && rel != Path::new(MANIFEST)
+        && !rel.starts_with("outside")
     {
         return rel.to_path_buf();
     }
@@ -48,6 +57,24 @@ fn copy_name(main_dir: &Path, path: &Path, index: usize) -> PathBuf {
     PathBuf::from("outside").join(format!("{index}-{file}"))
 }
 
+const MANIFEST: &str = "manifest.json";
+
+/// Where each of the spec's files is copied, relative to `spec/`, in the
+/// order of `compiled.sources`.
+pub fn spec_copies(compiled: &Compiled) -> Vec<PathBuf> {
+    let mut main: Option<PathBuf> = None;
+    let mut copies = Vec::new();
+    for (index, (_, source)) in compiled.sources.iter().enumerate() {
+        let main_dir = main
+            .as_ref()
+            .and_then(|m| m.parent().map(Path::to_path_buf))
+            .unwrap_or_else(|| source.dir().to_path_buf());
+        copies.push(copy_name(&main_dir, &source.path, index));
+        main.get_or_insert_with(|| source.path.clone());
+    }
+    copies
+}
+
 /// Writes the spec's files and manifest into `dir`.
 pub fn save_spec(
     dir: &Path,
@@ -56,12 +83,8 @@ pub fn save_spec(
 ) -> Result<SpecRecord, RunError> {
     let mut files = Vec::new();
     let mut main = None;
-    for (index, (_, source)) in compiled.sources.iter().enumerate() {
-        let main_dir = main
-            .as_ref()
-            .and_then(|m: &PathBuf| m.parent().map(Path::to_path_buf))
-            .unwrap_or_else(|| source.dir().to_path_buf());
-        let copy = copy_name(&main_dir, &source.path, index);
+    let copies = spec_copies(compiled);
+    for ((_, source), copy) in compiled.sources.iter().zip(copies) {
         let target = dir.join(&copy);
         if let Some(parent) = target.parent() {
             std::fs::create_dir_all(parent)
@@ -82,19 +105,25 @@ pub fn save_spec(
         fingerprint: compiled.program.fingerprint(),
         weight_scales: compiled.options.weight_scales.clone(),
         files,
+        aliases: compiled.aliases.clone(),
     };
     let json = serde_json::to_string_pretty(&record).expect("a manifest serialises");
-    let manifest = dir.join("manifest.json");
+    let manifest = dir.join(MANIFEST);
     pbrsc_files::write_atomic(&manifest, json.as_bytes())
         .map_err(|e| RunError::io(format!("cannot write {}", manifest.display()), e))?;
     Ok(record)
 }
 
+/// A spec copy or manifest, bounded as every input is.
+fn read_text(path: &Path) -> Result<String, RunError> {
+    pbrsc_files::read_text(path, pbrsc_files::TEXT_LIMIT, "a spec file")
+        .map_err(|e| RunError::io(format!("cannot read {}", path.display()), e.into()))
+}
+
 /// Compiles the copies in `dir` and checks they give the recorded program.
 pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
-    let manifest = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&manifest)
-        .map_err(|e| RunError::io(format!("cannot read {}", manifest.display()), e))?;
+    let manifest = dir.join(MANIFEST);
+    let text = read_text(&manifest)?;
     let record: SpecRecord = serde_json::from_str(&text).map_err(|source| RunError::Json {
         what: format!("{} is not a spec manifest", manifest.display()),
         source,
@@ -102,9 +131,10 @@ pub fn load_spec(dir: &Path) -> Result<(Compiled, SpecRecord), RunError> {
     let mut loader = MemoryLoader::default();
     for file in &record.files {
         let copy = dir.join(&file.copy);
-        let text = std::fs::read_to_string(&copy)
-            .map_err(|e| RunError::io(format!("cannot read {}", copy.display()), e))?;
-        loader = loader.with(file.path.clone(), text);
+        loader = loader.with(file.path.clone(), read_text(&copy)?);
+    }
+    for alias in &record.aliases {
+        loader = loader.with_alias(alias.path.clone(), alias.file.clone());
     }
     let shaping = match record.shaping.as_deref() {
         None => None,

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use super::events::EventsWriter;
 use super::metrics::MetricsWriter;
-use super::spec::save_spec;
+use super::spec::{load_spec, save_spec, spec_copies};
 use super::verify::{older_checkpoints_hint, verify_checkpoint};
 use super::{MetricsRow, RunConfig, RunError, RunFolder, Which};
 use crate::SpecEnv;
@@ -121,7 +121,12 @@ fn start_new(
     config.check_memory(1)?;
     let root = out.unwrap_or_else(|| default_folder(spec_path, program.variant(), config.seed));
     let (folder, lock) = RunFolder::create(&root)?;
+    // Named in the start's marker before they are written: what it owns.
+    folder.claim(&spec_copies(compiled))?;
     let record = save_spec(&folder.spec_dir(), compiled, shaping)?;
+    // A run that trains can be resumed, played and exported: its copies
+    // compile back to its program (or the start stops here, before config.toml).
+    load_spec(&folder.spec_dir())?;
     write(&folder.program_path(), program.dump().as_bytes())?;
     let trainer = Trainer::new(run_env(&config, program)?, &config.ppo, config.seed)
         .map_err(|source| RunError::Train {
@@ -385,12 +390,28 @@ fn tidy_for_resume(folder: &RunFolder, start: u64) -> Result<Vec<String>, RunErr
 }
 
 /// `iter_000012.ckpt` -> `iter_000012.ckpt.discarded`: no longer a
-/// checkpoint of the run (it lies after where the run goes on), but kept.
+/// checkpoint of the run (it lies after where the run goes on), but kept;
+/// never over another set aside before (then `iter_000012.ckpt.2.discarded`, ...).
 fn set_aside(path: &Path) -> Result<(), RunError> {
-    let mut name = path.as_os_str().to_owned();
-    name.push(".discarded");
-    std::fs::rename(path, &name)
-        .map_err(|e| RunError::io(format!("cannot set aside {}", path.display()), e))
+    let fail = |e| RunError::io(format!("cannot set aside {}", path.display()), e);
+    for n in 1..=100_000u32 {
+        let mut name = path.as_os_str().to_owned();
+        if n > 1 {
+            name.push(format!(".{n}"));
+        }
+        name.push(".discarded");
+        let target = std::path::PathBuf::from(name);
+        match std::fs::symlink_metadata(&target) {
+            Ok(_) => continue,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(fail(e)),
+        }
+        // The run's lock is held: nothing else names a file here meanwhile.
+        return std::fs::rename(path, &target).map_err(fail);
+    }
+    Err(fail(std::io::Error::other(
+        "every name to set it aside under is taken",
+    )))
 }
 
 /// The run's env: its config, its program, its env seed.

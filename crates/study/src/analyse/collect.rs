@@ -179,10 +179,9 @@ fn weights(loaded: &LoadedRun) -> Vec<(String, f64)> {
         .collect()
 }
 
-/// The newest checkpoint at or before `iteration`.
+/// The newest checkpoint at or before `iteration`, checked to be the run's.
 fn checkpoint(loaded: &LoadedRun, iteration: u64) -> Result<(u64, PathBuf), StudyError> {
     loaded
-        .folder
         .checkpoint(Which::AtOrBefore(iteration))
         .map_err(|e| StudyError::NoCheckpoint {
             why: pbrsc_run::errors::chain(&e),
