@@ -232,12 +232,16 @@ fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
             return Err(anyhow!("{flag} must be at least 1"));
         }
     }
-    if !(args.poll.is_finite() && args.poll > 0.0) {
-        return Err(anyhow!("--poll must be a positive number of seconds"));
-    }
-    if !(args.probe_seconds.is_finite() && args.probe_seconds > 0.0) || args.probe_envs == 0 {
-        return Err(anyhow!("--probe-envs and --probe-seconds must be positive"));
-    }
+    // Checked as they are used: the poll as a duration, the probe as a
+    // playback (seconds in f32, at most `play`'s 600 s; robots as `play --envs`).
+    use pbrsc_config::{Interval, count, f32_in, f64_in};
+    f64_in("--poll", args.poll, Interval::left_open(0.0, 3600.0))?;
+    f32_in(
+        "--probe-seconds",
+        args.probe_seconds,
+        Interval::left_open(0.0, 600.0),
+    )?;
+    count("--probe-envs", args.probe_envs, 1, super::play::MAX_ENVS)?;
     Ok(seeds_end)
 }
 

@@ -10,7 +10,7 @@ use super::{CliError, Io, ShapingArg, compile_reporting};
 use anyhow::Context;
 use anyhow::anyhow;
 use clap::Args;
-use pbrsc_eval::{Evaluator, read_trajectory, rewards_along};
+use pbrsc_eval::{Evaluator, rewards_of_csv};
 use pbrsc_lang::driver::CompileOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,15 +44,19 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let program = &compiled.program;
     let schema = pbrsc_schema::by_name(program.env())
         .ok_or_else(|| anyhow!("no schema for `{}`", program.env()))?;
+    if let Some(out) = &args.out {
+        pbrsc_run::check_out(out)?;
+    }
     let trajectory_name = args.trajectory.display();
-    let text = std::fs::read_to_string(&args.trajectory)
-        .with_context(|| format!("cannot read `{trajectory_name}`"))?;
+    // A regular file within the data limit, streamed: one row in memory at a time.
+    let file = pbrsc_files::open_input(&args.trajectory, pbrsc_files::DATA_LIMIT, "a trajectory")
+        .map_err(|e| anyhow!("cannot read `{trajectory_name}`: {e}"))?;
     let mut required = program.signals_read();
     required.extend(schema.lookup("done"));
-    let trajectory = read_trajectory(&text, &schema, &required)
-        .with_context(|| format!("`{trajectory_name}`"))?;
     let mut evaluator = Evaluator::new(program, &schema, 1).map_err(anyhow::Error::new)?;
-    let rows = rewards_along(&mut evaluator, &trajectory.rows, schema.lookup("done"));
+    let input = std::io::BufReader::new(file);
+    let rows = rewards_of_csv(input, &mut evaluator, &schema, &required)
+        .with_context(|| format!("`{trajectory_name}`"))?;
     let names: Vec<&str> = std::iter::once("total")
         .chain(program.terms().iter().map(|t| t.name.as_str()))
         .collect();

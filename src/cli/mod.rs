@@ -211,11 +211,28 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// The error and its causes on one line, a cause its message already says
+/// left out (so that no line reads "X: Y: X: Y").
+fn one_line(error: &CliError) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
 /// `error: what: why` on one line; with `--verbose`, the error and then
 /// each cause on a line of its own.
 fn report(error: &CliError, verbose: bool, err: &mut dyn Write) -> io::Result<()> {
     if !verbose {
-        return writeln!(err, "error: {error:#}");
+        return writeln!(err, "error: {}", one_line(error));
     }
     writeln!(err, "error: {error}")?;
     for cause in error.chain().skip(1) {

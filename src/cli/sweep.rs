@@ -33,11 +33,8 @@ pub struct SweepArgs {
 pub fn run(args: &SweepArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let mut scales = Vec::new();
     for &scale in &args.scales {
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(anyhow!(
-                "--scales: `{scale}` is not a positive finite number"
-            ));
-        }
+        // Checked as the f32 the evaluator multiplies by (1e39 is infinite there).
+        pbrsc_config::f32_in("--scales", scale, pbrsc_config::Interval::POSITIVE)?;
         if scales.contains(&scale) {
             return Err(anyhow!("--scales: `{scale}` is given twice"));
         }

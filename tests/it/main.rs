@@ -17,6 +17,7 @@ mod eval_reference;
 mod events;
 mod export;
 mod fuzz;
+mod hostile;
 mod lang_hostile;
 mod no_alloc;
 mod ownership;

@@ -36,7 +36,8 @@ mod tests;
 pub use codegen::CHUNK;
 pub use fastmath::exp as fast_exp;
 pub use trajectory::{
-    Trajectory, TrajectoryError, read_trajectory, rewards_along, write_trajectory,
+    Trajectory, TrajectoryError, for_each_row, read_trajectory, rewards_along, rewards_of_csv,
+    write_trajectory,
 };
 
 pub use kernels::Isa;

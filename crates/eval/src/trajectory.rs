@@ -107,9 +107,25 @@ pub fn read_trajectory(
     schema: &Schema,
     required: &[SignalId],
 ) -> Result<Trajectory, TrajectoryError> {
+    let mut rows = Vec::new();
+    for_each_row(text.as_bytes(), schema, required, |row| {
+        rows.push(row.clone())
+    })?;
+    Ok(Trajectory { rows })
+}
+
+/// Calls `each` with every row of the CSV `input` in turn, read one at a
+/// time into one batch (so a trajectory of any length takes the memory of
+/// one row); every component of `required` signals must have a column.
+pub fn for_each_row(
+    input: impl std::io::Read,
+    schema: &Schema,
+    required: &[SignalId],
+    mut each: impl FnMut(&SignalBatch),
+) -> Result<(), TrajectoryError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
+        .from_reader(input);
     let headers = match reader.headers() {
         Ok(h) => h.clone(),
         Err(e) => return error(format!("cannot read the header row: {e}")),
@@ -117,14 +133,16 @@ pub fn read_trajectory(
     let columns = read_columns(&headers, schema, required)?;
     // `done` marks the end of an episode: 0 or 1, nothing else.
     let done = schema.lookup("done");
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = match record {
-            Ok(r) => r,
+    let mut row = SignalBatch::new(schema, 1);
+    let mut record = csv::StringRecord::new();
+    let mut n_rows = 0usize;
+    loop {
+        match reader.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
             Err(e) => return error(format!("malformed CSV: {e}")),
-        };
+        }
         let line = record.position().map_or(0, |p| p.line());
-        let mut row = SignalBatch::new(schema, 1);
         for (cell, &(signal, component)) in record.iter().zip(&columns) {
             let is_done = Some(signal) == done;
             let value = read_cell(cell, is_done).map_err(|why| {
@@ -135,12 +153,42 @@ pub fn read_trajectory(
             })?;
             row.set(signal, component, 0, value);
         }
-        rows.push(row);
+        each(&row);
+        n_rows += 1;
     }
-    if rows.is_empty() {
+    if n_rows == 0 {
         return error("the file has a header but no rows: there is no step to evaluate".into());
     }
-    Ok(Trajectory { rows })
+    Ok(())
+}
+
+/// `[total, term...]` for each row of the CSV `input`, streamed: what
+/// [`rewards_along`] gives for the trajectory, without holding it.
+pub fn rewards_of_csv(
+    input: impl std::io::Read,
+    evaluator: &mut Evaluator,
+    schema: &Schema,
+    required: &[SignalId],
+) -> Result<Vec<Vec<f32>>, TrajectoryError> {
+    let done = schema.lookup("done");
+    let mut out = Vec::new();
+    let mut starts_episode = true;
+    for_each_row(input, schema, required, |row| {
+        out.push(reward_row(evaluator, row, starts_episode));
+        starts_episode = done.is_some_and(|d| row.get(d, 0, 0) != 0.0);
+    })?;
+    Ok(out)
+}
+
+/// The rewards of one row, the evaluator reset with it first when it starts an episode.
+fn reward_row(evaluator: &mut Evaluator, row: &SignalBatch, starts_episode: bool) -> Vec<f32> {
+    if starts_episode {
+        evaluator.reset(&[0], row);
+    }
+    let rewards = evaluator.eval(row);
+    let mut values = vec![rewards.total[0]];
+    values.extend_from_slice(rewards.terms);
+    values
 }
 
 /// The column of each header, every `required` component among them, none twice.
@@ -196,13 +244,7 @@ pub fn rewards_along(
     let mut out = Vec::with_capacity(rows.len());
     let mut starts_episode = true;
     for row in rows {
-        if starts_episode {
-            evaluator.reset(&[0], row);
-        }
-        let rewards = evaluator.eval(row);
-        let mut values = vec![rewards.total[0]];
-        values.extend_from_slice(rewards.terms);
-        out.push(values);
+        out.push(reward_row(evaluator, row, starts_episode));
         starts_episode = done.is_some_and(|d| row.get(d, 0, 0) != 0.0);
     }
     out

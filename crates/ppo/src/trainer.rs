@@ -234,7 +234,7 @@ impl<E: VecEnv> Trainer<E> {
         env.load_state(&saved.snapshot.env_state)
             .map_err(|e| CheckpointError::Mismatch {
                 path: path.to_owned(),
-                reason: format!("the env rejected its saved state ({e})"),
+                reason: format!("the env rejected its saved state ({})", causes(&e)),
             })?;
         let mut trainer = Trainer::assemble(
             env,
@@ -690,4 +690,18 @@ fn check_fits(
         )));
     }
     Ok(())
+}
+
+/// An error and its causes, innermost last: `a: b: c`.
+fn causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        let more = cause.to_string();
+        if !text.contains(&more) {
+            text = format!("{text}: {more}");
+        }
+        source = cause.source();
+    }
+    text
 }

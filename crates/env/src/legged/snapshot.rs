@@ -42,6 +42,16 @@ fn config_text(env: &LeggedEnv) -> String {
     toml::to_string(&env.config).expect("a config always serializes")
 }
 
+/// Whether a saved configuration is this env's, but for the thread count
+/// (which changes no bit of a step, so a resume may change it).
+fn same_config(saved: &str, env: &LeggedEnv) -> bool {
+    let Ok(mut config) = toml::from_str::<super::EnvConfig>(saved) else {
+        return false;
+    };
+    config.threads = env.config.threads;
+    toml::to_string(&config).is_ok_and(|text| text == config_text(env))
+}
+
 impl LeggedEnv {
     /// Everything that determines future steps, as bytes (CBOR).
     pub fn save_state(&self) -> Result<Vec<u8>, EnvError> {
@@ -84,7 +94,7 @@ impl LeggedEnv {
                 "saved observations do not match this env".into(),
             ));
         }
-        if saved.config != config_text(self) {
+        if !same_config(&saved.config, self) {
             return Err(EnvError::State(
                 "saved with a different env configuration".into(),
             ));

@@ -90,19 +90,27 @@ pub struct EqualVariances {
 /// more, and some spread within them (all deviations zero leaves F undefined).
 pub fn brown_forsythe(groups: &[Vec<f64>]) -> Option<EqualVariances> {
     use statrs::distribution::{ContinuousCDF, FisherSnedecor};
-    let deviations: Vec<Vec<f64>> = groups
+    // Each group needs two finite values (checked before any median: a
+    // variant without a finite final return has none).
+    let finite: Vec<Vec<f64>> = groups
         .iter()
         .map(|g| {
             let mut finite: Vec<f64> = g.iter().copied().filter(|v| v.is_finite()).collect();
             finite.sort_by(f64::total_cmp);
-            let median = median_of_sorted(&finite);
-            finite.iter().map(|v| (v - median).abs()).collect()
+            finite
+        })
+        .collect();
+    if finite.len() < 2 || finite.iter().any(|f| f.len() < 2) {
+        return None;
+    }
+    let deviations: Vec<Vec<f64>> = finite
+        .iter()
+        .map(|f| {
+            let median = median_of_sorted(f);
+            f.iter().map(|v| (v - median).abs()).collect()
         })
         .collect();
     let k = deviations.len();
-    if k < 2 || deviations.iter().any(|d| d.len() < 2) {
-        return None;
-    }
     let total: usize = deviations.iter().map(Vec::len).sum();
     let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
     let grand = deviations.iter().flatten().sum::<f64>() / total as f64;
@@ -151,6 +159,9 @@ pub fn fisher_greater(a: u64, a_n: u64, b: u64, b_n: u64) -> Option<f64> {
 
 fn median_of_sorted(sorted: &[f64]) -> f64 {
     let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
     if n % 2 == 1 {
         sorted[n / 2]
     } else {
@@ -281,6 +292,9 @@ mod tests {
     fn brown_forsythe_needs_two_groups_of_two_with_spread() {
         assert!(brown_forsythe(&[vec![1.0, 2.0]]).is_none());
         assert!(brown_forsythe(&[vec![1.0, 2.0], vec![3.0]]).is_none());
+        // A group without a finite value (a variant with no final return).
+        assert!(brown_forsythe(&[vec![1.0, 2.0], vec![f64::NAN]]).is_none());
+        assert!(brown_forsythe(&[vec![1.0, 2.0], vec![]]).is_none());
         assert!(brown_forsythe(&[vec![1.0, 1.0], vec![2.0, 2.0]]).is_none());
         // Equal spreads around different centres: F = 0, p = 1.
         let same = brown_forsythe(&[vec![0.0, 1.0, 2.0], vec![10.0, 11.0, 12.0]]).unwrap();
