@@ -610,12 +610,12 @@ fn bad_input_is_refused_before_any_work() {
     refused(
         &with(&["--term", "height", "--scales", "0,1"]),
         None,
-        "`0` is not a positive",
+        "invalid setting `--scales`: must be a finite number > 0, found 0",
     );
     refused(
         &with(&["--term", "height", "--scales", "-1"]),
         None,
-        "`-1` is not a positive",
+        "invalid setting `--scales`: must be a finite number > 0, found -1",
     );
     refused(
         &with(&["--term", "height", "--scales", "2,2"]),
