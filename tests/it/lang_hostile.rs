@@ -145,12 +145,19 @@ fn the_emitted_module_imports_whatever_the_names_and_takes_a_first_reset_of_all_
     std::fs::create_dir(&dir).unwrap();
     let path = dir.join("q.reward");
     std::fs::write(&path, "env humanoid\nreward q\u{307}_pen 1 z/1 m\n").unwrap();
-    let module = scratch.path("m.py");
-    let p = str_of(&path);
-    pbrsc_ok(&["compile", p, "--emit", "python", "--out", str_of(&module)]);
+    // A relative path, so that the module's docstring and SPEC name it whole.
+    let relative = "odd\\N\u{7f}dir/q.reward";
+    assert!(path.ends_with(relative));
+    let out = command(&["compile", relative, "--emit", "python", "--out", "m.py"])
+        .current_dir(&scratch.0)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let script = r#"
 import numpy as np
 assert m.TERMS == ("q\u0307_pen",), m.TERMS
+assert m.SPEC == "odd\\N\x7fdir/q.reward", m.SPEC
+assert "odd\\N\x7fdir" in m.__doc__, m.__doc__[:200]
 n = 3
 signals = {name: np.full((n, w), 0.5, dtype=np.float32) for name, w in m.SIGNALS.items()}
 r = m.Reward(n)

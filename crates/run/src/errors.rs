@@ -38,4 +38,17 @@ mod tests {
             "cannot read config.toml: no such file"
         );
     }
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read config.toml: {0}")]
+    struct Repeats(#[source] std::io::Error);
+
+    #[test]
+    fn a_cause_the_message_already_says_is_not_said_again() {
+        let inner = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        assert_eq!(
+            chain(&Repeats(inner)),
+            "cannot read config.toml: no such file"
+        );
+    }
 }
