@@ -299,8 +299,23 @@ fn gunzip(bytes: Vec<u8>) -> std::io::Result<Vec<u8>> {
         return Ok(bytes);
     }
     let mut out = Vec::new();
-    flate2::read::GzDecoder::new(bytes.as_slice()).read_to_end(&mut out)?;
+    // Unzipped no further than the limit of a record read as it is.
+    let limit = pbrsc_files::LOG_LIMIT;
+    flate2::read::GzDecoder::new(bytes.as_slice())
+        .take(limit + 1)
+        .read_to_end(&mut out)?;
+    if out.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "it unzips to more than {limit} bytes, the limit for a study record"
+        )));
+    }
     Ok(out)
+}
+
+/// A record file's bytes: a regular file within the limit for records.
+fn record_bytes(path: &Path) -> Result<Vec<u8>, StudyError> {
+    pbrsc_files::read_input(path, pbrsc_files::LOG_LIMIT, "a study record")
+        .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e.into()))
 }
 
 /// Parses a record file's bytes, of either format.
@@ -381,9 +396,7 @@ pub(crate) fn read_record(
     let Some(path) = existing_record(records, run) else {
         return Ok(None);
     };
-    let bytes = std::fs::read(&path)
-        .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e))?;
-    let record = decode(&path, bytes)?;
+    let record = decode(&path, record_bytes(&path)?)?;
     if let Some(why) = mismatch(&record, run, target, probe) {
         return Err(StudyError::ForeignRecord { path, why });
     }
@@ -454,11 +467,7 @@ pub fn compact_records(records: &Path) -> Result<Vec<PathBuf>, StudyError> {
 }
 
 fn compact_record(path: &Path) -> Result<PathBuf, StudyError> {
-    let read = |path: &Path| {
-        std::fs::read(path)
-            .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e))
-    };
-    let record = decode(path, read(path)?)?;
+    let record = decode(path, record_bytes(path)?)?;
     let bytes = encode(&record);
     let back = decode(path, bytes.clone())?;
     let same_format = Record {

@@ -89,9 +89,10 @@ pub(crate) fn check_consistent(run: &PlannedRun) -> Result<(), StudyError> {
     Ok(())
 }
 
+/// A run's config.toml or manifest: a regular file within the text limit.
 fn read(path: &Path) -> Result<String, StudyError> {
-    fs::read_to_string(path)
-        .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e))
+    pbrsc_files::read_text(path, pbrsc_files::TEXT_LIMIT, "a run's settings")
+        .map_err(|e| StudyError::io(format!("cannot read {}", path.display()), e.into()))
 }
 
 /// One bench or sweep at a time per study folder: an OS lock on `OUT/.lock`
