@@ -242,6 +242,17 @@ fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
         Interval::left_open(0.0, 600.0),
     )?;
     count("--probe-envs", args.probe_envs, 1, super::play::MAX_ENVS)?;
+    // A job's threads are its runs' `env.threads` (at most 256); nice(1) takes -20..=19.
+    if let Some(n) = args.threads_per_job {
+        count("--threads-per-job", n, 1, 256)?;
+    }
+    if let Some(n) = args.nice {
+        pbrsc_config::rule(
+            (-20..=19).contains(&n),
+            "--nice",
+            format!("must be in -20..=19 (nice's range), found {n}"),
+        )?;
+    }
     Ok(seeds_end)
 }
 

@@ -77,6 +77,13 @@ fn numbers_finite_as_f64_but_not_as_f32_are_refused_naming_where() {
     args.extend(TINY_RUN);
     refused(&args, "--probe-seconds");
     assert!(!out.exists(), "a refused bench made {}", out.display());
+    for (flag, value) in [("--threads-per-job", "100000"), ("--nice", "100000")] {
+        let mut args = vec!["bench", "specs/shaped.reward", "--out", str_of(&out)];
+        args.extend(["--seeds", "1", "--variants", "pbrs", flag, value]);
+        args.extend(TINY_RUN);
+        refused(&args, flag);
+        assert!(!out.exists(), "a refused bench made {}", out.display());
+    }
     let run = scratch.path("run");
     let args = tiny_train("specs/pbrs.reward", &run, &["--set", "ppo.gamma=1e-320"]);
     refused(&args, "ppo.gamma");

@@ -10,6 +10,8 @@
 //!    events.out.tfevents.pbrsc   the same figures for TensorBoard (`events.rs`)
 //!    checkpoints/       iter_000050.ckpt ... (the newest `keep_checkpoints`, and the last)
 //!    log.txt            what happened, in words
+//!    .pbrsc-start       what the start wrote before config.toml (`owned.rs`)
+//!    .lock              the writer's lock
 //! ```
 //!
 //! A run folder is self-contained: `play`, `plot`, `--resume` and the study
