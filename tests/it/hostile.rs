@@ -229,3 +229,19 @@ fn an_edited_thread_count_does_not_block_a_resume() {
     let r = str_of(&run);
     pbrsc_ok(&["train", "--resume", r, "--iterations", "2", "--no-progress"]);
 }
+
+#[test]
+fn a_resume_that_fails_names_its_checkpoint_once() {
+    let scratch = Scratch::new("hostile-once");
+    let (r1, r2) = (scratch.path("r1"), scratch.path("r2"));
+    let other = scratch.path("w.reward");
+    std::fs::write(&other, "env humanoid\nreward a 1 z/1 m\n").unwrap();
+    pbrsc_ok(&tiny_train("specs/pbrs.reward", &r1, &[]));
+    pbrsc_ok(&tiny_train(str_of(&other), &r2, &[]));
+    // Same settings, another program: the trainer refuses it.
+    let name = "checkpoints/iter_000001.ckpt";
+    std::fs::copy(r2.join(name), r1.join(name)).unwrap();
+    let resume = ["train", "--resume", str_of(&r1), "--iterations", "2"];
+    let err = refused(&resume, "does not fit this run");
+    assert_eq!(err.matches("iter_000001.ckpt").count(), 1, "{err}");
+}

@@ -353,9 +353,17 @@ fn resumed_trainer(
     let env = run_env(config, program)?;
     let trainer = match &start.checkpoint {
         Some(path) => {
-            Trainer::resume(env, path, fingerprint).map_err(|source| RunError::Train {
-                what: format!("cannot resume from {}", path.display()),
-                source,
+            Trainer::resume(env, path, fingerprint).map_err(|source| {
+                // The checkpoint named once: by the cause when it names it.
+                let named = source.to_string().contains(&path.display().to_string());
+                RunError::Train {
+                    what: if named {
+                        "cannot resume".into()
+                    } else {
+                        format!("cannot resume from {}", path.display())
+                    },
+                    source,
+                }
             })?
         }
         None => Trainer::new(env, &config.ppo, config.seed)
