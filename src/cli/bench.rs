@@ -232,11 +232,26 @@ fn check_flags(args: &StudyArgs) -> Result<u64, CliError> {
             return Err(anyhow!("{flag} must be at least 1"));
         }
     }
-    if !(args.poll.is_finite() && args.poll > 0.0) {
-        return Err(anyhow!("--poll must be a positive number of seconds"));
+    // Checked as they are used: the poll as a duration, the probe as a
+    // playback (seconds in f32, at most `play`'s 600 s; robots as `play --envs`).
+    use pbrsc_config::{Interval, count, f32_in, f64_in};
+    f64_in("--poll", args.poll, Interval::left_open(0.0, 3600.0))?;
+    f32_in(
+        "--probe-seconds",
+        args.probe_seconds,
+        Interval::left_open(0.0, 600.0),
+    )?;
+    count("--probe-envs", args.probe_envs, 1, super::play::MAX_ENVS)?;
+    // A job's threads are its runs' `env.threads` (at most 256); nice(1) takes -20..=19.
+    if let Some(n) = args.threads_per_job {
+        count("--threads-per-job", n, 1, 256)?;
     }
-    if !(args.probe_seconds.is_finite() && args.probe_seconds > 0.0) || args.probe_envs == 0 {
-        return Err(anyhow!("--probe-envs and --probe-seconds must be positive"));
+    if let Some(n) = args.nice {
+        pbrsc_config::rule(
+            (-20..=19).contains(&n),
+            "--nice",
+            format!("must be in -20..=19 (nice's range), found {n}"),
+        )?;
     }
     Ok(seeds_end)
 }

@@ -11,8 +11,12 @@ pub fn chain(error: &dyn Error) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
     while let Some(cause) = source {
-        text.push_str(": ");
-        text.push_str(&cause.to_string());
+        // A cause the message already says is not said again.
+        let part = cause.to_string();
+        if !text.contains(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
         source = cause.source();
     }
     text
@@ -31,6 +35,19 @@ mod tests {
         let inner = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
         assert_eq!(
             chain(&Outer(inner)),
+            "cannot read config.toml: no such file"
+        );
+    }
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read config.toml: {0}")]
+    struct Repeats(#[source] std::io::Error);
+
+    #[test]
+    fn a_cause_the_message_already_says_is_not_said_again() {
+        let inner = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        assert_eq!(
+            chain(&Repeats(inner)),
             "cannot read config.toml: no such file"
         );
     }

@@ -40,48 +40,81 @@ pub fn read_robot_file(path: &Path) -> Result<EnvConfig, RunError> {
     robot_file::load_file(path).map_err(RunError::from)
 }
 
-/// Copies the robot's URDF and collision meshes into `run/robot/` and points
-/// `env` at the copy, relative to the run folder. A built-in robot (no URDF
-/// file) is left as it is: pbrsc carries it.
-pub fn save_robot(run: &Path, env: &mut EnvConfig) -> Result<(), RunError> {
-    let Some(urdf) = env.robot.urdf.clone() else {
-        return Ok(());
-    };
-    let urdf = env.robot.locate(&urdf);
-    let options = pbrsc_sim::urdf::LoadOptions {
-        package_dirs: (env.robot.packages.iter())
-            .map(|(name, dir)| (name.clone(), env.robot.locate(dir)))
-            .collect(),
-        ..Default::default()
-    };
-    let meshes =
-        pbrsc_sim::urdf::collision_mesh_files(&urdf, &options).map_err(|e| RunError::Env {
-            what: format!("{}: the robot's meshes", urdf.display()),
-            source: Box::new(EnvError::Robot(e)),
+/// The copy of a robot a run keeps: its files (relative to the run folder)
+/// read and renamed in memory, written only once the start has claimed them.
+pub struct RobotCopy {
+    files: Vec<(PathBuf, Vec<u8>)>,
+    urdf: PathBuf,
+}
+
+impl RobotCopy {
+    /// The robot's URDF and collision meshes as the run's `robot/` will hold
+    /// them (the URDF's mesh names pointing at the copies); `None` for a
+    /// built-in robot (no URDF file: pbrsc carries it).
+    pub fn plan(env: &EnvConfig) -> Result<Option<RobotCopy>, RunError> {
+        let Some(urdf) = env.robot.urdf.clone() else {
+            return Ok(None);
+        };
+        let urdf = env.robot.locate(&urdf);
+        let options = pbrsc_sim::urdf::LoadOptions {
+            package_dirs: (env.robot.packages.iter())
+                .map(|(name, dir)| (name.clone(), env.robot.locate(dir)))
+                .collect(),
+            ..Default::default()
+        };
+        let meshes = pbrsc_sim::urdf::collision_mesh_files(&urdf, &options).map_err(|e| {
+            RunError::Env {
+                what: format!("{}: the robot's meshes", urdf.display()),
+                source: Box::new(EnvError::Robot(e)),
+            }
         })?;
-    let mut text = std::fs::read_to_string(&urdf)
-        .map_err(|e| RunError::io(format!("cannot read {}", urdf.display()), e))?;
-    let dir = run.join(ROBOT_DIR);
-    let meshes_dir = dir.join("meshes");
-    create(&meshes_dir)?;
-    for (i, (written, file)) in meshes.iter().enumerate() {
-        let name = file
+        let read = |path: &Path| {
+            std::fs::read(path).map_err(|e| RunError::io(format!("cannot read {}", path.display()), e))
+        };
+        let mut text = String::from_utf8(read(&urdf)?).map_err(|_| {
+            RunError::io(
+                format!("cannot read {}", urdf.display()),
+                io::Error::other("it is not UTF-8"),
+            )
+        })?;
+        let dir = Path::new(ROBOT_DIR);
+        let mut files = Vec::new();
+        for (i, (written, file)) in meshes.iter().enumerate() {
+            let name = file
+                .file_name()
+                .map_or_else(|| format!("mesh{i}"), |n| n.to_string_lossy().into_owned());
+            let copy = format!("meshes/{i:03}-{name}");
+            files.push((dir.join(&copy), read(file)?));
+            text = rename_mesh(&text, written, &copy);
+        }
+        let urdf_name = urdf
             .file_name()
-            .map_or_else(|| format!("mesh{i}"), |n| n.to_string_lossy().into_owned());
-        let copy = format!("meshes/{i:03}-{name}");
-        let bytes = std::fs::read(file)
-            .map_err(|e| RunError::io(format!("cannot read {}", file.display()), e))?;
-        write(&dir.join(&copy), &bytes)?;
-        text = rename_mesh(&text, written, &copy);
+            .map_or_else(|| "robot.urdf".into(), |n| n.to_string_lossy().into_owned());
+        let urdf = dir.join(urdf_name);
+        files.push((urdf.clone(), text.into_bytes()));
+        Ok(Some(RobotCopy { files, urdf }))
     }
-    let urdf_name = urdf
-        .file_name()
-        .map_or_else(|| "robot.urdf".into(), |n| n.to_string_lossy().into_owned());
-    write(&dir.join(&urdf_name), text.as_bytes())?;
-    env.robot.urdf = Some(Path::new(ROBOT_DIR).join(urdf_name));
-    env.robot.packages.clear();
-    env.robot.base = Some(run.to_path_buf());
-    Ok(())
+
+    /// The files the copy writes, relative to the run folder.
+    pub fn claims(&self) -> Vec<PathBuf> {
+        self.files.iter().map(|(path, _)| path.clone()).collect()
+    }
+
+    /// Writes the copy into the run folder `run` and points `env` at it,
+    /// relative to the folder.
+    pub fn write(&self, run: &Path, env: &mut EnvConfig) -> Result<(), RunError> {
+        for (rel, bytes) in &self.files {
+            let path = run.join(rel);
+            if let Some(parent) = path.parent() {
+                create(parent)?;
+            }
+            write(&path, bytes)?;
+        }
+        env.robot.urdf = Some(self.urdf.clone());
+        env.robot.packages.clear();
+        env.robot.base = Some(run.to_path_buf());
+        Ok(())
+    }
 }
 
 /// `text` with every `filename` attribute equal to `from` set to `to`.

@@ -50,6 +50,11 @@ pub fn write_sim_to_sim(
     let timeconst = 2.0 * env.sim.dt;
     let stiff = robot.mjcf(env, Some([timeconst, 1.0]));
     let default = robot.mjcf(env, None);
+    // Each file a regular file or a new path, and none of a run folder's:
+    // checked for all before any is written.
+    for name in FILES {
+        crate::check_out(&dir.join(name))?;
+    }
     std::fs::create_dir_all(dir)
         .map_err(|e| RunError::io(format!("cannot create {}", dir.display()), e))?;
     for (name, bytes) in FILES.iter().zip([

@@ -80,6 +80,8 @@ codes! {
     BadFunction         "E0034" Error   "a user function defined twice, with a repeated parameter, or recursive",
     StateShape          "E0035" Error   "a `state` whose shape depends on itself",
     BadRobotFile        "E0036" Error   "the robot file an `env` line names cannot be used",
+    InlineLimit         "E0040" Error   "user functions that inline to more than the limit",
+    ReservedTermName    "E0041" Error   "a term named after a column pbrsc writes beside the terms",
     ReduceOverRows      "E0042" Error   "a reduction over the rows of several bodies at once",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
