@@ -323,6 +323,11 @@ fn bad_robot_files_are_errors_naming_the_file_line_and_key() {
     refused(&TOY_ROBOT.replace("kd = 0.5\n", ""), "control.kd");
     refused(&TOY_ROBOT.replace("toy.urdf", "gone.urdf"), "gone.urdf");
     refused(&TOY_ROBOT.replace("[reset]", "[rest]"), "rest");
+    // A URDF that is a device, read without end were it not refused.
+    refused(
+        &TOY_ROBOT.replace("toy.urdf", "/dev/zero"),
+        "not a regular file",
+    );
     // A missing mesh, and a robot file that is not there at all.
     let scratch = Scratch::new("robot-bad-mesh");
     write_toy(&scratch.0, TOY_ROBOT);

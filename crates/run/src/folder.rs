@@ -130,11 +130,7 @@ impl RunFolder {
     /// Records in the start's marker that the start writes the fixed start
     /// files, `spec_files` (relative to `spec/`) and `others` (relative to
     /// the folder: the robot's copy), before it writes them.
-    pub(crate) fn claim(
-        &self,
-        spec_files: &[PathBuf],
-        others: &[PathBuf],
-    ) -> Result<(), RunError> {
+    pub(crate) fn claim(&self, spec_files: &[PathBuf], others: &[PathBuf]) -> Result<(), RunError> {
         let mut claims: Vec<PathBuf> = START_FILES.iter().map(PathBuf::from).collect();
         claims.push(PathBuf::from("spec/manifest.json"));
         claims.extend(spec_files.iter().map(|f| Path::new("spec").join(f)));

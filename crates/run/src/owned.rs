@@ -83,7 +83,13 @@ pub fn foreign_entries(root: &Path) -> Result<Vec<String>, RunError> {
         }
     }
     walk(root, Path::new("spec"), &claims, false, &mut foreign)?;
-    walk(root, Path::new(super::robots::ROBOT_DIR), &claims, false, &mut foreign)?;
+    walk(
+        root,
+        Path::new(super::robots::ROBOT_DIR),
+        &claims,
+        false,
+        &mut foreign,
+    )?;
     // A start writes no checkpoint, but a killed write of one leaves a temporary.
     walk(root, Path::new("checkpoints"), &[], true, &mut foreign)?;
     foreign.sort();

@@ -62,14 +62,14 @@ impl RobotCopy {
                 .collect(),
             ..Default::default()
         };
-        let meshes = pbrsc_sim::urdf::collision_mesh_files(&urdf, &options).map_err(|e| {
-            RunError::Env {
+        let meshes =
+            pbrsc_sim::urdf::collision_mesh_files(&urdf, &options).map_err(|e| RunError::Env {
                 what: format!("{}: the robot's meshes", urdf.display()),
                 source: Box::new(EnvError::Robot(e)),
-            }
-        })?;
+            })?;
         let read = |path: &Path| {
-            std::fs::read(path).map_err(|e| RunError::io(format!("cannot read {}", path.display()), e))
+            std::fs::read(path)
+                .map_err(|e| RunError::io(format!("cannot read {}", path.display()), e))
         };
         let mut text = String::from_utf8(read(&urdf)?).map_err(|_| {
             RunError::io(

@@ -9,10 +9,10 @@ use std::time::Instant;
 use super::events::EventsWriter;
 use super::metrics::MetricsWriter;
 use super::spec::{load_spec, save_spec, spec_copies};
-use crate::robots::RobotCopy;
 use super::verify::{older_checkpoints_hint, verify_checkpoint};
 use super::{MetricsRow, RunConfig, RunError, RunFolder, Which};
 use crate::SpecEnv;
+use crate::robots::RobotCopy;
 use pbrsc_env::LeggedEnv;
 use pbrsc_files::FileLock;
 use pbrsc_lang::Shaping;
@@ -128,7 +128,10 @@ fn start_new(
     // Named in the start's marker before they are written: what it owns.
     folder.claim(
         &spec_copies(compiled),
-        &robot_copy.as_ref().map(RobotCopy::claims).unwrap_or_default(),
+        &robot_copy
+            .as_ref()
+            .map(RobotCopy::claims)
+            .unwrap_or_default(),
     )?;
     if let Some(copy) = &robot_copy {
         copy.write(folder.root(), &mut config.env)?;

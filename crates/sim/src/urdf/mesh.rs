@@ -154,12 +154,16 @@ impl<'a> Meshes<'a> {
 }
 
 /// Reads a mesh file's vertices and returns its convex hull's.
+/// The largest mesh file read (a CAD collision mesh is a few MB).
+const MAX_MESH_BYTES: u64 = 256 << 20;
+
 fn read_hull(element: &str, file: &Path) -> Result<Vec<[f64; 3]>, SimError> {
     let fail =
         |message: String| SimError::urdf(element, format!("mesh `{}`: {message}", file.display()));
     let extension = (file.extension().and_then(|e| e.to_str()))
         .unwrap_or("")
         .to_ascii_lowercase();
+    super::bounded_file(file, MAX_MESH_BYTES).map_err(fail)?;
     let vertices = match extension.as_str() {
         "stl" => read_stl(file).map_err(|e| fail(format!("not a readable STL file: {e}")))?,
         "obj" => read_obj(file).map_err(|e| fail(format!("not a readable OBJ file: {e}")))?,

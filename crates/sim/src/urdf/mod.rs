@@ -67,8 +67,29 @@ pub fn load_urdf(path: &Path) -> Result<RobotModel, SimError> {
     load_urdf_with(path, &LoadOptions::default())
 }
 
+/// The largest URDF read.
+const MAX_URDF_BYTES: u64 = 16 << 20;
+
+/// `path` is a regular file of at most `limit` bytes (never a device or a
+/// FIFO that would be read without end), or why not.
+pub(crate) fn bounded_file(path: &Path, limit: u64) -> Result<(), String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read it: {e}"))?;
+    if !meta.is_file() {
+        return Err("it is not a regular file".into());
+    }
+    if meta.len() > limit {
+        return Err(format!(
+            "it is {} bytes, more than the {limit} read",
+            meta.len()
+        ));
+    }
+    Ok(())
+}
+
 /// Reads and checks a URDF file with `options`.
 pub fn load_urdf_with(path: &Path, options: &LoadOptions) -> Result<RobotModel, SimError> {
+    bounded_file(path, MAX_URDF_BYTES)
+        .map_err(|why| SimError::urdf("file", why).in_file(path.to_path_buf()))?;
     let text = std::fs::read_to_string(path).map_err(|e| {
         SimError::urdf("file", format!("cannot read it: {e}")).in_file(path.to_path_buf())
     })?;
@@ -83,6 +104,8 @@ pub fn collision_mesh_files(
     path: &Path,
     options: &LoadOptions,
 ) -> Result<Vec<(String, PathBuf)>, SimError> {
+    bounded_file(path, MAX_URDF_BYTES)
+        .map_err(|why| SimError::urdf("file", why).in_file(path.to_path_buf()))?;
     let text = std::fs::read_to_string(path).map_err(|e| {
         SimError::urdf("file", format!("cannot read it: {e}")).in_file(path.to_path_buf())
     })?;
