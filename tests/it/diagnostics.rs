@@ -69,8 +69,8 @@ fn the_corpus_uses_every_code() {
 }
 
 #[test]
-fn architecture_lists_every_code_with_its_summary() {
-    let doc = std::fs::read_to_string("ARCHITECTURE.md").unwrap();
+fn the_codes_index_lists_every_code_with_its_summary() {
+    let doc = std::fs::read_to_string("docs/diagnostics.md").unwrap();
     let rows: Vec<&str> = doc
         .lines()
         .filter(|l| l.starts_with("| E0") || l.starts_with("| W0"))
