@@ -21,6 +21,7 @@ mod ports;
 mod props;
 mod python_reward;
 mod robots;
+mod robots_shipped;
 mod sim_joints;
 mod spec_env;
 mod specs;

@@ -3,15 +3,16 @@
 //! rewards for every spec in `specs/` and `examples/` and every variant; the
 //! command's bad input is a clear error that writes nothing.
 
-use crate::support::batch::random_batch;
+use crate::support::batch::random_batch_of;
 use crate::support::binary::{Scratch, pbrsc, pbrsc_ok, str_of, text};
 use crate::support::files::reward_files;
 use crate::support::python::run_python;
 use pbrsc_eval::Evaluator;
 use pbrsc_lang::Shaping;
-use pbrsc_lang::driver::{CompileOptions, compile_file};
+use pbrsc_lang::driver::{CompileOptions, compile_with};
 use pbrsc_python::{ModuleInfo, emit_python};
-use pbrsc_schema::{SignalBatch, humanoid};
+use pbrsc_run::robots::RobotLoader;
+use pbrsc_schema::SignalBatch;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
@@ -76,7 +77,9 @@ fn job(dir: &Path, spec: &Path, shaping: Shaping, seed: u64) -> Job {
         shaping: Some(shaping),
         weight_scales: vec![],
     };
-    let compiled = compile_file(spec, &options).unwrap_or_else(|f| panic!("{}", f.render_plain()));
+    // Through the loader that reads robot files: a spec's robot is its own.
+    let compiled = compile_with(&RobotLoader, spec, &options)
+        .unwrap_or_else(|f| panic!("{}", f.render_plain()));
     let program = &compiled.program;
     let name = format!(
         "{}-{}",
@@ -88,17 +91,17 @@ fn job(dir: &Path, spec: &Path, shaping: Shaping, seed: u64) -> Job {
         spec: spec.display().to_string(),
     };
     std::fs::write(&module, emit_python(program, &info)).unwrap();
-    let schema = humanoid();
+    let schema = compiled.checked.schema.clone();
     let mut eval = Evaluator::new(program, &schema, N_ENVS).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut batches, mut ops, mut want) = (Vec::new(), Vec::new(), Vec::new());
-    let first = random_batch(&mut rng, N_ENVS, 0.0);
+    let first = random_batch_of(&schema, &mut rng, N_ENVS, 0.0);
     eval.reset_all(&first);
     record(&mut batches, &first);
     ops.push(serde_json::json!("all"));
     let done = schema.lookup("done").unwrap();
     for _ in 0..STEPS {
-        let batch = random_batch(&mut rng, N_ENVS, 0.15);
+        let batch = random_batch_of(&schema, &mut rng, N_ENVS, 0.15);
         let rewards = eval.eval(&batch);
         want.extend_from_slice(rewards.total);
         want.extend_from_slice(rewards.terms);
@@ -108,7 +111,7 @@ fn job(dir: &Path, spec: &Path, shaping: Shaping, seed: u64) -> Job {
             .filter(|&e| batch.get(done, 0, e) != 0.0)
             .collect();
         if !ended.is_empty() {
-            let fresh = random_batch(&mut rng, N_ENVS, 0.0);
+            let fresh = random_batch_of(&schema, &mut rng, N_ENVS, 0.0);
             eval.reset(&ended, &fresh);
             record(&mut batches, &fresh);
             ops.push(serde_json::json!(ended));

@@ -1,7 +1,9 @@
 //! The study's specs and the examples: they compile, and their IR under every variant is pinned.
 
 use crate::support::files::reward_files;
+use pbrsc_lang::driver::compile_with;
 use pbrsc_lang::{CompileOptions, Shaping, compile_file};
+use pbrsc_run::robots::RobotLoader;
 use std::path::Path;
 
 fn stem(path: &Path) -> String {
@@ -44,8 +46,9 @@ fn examples_compile_without_warnings() {
     let files = reward_files("examples");
     assert!(files.len() >= 2);
     for path in &files {
-        let compiled =
-            compile_file(path, &CompileOptions::default()).unwrap_or_else(|f| panic!("{f}"));
+        // Through the loader that reads robot files (examples/go2_walk.reward's).
+        let compiled = compile_with(&RobotLoader, path, &CompileOptions::default())
+            .unwrap_or_else(|f| panic!("{f}"));
         assert!(
             compiled.warnings.is_empty(),
             "{}",

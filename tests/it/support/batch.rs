@@ -1,19 +1,29 @@
-//! Random but plausible signal batches of the humanoid, seeded: the one
-//! helper the evaluator's integration tests draw signals from.
+//! Random but plausible signal batches of the humanoid (or of any robot's
+//! schema), seeded: the one helper the evaluator's integration tests draw
+//! signals from.
 //!
 //! Flags are 0 or 1, limits bracket the positions and torques so that
 //! limit terms are sometimes active, commands are sometimes zero, and a
 //! foot is in contact (a force) or not (no force) about half the time.
 
-use pbrsc_schema::{SignalBatch, SignalId, humanoid};
+use pbrsc_schema::{Schema, SignalBatch, SignalId, humanoid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 /// A batch of `n_envs` envs; each env's episode ends with `done_rate`
 /// (half of them by failure, half by time-out).
 pub fn random_batch(rng: &mut ChaCha8Rng, n_envs: usize, done_rate: f64) -> SignalBatch {
-    let schema = humanoid();
-    let mut b = SignalBatch::new(&schema, n_envs);
+    random_batch_of(&humanoid(), rng, n_envs, done_rate)
+}
+
+/// As [`random_batch`], of the robot whose schema is `schema`.
+pub fn random_batch_of(
+    schema: &Schema,
+    rng: &mut ChaCha8Rng,
+    n_envs: usize,
+    done_rate: f64,
+) -> SignalBatch {
+    let mut b = SignalBatch::new(schema, n_envs);
     let id = |n: &str| schema.lookup(n).unwrap();
     for (i, s) in schema.signals.iter().enumerate() {
         let signal = SignalId(i as u32);
