@@ -99,7 +99,7 @@ fn stands(path: &str, up_s: f32, settle: f32) {
     for step in 0..steps {
         env.step(&zeros);
         let signals = env.signals();
-        for e in 0..env.n_envs() {
+        for (e, halfway) in halfway.iter_mut().enumerate() {
             let base = env.base_state(e);
             let z = base.position.z;
             assert!(z.is_finite() && z < height + 0.02, "{path}: z {z}");
@@ -123,7 +123,7 @@ fn stands(path: &str, up_s: f32, settle: f32) {
                 "{path}: env {e} ended at step {step}, z {z}"
             );
             if step + 1 == up / 2 {
-                halfway[e] = z;
+                *halfway = z;
             }
             if step + 1 == up {
                 assert!(
@@ -131,9 +131,8 @@ fn stands(path: &str, up_s: f32, settle: f32) {
                     "{path}: env {e} sank to {z} m (reset {height} m)"
                 );
                 assert!(
-                    (z - halfway[e]).abs() < 0.02,
-                    "{path}: env {e} still moving: {} -> {z} m",
-                    halfway[e]
+                    (z - *halfway).abs() < 0.02,
+                    "{path}: env {e} still moving: {halfway} -> {z} m"
                 );
                 let up = base.rotation.inverse() * rapier3d::prelude::Vector::new(0.0, 0.0, 1.0);
                 assert!(up.z > 0.98, "{path}: env {e} tilted, up {up:?}");
