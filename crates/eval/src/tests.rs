@@ -4,6 +4,7 @@
 
 use super::*;
 use pbrsc_lang::Shaping;
+use pbrsc_lang::diag::Code as DiagCode;
 use pbrsc_lang::driver::{CompileOptions, compile_source};
 use pbrsc_schema::humanoid;
 use rand::SeedableRng;
@@ -173,7 +174,8 @@ fn bits_over_steps(evaluator: &mut Evaluator, batches: &[SignalBatch]) -> (Vec<u
     (bits, evaluator.save_state())
 }
 
-/// The programs of `specs/` and `examples/` in every form, and the every-op one.
+/// The programs of `specs/` and `examples/` in every form (those for the
+/// humanoid), and the every-op one.
 fn every_program() -> Vec<(String, pbrsc_lang::ir::Program)> {
     let every_op = compile_source(
         "every_op.reward",
@@ -194,7 +196,20 @@ fn every_program() -> Vec<(String, pbrsc_lang::ir::Program)> {
                     shaping: Some(shaping),
                     ..CompileOptions::default()
                 };
-                let compiled = pbrsc_lang::compile_file(&path, &options).unwrap();
+                let compiled = match pbrsc_lang::compile_file(&path, &options) {
+                    Ok(compiled) => compiled,
+                    // A spec for a robot file's robot (examples/go2_walk.reward):
+                    // only the pbrsc command's loader reads robot files, and
+                    // tests/it runs those specs on their own robot's schema.
+                    Err(f)
+                        if f.diagnostics
+                            .iter()
+                            .all(|d| d.code == DiagCode::BadRobotFile) =>
+                    {
+                        continue;
+                    }
+                    Err(f) => panic!("{f}"),
+                };
                 programs.push((
                     format!("{} ({shaping:?})", path.display()),
                     compiled.program,
