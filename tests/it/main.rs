@@ -26,6 +26,7 @@ mod ports;
 mod props;
 mod python_reward;
 mod robots;
+mod robots_shipped;
 mod sim_joints;
 mod sim_to_sim;
 mod spec_env;
