@@ -21,9 +21,10 @@ rates, reset distribution, feet and terminations. This module reads both and
 
 import json
 import math
-import time
 
 import numpy as np
+
+from mujoco_robot import timed_rollout
 
 
 def load(xml_path, meta_path):
@@ -84,7 +85,6 @@ def measure(model, meta, n_robots, threads, control_steps, repeats, seed=7):
     """Physics robot-steps/s of `mujoco.rollout` over n_robots from reset
     states, random actions in [-1, 1] held for a control step; best, worst."""
     import mujoco
-    from mujoco import rollout
 
     rng = np.random.default_rng(seed)
     data = mujoco.MjData(model)
@@ -93,20 +93,10 @@ def measure(model, meta, n_robots, threads, control_steps, repeats, seed=7):
     for k in range(n_robots):
         reset_state(model, data, meta, rng)
         mujoco.mj_getState(model, data, states[k], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    dec = meta["decimation"]
     actions = rng.uniform(-1.0, 1.0, (n_robots, control_steps, model.nu))
-    controls = np.repeat(targets(meta, actions), dec, axis=1)
-    datas = [mujoco.MjData(model) for _ in range(threads)]
-    nstep = control_steps * dec
-    out = np.zeros((n_robots, nstep, size))
-    rates = []
-    for _ in range(repeats + 1):  # the first builds the thread pool, and warms up
-        start = time.perf_counter()
-        rollout.rollout(model, datas, states, controls, state=out, persistent_pool=threads > 1)
-        rates.append(n_robots * nstep / (time.perf_counter() - start))
-    if threads > 1:
-        rollout.shutdown_persistent_pool()
-    return min(rates[1:]), max(rates[1:])
+    controls = np.repeat(targets(meta, actions), meta["decimation"], axis=1)
+    lo, hi, _ = timed_rollout(model, states, controls, threads, repeats)
+    return lo, hi
 
 
 def _body_forces(model, data, bodies):

@@ -315,21 +315,29 @@ def measure(model, n_robots, threads, control_steps, repeats, seed=7):
     """Physics robot-steps/s of `mujoco.rollout` over n_robots from reset
     states, best and worst of `repeats` rollouts, and the share of robots
     below 0.3 m (fallen) at the end."""
-    import mujoco
-    from mujoco import rollout
-
     rng = np.random.default_rng(seed)
     states = initial_states(model, n_robots, rng)
     controls = random_targets(n_robots, control_steps, rng)
+    lo, hi, out = timed_rollout(model, states, controls, threads, repeats)
+    fallen = float(np.mean(out[:, -1, 1 + 2] < 0.3))  # state = time, qpos...; qpos[2] is z
+    return lo, hi, fallen
+
+
+def timed_rollout(model, states, controls, threads, repeats):
+    """`mujoco.rollout` of `controls` (robots x physics steps x actuators)
+    from `states`, `repeats` times after a warm-up that builds the thread
+    pool: the worst and best robot-steps/s, and the last rollout's states."""
+    import mujoco
+    from mujoco import rollout
+
+    n_robots, nstep = controls.shape[0], controls.shape[1]
     datas = [mujoco.MjData(model) for _ in range(threads)]
-    nstep = control_steps * DECIMATION
     out = np.zeros((n_robots, nstep, states.shape[1]))
     rates = []
-    for _ in range(repeats + 1):  # the first builds the thread pool, and warms up
+    for _ in range(repeats + 1):
         start = time.perf_counter()
         rollout.rollout(model, datas, states, controls, state=out, persistent_pool=threads > 1)
         rates.append(n_robots * nstep / (time.perf_counter() - start))
     if threads > 1:
         rollout.shutdown_persistent_pool()
-    fallen = float(np.mean(out[:, -1, 1 + 2] < 0.3))  # state = time, qpos...; qpos[2] is z
-    return min(rates[1:]), max(rates[1:]), fallen
+    return min(rates[1:]), max(rates[1:]), out

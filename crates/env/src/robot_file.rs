@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use crate::EnvError;
 use crate::legged::{EnvConfig, FootPoint, ObservationBlock, ObservationConfig, PerJoint, Robot};
 use pbrsc_config::line_of;
+use pbrsc_schema::Schema;
 
 /// The largest robot file read: a robot file is a page of settings.
 const MAX_BYTES: u64 = 1 << 20;
@@ -164,9 +165,16 @@ fn has_key(table: &toml::Table, key: &str) -> bool {
     false
 }
 
-/// The settings a robot file's `text` says, over [`generic`]; `dir` is where
-/// its relative paths start. Errors carry the key; [`load`] adds the line.
-fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
+/// The settings a robot file's `text` says, over [`generic`], and the
+/// schema of its robot; `dir` is where its relative paths start, `name` the
+/// robot's name when the file gives none. Errors carry the key; [`load`]
+/// adds the line.
+fn parse(
+    text: &str,
+    dir: &Path,
+    builtin: bool,
+    name: Option<String>,
+) -> Result<(EnvConfig, Schema), EnvError> {
     // Unknown keys and wrong types, as toml reports them (with their line).
     toml::from_str::<EnvConfig>(text).map_err(|e| EnvError::ConfigFile {
         message: e.to_string().trim().to_string(),
@@ -186,6 +194,7 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
         }
     }
     let root_terminates = !has_key(&written, "terminations.contact_links");
+    let named = has_key(&written, "robot.name");
     let mut merged = toml::Table::try_from(generic()).expect("the defaults serialise");
     merge(&mut merged, written);
     let mut config: EnvConfig =
@@ -195,6 +204,9 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
                 message: e.to_string().trim().to_string(),
             })?;
     let robot = &mut config.robot;
+    if let Some(name) = name.filter(|_| !named) {
+        robot.name = name;
+    }
     robot.urdf = robot.urdf.take().map(|p| dir.join(p));
     for path in robot.packages.values_mut() {
         *path = dir.join(&*path);
@@ -210,7 +222,7 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
     if root_terminates {
         config.terminations.contact_links = vec![robot.model.bodies[0].name.clone()];
     }
-    Ok(config)
+    Ok((config, robot.schema))
 }
 
 /// Reads the robot `reference` names: a built-in robot's name, or the path
@@ -219,13 +231,21 @@ fn parse(text: &str, dir: &Path, builtin: bool) -> Result<EnvConfig, EnvError> {
 pub fn load(reference: &str, relative_to: &Path) -> Result<EnvConfig, RobotFileError> {
     if let Some((name, text)) = BUILTIN.iter().find(|(name, _)| *name == reference) {
         let file = PathBuf::from(format!("{name} (built-in)"));
-        return parse(text, Path::new(""), true).map_err(|source| located(file, text, source));
+        return parse(text, Path::new(""), true, None)
+            .map(|(config, _)| config)
+            .map_err(|source| located(file, text, source));
     }
     load_file(&relative_to.join(reference))
 }
 
 /// Reads the robot file at `path` (never a built-in robot, whatever its name).
 pub fn load_file(path: &Path) -> Result<EnvConfig, RobotFileError> {
+    load_file_with_schema(path).map(|(config, _)| config)
+}
+
+/// [`load_file`], and the schema of the robot, which reading the file
+/// builds to check it (so that a caller needs not load the URDF again).
+pub fn load_file_with_schema(path: &Path) -> Result<(EnvConfig, Schema), RobotFileError> {
     let path = path.to_path_buf();
     let text = read(&path).map_err(|source| RobotFileError {
         file: path.clone(),
@@ -233,18 +253,16 @@ pub fn load_file(path: &Path) -> Result<EnvConfig, RobotFileError> {
         source,
     })?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut config = parse(&text, &dir, false).map_err(|e| located(path.clone(), &text, e))?;
-    if !has_key(&text.parse().unwrap_or_default(), "robot.name") {
-        let dir = match dir.as_os_str().is_empty() {
-            true => Path::new("."),
-            false => dir.as_path(),
-        };
-        let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
-        config.robot.name = dir
-            .file_name()
-            .map_or("robot".into(), |n| n.to_string_lossy().into_owned());
-    }
-    Ok(config)
+    // Unnamed, a robot is named after its robot file's folder.
+    let folder = match dir.as_os_str().is_empty() {
+        true => Path::new("."),
+        false => dir.as_path(),
+    };
+    let folder = std::path::absolute(folder).unwrap_or_else(|_| folder.to_path_buf());
+    let name = folder
+        .file_name()
+        .map_or("robot".into(), |n| n.to_string_lossy().into_owned());
+    parse(&text, &dir, false, Some(name)).map_err(|e| located(path.clone(), &text, e))
 }
 
 /// The robot file's text, refusing what is not a regular file or is too large.

@@ -84,24 +84,39 @@ def _order(theirs, ours, what, where, rename):
     return [theirs.index(name) for name in wanted]
 
 
+def _joint_ids(env, asset, entity, where, rename):
+    """The framework's indices of the spec's joints, found once per env and asset."""
+    import torch
+
+    cache = env.__dict__.setdefault("_pbrsc_joint_order", {})
+    if asset not in cache:
+        cache[asset] = torch.as_tensor(
+            _order(entity.joint_names, JOINTS, "joints", where, rename or {}), device=env.device)
+    return cache[asset]
+
+
+def _episode_signals(env):
+    """`dt` and the episode flags, from the framework's termination manager."""
+    import torch
+
+    terms = env.termination_manager
+    return {
+        "dt": lambda: torch.full((env.num_envs,), env.step_dt, device=env.device),
+        "done": lambda: (terms.terminated | terms.time_outs).float(),
+        "timeout": lambda: terms.time_outs.float(),
+        "failed": lambda: terms.terminated.float(),
+    }
+
+
 def mjlab_signals(env, asset="robot", command="twist", base_velocity="com", rename=None, extra=None):
     """The signals of an mjlab `ManagerBasedRlEnv`: the entity `asset`, the
     velocity command `command`; joints mapped onto the spec's by name.
     `base_velocity`: "com" (pbrsc's `v`, the centre of mass) or "link" (the
     base frame's origin, what mjlab's velocity terms read). `extra`: name ->
     function of env, for signals mjlab has no buffer for."""
-    import torch
-
     entity = env.scene[asset]
     data = entity.data
-    cache = env.__dict__.setdefault("_pbrsc_joint_order", {})
-    if asset not in cache:
-        cache[asset] = torch.as_tensor(
-            _order(entity.joint_names, JOINTS, "joints", "mjlab's `%s`" % asset, rename or {}),
-            device=env.device)
-    j = cache[asset]
-    n = env.num_envs
-    terms = env.termination_manager
+    j = _joint_ids(env, asset, entity, "mjlab's `%s`" % asset, rename)
     com = base_velocity == "com"
     known = {
         "z": lambda: data.root_link_pos_w[:, 2],
@@ -119,30 +134,18 @@ def mjlab_signals(env, asset="robot", command="twist", base_velocity="com", rena
         "q_default": lambda: data.default_joint_pos[:, j],
         "tau": lambda: data.qfrc_actuator[:, j],
         "a": lambda: env.action_manager.action[:, j],
-        "dt": lambda: torch.full((n,), env.step_dt, device=env.device),
-        "done": lambda: (terms.terminated | terms.time_outs).float(),
-        "timeout": lambda: terms.time_outs.float(),
-        "failed": lambda: terms.terminated.float(),
+        **_episode_signals(env),
+        **(extra or {}),
     }
-    known.update(extra or {})
-    return _gather(known, env, "mjlab")
+    return _gather(known, "mjlab")
 
 
 def isaaclab_signals(env, asset="robot", command="base_velocity", rename=None, extra=None):
     """The signals of an Isaac Lab manager-based env: the articulation
     `asset`, the velocity command `command`; joints mapped by name."""
-    import torch
-
     art = env.scene[asset]
     data = art.data
-    cache = env.__dict__.setdefault("_pbrsc_joint_order", {})
-    if asset not in cache:
-        cache[asset] = torch.as_tensor(
-            _order(art.joint_names, JOINTS, "joints", "Isaac Lab's `%s`" % asset, rename or {}),
-            device=env.device)
-    j = cache[asset]
-    n = env.num_envs
-    terms = env.termination_manager
+    j = _joint_ids(env, asset, art, "Isaac Lab's `%s`" % asset, rename)
     known = {
         "z": lambda: data.root_pos_w[:, 2],
         "v": lambda: data.root_lin_vel_b,
@@ -161,16 +164,13 @@ def isaaclab_signals(env, asset="robot", command="base_velocity", rename=None, e
         "tau": lambda: data.applied_torque[:, j],
         "tau_max": lambda: data.joint_effort_limits[:, j],
         "a": lambda: env.action_manager.action[:, j],
-        "dt": lambda: torch.full((n,), env.step_dt, device=env.device),
-        "done": lambda: (terms.terminated | terms.time_outs).float(),
-        "timeout": lambda: terms.time_outs.float(),
-        "failed": lambda: terms.terminated.float(),
+        **_episode_signals(env),
+        **(extra or {}),
     }
-    known.update(extra or {})
-    return _gather(known, env, "Isaac Lab")
+    return _gather(known, "Isaac Lab")
 
 
-def _gather(known, env, framework):
+def _gather(known, framework):
     missing = [name for name in SIGNALS if name not in known]
     if missing:
         raise KeyError(
@@ -256,7 +256,7 @@ def mjlab_wire(cfg, signals_fn=None, **params):
 
     class PbrscTerm:
         def __init__(self, cfg, env):
-            self.shared, self.name = _shared(env, fn), cfg.params["term"]
+            self.shared = _shared(env, fn)
 
         def reset(self, env_ids=None):
             self.shared.mark(env_ids)

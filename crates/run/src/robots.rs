@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use crate::RunError;
 pub use pbrsc_env::EnvConfig;
-use pbrsc_env::{EnvError, Robot, robot_file};
+use pbrsc_env::{EnvError, robot_file};
 use pbrsc_lang::driver::{FsLoader, SourceLoader};
 use pbrsc_schema::Schema;
 
@@ -29,9 +29,10 @@ impl SourceLoader for RobotLoader {
     }
 
     fn robot(&self, path: &Path) -> Result<Schema, String> {
-        let config = read_robot_file(path).map_err(|e| crate::errors::chain(&e))?;
-        let robot = Robot::new(&config).map_err(|e| crate::errors::chain(&e))?;
-        Ok(robot.schema)
+        // Reading the file builds its robot once, to check it; its schema is that robot's.
+        robot_file::load_file_with_schema(path)
+            .map(|(_, schema)| schema)
+            .map_err(|e| crate::errors::chain(&e))
     }
 }
 
