@@ -27,6 +27,13 @@ pub(super) const MAX_CORRECTION_SPEED: f64 = 1.0;
 /// could otherwise ask for a Delassus matrix of thousands of rows, so its
 /// buffer is sized for this many.
 pub(super) const MAX_CONTACTS: usize = 128;
+/// The most contacts one shape keeps per step. A convex shape on flat
+/// ground touches over a convex polygon, and forces at its corners span
+/// every wrench the polygon can bear; four well-spread corners, the deepest
+/// among them, bear nearly all of it (MuJoCo's plane-convex collision also
+/// keeps at most four). Without the cap a mesh hull lying flat gives a row
+/// triple per hull vertex, and the Delassus matrix grows with their square.
+pub(super) const MAX_PER_SHAPE: usize = 4;
 /// Joint-limit rows start this close (rad or m) to a limit.
 const LIMIT_MARGIN: f64 = 0.01;
 /// The fastest approach (m/s) a shape's bounding sphere is checked for.
@@ -71,11 +78,18 @@ pub(super) struct Rows {
     /// `1 / D`, per DoF.
     pub mass: Vec<f64>,
     pub inverse_d: Vec<f64>,
+    /// `W` transposed (`n_dofs` rows of `max_rows`): the Delassus matrix
+    /// is built a row at a time from it, every entry of the row at once.
+    w_by_dof: Vec<f64>,
+    max_rows: usize,
 }
 
 impl Rows {
     pub fn new(model: &Model) -> Rows {
-        let contacts = model.n_candidates.min(MAX_CONTACTS);
+        let per_shape: usize = (model.shapes.iter())
+            .map(|shape| shape.n_candidates().min(MAX_PER_SHAPE))
+            .sum();
+        let contacts = per_shape.min(MAX_CONTACTS);
         // Per joint: two limit rows (a range narrower than the margin has
         // both) and a friction row.
         let max_rows = 3 * contacts + 3 * model.n_joints();
@@ -93,6 +107,8 @@ impl Rows {
             impulse: vec![0.0; max_rows],
             mass: vec![0.0; n * n],
             inverse_d: vec![0.0; n],
+            w_by_dof: vec![0.0; n * max_rows],
+            max_rows,
         }
     }
 }
@@ -125,7 +141,13 @@ fn candidates(
     }
     match &shape.kind {
         ShapeKind::Points { points, radius } => {
+            // Heights first (a hull has many points, few of them low); the
+            // same sum as the z of `p + r * local`, so the same bits.
+            let (rz, height) = (r.row(2), base_z + p.z - radius);
             for (k, local) in points.iter().enumerate() {
+                if height + (rz[0] * local.x + rz[1] * local.y + rz[2] * local.z) >= reach {
+                    continue;
+                }
                 let mut point = p + r * local;
                 point.z -= radius;
                 if base_z + point.z < reach {
@@ -206,8 +228,8 @@ pub(super) fn build_rows(
     project(model, config.fixed, ws, v_free, rows);
 }
 
-/// Every candidate that will come within SPECULATIVE this step, in
-/// candidate order.
+/// Every candidate that will come within SPECULATIVE this step, at most
+/// [`MAX_PER_SHAPE`] per shape, in candidate order.
 fn find_touches(
     model: &Model,
     config: &Configuration,
@@ -220,6 +242,7 @@ fn find_touches(
     let reach = SPECULATIVE + MAX_APPROACH * dt;
     for shape in &model.shapes {
         let b = shape.body;
+        let start = touches.len();
         candidates(shape, ws, base_z, reach, |candidate, point| {
             let vz = ws.velocity(b).point_velocity(&point).z;
             let gap = base_z + point.z;
@@ -234,7 +257,94 @@ fn find_touches(
                 });
             }
         });
+        if touches.len() - start > MAX_PER_SHAPE {
+            let kept = spread(&touches[start..]);
+            let mut n = start;
+            for k in kept.into_iter().flatten() {
+                touches[n] = touches[start + k];
+                n += 1;
+            }
+            touches.truncate(n);
+        }
     }
+}
+
+/// Which of one shape's touches to keep (indices ascending, so candidate
+/// order holds). Among the touches within [`SLOP`] of the deepest (those
+/// bearing the load): the deepest, the farthest from it across the ground,
+/// the one spanning the largest triangle with those two, and the one adding
+/// the most area outside that triangle; touches in a line give its two
+/// ends. Slots left go to the deepest of the rest. So a face lying flat
+/// rests on its corners and a rounded foot on its lowest points. Ties go to
+/// the earlier touch, so the choice is the state's alone.
+fn spread(touches: &[Touch]) -> [Option<usize>; MAX_PER_SHAPE] {
+    let xy = |k: usize| (touches[k].point.x, touches[k].point.y);
+    let argmax = |score: &dyn Fn(usize) -> f64| {
+        let mut best = (0, f64::NEG_INFINITY);
+        for k in 0..touches.len() {
+            let s = score(k);
+            if s > best.1 {
+                best = (k, s);
+            }
+        }
+        best
+    };
+    // Twice the signed area of the triangle (a, b, c) on the ground.
+    let cross = |a: (f64, f64), b: (f64, f64), c: (f64, f64)| {
+        (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)
+    };
+    let (first, _) = argmax(&|k| -touches[k].reached);
+    let band = touches[first].reached + SLOP;
+    let in_band = |k: usize, score: f64| {
+        if touches[k].reached <= band {
+            score
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
+    // Below a square micrometre of spread the touches are at one point.
+    const TINY: f64 = 1e-12;
+    let mut kept = [Some(first), None, None, None];
+    let a = xy(first);
+    let (second, far) = argmax(&|k| {
+        let p = xy(k);
+        in_band(k, (p.0 - a.0).powi(2) + (p.1 - a.1).powi(2))
+    });
+    if far > TINY {
+        kept[1] = Some(second);
+        let b = xy(second);
+        let (third, area) = argmax(&|k| in_band(k, cross(a, b, xy(k)).abs()));
+        if area > TINY {
+            kept[2] = Some(third);
+            let c = xy(third);
+            // Counter-clockwise; a point's gain is the area it adds beyond
+            // the edge it lies outside of.
+            let (b, c) = if cross(a, b, c) > 0.0 { (b, c) } else { (c, b) };
+            let (fourth, gain) = argmax(&|k| {
+                let p = xy(k);
+                let outside = [(a, b), (b, c), (c, a)].map(|(u, v)| -cross(u, v, p));
+                in_band(k, outside.into_iter().fold(0.0, f64::max))
+            });
+            if gain > TINY {
+                kept[3] = Some(fourth);
+            }
+        }
+    }
+    for slot in 1..MAX_PER_SHAPE {
+        if kept[slot].is_none() {
+            let taken = kept;
+            let (next, _) = argmax(&|k| {
+                if taken.contains(&Some(k)) {
+                    f64::NEG_INFINITY
+                } else {
+                    -touches[k].reached
+                }
+            });
+            kept[slot] = Some(next);
+        }
+    }
+    kept.sort_unstable_by_key(|k| k.unwrap_or(usize::MAX));
+    kept
 }
 
 /// A contact's three rows: normal, then friction along x and y.
@@ -342,18 +452,86 @@ fn project(model: &Model, fixed: bool, ws: Lane, v_free: &[F64x4], rows: &mut Ro
         let w = &mut rows.w[i * n..(i + 1) * n];
         w.copy_from_slice(jac);
         solve_lt(model, fixed, &rows.mass, support, w);
-    }
-    for i in 0..m {
-        let support = model.support(rows.body[i], fixed);
-        let wi = &rows.w[i * n..(i + 1) * n];
-        for j in 0..=i {
-            let wj = &rows.w[j * n..(j + 1) * n];
-            let a: f64 = support
-                .iter()
-                .map(|&k| wi[k] * wj[k] * rows.inverse_d[k])
-                .sum();
-            rows.delassus[i * m + j] = a;
-            rows.delassus[j * m + i] = a;
+        for (k, &wk) in w.iter().enumerate() {
+            rows.w_by_dof[k * rows.max_rows + i] = wk;
         }
+    }
+    // Row i of J M^-1 J^T, entries 0..=i at once: the sum over i's support
+    // of (W_ik W_jk) / D_k, in DoF order, as an entry-by-entry sum would
+    // take it (W_jk is zero off j's support), so the bits are the same.
+    for i in 0..m {
+        let wi = &rows.w[i * n..(i + 1) * n];
+        let row = &mut rows.delassus[i * m..i * m + i + 1];
+        row.fill(0.0);
+        for &k in model.support(rows.body[i], fixed) {
+            let (a, d) = (wi[k], rows.inverse_d[k]);
+            let column = &rows.w_by_dof[k * rows.max_rows..k * rows.max_rows + i + 1];
+            for (entry, &b) in row.iter_mut().zip(column) {
+                *entry += (a * b) * d;
+            }
+        }
+        for j in 0..i {
+            rows.delassus[j * m + i] = rows.delassus[i * m + j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn touch(candidate: usize, x: f64, y: f64, gap: f64) -> Touch {
+        Touch {
+            candidate,
+            body: 0,
+            point: V3::new(x, y, 0.0),
+            gap,
+            reached: gap,
+        }
+    }
+
+    fn kept(touches: &[Touch]) -> Vec<usize> {
+        spread(touches).into_iter().flatten().collect()
+    }
+
+    #[test]
+    fn a_face_lying_flat_keeps_its_corners() {
+        // A 5 x 3 grid at one depth: the four corners span it.
+        let grid: Vec<Touch> = (0..15)
+            .map(|k| touch(k, (k % 5) as f64 * 0.1, (k / 5) as f64 * 0.1, -0.0001))
+            .collect();
+        assert_eq!(kept(&grid), vec![0, 4, 10, 14]);
+    }
+
+    #[test]
+    fn a_rounded_shape_keeps_its_lowest_points() {
+        // Two deep points in the middle, a ring of shallow ones far out:
+        // the ring bears nothing, so the deep ones stay and the spread
+        // among the ring fills what is left.
+        let mut touches = vec![touch(0, 0.0, 0.0, -0.0010), touch(1, 0.001, 0.0, -0.0008)];
+        for k in 0..6 {
+            let angle = k as f64;
+            touches.push(touch(2 + k, 0.01 * angle.cos(), 0.01 * angle.sin(), 0.0015));
+        }
+        let chosen = kept(&touches);
+        assert_eq!(chosen.len(), MAX_PER_SHAPE);
+        assert!(chosen.contains(&0) && chosen.contains(&1), "{chosen:?}");
+    }
+
+    #[test]
+    fn touches_in_a_line_keep_its_ends_then_the_deepest() {
+        let line: Vec<Touch> = (0..6)
+            .map(|k| {
+                touch(
+                    k,
+                    k as f64 * 0.01,
+                    0.0,
+                    if k == 3 { -0.0003 } else { -0.0001 },
+                )
+            })
+            .collect();
+        // The deepest (3), the farthest from it (0), then the deepest of
+        // the rest: 1 and 2 tie with the others at -0.0001, the earlier wins.
+        assert_eq!(kept(&line), vec![0, 1, 2, 3]);
     }
 }

@@ -13,7 +13,8 @@
 //! 3. `dynamics::factor`: the tree-sparse `L^T D L` factorisation;
 //! 4. free velocities `v + dt M^-1 (tau - C)`;
 //! 5. `contact::build_rows`: contact rows for points in or near the ground
-//!    (the deepest [`contact::MAX_CONTACTS`]), joint-limit rows near a
+//!    (at most [`contact::MAX_PER_SHAPE`] well-spread ones per shape, the
+//!    deepest [`contact::MAX_CONTACTS`] in all), joint-limit rows near a
 //!    limit, a Coulomb friction row per joint with friction, their
 //!    Delassus matrix `J M^-1 J^T`;
 //! 6. `solver::solve`: projected Gauss-Seidel with Coulomb friction, warm
