@@ -3,7 +3,7 @@
 use super::context::Checker;
 use super::items::let_defs;
 use super::names::did_you_mean;
-use super::{CheckedSpec, CheckedTerm, Settings};
+use super::{CheckedSpec, CheckedTerm, Settings, Shaping};
 use crate::diag::{Code, Diagnostic, has_errors};
 use crate::source::Span;
 use crate::syntax::ast::{Ident, TermKind};
@@ -19,6 +19,7 @@ pub fn finish(
 ) -> (Option<CheckedSpec>, Vec<Diagnostic>) {
     settings.clip_exempt = exempt_terms(&mut checker, &except, term_names);
     warn_clipped_episode_terms(&mut checker, &terms, &settings);
+    warn_clipped_potentials(&mut checker, &terms, &settings);
     if let Some((_, span)) = settings.shaping
         && !terms.iter().any(|t| t.kind == TermKind::Shape)
     {
@@ -116,6 +117,38 @@ fn warn_clipped_episode_terms(checker: &mut Checker, terms: &[CheckedTerm], sett
                     ),
                 )
                 .label(t.span, "clipped at 0 with the other terms")
+                .help(format!(
+                    "write `only_positive = true except {}` to add it after the clip",
+                    t.name
+                )),
+            );
+        }
+    }
+}
+
+/// A potential's rewards `gamma Phi(s') - Phi(s)` sum to nearly nothing
+/// along any path, which is what leaves the optimal policy unchanged; cut
+/// at 0 with the total, the negative halves of an oscillation vanish and
+/// the positive ones pay, so a policy can farm the potential by shaking.
+fn warn_clipped_potentials(checker: &mut Checker, terms: &[CheckedTerm], settings: &Settings) {
+    if !settings.only_positive {
+        return;
+    }
+    let potential_form = !matches!(settings.shaping, Some((Shaping::Direct | Shaping::Off, _)));
+    for t in terms {
+        let key = super::names::canonical(&t.name).into_owned();
+        let potential = match t.kind {
+            TermKind::Potential => true,
+            TermKind::Shape => potential_form,
+            TermKind::Reward => false,
+        };
+        if potential && !settings.clip_exempt.contains(&key) {
+            checker.report(
+                Diagnostic::new(
+                    Code::ClippedPotential,
+                    format!("`{}` is a potential and is clipped with the total", t.name),
+                )
+                .label(t.span, "its rewards are cut at 0 with the other terms")
                 .help(format!(
                     "write `only_positive = true except {}` to add it after the clip",
                     t.name

@@ -92,6 +92,7 @@ codes! {
     UnitArgument        "W0007" Warning "a function's argument has a unit it does not take (`exp` of metres)",
     UnusedFunction      "W0008" Warning "a user function that nothing calls",
     ElseTakesIn         "W0009" Warning "an `else` branch continued by an operator on the next line",
+    ClippedPotential    "W0010" Warning "a potential is clipped with the total",
 }
 
 impl Code {
