@@ -648,3 +648,37 @@ fn friction_holds_a_push_below_mu_n_and_lets_it_slide_above() {
         );
     }
 }
+
+#[test]
+fn added_base_mass_rests_on_the_ground_with_the_rest() {
+    let model = parse_urdf(BOX_SLIDER_URDF).unwrap();
+    let settings = with(Engine::Articulated);
+    let mut world = RobotWorld::new(&model, &[base_at(0.051); 2], &settings).expect("a world");
+    assert!(world.set_added_mass(1, 10.0));
+    let hold = PdGains {
+        kp: vec![1000.0],
+        kd: vec![100.0],
+        effort: vec![1000.0],
+    };
+    let mut torques = vec![0.0; 2];
+    for _ in 0..500 {
+        world.step_pd(&[0.0, 0.0], &hold, &mut torques);
+    }
+    let mut forces = vec![Vector::ZERO; 2];
+    let mut normal = [0.0; 2];
+    for (r, n) in normal.iter_mut().enumerate() {
+        world.contact_forces(r, &mut forces);
+        *n = forces[0].z;
+    }
+    // 20 kg as the URDF has it; 30 kg with the 10 kg added to the box.
+    for (n, mass) in normal.iter().zip([20.0, 30.0]) {
+        assert!(
+            (n - mass * 9.81).abs() < 0.01 * mass * 9.81,
+            "{mass} kg: normal force {n}"
+        );
+    }
+    // The rapier engines cannot: they say so instead of ignoring it.
+    let mut rapier =
+        RobotWorld::new(&model, &[base_at(0.051)], &with(Engine::RapierMultibody)).unwrap();
+    assert!(!rapier.set_added_mass(0, 10.0));
+}

@@ -67,6 +67,7 @@ fn quiet(path: &str) -> pbrsc_env::EnvConfig {
     config.observations.noise = false;
     config.pushes.enabled = false;
     config.randomization.friction = None;
+    config.randomization.added_mass = None;
     let reset = &mut config.reset;
     reset.randomize_initial_episode_length = false;
     reset.joint_scale = [1.0, 1.0];

@@ -98,6 +98,11 @@ pub(crate) trait Physics {
     fn set_friction(&mut self, _robot: usize, _friction: f64) -> bool {
         false
     }
+    /// Sets the mass (kg) added to one robot's base at its centre of mass;
+    /// `false` when the engine cannot.
+    fn set_added_mass(&mut self, _robot: usize, _mass: f64) -> bool {
+        false
+    }
     fn step_pd(&mut self, targets: &[f32], gains: &PdGains, torques: &mut [f32]);
     fn contact_forces(&self, robot: usize, out: &mut [Vector]);
 }
@@ -234,6 +239,13 @@ impl RobotWorld {
     /// friction belongs to the colliders).
     pub fn set_friction(&mut self, robot: usize, friction: f64) -> bool {
         self.physics_mut().set_friction(robot, friction)
+    }
+
+    /// Adds `mass` kg to robot `robot`'s base at its centre of mass (domain
+    /// randomisation), replacing the last added mass; `false` when the
+    /// engine cannot (rapier's).
+    pub fn set_added_mass(&mut self, robot: usize, mass: f64) -> bool {
+        self.physics_mut().set_added_mass(robot, mass)
     }
 
     pub fn set_base_fixed(&mut self, robot: usize, fixed: bool) {

@@ -434,6 +434,10 @@ pub struct RandomizationConfig {
     /// Each robot's ground friction coefficient, drawn uniformly in this
     /// range at every reset; `None`: `sim.friction` for every robot.
     pub friction: Option<[f64; 2]>,
+    /// Mass (kg) added to each robot's base at its centre of mass, drawn
+    /// uniformly in this range at every reset (legged_gym's
+    /// `added_mass_range`; negative takes mass away); `None`: the URDF's.
+    pub added_mass: Option<[f64; 2]>,
 }
 
 /// A finite non-negative f32.
@@ -650,6 +654,9 @@ impl EnvConfig {
         f32_range("reset.joint_scale", r.joint_scale, Interval::NON_NEGATIVE)?;
         if let Some(mu) = self.randomization.friction {
             f32_range("randomization.friction", mu, Interval::NON_NEGATIVE)?;
+        }
+        if let Some(mass) = self.randomization.added_mass {
+            range(mass, "randomization.added_mass")?;
         }
         Ok(())
     }

@@ -101,6 +101,7 @@ fn task_spec(config: &EnvConfig) -> TaskSpec {
         reset_joint_vel: config.reset.max_joint_vel as f32,
         reset_joint_scale: config.reset.joint_scale.map(|v| v as f32),
         friction_range: config.randomization.friction.map(|r| r.map(|v| v as f32)),
+        added_mass_range: config.randomization.added_mass.map(|r| r.map(|v| v as f32)),
         random_initial_length: config.reset.randomize_initial_episode_length,
         contact_force: config.terminations.contact_force as f32,
         foot_contact_force: config.terminations.foot_contact_force as f32,
@@ -184,6 +185,39 @@ fn workers(threads: usize) -> Result<Workers, EnvError> {
         .map_err(EnvError::Threads)
 }
 
+/// What domain randomisation needs of the engine and the robot.
+fn check_randomization(config: &EnvConfig, robot: &Robot) -> Result<(), EnvError> {
+    let r = &config.randomization;
+    let engine = config.sim.engine;
+    for (key, asked, what) in [
+        ("randomization.friction", r.friction.is_some(), "friction"),
+        ("randomization.added_mass", r.added_mass.is_some(), "mass"),
+    ] {
+        if asked && engine != Engine::Articulated {
+            return Err(EnvError::setting(
+                key,
+                format!(
+                    "needs `sim.engine = \"articulated\"`: `{}` has no {what} per robot",
+                    engine.name()
+                ),
+            ));
+        }
+    }
+    if let Some([low, _]) = r.added_mass {
+        let base = &robot.model.bodies[0];
+        if base.mass + low <= 0.0 {
+            return Err(EnvError::setting(
+                "randomization.added_mass",
+                format!(
+                    "takes up to {} kg from `{}`, whose mass is {} kg: a body needs a positive mass",
+                    -low, base.name, base.mass
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl LeggedEnv {
     /// Builds `n_envs` robots (every env reset, signals and observations valid).
     pub fn new(config: &EnvConfig, n_envs: usize, seed: u64) -> Result<Self, EnvError> {
@@ -192,15 +226,7 @@ impl LeggedEnv {
             return Err(EnvError::setting("n_envs", "must be at least 1"));
         }
         let robot = Robot::new(config)?;
-        if config.randomization.friction.is_some() && config.sim.engine != Engine::Articulated {
-            return Err(EnvError::setting(
-                "randomization.friction",
-                format!(
-                    "needs `sim.engine = \"articulated\"`: `{}` has no friction per robot",
-                    config.sim.engine.name()
-                ),
-            ));
-        }
+        check_randomization(config, &robot)?;
         let schema = robot.schema.clone();
         let ids = SignalIds::resolve(&schema).map_err(EnvError::Schema)?;
         let task = task_spec(config);

@@ -39,6 +39,8 @@ pub(crate) struct TaskSpec {
     pub reset_joint_scale: [f32; 2],
     /// Each robot's friction is drawn in this range at each reset.
     pub friction_range: Option<[f32; 2]>,
+    /// Each robot's added base mass (kg) is drawn in this range at each reset.
+    pub added_mass_range: Option<[f32; 2]>,
     pub random_initial_length: bool,
     pub contact_force: f32,
     pub foot_contact_force: f32,
@@ -290,6 +292,10 @@ impl Shard {
         if let Some(range) = task.friction_range {
             let mu = uniform(rng, range);
             self.world.set_friction(i, f64::from(mu));
+        }
+        if let Some(range) = task.added_mass_range {
+            let mass = uniform(rng, range);
+            self.world.set_added_mass(i, f64::from(mass));
         }
         env.phase = rng.random_range(0.0..1.0);
         env.command = fixed_command.unwrap_or_else(|| draw_command(rng, task));

@@ -203,14 +203,20 @@ pub(super) fn kinematics<T: Real>(model: &Model, state: &State<T>, ws: &mut Work
     }
 }
 
-/// Spatial inertias of every body at its current pose.
+/// Spatial inertias of every body at its current pose; the base body's
+/// mass is `base_mass` (per lane: a robot's added mass).
 #[inline(always)]
-pub(super) fn inertias<T: Real>(model: &Model, ws: &mut Workspace<T>) {
+pub(super) fn inertias<T: Real>(model: &Model, base_mass: T, ws: &mut Workspace<T>) {
     for (b, body) in model.bodies.iter().enumerate() {
         let r = &ws.rotation[b];
         let com = ws.position[b] + times(r, &splat3(&body.com));
         let about_com = product(&product(r, &splat33(&body.inertia)), &r.transpose());
-        ws.inertia[b] = Inertia::new(T::splat(body.mass), &com, &about_com);
+        let mass = if b == 0 {
+            base_mass
+        } else {
+            T::splat(body.mass)
+        };
+        ws.inertia[b] = Inertia::new(mass, &com, &about_com);
     }
 }
 

@@ -73,6 +73,11 @@ struct Robot {
     /// (domain randomisation); states saved before it existed have none.
     #[serde(default)]
     friction: Option<f64>,
+    /// Mass (kg) added to the base body at its centre of mass, its
+    /// rotational inertia unchanged (domain randomisation, as legged_gym's
+    /// `added_mass_range`); states saved before it existed have none.
+    #[serde(default)]
+    added_mass: f64,
 }
 
 /// The step's constants.
@@ -101,6 +106,8 @@ struct Scratch {
     rows: Rows,
     /// Robot indices, free ones first, in the groups they step in.
     order: Vec<usize>,
+    /// Per lane: the base body's mass, added mass included.
+    base_mass: F64x4,
 }
 
 impl Scratch {
@@ -117,6 +124,7 @@ impl Scratch {
             dv: zeros(nd),
             rows: Rows::new(model),
             order: Vec::new(),
+            base_mass: F64x4::zero(),
         }
     }
 }
@@ -170,6 +178,7 @@ impl ArticulatedWorld {
                 impulses: vec![[0.0; 3]; model.n_candidates],
                 limit_impulses: vec![[0.0; 2]; model.n_joints()],
                 friction: None,
+                added_mass: 0.0,
             })
             .collect();
         ArticulatedWorld {
@@ -288,6 +297,7 @@ fn gather(
     for l in 0..LANES {
         let r = group[l.min(group.len() - 1)];
         let config = &robots[r].config;
+        s.base_mass.0[l] = model.bodies[0].mass + robots[r].added_mass;
         let matrix = config.rotation.to_rotation_matrix();
         for (to, from) in rotation.iter_mut().zip(matrix.matrix().iter()) {
             to.0[l] = *from;
@@ -309,7 +319,7 @@ fn gather(
 fn free_motion(model: &Model, c: &Constants, state: &State<F64x4>, s: &mut Scratch) {
     let fixed = state.fixed;
     dynamics::kinematics(model, state, &mut s.ws);
-    dynamics::inertias(model, &mut s.ws);
+    dynamics::inertias(model, s.base_mass, &mut s.ws);
     dynamics::mass_matrix(model, fixed, &mut s.ws);
     dynamics::bias_forces(model, state, c.gravity, &mut s.ws);
     dynamics::factor(model, fixed, &mut s.ws.mass);
@@ -509,6 +519,11 @@ impl Physics for ArticulatedWorld {
 
     fn set_friction(&mut self, robot: usize, friction: f64) -> bool {
         self.robots[robot].friction = Some(friction);
+        true
+    }
+
+    fn set_added_mass(&mut self, robot: usize, mass: f64) -> bool {
+        self.robots[robot].added_mass = mass;
         true
     }
 

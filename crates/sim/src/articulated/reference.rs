@@ -99,7 +99,7 @@ pub fn dynamics_f64(robot: &RobotModel, state: &GeneralizedState, gravity: f64) 
     };
     let mut ws = Workspace::new(&model);
     dynamics::kinematics(&model, &config.state(), &mut ws);
-    dynamics::inertias(&model, &mut ws);
+    dynamics::inertias(&model, model.bodies[0].mass, &mut ws);
     dynamics::mass_matrix(&model, false, &mut ws);
     dynamics::bias_forces(&model, &config.state(), gravity, &mut ws);
     // The engine writes the lower triangle along the tree; the rest is 0.

@@ -41,7 +41,7 @@ fn random_state(model: &Model, rng: &mut ChaCha8Rng, fixed: bool) -> Configurati
 fn mass_matrix(model: &Model, config: &Configuration) -> (Vec<f64>, Workspace) {
     let mut ws = Workspace::new(model);
     dynamics::kinematics(model, &config.state(), &mut ws);
-    dynamics::inertias(model, &mut ws);
+    dynamics::inertias(model, model.bodies[0].mass, &mut ws);
     dynamics::mass_matrix(model, config.fixed, &mut ws);
     let n = model.n_dofs;
     let first = if config.fixed { BASE_DOFS } else { 0 };
