@@ -19,7 +19,10 @@ import sys
 import venv
 from pathlib import Path
 
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # the interpreter that starts the run: it re-runs itself in the venv
+    np = None
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]

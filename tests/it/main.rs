@@ -12,6 +12,7 @@ mod durability;
 mod dynamics_pinocchio;
 mod env_model;
 mod env_physics;
+mod env_randomization;
 mod env_task;
 mod eval_reference;
 mod events;

@@ -74,6 +74,8 @@ pub(super) struct Rows {
     pub velocity: Vec<f64>,
     pub target: Vec<f64>,
     pub impulse: Vec<f64>,
+    /// Per row: its velocity under the current impulses (the solver's).
+    pub row_velocity: Vec<f64>,
     /// The robot's factorised mass matrix (entries along the tree) and
     /// `1 / D`, per DoF.
     pub mass: Vec<f64>,
@@ -105,6 +107,7 @@ impl Rows {
             velocity: vec![0.0; max_rows],
             target: vec![0.0; max_rows],
             impulse: vec![0.0; max_rows],
+            row_velocity: vec![0.0; max_rows],
             mass: vec![0.0; n * n],
             inverse_d: vec![0.0; n],
             w_by_dof: vec![0.0; n * max_rows],

@@ -5,7 +5,9 @@
 //! warm started from the previous step's impulses (friction from zero).
 //!
 //! Rows are visited in a fixed order (shapes, then joints, as built, then
-//! back), so the result depends on the state alone.
+//! back), so the result depends on the state alone. Every row's velocity
+//! is kept up to date as impulses change (a column of the Delassus matrix
+//! per change, which vectorises), instead of a dot product per visit.
 
 use super::contact::{Constraint, Rows};
 
@@ -13,13 +15,20 @@ use super::contact::{Constraint, Rows};
 /// posed when several contact points are redundant (a box face's corners).
 const REGULARISATION: f64 = 1e-6;
 
-/// The post-impulse velocity along row `i`.
+/// Adds `delta` to row `i`'s impulse and its effect to every row's
+/// velocity: `u += delta * A[:, i]` (the Delassus matrix is symmetric, so
+/// its column `i` is its row `i`).
 #[inline]
-fn row_velocity(rows: &Rows, i: usize) -> f64 {
+fn change(rows: &mut Rows, i: usize, delta: f64) {
+    rows.impulse[i] += delta;
+    if delta == 0.0 {
+        return;
+    }
     let m = rows.n_rows;
-    let a = &rows.delassus[i * m..(i + 1) * m];
-    let dot: f64 = a.iter().zip(&rows.impulse[..m]).map(|(a, l)| a * l).sum();
-    rows.velocity[i] + dot
+    let column = &rows.delassus[i * m..(i + 1) * m];
+    for (u, a) in rows.row_velocity[..m].iter_mut().zip(column) {
+        *u += a * delta;
+    }
 }
 
 /// Solves for the impulses of `rows` (their `impulse` holds the warm start).
@@ -27,6 +36,12 @@ pub(super) fn solve(rows: &mut Rows, friction: f64, iterations: usize) {
     let m = rows.n_rows;
     for i in 0..m {
         rows.delassus[i * m + i] *= 1.0 + REGULARISATION;
+    }
+    // Each row's velocity under the warm start.
+    rows.row_velocity[..m].copy_from_slice(&rows.velocity[..m]);
+    for j in 0..m {
+        let start = std::mem::replace(&mut rows.impulse[j], 0.0);
+        change(rows, j, start);
     }
     let n = rows.constraints.len();
     for iteration in 0..iterations {
@@ -52,18 +67,18 @@ pub(super) fn solve(rows: &mut Rows, friction: f64, iterations: usize) {
 #[inline]
 fn one_sided(rows: &mut Rows, i: usize) {
     let m = rows.n_rows;
-    let residual = rows.target[i] - row_velocity(rows, i);
+    let residual = rows.target[i] - rows.row_velocity[i];
     let updated = rows.impulse[i] + residual / rows.delassus[i * m + i];
-    rows.impulse[i] = updated.max(0.0);
+    change(rows, i, updated.max(0.0) - rows.impulse[i]);
 }
 
 /// One Gauss-Seidel update of a row whose impulse is bounded both ways.
 #[inline]
 fn bounded(rows: &mut Rows, i: usize, bound: f64) {
     let m = rows.n_rows;
-    let residual = rows.target[i] - row_velocity(rows, i);
+    let residual = rows.target[i] - rows.row_velocity[i];
     let updated = rows.impulse[i] + residual / rows.delassus[i * m + i];
-    rows.impulse[i] = updated.clamp(-bound, bound);
+    change(rows, i, updated.clamp(-bound, bound) - rows.impulse[i]);
 }
 
 /// One update of a contact: the normal row, then both friction rows, whose
@@ -72,26 +87,26 @@ fn bounded(rows: &mut Rows, i: usize, bound: f64) {
 fn contact(rows: &mut Rows, row: usize, friction: f64) {
     let m = rows.n_rows;
     one_sided(rows, row);
+    let (tx, ty) = (row + 1, row + 2);
     let limit = friction * rows.impulse[row];
     if limit <= 0.0 {
-        rows.impulse[row + 1] = 0.0;
-        rows.impulse[row + 2] = 0.0;
+        change(rows, tx, -rows.impulse[tx]);
+        change(rows, ty, -rows.impulse[ty]);
         return;
     }
     // One step length for both directions: then a sliding contact's fixed
     // point has its friction exactly against its slip (maximal
     // dissipation); per-direction steps would skew it towards the lighter
     // direction and turn a sliding body.
-    let (tx, ty) = (row + 1, row + 2);
     let step = 1.0 / rows.delassus[tx * m + tx].max(rows.delassus[ty * m + ty]);
-    let slip = [row_velocity(rows, tx), row_velocity(rows, ty)];
-    rows.impulse[tx] -= slip[0] * step;
-    rows.impulse[ty] -= slip[1] * step;
-    let (ix, iy) = (rows.impulse[tx], rows.impulse[ty]);
+    let (old_x, old_y) = (rows.impulse[tx], rows.impulse[ty]);
+    let mut ix = old_x - rows.row_velocity[tx] * step;
+    let mut iy = old_y - rows.row_velocity[ty] * step;
     let norm = (ix * ix + iy * iy).sqrt();
     if norm > limit {
         let scale = limit / norm;
-        rows.impulse[tx] = ix * scale;
-        rows.impulse[ty] = iy * scale;
+        (ix, iy) = (ix * scale, iy * scale);
     }
+    change(rows, tx, ix - old_x);
+    change(rows, ty, iy - old_y);
 }
