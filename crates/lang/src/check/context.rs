@@ -95,8 +95,10 @@ pub struct Checker<'s> {
     pub lets: Vec<LetInfo>,
     /// Names in scope, by canonical spelling.
     pub scope: HashMap<String, Binding>,
-    /// `let`s defined further down, for "defined later" notes.
+    /// `let`s and `state`s defined further down, for "defined later" notes.
     pub later_lets: HashMap<String, Span>,
+    /// Which of `later_lets` are `state`s.
+    pub later_states: HashSet<String>,
     /// Names of `let`s that did not parse: their uses report nothing more.
     pub poisoned: HashSet<String>,
     /// Names used (and reported) before their `let`.
@@ -132,6 +134,7 @@ impl<'s> Checker<'s> {
             lets: Vec::new(),
             scope,
             later_lets: HashMap::new(),
+            later_states: HashSet::new(),
             poisoned: HashSet::new(),
             used_before_definition: HashSet::new(),
             diagnostics: Vec::new(),

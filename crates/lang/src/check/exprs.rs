@@ -148,9 +148,15 @@ impl Checker<'_> {
         candidates.push("pi");
         if let Some(later) = self.later_lets.get(key).copied() {
             self.used_before_definition.insert(key.to_string());
-            d = d
-                .label(later, "defined here, after its use")
-                .help(format!("move `let {name}` above its first use"));
+            let help = if self.later_states.contains(key) {
+                format!(
+                    "move `state {name}` above its first use: a state is read after it is \
+                     defined, as `{name}` (this step's value) or `prev({name})` (the last step's)"
+                )
+            } else {
+                format!("move `let {name}` above its first use")
+            };
+            d = d.label(later, "defined here, after its use").help(help);
         } else if builtins::function(name).is_some() {
             d = d.help(format!("`{name}` is a function: call it as `{name}(...)`"));
         } else if !self.schema.joints_named(name).is_empty()
@@ -200,6 +206,7 @@ impl Checker<'_> {
             match first_vector {
                 None => first_vector = Some(op),
                 Some(first) if self.ty(first) != Ty::Vector(n) => {
+                    let rows = [first, op].into_iter().find(|&e| self.several_rows(e));
                     let d = Diagnostic::new(
                         Code::ShapeMismatch,
                         format!(
@@ -211,6 +218,14 @@ impl Checker<'_> {
                     .label(self.span(op), self.ty(op).describe())
                     .label(self.span(first), self.ty(first).describe())
                     .help("pick matching components with `[...]`, or reduce a vector with `sum(...)`; scalars combine with anything");
+                    let d = match rows {
+                        Some(rows) => d.help(format!(
+                            "{} holds several components per body: one axis of each body is \
+                             `.x`, `.y` or `.z` (`force[foot].z`, one value per foot)",
+                            self.ty(rows).describe()
+                        )),
+                        None => d,
+                    };
                     self.report(d);
                     return None;
                 }
@@ -373,12 +388,34 @@ impl Checker<'_> {
             self.reduce_over_rows(def.name, rows, span);
             return None;
         }
+        if reduces && args.len() == 1 && self.ty(args[0]) == Ty::Scalar {
+            self.reduce_scalar(def.name, args[0], span);
+        }
         let (ty, labels) = if reduces {
             (Ty::Scalar, Labels::None)
         } else {
             self.broadcast(&args)?
         };
         Some(self.add(HKind::Call(builtin, args), ty, span, labels))
+    }
+
+    /// A reduction of one scalar returns it (`norm`: its size): most often a
+    /// vector became a scalar by mistake (`v.x` for `v.xy`).
+    fn reduce_scalar(&mut self, name: &str, arg: ExprId, span: Span) {
+        let gives = match name {
+            "norm" => "its absolute value (`abs(...)` says so)",
+            "any" | "all" => "whether it is non-zero",
+            _ => "it unchanged",
+        };
+        self.report(
+            Diagnostic::new(Code::ReduceScalar, format!("`{name}` of a scalar"))
+                .label(self.span(arg), "one number")
+                .label(span, format!("gives {gives}"))
+                .help(format!(
+                    "to reduce a vector, pass the vector (`{name}(v.xy^2)`, not `{name}(v.x^2)`); \
+                     for a scalar, leave out `{name}`"
+                )),
+        );
     }
 
     /// Rows of several bodies with several components each (`force[foot]`).

@@ -534,10 +534,11 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
     }
     for item in items {
         if let Item::Let(l) | Item::State(l) = item {
-            checker
-                .later_lets
-                .entry(canonical(&l.name.name).into_owned())
-                .or_insert(l.name.span);
+            let key = canonical(&l.name.name).into_owned();
+            if matches!(item, Item::State(_)) && !checker.later_lets.contains_key(&key) {
+                checker.later_states.insert(key.clone());
+            }
+            checker.later_lets.entry(key).or_insert(l.name.span);
         }
     }
     let mut terms = Vec::new();

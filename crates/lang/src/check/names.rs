@@ -141,6 +141,23 @@ const FOREIGN_FUNCTIONS: &[(&str, &str)] = &[
     ("arctan2", "`atan2(y, x)`"),
     ("arcsin", "`asin(x)`"),
     ("arccos", "`acos(x)`"),
+    (
+        "fmod",
+        "`x % y` or `mod(x, y)` (floored: the result takes the sign of `y`)",
+    ),
+    (
+        "modulo",
+        "`x % y` or `mod(x, y)` (floored: the result takes the sign of `y`)",
+    ),
+    (
+        "remainder",
+        "`x % y` or `mod(x, y)` (floored: the result takes the sign of `y`)",
+    ),
+    (
+        "rem",
+        "`x % y` or `mod(x, y)` (floored: the result takes the sign of `y`)",
+    ),
+    ("fabs", "`abs(x)`"),
 ];
 
 /// What to write for a name from legged_gym or Isaac Lab.

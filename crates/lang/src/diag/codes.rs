@@ -93,6 +93,7 @@ codes! {
     UnusedFunction      "W0008" Warning "a user function that nothing calls",
     ElseTakesIn         "W0009" Warning "an `else` branch continued by an operator on the next line",
     ClippedPotential    "W0010" Warning "a potential is clipped with the total",
+    ReduceScalar        "W0011" Warning "a reduction (`sum`, `norm`, ...) of a single scalar",
 }
 
 impl Code {
