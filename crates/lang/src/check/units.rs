@@ -80,6 +80,18 @@ impl Dim {
         Ok(Dim(out))
     }
 
+    /// The same dimension with the radian left out.
+    pub fn without_rad(self) -> Dim {
+        let mut e = self.0;
+        e[3] = 0;
+        Dim(e)
+    }
+
+    /// Whether it has a length or a mass in it.
+    fn has_length_or_mass(self) -> bool {
+        self.0[0] != 0 || self.0[2] != 0
+    }
+
     /// Whether this is an angle or a pure number (what `sin` and `wrap` take).
     pub fn is_angle_or_one(self) -> bool {
         self == Dim::RAD || self.is_one()
@@ -111,11 +123,20 @@ impl Unit {
     }
 
     /// The unit of `a` and `b` where they must agree (a sum, a comparison,
-    /// two branches): a bare number takes the other's unit.
+    /// two branches): a bare number takes the other's unit. Quantities
+    /// with a length or a mass that differ only in radians agree, without
+    /// the radian: an angle that multiplied a length has left it a length
+    /// (`ω r` is m/s, `ω × v` m/s^2, as in SI, where the radian is 1). An
+    /// angle and a pure number still differ, and so do an angle and a length.
     pub fn agree(a: Unit, b: Unit) -> Result<Unit, (Dim, Dim)> {
         match (a, b) {
             (Unit::Bare, u) | (u, Unit::Bare) => Ok(u),
             (Unit::Of(x), Unit::Of(y)) if x == y => Ok(a),
+            (Unit::Of(x), Unit::Of(y))
+                if x.without_rad() == y.without_rad() && x.has_length_or_mass() =>
+            {
+                Ok(Unit::Of(x.without_rad()))
+            }
             (Unit::Of(x), Unit::Of(y)) => Err((x, y)),
         }
     }
@@ -294,6 +315,22 @@ pub fn parse_signal_units(text: &str, width: usize) -> Result<Vec<Unit>, String>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_radian_beside_a_length_agrees_with_the_length_alone() {
+        let unit = |text: &str| Unit::Of(parse(text).unwrap());
+        // `ω.z * r - v.y`: m rad/s against m/s.
+        assert_eq!(Unit::agree(unit("m rad/s"), unit("m/s")), Ok(unit("m/s")));
+        assert_eq!(
+            Unit::agree(unit("N m s"), unit("N m s/rad")),
+            Ok(unit("N m s"))
+        );
+        // An angle is not a number, nor a length.
+        assert!(Unit::agree(unit("rad"), Unit::ONE).is_err());
+        assert!(Unit::agree(unit("rad"), unit("m")).is_err());
+        assert!(Unit::agree(unit("rad/s"), unit("1/s")).is_err());
+        assert!(Unit::agree(unit("m rad"), unit("m^2")).is_err());
+    }
 
     #[test]
     fn units_parse_and_print_back() {
