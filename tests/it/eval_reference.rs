@@ -141,3 +141,55 @@ fn bad_states_are_errors_and_change_nothing() {
             .contains("different reward program")
     );
 }
+
+/// States that start from a value (`from`), read in and outside their
+/// definitions, with lags past the episode's age.
+const STARTED: &str = "env humanoid
+state ema = 0.5 * prev(ema) + 0.5 * z from z
+state v_last = v from v
+state slow = prev(slow, 3) + 1 from 10
+reward smooth 1 ema
+reward acc -0.01 sum(((v - prev(v_last)) / dt)^2)
+reward slow 0.1 slow + prev(slow, 2)
+";
+
+#[test]
+fn states_that_start_from_a_value_match_the_reference_across_resets() {
+    compare_with_reference(STARTED, None, 70, 12);
+}
+
+#[test]
+fn a_state_from_a_value_reads_it_before_the_episode_has_a_past() {
+    let compiled = compile_source("started.reward", STARTED, &CompileOptions::default()).unwrap();
+    let schema = humanoid();
+    let mut evaluator = Evaluator::new(&compiled.program, &schema, 1).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let first = random_batch(&mut rng, 1, 0.0);
+    evaluator.reset_all(&first);
+    let batch = random_batch(&mut rng, 1, 0.0);
+    let out = evaluator.eval(&batch);
+    let z = batch.get(schema.lookup("z").unwrap(), 0, 0);
+    let dt = batch.get(schema.lookup("dt").unwrap(), 0, 0);
+    let names: Vec<&str> = compiled
+        .program
+        .terms()
+        .iter()
+        .map(|t| t.name.as_str())
+        .collect();
+    let term = |name: &str| out.terms[names.iter().position(|n| *n == name).unwrap()];
+    // The first step: the EMA is z itself (not half of it), the finite
+    // difference against v itself is 0 (not v / dt), and `slow` is
+    // 10 + 1 with `prev(slow, 2)` reading its start, 10.
+    assert!(
+        (term("smooth") - z * dt).abs() < 1e-6,
+        "{} vs {}",
+        term("smooth"),
+        z * dt
+    );
+    assert_eq!(term("acc"), 0.0);
+    assert!(
+        (term("slow") - 0.1 * (11.0 + 10.0) * dt).abs() < 1e-5,
+        "{}",
+        term("slow")
+    );
+}

@@ -56,6 +56,8 @@ pub struct LetInfo {
     pub used: bool,
     /// A `state`: its definition may read its own past through `prev`.
     pub state: bool,
+    /// A state's `from` value: what `prev` of it reads before it has a past.
+    pub init: Option<ExprId>,
 }
 
 pub enum Binding {
@@ -116,6 +118,8 @@ pub struct Checker<'s> {
     pub inline_limit_reported: bool,
     /// The assumed shape of the state being defined, while its definition is checked.
     pub state_shape: Option<StateShape>,
+    /// The `from` value of the state being defined, if it has one.
+    pub state_init: Option<ExprId>,
 }
 
 /// Built-in constants, by canonical name.
@@ -143,6 +147,7 @@ impl<'s> Checker<'s> {
             inlined_nodes: 0,
             inline_limit_reported: false,
             state_shape: None,
+            state_init: None,
         }
     }
 

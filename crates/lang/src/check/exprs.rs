@@ -532,7 +532,26 @@ impl Checker<'_> {
             return None;
         }
         let labels = self.facts(x).labels.clone();
-        Some(self.add(HKind::Prev(x, lag), self.ty(x), span, labels))
+        let past = self.add(HKind::Prev(x, lag), self.ty(x), span, labels);
+        // `prev` of a state with `from INIT` reads INIT until it has a past.
+        let init = match self.hir.get(x).kind {
+            HKind::Let(l) => self.lets[l.0 as usize].init,
+            _ => None,
+        };
+        match init {
+            Some(init) => self.started_or(past, init, lag, span),
+            None => Some(past),
+        }
+    }
+
+    /// `past` once the episode is `lag` steps old, `init` before: `prev(1,
+    /// lag)` is 0 exactly then (history starts at 0 at each reset), so the
+    /// choice is an ordinary `if`, the same in every evaluator.
+    fn started_or(&mut self, past: ExprId, init: ExprId, lag: u32, span: Span) -> Option<ExprId> {
+        let one = self.add(HKind::Const(1.0), Ty::Scalar, span, Labels::None);
+        let old_enough = self.add(HKind::Prev(one, lag), Ty::Scalar, span, Labels::None);
+        let (ty, labels) = self.broadcast(&[old_enough, past, init])?;
+        Some(self.add(HKind::If(old_enough, past, init), ty, span, labels))
     }
 
     /// `prev(NAME, k)` inside the definition of `state NAME`: its own past.
@@ -545,13 +564,17 @@ impl Checker<'_> {
             }
         };
         let shape = self.state_shape.clone()?;
-        Some(self.add_with_units(
+        let past = self.add_with_units(
             HKind::Recur(id, lag),
             shape.ty,
             span,
-            shape.labels,
-            shape.units,
-        ))
+            shape.labels.clone(),
+            shape.units.clone(),
+        );
+        match self.state_init {
+            Some(init) => self.started_or(past, init, lag as u32, span),
+            None => Some(past),
+        }
     }
 
     fn quantity(&mut self, value: f64, unit: &ast::Ident, span: Span) -> Option<ExprId> {

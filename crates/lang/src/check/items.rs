@@ -200,6 +200,7 @@ impl Checker<'_> {
                     expr,
                     used,
                     state,
+                    init: None,
                 });
                 Binding::Let(LetId(self.lets.len() as u32 - 1))
             }
@@ -220,14 +221,31 @@ impl Checker<'_> {
             self.report_conflict(&l.name, why, previous);
             return;
         }
+        // `from INIT` reads the signals of the step, not the state itself.
+        let init = match &l.init {
+            Some(e) => match self.expr(e) {
+                Some(i) => Some(i),
+                None => return,
+            },
+            None => None,
+        };
         let id = LetId(self.lets.len() as u32);
         self.scope
             .insert(key.clone(), Binding::Defining { state: Some(id) });
-        let mut shape = StateShape {
-            ty: Ty::Scalar,
-            labels: Labels::None,
-            units: vec![Unit::Bare],
+        // The first guess for `prev(NAME)`: INIT's shape, else a bare scalar.
+        let mut shape = match init {
+            Some(i) => StateShape {
+                ty: self.ty(i),
+                labels: self.facts(i).labels.clone(),
+                units: self.facts(i).units.clone(),
+            },
+            None => StateShape {
+                ty: Ty::Scalar,
+                labels: Labels::None,
+                units: vec![Unit::Bare],
+            },
         };
+        self.state_init = init;
         let mut value = None;
         for pass in 0..3 {
             let marks = (self.hir.len(), self.facts.len(), self.diagnostics.len());
@@ -252,7 +270,12 @@ impl Checker<'_> {
             shape = got;
         }
         self.state_shape = None;
+        self.state_init = None;
+        let bound = value.is_some();
         self.bind(key, &l.name, value, used_early, true);
+        if bound && let Some(info) = self.lets.last_mut() {
+            info.init = init;
+        }
     }
 
     /// A weight: a constant, finite scalar.

@@ -74,6 +74,9 @@ pub struct Let {
     pub value: Expr,
     /// `let f(x) = ...` was written: parameters belong to `fn` (reported by the checker).
     pub params: Option<Span>,
+    /// `state NAME = EXPR from INIT`: what `prev(NAME)` reads before the
+    /// episode has a past (else 0).
+    pub init: Option<Expr>,
 }
 
 /// `name = value [except a, b]`.

@@ -102,10 +102,14 @@ impl Builder<'_> {
             next = inner.next().expect("let has a value");
         }
         let value = self.expr(next);
+        let init = inner
+            .find(|p| p.as_rule() != Rule::kw_from)
+            .map(|p| self.expr(p));
         Item::Let(Let {
             name,
             value,
             params,
+            init,
         })
     }
 
