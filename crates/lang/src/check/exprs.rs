@@ -572,7 +572,7 @@ impl Checker<'_> {
             shape.units.clone(),
         );
         match self.state_init {
-            Some(init) => self.started_or(past, init, lag as u32, span),
+            Some(init) => self.started_or(past, init, lag, span),
             None => Some(past),
         }
     }
