@@ -160,6 +160,7 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         .expect("clap requires SPEC without --resume");
     let overrides = Overrides {
         robot: None,
+        clock: None,
         config_file: args.run.config.clone(),
         set: args.run.set.clone(),
         seed: args.seed,
@@ -178,7 +179,11 @@ fn new_run(args: &TrainArgs, io: &mut Io) -> Result<Option<TrainOptions>, CliErr
         .map(pbrsc_run::robots::read_robot_file)
         .transpose()
         .map_err(anyhow::Error::new)?;
-    let overrides = Overrides { robot, ..overrides };
+    let overrides = Overrides {
+        robot,
+        clock: compiled.checked.settings.clock,
+        ..overrides
+    };
     let config =
         pbrsc_run::resolve(args.run.profile.into(), &overrides).map_err(anyhow::Error::new)?;
     Ok(Some(TrainOptions::New {

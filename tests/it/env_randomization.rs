@@ -1,6 +1,7 @@
-//! Domain randomisation through the env: the added base mass weighs on the
+//! What a reset draws, through the env: the added base mass weighs on the
 //! ground, is drawn reproducibly in its range, and is refused where it
-//! cannot hold (the exact weight on a resting box is in env_physics).
+//! cannot hold (the exact weight on a resting box is in env_physics); the
+//! gait clock starts at 0 or at random without moving any other draw.
 
 // Configs read best as edits of the study's defaults.
 #![allow(clippy::field_reassign_with_default)]
@@ -70,4 +71,54 @@ fn added_base_mass_weighs_on_the_ground_and_is_drawn_in_its_range() {
     config.randomization.added_mass = Some([2.0, 1.0]);
     let err = LeggedEnv::new(&config, 1, 1).err().unwrap().to_string();
     assert!(err.contains("randomization.added_mass"), "{err}");
+}
+
+#[test]
+fn a_clock_started_at_zero_reads_zero_after_every_reset_and_runs_at_its_period() {
+    let mut config = EnvConfig::default();
+    config.threads = 1;
+    config.reset.random_phase = false;
+    config.observations.phase_frequency = 1.25;
+    let mut env = LeggedEnv::new(&config, 8, 3).unwrap();
+    let phase = env.schema().lookup("phase").unwrap();
+    for e in 0..8 {
+        assert_eq!(env.signals().get(phase, 0, e), 0.0);
+    }
+    let zeros = vec![0.0; env.n_envs() * env.action_dim()];
+    env.step(&zeros);
+    let dt = config.sim.dt as f32 * config.control.decimation as f32;
+    for e in 0..8 {
+        let got = env.signals().get(phase, 0, e);
+        assert!(
+            (got - 1.25 * dt).abs() < 1e-6,
+            "env {e}: phase {got} after one step"
+        );
+    }
+    // Started at random, the eight draws differ, and nothing else does.
+    config.reset.random_phase = true;
+    let random = LeggedEnv::new(&config, 8, 3).unwrap();
+    let draws: Vec<f32> = (0..8).map(|e| random.signals().get(phase, 0, e)).collect();
+    assert!(draws.iter().any(|&p| p > 0.05), "{draws:?}");
+    let base = |env: &LeggedEnv| {
+        (0..8)
+            .map(|e| env.base_state(e).position.z)
+            .collect::<Vec<_>>()
+    };
+    let zero = LeggedEnv::new(
+        &EnvConfig {
+            reset: pbrsc_env::legged::ResetConfig {
+                random_phase: false,
+                ..config.reset.clone()
+            },
+            ..config.clone()
+        },
+        8,
+        3,
+    )
+    .unwrap();
+    assert_eq!(
+        base(&random),
+        base(&zero),
+        "the phase draw moves no other draw"
+    );
 }

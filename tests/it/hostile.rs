@@ -173,18 +173,33 @@ fn the_trajectory_is_streamed() {
     let spec = scratch.path("w.reward");
     std::fs::write(&spec, "env humanoid\nreward a 1 z/1 m\n").unwrap();
     let csv = scratch.path("t.csv");
-    let mut file = std::io::BufWriter::new(std::fs::File::create(&csv).unwrap());
-    writeln!(file, "z,dt,done").unwrap();
-    for i in 0..300_000 {
-        writeln!(file, "0.{},0.02,{}", i % 10, u8::from(i % 50 == 49)).unwrap();
-    }
-    drop(file);
+    let write_rows = |path: &std::path::Path, n: usize| {
+        let mut file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        writeln!(file, "z,dt,done").unwrap();
+        for i in 0..n {
+            writeln!(file, "0.{},0.02,{}", i % 10, u8::from(i % 50 == 49)).unwrap();
+        }
+    };
+    write_rows(&csv, 300_000);
+    let small = scratch.path("small.csv");
+    write_rows(&small, 3_000);
     let out = scratch.path("r.csv");
-    let args = ["eval", str_of(&spec), "--trajectory", str_of(&csv)];
-    let kib = peak_kib(&[&args[..], &["--out", str_of(&out)]].concat());
+    let peak = |trajectory: &std::path::Path| {
+        let args = ["eval", str_of(&spec), "--trajectory", str_of(trajectory)];
+        peak_kib(&[&args[..], &["--out", str_of(&out)]].concat())
+    };
+    // A child's peak includes the test process's own high-water mark (Linux
+    // counts the memory a child shares before it execs), which the tests
+    // running beside this one raise: the growth over a 3,000-row run is
+    // what the trajectory's length costs.
+    let base = peak(&small);
+    let kib = peak(&csv);
     let rows = std::fs::read_to_string(&out).unwrap().lines().count();
     assert_eq!(rows, 300_001);
-    assert!(kib < 150 * 1024, "eval of 300,000 rows peaked at {kib} KiB");
+    assert!(
+        kib - base < 64 * 1024,
+        "eval of 300,000 rows peaked at {kib} KiB, of 3,000 at {base} KiB"
+    );
 }
 
 #[test]

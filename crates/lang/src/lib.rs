@@ -18,5 +18,5 @@ pub mod ir;
 pub mod source;
 pub mod syntax;
 
-pub use check::{CheckedSpec, Shaping};
+pub use check::{CheckedSpec, Clock, Shaping};
 pub use driver::{CompileFailure, CompileOptions, Compiled, compile_file, compile_source};

@@ -378,6 +378,9 @@ pub struct Overrides {
     /// The env settings of the robot file the spec names, in place of the
     /// profile's (which are the built-in humanoid's); `None`: the humanoid.
     pub robot: Option<EnvConfig>,
+    /// The gait clock the spec declares: the env's phase runs at its
+    /// period, starts as it says, and the policy observes it.
+    pub clock: Option<pbrsc_lang::Clock>,
     /// A TOML file with any subset of the run's keys.
     pub config_file: Option<std::path::PathBuf>,
     /// `key=value` pairs, keys dotted (`ppo.gamma=0.98`), values TOML literals
@@ -395,6 +398,9 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
         // A robot file's commands, gains and rates are its own: the profile's
         // choices for the humanoid (the cpu profile's walking range) do not apply.
         defaults.env = robot.clone();
+    }
+    if let Some(clock) = overrides.clock {
+        apply_clock(&mut defaults.env, clock);
     }
     let mut merged = toml::Table::try_from(defaults).expect("defaults serialise");
     if let Some(path) = &overrides.config_file {
@@ -421,6 +427,17 @@ pub fn resolve(profile: Profile, overrides: &Overrides) -> Result<RunConfig, Run
     }
     config.validate()?;
     Ok(config)
+}
+
+/// A spec's gait clock on the env: its frequency, its start, and the clock
+/// block in the observations (appended when the layout lacks it).
+fn apply_clock(env: &mut EnvConfig, clock: pbrsc_lang::Clock) {
+    env.observations.phase_frequency = 1.0 / clock.period;
+    env.reset.random_phase = clock.random_start;
+    let block = pbrsc_env::legged::ObservationBlock::Clock;
+    if !env.observations.layout.contains(&block) {
+        env.observations.layout.push(block);
+    }
 }
 
 /// A `--config` file, checked on its own so that errors point into it.
@@ -500,6 +517,53 @@ mod tests {
             ..Overrides::default()
         };
         resolve(Profile::Cpu, &overrides)
+    }
+
+    #[test]
+    fn a_spec_clock_sets_the_phase_its_start_and_the_observed_block() {
+        use pbrsc_env::legged::ObservationBlock;
+        let plain = resolve(Profile::Cpu, &Overrides::default()).unwrap();
+        let clock = pbrsc_lang::Clock {
+            period: 0.8,
+            random_start: false,
+        };
+        // A layout without the clock gets it appended; one with it keeps one.
+        let mut robot = plain.env.clone();
+        robot
+            .observations
+            .layout
+            .retain(|b| *b != ObservationBlock::Clock);
+        for env in [robot, plain.env.clone()] {
+            let overrides = Overrides {
+                robot: Some(env),
+                clock: Some(clock),
+                ..Overrides::default()
+            };
+            let config = resolve(Profile::Cpu, &overrides).unwrap();
+            let o = &config.env.observations;
+            assert_eq!(o.phase_frequency, 1.25);
+            assert!(!config.env.reset.random_phase);
+            let clocks = o
+                .layout
+                .iter()
+                .filter(|b| **b == ObservationBlock::Clock)
+                .count();
+            assert_eq!(clocks, 1);
+        }
+        // `--set` still has the last word.
+        let overrides = Overrides {
+            clock: Some(clock),
+            set: vec!["env.reset.random_phase=true".into()],
+            ..Overrides::default()
+        };
+        assert!(
+            resolve(Profile::Cpu, &overrides)
+                .unwrap()
+                .env
+                .reset
+                .random_phase
+        );
+        assert!(plain.env.reset.random_phase, "without a clock: as before");
     }
 
     #[test]

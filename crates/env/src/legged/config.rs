@@ -231,6 +231,9 @@ pub struct ResetConfig {
     /// position times a factor drawn uniformly in this range (legged_gym's
     /// `[0.5, 1.5]`; `[1, 1]`: at their default position).
     pub joint_scale: [f64; 2],
+    /// The gait clock's phase starts uniformly in [0, 1) (else at 0, as
+    /// humanoid-gym and unitree_rl_gym start it); a spec's `clock_start` sets it.
+    pub random_phase: bool,
 }
 
 impl Default for ResetConfig {
@@ -254,6 +257,7 @@ impl Default for ResetConfig {
             .collect(),
             max_joint_vel: 0.1,
             joint_scale: [1.0, 1.0],
+            random_phase: true,
         }
     }
 }

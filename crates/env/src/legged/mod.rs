@@ -103,6 +103,7 @@ fn task_spec(config: &EnvConfig) -> TaskSpec {
         friction_range: config.randomization.friction.map(|r| r.map(|v| v as f32)),
         added_mass_range: config.randomization.added_mass.map(|r| r.map(|v| v as f32)),
         random_initial_length: config.reset.randomize_initial_episode_length,
+        random_phase: config.reset.random_phase,
         contact_force: config.terminations.contact_force as f32,
         foot_contact_force: config.terminations.foot_contact_force as f32,
         max_lin_vel: config.terminations.max_lin_vel as f32,

@@ -42,6 +42,8 @@ pub(crate) struct TaskSpec {
     /// Each robot's added base mass (kg) is drawn in this range at each reset.
     pub added_mass_range: Option<[f32; 2]>,
     pub random_initial_length: bool,
+    /// The phase starts uniformly in [0, 1) at a reset, else at 0.
+    pub random_phase: bool,
     pub contact_force: f32,
     pub foot_contact_force: f32,
     pub max_lin_vel: f32,
@@ -297,7 +299,9 @@ impl Shard {
             let mass = uniform(rng, range);
             self.world.set_added_mass(i, f64::from(mass));
         }
-        env.phase = rng.random_range(0.0..1.0);
+        // Drawn either way, so the choice changes nothing else of the reset.
+        let phase = rng.random_range(0.0..1.0);
+        env.phase = if task.random_phase { phase } else { 0.0 };
         env.command = fixed_command.unwrap_or_else(|| draw_command(rng, task));
         env.episode_step = 0;
         env.action.fill(0.0);

@@ -137,6 +137,28 @@ pub struct Settings {
     pub only_positive: bool,
     /// Canonical term names (`sigma` for `σ`).
     pub clip_exempt: Vec<String>,
+    /// The gait clock the spec declares (`clock_period`, `clock_start`):
+    /// the env's phase runs at it and the policy observes it.
+    pub clock: Option<Clock>,
+}
+
+/// A gait clock: the phase advances by `dt / period` per control step and
+/// wraps at 1; at a reset it starts at 0, or uniformly in [0, 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clock {
+    /// Seconds per cycle.
+    pub period: f64,
+    pub random_start: bool,
+}
+
+impl Default for Clock {
+    /// One cycle a second from phase 0, as `clock_start` alone declares.
+    fn default() -> Self {
+        Clock {
+            period: 1.0,
+            random_start: false,
+        }
+    }
 }
 
 impl Default for Settings {
@@ -147,6 +169,7 @@ impl Default for Settings {
             scale_by_dt: true,
             only_positive: false,
             clip_exempt: Vec::new(),
+            clock: None,
         }
     }
 }

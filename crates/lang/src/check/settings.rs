@@ -1,8 +1,9 @@
-//! Per-spec settings: `shaping`, `gamma_s`, `scale_by_dt`, `only_positive [except ...]`.
+//! Per-spec settings: `shaping`, `gamma_s`, `scale_by_dt`, `only_positive [except ...]`,
+//! the gait clock's `clock_period` and `clock_start`.
 
 use super::context::Checker;
 use super::names::did_you_mean;
-use super::{Settings, Shaping};
+use super::{Clock, Settings, Shaping};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use crate::syntax::ast::{Ident, Setting, SettingValue};
@@ -20,7 +21,12 @@ pub const SETTINGS: &[(&str, &str)] = &[
         "only_positive",
         "`true` or `false`, optionally followed by `except TERM, ...`",
     ),
+    ("clock_period", "a period in seconds, from 0.01 to 100"),
+    ("clock_start", "`zero` or `random`"),
 ];
+
+/// The periods (s) `clock_period` takes.
+const PERIOD: pbrsc_config::Interval = pbrsc_config::Interval::closed(0.01, 100.0);
 
 impl Checker<'_> {
     /// Reads the settings of a spec (all files); unknown, repeated or
@@ -68,6 +74,27 @@ impl Checker<'_> {
                 out.scale_by_dt = self
                     .bool_value(&s.value, name, accepts)
                     .unwrap_or(out.scale_by_dt)
+            }
+            "clock_period" | "clock_start" if self.schema.lookup("phase").is_none() => {
+                let env = self.schema.env;
+                self.report(
+                    Diagnostic::new(
+                        Code::MissingSignal,
+                        format!("`{env}` has no gait clock for `{name}` to set"),
+                    )
+                    .label(s.name.span, "sets the phase the policy observes")
+                    .help("a gait clock needs a legged robot's env (its `phase` signal)"),
+                );
+            }
+            "clock_period" => {
+                if let Some(p) = self.period_value(&s.value, accepts) {
+                    out.clock.get_or_insert_with(Clock::default).period = p;
+                }
+            }
+            "clock_start" => {
+                if let Some(random) = self.start_value(&s.value, accepts) {
+                    out.clock.get_or_insert_with(Clock::default).random_start = random;
+                }
             }
             _ => {
                 let Some(b) = self.bool_value(&s.value, name, accepts) else {
@@ -146,6 +173,42 @@ impl Checker<'_> {
             SettingValue::Number(..) => None, // already reported as a bad number
             SettingValue::Word(w) => {
                 self.bad_value(w.span, "gamma_s", accepts, "not a number");
+                None
+            }
+        }
+    }
+
+    fn period_value(&mut self, value: &SettingValue, accepts: &str) -> Option<f64> {
+        match value {
+            SettingValue::Number(p, span) if p.is_finite() => {
+                match pbrsc_config::f32_in("clock_period", *p, PERIOD) {
+                    Ok(_) => Some(*p),
+                    Err(e) => {
+                        self.bad_value(*span, "clock_period", accepts, &e.problem.to_string());
+                        None
+                    }
+                }
+            }
+            SettingValue::Number(..) => None, // already reported as a bad number
+            SettingValue::Word(w) => {
+                self.bad_value(w.span, "clock_period", accepts, "not a number");
+                None
+            }
+        }
+    }
+
+    /// `clock_start`: whether the phase starts at a random point.
+    fn start_value(&mut self, value: &SettingValue, accepts: &str) -> Option<bool> {
+        match value {
+            SettingValue::Word(w) if w.name == "zero" => Some(false),
+            SettingValue::Word(w) if w.name == "random" => Some(true),
+            _ => {
+                self.bad_value(
+                    value.span(),
+                    "clock_start",
+                    accepts,
+                    "not `zero` or `random`",
+                );
                 None
             }
         }

@@ -238,3 +238,49 @@ fn the_remainder_is_floored_and_its_operands_share_a_unit() {
     let s = spec("env humanoid\nreward r 1 (1 + 7 % 3) * z / 1 m");
     assert_eq!(s.terms.len(), 1);
 }
+
+#[test]
+fn a_gait_clock_is_declared_by_its_period_and_start() {
+    let s = spec(
+        "env humanoid\nclock_period = 0.8\nclock_start = random\nreward r 1 sin(2 * pi * phase)",
+    );
+    let clock = s.settings.clock.expect("declared");
+    assert_eq!((clock.period, clock.random_start), (0.8, true));
+    // The period alone starts the phase at 0, as the field's gait clocks do.
+    let s = spec("env humanoid\nclock_period = 0.64\nreward r 1 phase");
+    assert_eq!(s.settings.clock.map(|c| c.random_start), Some(false));
+    assert_eq!(spec("env humanoid\nreward r 1 phase").settings.clock, None);
+    for bad in [
+        "clock_period = 0",
+        "clock_period = -1",
+        "clock_period = fast",
+        "clock_start = now",
+    ] {
+        assert_eq!(
+            codes(&format!("env humanoid\n{bad}\nreward r 1 z")),
+            ["E0020"],
+            "{bad}"
+        );
+    }
+    // An env without a phase has no clock to set.
+    let mini = Schema {
+        env: "mini",
+        signals: vec![SignalDef {
+            name: "x",
+            aliases: &[],
+            layout: Layout::Scalar,
+            unit: "1",
+            meaning: "a state",
+            kind: SignalKind::State,
+        }],
+        bodies: vec![],
+        joints: vec![],
+    };
+    let text = "env mini\nscale_by_dt = false\nclock_period = 0.8\nreward r 1 x";
+    let found: Vec<&str> = run(text, Some(&mini))
+        .1
+        .iter()
+        .map(|d| d.code.id())
+        .collect();
+    assert_eq!(found, ["E0029"]);
+}

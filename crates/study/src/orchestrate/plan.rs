@@ -174,7 +174,12 @@ impl Study {
                     shaping,
                     seed,
                     weight: weight.clone(),
-                    config: self.resolve(seed, threads_per_job, robot.clone())?,
+                    config: self.resolve(
+                        seed,
+                        threads_per_job,
+                        robot.clone(),
+                        compiled.checked.settings.clock,
+                    )?,
                     fingerprint: compiled.program.fingerprint(),
                 });
             }
@@ -216,9 +221,11 @@ impl Study {
         seed: u64,
         threads: usize,
         robot: Option<pbrsc_run::robots::EnvConfig>,
+        clock: Option<pbrsc_lang::Clock>,
     ) -> Result<RunConfig, StudyError> {
         let overrides = Overrides {
             robot,
+            clock,
             config_file: self.train.config.clone(),
             set: self.set_pairs(threads),
             seed: Some(seed),
