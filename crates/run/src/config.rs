@@ -262,18 +262,21 @@ fn available_memory() -> Option<u64> {
 }
 
 /// Keys that pbrsc gained after run folders existed, each with the value
-/// that every run written before it used: such a run's config lacks the key
-/// and reads on with that value, while any other missing key is an error.
+/// (a TOML literal) that every run written before it used: such a run's
+/// config lacks the key and reads on with that value, while any other
+/// missing key is an error.
 const ADDED_KEYS: &[(&[&str], &str)] = &[
-    (&["ppo", "backward_precision"], "f32"),
-    (&["ppo", "forward_precision"], "f32"),
+    (&["ppo", "backward_precision"], "\"f32\""),
+    (&["ppo", "forward_precision"], "\"f32\""),
+    // The gait clock always started at random before a spec could say.
+    (&["env", "reset", "random_phase"], "true"),
 ];
 
 /// Puts the historical value of each of [`ADDED_KEYS`] that `written` lacks
 /// (where its table is there); whether any was put.
 fn fill_added_keys(written: &mut toml::Table) -> bool {
     let mut filled = false;
-    for (path, value) in ADDED_KEYS {
+    for (path, literal) in ADDED_KEYS {
         let (key, tables) = path.split_last().expect("a key path is not empty");
         let mut table = Some(&mut *written);
         for name in tables {
@@ -284,7 +287,11 @@ fn fill_added_keys(written: &mut toml::Table) -> bool {
         if let Some(table) = table
             && !table.contains_key(*key)
         {
-            table.insert((*key).to_owned(), toml::Value::String((*value).to_owned()));
+            let value = toml::from_str::<toml::Table>(&format!("v = {literal}"))
+                .expect("the historical values are TOML")
+                .remove("v")
+                .expect("one value");
+            table.insert((*key).to_owned(), value);
             filled = true;
         }
     }
@@ -621,6 +628,13 @@ mod tests {
         let read = RunConfig::from_toml(&old, "c.toml").unwrap();
         assert_eq!(read.ppo.forward_precision, Precision::F32);
         assert_eq!(read.ppo.backward_precision, Precision::F32);
+        // A run from before a spec could start its clock at 0 started it at random.
+        config.env.reset.random_phase = false;
+        let clocked = config.to_toml();
+        let older = clocked.replace("random_phase = false\n", "");
+        assert!(!older.contains("random_phase"), "{older}");
+        assert!(RunConfig::from_toml(&older, "c.toml").unwrap().env.reset.random_phase);
+        assert!(!RunConfig::from_toml(&clocked, "c.toml").unwrap().env.reset.random_phase);
         // The keys, once written, are read as written.
         let read = RunConfig::from_toml(&text, "c.toml").unwrap();
         assert_eq!(read.ppo.forward_precision, Precision::Bf16);
