@@ -633,8 +633,20 @@ mod tests {
         let clocked = config.to_toml();
         let older = clocked.replace("random_phase = false\n", "");
         assert!(!older.contains("random_phase"), "{older}");
-        assert!(RunConfig::from_toml(&older, "c.toml").unwrap().env.reset.random_phase);
-        assert!(!RunConfig::from_toml(&clocked, "c.toml").unwrap().env.reset.random_phase);
+        assert!(
+            RunConfig::from_toml(&older, "c.toml")
+                .unwrap()
+                .env
+                .reset
+                .random_phase
+        );
+        assert!(
+            !RunConfig::from_toml(&clocked, "c.toml")
+                .unwrap()
+                .env
+                .reset
+                .random_phase
+        );
         // The keys, once written, are read as written.
         let read = RunConfig::from_toml(&text, "c.toml").unwrap();
         assert_eq!(read.ppo.forward_precision, Precision::Bf16);
