@@ -159,39 +159,35 @@ impl Checker<'_> {
     }
 
     fn gamma_value(&mut self, value: &SettingValue, accepts: &str) -> Option<f64> {
-        match value {
-            // Judged as the f32 the evaluator uses: 1e-320 is 0 there.
-            SettingValue::Number(g, span) if g.is_finite() => {
-                match pbrsc_config::f32_in("gamma_s", *g, GAMMA) {
-                    Ok(_) => Some(*g),
-                    Err(e) => {
-                        self.bad_value(*span, "gamma_s", accepts, &e.problem.to_string());
-                        None
-                    }
-                }
-            }
-            SettingValue::Number(..) => None, // already reported as a bad number
-            SettingValue::Word(w) => {
-                self.bad_value(w.span, "gamma_s", accepts, "not a number");
-                None
-            }
-        }
+        self.number_in(value, "gamma_s", accepts, GAMMA)
     }
 
     fn period_value(&mut self, value: &SettingValue, accepts: &str) -> Option<f64> {
+        self.number_in(value, "clock_period", accepts, PERIOD)
+    }
+
+    /// A number in `interval`, judged as the f32 the evaluator and the env
+    /// use (1e-320 is 0 there).
+    fn number_in(
+        &mut self,
+        value: &SettingValue,
+        name: &str,
+        accepts: &str,
+        interval: pbrsc_config::Interval,
+    ) -> Option<f64> {
         match value {
-            SettingValue::Number(p, span) if p.is_finite() => {
-                match pbrsc_config::f32_in("clock_period", *p, PERIOD) {
-                    Ok(_) => Some(*p),
+            SettingValue::Number(x, span) if x.is_finite() => {
+                match pbrsc_config::f32_in(name, *x, interval) {
+                    Ok(_) => Some(*x),
                     Err(e) => {
-                        self.bad_value(*span, "clock_period", accepts, &e.problem.to_string());
+                        self.bad_value(*span, name, accepts, &e.problem.to_string());
                         None
                     }
                 }
             }
             SettingValue::Number(..) => None, // already reported as a bad number
             SettingValue::Word(w) => {
-                self.bad_value(w.span, "clock_period", accepts, "not a number");
+                self.bad_value(w.span, name, accepts, "not a number");
                 None
             }
         }

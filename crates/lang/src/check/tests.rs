@@ -143,9 +143,9 @@ fn settings_are_read_with_the_reference_defaults() {
     assert_eq!(clipped, [false, true]);
 }
 
-#[test]
-fn a_schema_without_dt_or_done_rejects_what_needs_them() {
-    let mini = Schema {
+/// A schema of one scalar state, `x`: no `dt`, `done` or `phase`.
+fn mini_schema() -> Schema {
+    Schema {
         env: "mini",
         signals: vec![SignalDef {
             name: "x",
@@ -157,7 +157,12 @@ fn a_schema_without_dt_or_done_rejects_what_needs_them() {
         }],
         bodies: vec![],
         joints: vec![],
-    };
+    }
+}
+
+#[test]
+fn a_schema_without_dt_or_done_rejects_what_needs_them() {
+    let mini = mini_schema();
     let found = |text: &str| -> Vec<&str> {
         run(text, Some(&mini))
             .1
@@ -263,19 +268,7 @@ fn a_gait_clock_is_declared_by_its_period_and_start() {
         );
     }
     // An env without a phase has no clock to set.
-    let mini = Schema {
-        env: "mini",
-        signals: vec![SignalDef {
-            name: "x",
-            aliases: &[],
-            layout: Layout::Scalar,
-            unit: "1",
-            meaning: "a state",
-            kind: SignalKind::State,
-        }],
-        bodies: vec![],
-        joints: vec![],
-    };
+    let mini = mini_schema();
     let text = "env mini\nscale_by_dt = false\nclock_period = 0.8\nreward r 1 x";
     let found: Vec<&str> = run(text, Some(&mini))
         .1

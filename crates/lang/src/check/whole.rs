@@ -102,28 +102,15 @@ fn exempt_terms(
 /// The reference code adds the termination penalty after clipping the total;
 /// clipping it too would hide falls from the policy.
 fn warn_clipped_episode_terms(checker: &mut Checker, terms: &[CheckedTerm], settings: &Settings) {
-    if !settings.only_positive {
-        return;
-    }
-    for t in terms {
-        let key = super::names::canonical(&t.name).into_owned();
-        if t.reads_episode && !settings.clip_exempt.contains(&key) {
-            checker.report(
-                Diagnostic::new(
-                    Code::ClippedEpisodeTerm,
-                    format!(
-                        "`{}` reads an episode flag and is clipped with the total",
-                        t.name
-                    ),
-                )
-                .label(t.span, "clipped at 0 with the other terms")
-                .help(format!(
-                    "write `only_positive = true except {}` to add it after the clip",
-                    t.name
-                )),
-            );
-        }
-    }
+    warn_clipped(
+        checker,
+        terms,
+        settings,
+        Code::ClippedEpisodeTerm,
+        |t| t.reads_episode,
+        |name| format!("`{name}` reads an episode flag and is clipped with the total"),
+        "clipped at 0 with the other terms",
+    );
 }
 
 /// A potential's rewards `gamma Phi(s') - Phi(s)` sum to nearly nothing
@@ -131,28 +118,46 @@ fn warn_clipped_episode_terms(checker: &mut Checker, terms: &[CheckedTerm], sett
 /// at 0 with the total, the negative halves of an oscillation vanish and
 /// the positive ones pay, so a policy can farm the potential by shaking.
 fn warn_clipped_potentials(checker: &mut Checker, terms: &[CheckedTerm], settings: &Settings) {
-    if !settings.only_positive {
-        return;
-    }
     let potential_form = !matches!(settings.shaping, Some((Shaping::Direct | Shaping::Off, _)));
-    for t in terms {
-        let key = super::names::canonical(&t.name).into_owned();
-        let potential = match t.kind {
+    warn_clipped(
+        checker,
+        terms,
+        settings,
+        Code::ClippedPotential,
+        |t| match t.kind {
             TermKind::Potential => true,
             TermKind::Shape => potential_form,
             TermKind::Reward => false,
-        };
-        if potential && !settings.clip_exempt.contains(&key) {
+        },
+        |name| format!("`{name}` is a potential and is clipped with the total"),
+        "its rewards are cut at 0 with the other terms",
+    );
+}
+
+/// `code` for every term that `only_positive` clips and `is_at_risk` picks,
+/// with the `except` that adds it after the clip.
+fn warn_clipped(
+    checker: &mut Checker,
+    terms: &[CheckedTerm],
+    settings: &Settings,
+    code: Code,
+    is_at_risk: impl Fn(&CheckedTerm) -> bool,
+    message: impl Fn(&str) -> String,
+    label: &str,
+) {
+    if !settings.only_positive {
+        return;
+    }
+    for t in terms {
+        let key = super::names::canonical(&t.name).into_owned();
+        if is_at_risk(t) && !settings.clip_exempt.contains(&key) {
             checker.report(
-                Diagnostic::new(
-                    Code::ClippedPotential,
-                    format!("`{}` is a potential and is clipped with the total", t.name),
-                )
-                .label(t.span, "its rewards are cut at 0 with the other terms")
-                .help(format!(
-                    "write `only_positive = true except {}` to add it after the clip",
-                    t.name
-                )),
+                Diagnostic::new(code, message(&t.name))
+                    .label(t.span, label)
+                    .help(format!(
+                        "write `only_positive = true except {}` to add it after the clip",
+                        t.name
+                    )),
             );
         }
     }
