@@ -210,7 +210,7 @@ fn explain_prints_a_codes_page_and_refuses_what_is_not_a_code() {
         let err = text(&out.stderr);
         assert!(err.contains("is not a diagnostic code"), "{err}");
         assert!(
-            err.contains("E0001-E0042") && err.contains("W0001-W0011"),
+            err.contains("E0001-E0043") && err.contains("W0001-W0011"),
             "{err}"
         );
         assert!(out.stdout.is_empty());

@@ -40,6 +40,7 @@ mod terms;
 mod tidy;
 mod train_checkpoint;
 mod train_config;
+mod train_curriculum;
 mod train_gradients;
 mod train_learning;
 mod train_nonfinite;

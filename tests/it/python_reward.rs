@@ -1,6 +1,7 @@
 //! `pbrsc compile --emit python`: the generated module, run with NumPy on
 //! random batches along trajectories with resets, gives the evaluator's
-//! rewards for every spec in `specs/` and `examples/` and every variant; the
+//! rewards for every spec in `specs/` and `examples/` (and a spec with
+//! curricula, its weights moving along the way) and every variant; the
 //! command's bad input is a clear error that writes nothing.
 
 use crate::support::batch::random_batch_of;
@@ -9,6 +10,7 @@ use crate::support::files::reward_files;
 use crate::support::python::run_python;
 use pbrsc_eval::Evaluator;
 use pbrsc_lang::Shaping;
+use pbrsc_lang::check::Progress;
 use pbrsc_lang::driver::{CompileOptions, compile_with};
 use pbrsc_python::{ModuleInfo, emit_python};
 use pbrsc_run::robots::RobotLoader;
@@ -33,6 +35,7 @@ for job in json.load(open(sys.argv[1])):
     data = np.fromfile(job["batches"], dtype="<f4")
     r = reward.Reward(n)
     out = []
+    steps = 0
     for k, op in enumerate(job["ops"]):
         batch = data[k * per_batch:(k + 1) * per_batch]
         signals, column = {}, 0
@@ -41,6 +44,9 @@ for job in json.load(open(sys.argv[1])):
             signals[name] = block[:, 0] if w == 1 else block
             column += w
         if op == "step":
+            # The test's progress: an iteration every 4 steps, as the Rust side sets it.
+            r.set_progress(steps // 4, steps * n)
+            steps += 1
             total, terms = r.step(signals)
             out.append(total)
             out.extend(terms[t] for t in reward.TERMS)
@@ -54,7 +60,13 @@ const STEPS: usize = 40;
 
 /// Every spec the project ships.
 fn shipped_specs() -> Vec<PathBuf> {
-    [reward_files("specs"), reward_files("examples")].concat()
+    let curriculum = PathBuf::from("tests/data/curriculum.reward");
+    [
+        reward_files("specs"),
+        reward_files("examples"),
+        vec![curriculum],
+    ]
+    .concat()
 }
 
 /// One spec's variant: the module written, the batches and the operations
@@ -98,7 +110,12 @@ fn job(dir: &Path, spec: &Path, shaping: Shaping, seed: u64) -> Job {
     record(&mut batches, &first);
     ops.push(serde_json::json!("all"));
     let done = schema.lookup("done").unwrap();
-    for _ in 0..STEPS {
+    for step in 0..STEPS {
+        // Progress moves so that curricula change weights along the way.
+        eval.set_progress(Progress {
+            iterations: (step / 4) as u64,
+            env_steps: (step * N_ENVS) as u64,
+        });
         let batch = random_batch_of(&schema, &mut rng, N_ENVS, 0.15);
         let rewards = eval.eval(&batch);
         want.extend_from_slice(rewards.total);

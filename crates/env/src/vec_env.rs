@@ -52,6 +52,15 @@ pub trait VecEnv {
     /// Restores what [`VecEnv::save_state`] saved, on an env built with the
     /// same configuration and size.
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError>;
+    /// Tells the env how far training has gone (iterations and env steps
+    /// done) before an iteration's rollout: a reward whose weights follow a
+    /// curriculum takes them from it. Envs without one ignore it.
+    fn set_progress(&mut self, _iterations: u64, _env_steps: u64) {}
+    /// The terms whose weight a curriculum moves, as indices into
+    /// [`VecEnv::terms`], with the weight each applies now.
+    fn scheduled_weights(&self) -> Vec<(usize, f64)> {
+        Vec::new()
+    }
 }
 
 /// A saved env state that cannot be restored (or an env that cannot be saved).

@@ -3,7 +3,7 @@
 use super::codegen::{CHUNK, Code, Col};
 use super::kernels::{Frame, Src};
 use super::lanes::Lanes;
-use pbrsc_lang::check::Form;
+use pbrsc_lang::check::{Form, Progress, Schedule};
 use pbrsc_lang::ir::{Handle, Program};
 
 /// What the epilogue writes, shared by the tasks of one evaluation (each
@@ -21,7 +21,11 @@ pub(crate) struct Outputs<'a> {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TermRun {
     form: Form,
+    /// The weight applied: the program's, times its curriculum's factor.
     weight: f32,
+    /// The program's weight, and the schedule of its factor, if any.
+    program_weight: f64,
+    curriculum: Option<Schedule>,
     value: Col,
     /// Index among the potential terms, for their previous values.
     potential: Option<usize>,
@@ -53,6 +57,8 @@ pub(crate) fn term_runs(program: &Program, code: &Code) -> (Vec<TermRun>, Vec<Ha
             TermRun {
                 form: meta.form,
                 weight: def.weight as f32,
+                program_weight: def.weight,
+                curriculum: def.curriculum,
                 value: code.roots[t],
                 potential,
                 clipped: def.clipped,
@@ -74,7 +80,29 @@ pub(crate) fn materialize<'a>(src: Src<'a>, buf: &'a mut [f32; CHUNK], len: usiz
     }
 }
 
+impl TermRun {
+    /// The weight it applies now.
+    pub fn weight(&self) -> f32 {
+        self.weight
+    }
+
+    /// Whether a curriculum moves its weight.
+    pub fn scheduled(&self) -> bool {
+        self.curriculum.is_some()
+    }
+}
+
 impl Epilogue {
+    /// Sets every scheduled weight to its value at `progress` (in f64, then
+    /// rounded once, so a factor of 1 gives the program's weight exactly).
+    pub(crate) fn set_progress(&mut self, progress: Progress) {
+        for run in &mut self.runs {
+            if let Some(s) = run.curriculum {
+                run.weight = (run.program_weight * s.factor(progress)) as f32;
+            }
+        }
+    }
+
     /// Term rewards and the total for the frame's lanes (`[term][env]` and
     /// `[env]` of `n` envs); updates previous potentials (`[potential][env]`).
     #[inline(always)]

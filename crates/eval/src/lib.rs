@@ -52,6 +52,7 @@ use epilogue::{Epilogue, Outputs, materialize, term_runs};
 use history::{History, Reader, Writer};
 use kernels::Frame;
 use lanes::Lanes;
+use pbrsc_lang::check::Progress;
 use pbrsc_lang::ir::{Program, TermMeta};
 use pbrsc_schema::{Schema, SignalBatch, SignalId};
 use rayon::prelude::*;
@@ -208,6 +209,8 @@ impl Evaluator {
             n_regs,
         };
         evaluator.set_threads(1);
+        // Scheduled weights start where their schedules start.
+        evaluator.set_progress(Progress::default());
         Ok(evaluator)
     }
 
@@ -250,6 +253,26 @@ impl Evaluator {
 
     pub fn terms(&self) -> &[TermMeta] {
         &self.terms
+    }
+
+    /// Tells the evaluator how far training has gone: every term with a
+    /// curriculum takes its weight at that progress from the next `eval` on.
+    pub fn set_progress(&mut self, progress: Progress) {
+        self.epilogue.set_progress(progress);
+    }
+
+    /// The weight each term applies now, in term order (the program's,
+    /// times its curriculum's factor at the last progress set).
+    pub fn weights(&self) -> Vec<f32> {
+        self.epilogue.runs.iter().map(|r| r.weight()).collect()
+    }
+
+    /// The indices of the terms a curriculum moves.
+    pub fn scheduled_terms(&self) -> Vec<usize> {
+        let runs = self.epilogue.runs.iter().enumerate();
+        runs.filter(|(_, r)| r.scheduled())
+            .map(|(t, _)| t)
+            .collect()
     }
 
     fn check_batch(&self, signals: &SignalBatch) {

@@ -34,6 +34,9 @@ pub struct IterationStats {
     /// iteration's steps of every env, in `VecEnv::terms()` order (the
     /// study's Fig. 4 shows the shaping terms' over training).
     pub step_terms: Vec<StepMoments>,
+    /// The terms whose weight a curriculum moves (indices into
+    /// `VecEnv::terms()`) and the weight each applied in this iteration.
+    pub weights: Vec<(usize, f64)>,
     /// Wall time of the rollout (env steps and policy inference).
     pub rollout_seconds: f64,
     /// Wall time inside `VecEnv::step`, part of the rollout.

@@ -365,6 +365,10 @@ impl<E: VecEnv> Trainer<E> {
     }
 
     fn run_iteration(&mut self, snapshot_seconds: f64) -> Result<IterationStats, Fault> {
+        // A pure function of the counters a checkpoint keeps: a resumed run
+        // sets the weights the uninterrupted one would have.
+        self.env.set_progress(self.iteration, self.total_env_steps);
+        let weights = self.env.scheduled_weights();
         let rollout_start = Instant::now();
         let env_seconds = self.collect_rollout()?;
         let rollout_seconds = rollout_start.elapsed().as_secs_f64();
@@ -380,6 +384,7 @@ impl<E: VecEnv> Trainer<E> {
             total_env_steps: self.total_env_steps,
             episodes: self.tracker.take_period(),
             step_terms: self.tracker.take_steps(),
+            weights,
             rollout_seconds,
             env_seconds,
             learn_seconds,

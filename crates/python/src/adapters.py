@@ -185,10 +185,11 @@ class _Shared:
     complete (by the post-reset hook), so that a potential's first value
     is that of the state the episode starts from."""
 
-    def __init__(self, env, signals_fn):
+    def __init__(self, env, signals_fn, steps_per_iteration):
         import torch
 
         self.env, self.signals_fn = env, signals_fn
+        self.steps_per_iteration = int(steps_per_iteration)
         self.reward = Reward(env.num_envs)
         self.started = False
         self.step_of = -1
@@ -202,6 +203,10 @@ class _Shared:
                 "the pbrsc reward was stepped before any reset: call env.reset() first "
                 "(rsl_rl's wrappers do), and install the post-reset hook (mjlab_wire / isaaclab_wire)")
         if self.step_of != env.common_step_counter:
+            # The framework counts steps per env; a curriculum counts all
+            # envs' steps, or the runner's iterations of `steps_per_iteration`.
+            done = env.common_step_counter
+            self.reward.set_progress(done // self.steps_per_iteration, done * env.num_envs)
             total, terms = self.reward.step(self.signals_fn(env))
             # What the clip at 0 (`only_positive`) took off, as a term of its own.
             terms["pbrsc_clip"] = total - sum(terms.values())
@@ -231,10 +236,10 @@ class _Shared:
         self.pending[ids] = False
 
 
-def _shared(env, signals_fn):
+def _shared(env, signals_fn, steps_per_iteration):
     registry = env.__dict__.setdefault("_pbrsc", {})
     if FINGERPRINT not in registry:
-        registry[FINGERPRINT] = _Shared(env, signals_fn)
+        registry[FINGERPRINT] = _Shared(env, signals_fn, steps_per_iteration)
     return registry[FINGERPRINT]
 
 
@@ -242,13 +247,15 @@ def _term_names():
     return list(TERMS) + (["pbrsc_clip"] if _ONLY_POSITIVE else [])
 
 
-def mjlab_wire(cfg, signals_fn=None, **params):
+def mjlab_wire(cfg, signals_fn=None, steps_per_iteration=24, **params):
     """Adds this reward to an mjlab `ManagerBasedRlEnvCfg`: one reward term
     per pbrsc term (weight 1; mjlab multiplies by weight and step_dt, so each
     returns its value / step_dt and `Episode_Reward/<term>` logs it), and a
     recorder term whose `record_post_reset` starts the episodes once mjlab's
-    reset is complete. `params` go to `mjlab_signals` (asset, command,
-    base_velocity, rename, extra)."""
+    reset is complete. A `curriculum` counts iterations of
+    `steps_per_iteration` env steps (rsl_rl's `num_steps_per_env`).
+    `params` go to `mjlab_signals` (asset, command, base_velocity, rename,
+    extra)."""
     from mjlab.managers import RecorderTerm, RecorderTermCfg
     from mjlab.managers.reward_manager import RewardTermCfg
 
@@ -256,7 +263,7 @@ def mjlab_wire(cfg, signals_fn=None, **params):
 
     class PbrscTerm:
         def __init__(self, cfg, env):
-            self.shared = _shared(env, fn)
+            self.shared = _shared(env, fn, steps_per_iteration)
 
         def reset(self, env_ids=None):
             self.shared.mark(env_ids)
@@ -267,7 +274,7 @@ def mjlab_wire(cfg, signals_fn=None, **params):
     class PbrscPostReset(RecorderTerm):
         def __init__(self, cfg, env):
             super().__init__(cfg, env)
-            self.shared = _shared(env, fn)
+            self.shared = _shared(env, fn, steps_per_iteration)
 
         def record_post_reset(self, env_ids):
             self.shared.post_reset(env_ids)
@@ -281,7 +288,7 @@ def mjlab_wire(cfg, signals_fn=None, **params):
     return cfg
 
 
-def isaaclab_wire(cfg, signals_fn=None, **params):
+def isaaclab_wire(cfg, signals_fn=None, steps_per_iteration=24, **params):
     """Adds this reward to an Isaac Lab `ManagerBasedRLEnvCfg`: one reward
     term per pbrsc term (as `mjlab_wire`), and an observation group
     `pbrsc_post_reset` whose one term starts the pending episodes: Isaac Lab
@@ -295,7 +302,7 @@ def isaaclab_wire(cfg, signals_fn=None, **params):
     class PbrscTerm(ManagerTermBase):
         def __init__(self, cfg, env):
             super().__init__(cfg, env)
-            self.shared = _shared(env, fn)
+            self.shared = _shared(env, fn, steps_per_iteration)
 
         def reset(self, env_ids=None):
             self.shared.mark(env_ids)
@@ -306,7 +313,7 @@ def isaaclab_wire(cfg, signals_fn=None, **params):
     class PbrscPostReset(ManagerTermBase):
         def __init__(self, cfg, env):
             super().__init__(cfg, env)
-            self.shared = _shared(env, fn)
+            self.shared = _shared(env, fn, steps_per_iteration)
 
         def __call__(self, env):
             import torch

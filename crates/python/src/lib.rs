@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use pbrsc_lang::check::Form;
+use pbrsc_lang::check::{Form, Schedule};
 use pbrsc_lang::ir::{BinOp, Handle, Node, Program, ReduceOp, UnOp};
 
 const RUNTIME: &str = include_str!("runtime.py");
@@ -256,6 +256,25 @@ fn expression(program: &Program, h: Handle, slots: Option<&[Slot]>) -> String {
     }
 }
 
+/// A schedule as `Reward.set_progress` reads it: `(kind, measure, figures...)`.
+fn curriculum(s: &Schedule) -> String {
+    let (kind, figures) = match *s {
+        Schedule::Ramp {
+            start,
+            end,
+            from,
+            to,
+            ..
+        } => ("ramp", vec![start, end, from, to]),
+        Schedule::Step {
+            at, before, after, ..
+        } => ("step", vec![at, before, after]),
+    };
+    let mut items = vec![py_str(kind), py_str(s.measure().name())];
+    items.extend(figures.into_iter().map(number));
+    tuple(&items)
+}
+
 fn tuple(items: &[String]) -> String {
     match items {
         [] => "()".into(),
@@ -404,6 +423,12 @@ fn tables(
         .map(|d| number(d.weight))
         .collect();
     let _ = writeln!(out, "_WEIGHTS = {}", tuple(&weights));
+    let curricula: Vec<String> = program
+        .term_defs()
+        .iter()
+        .map(|d| d.curriculum.map_or("None".to_owned(), |s| curriculum(&s)))
+        .collect();
+    let _ = writeln!(out, "_CURRICULA = {}", tuple(&curricula));
     let clipped: Vec<String> = program
         .term_defs()
         .iter()

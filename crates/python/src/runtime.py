@@ -218,6 +218,15 @@ class Reward:
         self.n_envs = int(n_envs)
         self._history = None
         self._potentials = None
+        self.set_progress(0, 0)
+
+    def set_progress(self, iterations, env_steps):
+        """Training progress (iterations and env steps done, all envs):
+        terms with a `curriculum` take their weight at it, as pbrsc's
+        trainer sets it before each iteration."""
+        self.weights = tuple(
+            w if c is None else w * _factor(c, iterations, env_steps)
+            for w, c in zip(_WEIGHTS, _CURRICULA))
 
     def _signals(self, signals):
         missing = [name for name in SIGNALS if name not in signals]
@@ -289,7 +298,7 @@ class Reward:
                 if (_CLIPPED[t] if _ONLY_POSITIVE else True) != clipped_pass:
                     continue
                 value = o.column(values[t])
-                weight = _WEIGHTS[t]
+                weight = self.weights[t]
                 p = _POTENTIAL_OF[t]
                 if p is not None:
                     previous = self._potentials[p]
@@ -309,6 +318,18 @@ class Reward:
             ring = self._history[slot]
             self._history[slot] = _push(o, ring, new)
         return total, {name: terms[name] for name in TERMS}
+
+
+def _factor(schedule, iterations, env_steps):
+    """A curriculum's factor at the given progress (pbrsc's `Schedule::factor`)."""
+    kind, measure, figures = schedule[0], schedule[1], schedule[2:]
+    x = float(iterations if measure == "iteration" else env_steps)
+    if kind == "ramp":
+        start, end, before, after = figures
+        t = min(max((x - start) / (end - start), 0.0), 1.0)
+        return before + (after - before) * t
+    at, before, after = figures
+    return before if x < at else after
 
 
 def _push(o, ring, new):

@@ -91,6 +91,9 @@ pub fn scalars(row: &MetricsRow) -> Vec<(String, f64)> {
         put(&format!("Step/rew_{}_mean", step.term), Some(step.mean));
         put(&format!("Step/rew_{}_std", step.term), Some(step.std));
     }
+    for (name, weight) in &row.weights {
+        put(&format!("Curriculum/weight_{name}"), Some(*weight));
+    }
     out
 }
 

@@ -38,6 +38,10 @@ pub struct MetricsRow {
     /// logged it).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub step_terms: Vec<StepTerm>,
+    /// The weight of every term a curriculum moves, as applied in the
+    /// iteration (empty when the spec has no curriculum).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub weights: Vec<(String, f64)>,
     pub env_steps_per_second: f64,
     pub rollout_seconds: f64,
     pub env_seconds: f64,
@@ -89,6 +93,11 @@ impl MetricsRow {
                     std: m.std,
                 })
                 .collect(),
+            weights: stats
+                .weights
+                .iter()
+                .map(|&(t, w)| (term_names[t].clone(), w))
+                .collect(),
             env_steps_per_second: stats.env_steps_per_second,
             rollout_seconds: stats.rollout_seconds,
             env_seconds: stats.env_seconds,
@@ -110,7 +119,7 @@ impl MetricsRow {
             .and_then(|(_, v)| *v)
     }
 
-    fn csv_header(term_names: &[String]) -> String {
+    fn csv_header(term_names: &[String], weight_names: &[String]) -> String {
         let mut cols: Vec<String> = [
             "iteration",
             "env_steps",
@@ -128,6 +137,7 @@ impl MetricsRow {
         for n in term_names {
             cols.extend([format!("step_mean:{n}"), format!("step_std:{n}")]);
         }
+        cols.extend(weight_names.iter().map(|n| format!("weight:{n}")));
         cols.extend(
             [
                 "env_steps_per_second",
@@ -165,6 +175,7 @@ impl MetricsRow {
             cells.push(opt(step.map(|s| s.mean)));
             cells.push(opt(step.map(|s| s.std)));
         }
+        cells.extend(self.weights.iter().map(|(_, w)| w.to_string()));
         cells.extend(
             [
                 self.env_steps_per_second,
@@ -297,6 +308,8 @@ pub(crate) struct MetricsWriter {
     csv: std::path::PathBuf,
     jsonl: std::path::PathBuf,
     term_names: Vec<String>,
+    /// The terms a curriculum moves: a `weight:` column each.
+    weight_names: Vec<String>,
 }
 
 /// The rows a resume keeps, and what it drops, in words.
@@ -307,11 +320,12 @@ pub(crate) struct KeptMetrics {
 }
 
 impl MetricsWriter {
-    pub fn new(folder: &RunFolder, term_names: &[String]) -> Self {
+    pub fn new(folder: &RunFolder, term_names: &[String], weight_names: &[String]) -> Self {
         MetricsWriter {
             csv: folder.metrics_csv(),
             jsonl: folder.metrics_jsonl(),
             term_names: term_names.to_vec(),
+            weight_names: weight_names.to_vec(),
         }
     }
 
@@ -378,7 +392,7 @@ impl MetricsWriter {
     /// written beside these (an events log for TensorBoard) must be cut back
     /// to the same rows here, or a resumed run would show iterations twice.
     pub fn rewrite(&self, rows: &[MetricsRow]) -> Result<(), RunError> {
-        let mut csv = MetricsRow::csv_header(&self.term_names);
+        let mut csv = MetricsRow::csv_header(&self.term_names, &self.weight_names);
         csv.push('\n');
         let mut jsonl = String::new();
         for row in rows {

@@ -195,6 +195,19 @@ impl VecEnv for SpecEnv {
         Ok(out)
     }
 
+    fn set_progress(&mut self, iterations: u64, env_steps: u64) {
+        self.evaluator.set_progress(pbrsc_lang::check::Progress {
+            iterations,
+            env_steps,
+        });
+    }
+
+    fn scheduled_weights(&self) -> Vec<(usize, f64)> {
+        let weights = self.evaluator.weights();
+        let scheduled = self.evaluator.scheduled_terms().into_iter();
+        scheduled.map(|t| (t, f64::from(weights[t]))).collect()
+    }
+
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
         let (env, evaluator) = split_state(state).ok_or(EnvStateError::Truncated)?;
         self.env

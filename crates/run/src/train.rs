@@ -461,7 +461,11 @@ impl Session {
         rows: &[MetricsRow],
     ) -> Result<Session, RunError> {
         let term_names = term_names(&trainer);
-        let metrics = MetricsWriter::new(&folder, &term_names);
+        let weight_names: Vec<String> = (pbrsc_env::VecEnv::scheduled_weights(trainer.env())
+            .iter())
+        .map(|&(t, _)| term_names[t].clone())
+        .collect();
+        let metrics = MetricsWriter::new(&folder, &term_names, &weight_names);
         metrics.rewrite(rows)?;
         // The event file follows the metrics as they were just cut back.
         let events = EventsWriter::open(&folder, rows)?;

@@ -457,6 +457,7 @@ impl Checker<'_> {
             expr,
             span: term.name.span,
             reads_episode: self.facts(expr).reads_episode,
+            curriculum: None,
         })
     }
 
@@ -568,6 +569,7 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
     let mut term_names = HashMap::new();
     let mut settings = Vec::new();
     let mut any_term = false;
+    let mut curricula = Vec::new();
     for item in items {
         match item {
             Item::Let(l) => checker.check_let(l),
@@ -580,9 +582,11 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
                 }
             }
             Item::Setting(s) => settings.push(s),
+            Item::Curriculum(c) => curricula.push(c),
             Item::Env(_) | Item::Include(_) => {}
         }
     }
+    super::curriculum::attach(&mut checker, &curricula, &mut terms);
     let (settings, except) = checker.settings(&settings);
     let broken_term = input
         .broken

@@ -8,6 +8,7 @@
 
 pub mod builtins;
 mod context;
+pub mod curriculum;
 mod exprs;
 mod functions;
 pub mod hir;
@@ -24,6 +25,7 @@ mod whole;
 mod tests;
 
 pub use builtins::Builtin;
+pub use curriculum::{Measure, Progress, Schedule};
 pub use exprs::MAX_LAG;
 pub use hir::{BinaryOp, ExprId, HKind, Hir, LetId, Ty, UnaryOp};
 pub use names::{canonical, did_you_mean};
@@ -205,6 +207,8 @@ pub struct CheckedTerm {
     pub span: Span,
     /// Reads `failed`, `timeout` or `done`.
     pub reads_episode: bool,
+    /// The factor on its weight over training, when a `curriculum` gives one.
+    pub curriculum: Option<Schedule>,
 }
 
 /// A spec that passed every check.
@@ -234,6 +238,8 @@ pub struct VariantTerm {
     pub baseline: bool,
     /// Clipped with the total under `only_positive` (not exempt).
     pub clipped: bool,
+    /// The factor on `weight` over training, when a `curriculum` gives one.
+    pub curriculum: Option<Schedule>,
 }
 
 #[derive(Clone, Debug)]
@@ -297,6 +303,7 @@ impl CheckedSpec {
                     weight,
                     expr: t.expr,
                     baseline,
+                    curriculum: t.curriculum,
                     clipped: self.settings.only_positive
                         && !self
                             .settings

@@ -83,6 +83,7 @@ codes! {
     InlineLimit         "E0040" Error   "user functions that inline to more than the limit",
     ReservedTermName    "E0041" Error   "a term named after a column pbrsc writes beside the terms",
     ReduceOverRows      "E0042" Error   "a reduction over the rows of several bodies at once",
+    BadCurriculum       "E0043" Error   "a curriculum that names no term or is not a schedule",
     ZeroWeight          "W0001" Warning "a weight of 0: the term is left out",
     NeverNonZero        "W0002" Warning "a term that can never be non-zero",
     UnusedLet           "W0003" Warning "a `let` that nothing uses",

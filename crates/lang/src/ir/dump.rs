@@ -180,9 +180,12 @@ pub fn dump(program: &Program) -> String {
             (true, true) => ", clipped",
             (true, false) => ", after the clip",
         };
+        let schedule = def
+            .curriculum
+            .map_or(String::new(), |s| format!(", times {}", s.text()));
         let _ = writeln!(
             out,
-            "term {:<name_width$}  {form:<9}  weight {weight:<weight_width$}  value {:<6}  {role}{clip}",
+            "term {:<name_width$}  {form:<9}  weight {weight:<weight_width$}  value {:<6}  {role}{clip}{schedule}",
             meta.name,
             names.operand(def.value),
         );

@@ -235,6 +235,7 @@ pub fn lower_scaled(
             scale: scale_of(&t.name),
             value,
             clipped: t.clipped,
+            curriculum: t.curriculum,
         })
         .collect();
     let has_potential = variant.terms.iter().any(|t| t.form == Form::Potential);

@@ -39,6 +39,9 @@ pub struct TermDef {
     pub value: Handle,
     /// Clipped with the total under `only_positive`.
     pub clipped: bool,
+    /// The factor on `weight` over training (`curriculum`): the evaluator
+    /// multiplies by it once told the progress.
+    pub curriculum: Option<crate::check::Schedule>,
 }
 
 /// A factor on one term's weight in the variant being compiled, applied

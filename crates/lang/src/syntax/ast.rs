@@ -50,6 +50,15 @@ pub enum Item {
     Fn(FnDef),
     Setting(Setting),
     Term(Term),
+    Curriculum(Curriculum),
+}
+
+/// `curriculum TERM = SCHEDULE`: the term's weight times a factor that
+/// follows training progress.
+#[derive(Clone, Debug)]
+pub struct Curriculum {
+    pub term: Ident,
+    pub schedule: Expr,
 }
 
 /// `fn NAME(PARAMS) = BODY`.

@@ -147,6 +147,7 @@ const ITEM_KEYWORDS: &[&str] = &[
     "reward",
     "potential",
     "shape",
+    "curriculum",
 ];
 
 fn is_word_char(c: char) -> bool {

@@ -48,6 +48,13 @@ impl Builder<'_> {
                 Rule::fn_decl => self.fn_decl(pair),
                 Rule::setting => self.setting(pair),
                 Rule::term_decl => self.term(pair),
+                Rule::curriculum_decl => {
+                    let mut inner = pair.into_inner();
+                    inner.next(); // the keyword
+                    let term = self.ident(inner.next().expect("curriculum has a term"));
+                    let schedule = self.expr(inner.next().expect("curriculum has a schedule"));
+                    Item::Curriculum(Curriculum { term, schedule })
+                }
                 _ => continue, // EOI
             };
             out.push(item);

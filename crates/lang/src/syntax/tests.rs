@@ -95,7 +95,8 @@ fn if_then_else_nests_and_extends_right() {
 fn items_of_every_kind() {
     let file = parse_ok(
         "env humanoid\ninclude \"base.reward\"\nshaping = potential\nonly_positive = true except termination, other\n\
-         let σ = 0.5\nreward r -1e-3 sum(a)\nshape s (direct 5.0, potential 1.0) z\npotential p k\n  exp(z)\n",
+         let σ = 0.5\nreward r -1e-3 sum(a)\nshape s (direct 5.0, potential 1.0) z\npotential p k\n  exp(z)\n\
+         curriculum r = ramp(iteration, 0, 10, 0.5, 1)\n",
     );
     let kinds: Vec<&str> = file
         .items
@@ -108,12 +109,21 @@ fn items_of_every_kind() {
             Item::Fn(_) => "fn",
             Item::Setting(_) => "setting",
             Item::Term(_) => "term",
+            Item::Curriculum(_) => "curriculum",
         })
         .collect();
     assert_eq!(
         kinds,
         [
-            "env", "include", "setting", "setting", "let", "term", "term", "term"
+            "env",
+            "include",
+            "setting",
+            "setting",
+            "let",
+            "term",
+            "term",
+            "term",
+            "curriculum"
         ]
     );
     let Item::Setting(s) = &file.items[3] else {

@@ -1,0 +1,348 @@
+//! Curricula: a term's weight times a factor that follows training progress, and its checks.
+//!
+//! `curriculum TERM = ramp(iteration, 200, 800, 0.1, 1)` holds the factor at
+//! 0.1 until 200 iterations are done, takes it linearly to 1 at 800, and
+//! holds it there; `step(env_step, 2e7, 1, 0)` switches it from 1 to 0 once
+//! 2e7 env steps are done (Isaac Lab's `modify_reward_weight`). A schedule
+//! is a pure function of the progress a checkpoint carries (iterations and
+//! env steps done), so a resumed run continues it by construction.
+
+use super::context::Checker;
+use super::names::{canonical, did_you_mean};
+use super::{CheckedTerm, TermWeights};
+use crate::diag::{Code, Diagnostic};
+use crate::source::Span;
+use crate::syntax::ast::{self, ExprKind, UnaryOp};
+use std::collections::HashMap;
+
+/// What a schedule counts: iterations done, or env steps done (all envs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Measure {
+    Iteration,
+    EnvStep,
+}
+
+impl Measure {
+    pub fn name(self) -> &'static str {
+        match self {
+            Measure::Iteration => "iteration",
+            Measure::EnvStep => "env_step",
+        }
+    }
+}
+
+/// How far training has gone when an iteration starts: what it has done before.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Progress {
+    pub iterations: u64,
+    pub env_steps: u64,
+}
+
+/// A factor on a term's weight as a function of training progress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Schedule {
+    /// `from` until `start`, linear to `to` at `end`, `to` after.
+    Ramp {
+        measure: Measure,
+        start: f64,
+        end: f64,
+        from: f64,
+        to: f64,
+    },
+    /// `before` until `at`, `after` from `at` on.
+    Step {
+        measure: Measure,
+        at: f64,
+        before: f64,
+        after: f64,
+    },
+}
+
+impl Schedule {
+    pub fn measure(&self) -> Measure {
+        match *self {
+            Schedule::Ramp { measure, .. } | Schedule::Step { measure, .. } => measure,
+        }
+    }
+
+    /// The factor when `progress` has been made.
+    pub fn factor(&self, progress: Progress) -> f64 {
+        let x = match self.measure() {
+            Measure::Iteration => progress.iterations as f64,
+            Measure::EnvStep => progress.env_steps as f64,
+        };
+        match *self {
+            Schedule::Ramp {
+                start,
+                end,
+                from,
+                to,
+                ..
+            } => {
+                let t = ((x - start) / (end - start)).clamp(0.0, 1.0);
+                from + (to - from) * t
+            }
+            Schedule::Step {
+                at, before, after, ..
+            } => {
+                if x < at {
+                    before
+                } else {
+                    after
+                }
+            }
+        }
+    }
+
+    /// The form a spec writes it in.
+    pub fn text(&self) -> String {
+        match *self {
+            Schedule::Ramp {
+                measure,
+                start,
+                end,
+                from,
+                to,
+            } => format!("ramp({}, {start}, {end}, {from}, {to})", measure.name()),
+            Schedule::Step {
+                measure,
+                at,
+                before,
+                after,
+            } => format!("step({}, {at}, {before}, {after})", measure.name()),
+        }
+    }
+}
+
+const FORMS: &str = "`ramp(iteration, START, END, FROM, TO)` or `step(iteration, AT, BEFORE, AFTER)` \
+     (`env_step` counts env steps instead)";
+
+fn bad(span: Span, message: impl Into<String>, label: impl Into<String>) -> Diagnostic {
+    Diagnostic::new(Code::BadCurriculum, message)
+        .label(span, label)
+        .help(format!("write {FORMS}"))
+}
+
+/// A plain number (a sign allowed), or why not.
+fn number(e: &ast::Expr) -> Result<f64, Diagnostic> {
+    let value = match &e.kind {
+        ExprKind::Number(v) => Some(*v),
+        ExprKind::Unary(UnaryOp::Neg, inner) => match inner.kind {
+            ExprKind::Number(v) => Some(-v),
+            _ => None,
+        },
+        ExprKind::Quantity { .. } => {
+            return Err(bad(
+                e.span,
+                "a curriculum's figures are plain numbers",
+                "has a unit",
+            ));
+        }
+        _ => None,
+    };
+    match value {
+        Some(v) if v.is_finite() => Ok(v),
+        Some(_) => Err(bad(
+            e.span,
+            "a curriculum's figures must be finite",
+            "not finite",
+        )),
+        None => Err(bad(
+            e.span,
+            "a curriculum's figures are numbers written out",
+            "not a number",
+        )),
+    }
+}
+
+fn measure(e: &ast::Expr) -> Result<Measure, Diagnostic> {
+    match &e.kind {
+        ExprKind::Name(n) if n == "iteration" => Ok(Measure::Iteration),
+        ExprKind::Name(n) if n == "env_step" => Ok(Measure::EnvStep),
+        _ => Err(bad(
+            e.span,
+            "a curriculum follows `iteration` or `env_step`",
+            "expected `iteration` or `env_step`",
+        )),
+    }
+}
+
+/// The schedule `e` writes, with every figure checked.
+fn schedule(e: &ast::Expr) -> Result<Schedule, Diagnostic> {
+    let ExprKind::Call { func, args } = &e.kind else {
+        return Err(bad(
+            e.span,
+            "a curriculum is a `ramp` or a `step`",
+            "not a schedule",
+        ));
+    };
+    let want = match func.name.as_str() {
+        "ramp" => 5,
+        "step" => 4,
+        _ => {
+            return Err(bad(
+                func.span,
+                format!("`{}` is not a schedule", func.name),
+                "expected `ramp` or `step`",
+            ));
+        }
+    };
+    if args.len() != want {
+        return Err(bad(
+            e.span,
+            format!("`{}` takes {want} arguments, got {}", func.name, args.len()),
+            "wrong number of arguments",
+        ));
+    }
+    let measure = measure(&args[0])?;
+    let figures = args[1..]
+        .iter()
+        .map(number)
+        .collect::<Result<Vec<_>, _>>()?;
+    let at_or_after_zero = |i: usize| -> Result<(), Diagnostic> {
+        if figures[i] < 0.0 {
+            return Err(bad(
+                args[i + 1].span,
+                "progress is counted from 0",
+                "a point before training starts",
+            ));
+        }
+        Ok(())
+    };
+    let factor = |i: usize| -> Result<(), Diagnostic> {
+        if figures[i] < 0.0 {
+            return Err(Diagnostic::new(
+                Code::BadCurriculum,
+                "a curriculum's factor must not be negative",
+            )
+            .label(args[i + 1].span, "would flip the term's sign")
+            .help("give the sign in the term's weight; the curriculum scales it"));
+        }
+        Ok(())
+    };
+    if want == 5 {
+        at_or_after_zero(0)?;
+        factor(2)?;
+        factor(3)?;
+        if figures[1] <= figures[0] {
+            return Err(bad(
+                args[1].span.to(args[2].span),
+                "a ramp's end must come after its start",
+                "the end is not after the start",
+            ));
+        }
+        return Ok(Schedule::Ramp {
+            measure,
+            start: figures[0],
+            end: figures[1],
+            from: figures[2],
+            to: figures[3],
+        });
+    }
+    at_or_after_zero(0)?;
+    factor(1)?;
+    factor(2)?;
+    Ok(Schedule::Step {
+        measure,
+        at: figures[0],
+        before: figures[1],
+        after: figures[2],
+    })
+}
+
+/// Gives each term the schedule its `curriculum` names, reporting unknown
+/// terms, second curricula of one term and bad schedules.
+pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut [CheckedTerm]) {
+    let mut seen: HashMap<String, Span> = HashMap::new();
+    for c in curricula {
+        let key = canonical(&c.term.name).into_owned();
+        let Some(term) = terms
+            .iter_mut()
+            .find(|t| canonical(&t.name) == key.as_str())
+        else {
+            let mut names: Vec<&str> = terms.iter().map(|t| t.name.as_str()).collect();
+            names.sort();
+            checker.report(
+                Diagnostic::new(
+                    Code::BadCurriculum,
+                    format!("no term is named `{}`", c.term.name),
+                )
+                .label(c.term.span, "a curriculum scales a term's weight")
+                .maybe_help(did_you_mean(&c.term.name, names)),
+            );
+            continue;
+        };
+        if let Some(&first) = seen.get(&key) {
+            checker.report(
+                Diagnostic::new(
+                    Code::BadCurriculum,
+                    format!("`{}` has two curricula", c.term.name),
+                )
+                .label(c.term.span, "the second")
+                .label(first, "the first")
+                .help("write one schedule per term"),
+            );
+            continue;
+        }
+        seen.insert(key, c.term.span);
+        match schedule(&c.schedule) {
+            Ok(s) => term.curriculum = Some(s),
+            Err(d) => checker.report(d),
+        }
+        if matches!(term.weights, TermWeights::One(w) if w == 0.0) {
+            checker.report(
+                Diagnostic::new(
+                    Code::BadCurriculum,
+                    format!(
+                        "`{}` has a weight of 0: its curriculum scales nothing",
+                        c.term.name
+                    ),
+                )
+                .label(c.term.span, "a factor on a weight of 0")
+                .help("give the term its full weight; the curriculum sets the factor"),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(iterations: u64, env_steps: u64) -> Progress {
+        Progress {
+            iterations,
+            env_steps,
+        }
+    }
+
+    #[test]
+    fn a_ramp_holds_then_rises_linearly_then_holds() {
+        let s = Schedule::Ramp {
+            measure: Measure::Iteration,
+            start: 200.0,
+            end: 800.0,
+            from: 0.1,
+            to: 1.0,
+        };
+        assert_eq!(s.factor(at(0, 0)), 0.1);
+        assert_eq!(s.factor(at(200, 0)), 0.1);
+        assert!((s.factor(at(500, 0)) - 0.55).abs() < 1e-12);
+        assert_eq!(s.factor(at(800, 0)), 1.0);
+        assert_eq!(s.factor(at(5000, 0)), 1.0);
+        assert_eq!(s.text(), "ramp(iteration, 200, 800, 0.1, 1)");
+    }
+
+    #[test]
+    fn a_step_switches_at_its_point_and_counts_what_it_names() {
+        let s = Schedule::Step {
+            measure: Measure::EnvStep,
+            at: 1000.0,
+            before: 1.0,
+            after: 0.0,
+        };
+        assert_eq!(s.factor(at(5000, 999)), 1.0);
+        assert_eq!(s.factor(at(0, 1000)), 0.0);
+        assert_eq!(s.text(), "step(env_step, 1000, 1, 0)");
+    }
+}

@@ -1,0 +1,83 @@
+//! Curricula through the binary: the weights a schedule gives are the ones
+//! trained with, logged per iteration, and a resumed run continues them
+//! exactly as the uninterrupted run does.
+
+use crate::support::binary::{Scratch, TINY_RUN, pbrsc_ok, read_csv, str_of};
+use pbrsc_run::{RunFolder, read_metrics_log};
+
+const SPEC: &str = "tests/data/curriculum.reward";
+
+fn train(out: &std::path::Path, iterations: u64) {
+    let mut args = vec!["train", SPEC, "--out", str_of(out), "--no-progress"];
+    args.extend(TINY_RUN);
+    let n = iterations.to_string();
+    args.extend(["--iterations", n.as_str()]);
+    pbrsc_ok(&args);
+}
+
+/// Every row's statistics without timings, as JSON values.
+fn outcome(run: &std::path::Path) -> Vec<serde_json::Value> {
+    let log = read_metrics_log(&RunFolder::open(run).unwrap()).unwrap();
+    let timings = [
+        "wall_seconds",
+        "env_steps_per_second",
+        "rollout_seconds",
+        "env_seconds",
+        "learn_seconds",
+    ];
+    let rows = log.rows.iter().map(|r| {
+        let mut v = serde_json::to_value(r).unwrap();
+        v.as_object_mut()
+            .unwrap()
+            .retain(|k, _| !timings.contains(&k.as_str()));
+        v
+    });
+    rows.collect()
+}
+
+#[test]
+fn scheduled_weights_are_logged_and_a_resume_continues_them() {
+    let scratch = Scratch::new("curriculum");
+    let straight = scratch.path("straight");
+    train(&straight, 4);
+    let (header, rows) = read_csv(&straight.join("metrics.csv"));
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (steps, action_rate, upright) = (
+        col("env_steps"),
+        col("weight:action_rate"),
+        col("weight:upright"),
+    );
+    assert!(!header.iter().any(|h| h == "weight:height"), "{header:?}");
+    // TINY_RUN: 4 envs x 8 steps = 32 env steps an iteration.
+    let got: Vec<(u64, f64, f64)> = rows
+        .iter()
+        .map(|r| {
+            let f = |c: usize| r[c].parse::<f64>().unwrap();
+            (r[steps].parse().unwrap(), f(action_rate), f(upright))
+        })
+        .collect();
+    // action_rate: x0.25 until 1 iteration is done, x2 at 3, linear between;
+    // upright (a potential here): x1 until 96 env steps are done, then x0.5.
+    let want = [
+        (32, -0.0025, -1.0),
+        (64, -0.0025, -1.0),
+        (96, -0.01125, -1.0),
+        (128, -0.02, -0.5),
+    ];
+    for ((s, a, u), (ws, wa, wu)) in got.iter().zip(want) {
+        assert_eq!(*s, ws);
+        assert!((a - wa).abs() < 1e-8 && (u - wu).abs() < 1e-8, "{got:?}");
+    }
+    assert_eq!(got.len(), 4);
+    let resumed = scratch.path("resumed");
+    train(&resumed, 2);
+    pbrsc_ok(&[
+        "train",
+        "--resume",
+        str_of(&resumed),
+        "--no-progress",
+        "--iterations",
+        "4",
+    ]);
+    assert_eq!(outcome(&straight), outcome(&resumed));
+}
