@@ -482,6 +482,7 @@ mod tests {
                     std: 1.180_902_470_648_288_7,
                 },
             ],
+            weights: vec![("lin_vel".into(), -0.1 / 3.0)],
             env_steps_per_second: 1e3 / 7.0,
             rollout_seconds: 0.3,
             env_seconds: 0.2,
@@ -501,7 +502,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&root);
         let (folder, _lock) = RunFolder::create(&root).unwrap();
         let names = ["height".to_string(), "lin_vel".to_string()];
-        let writer = MetricsWriter::new(&folder, &names);
+        let writer = MetricsWriter::new(&folder, &names, &["lin_vel".to_string()]);
         writer.rewrite(&[]).unwrap();
         for i in 1..=3 {
             writer.append(&row(i)).unwrap();

@@ -250,6 +250,20 @@ fn schedule(e: &ast::Expr) -> Result<Schedule, Diagnostic> {
     })
 }
 
+/// Whether every weight of the term, times the schedule's largest factor,
+/// is a finite f32 (the evaluator's weights are f32).
+fn finite_weights(weights: &TermWeights, s: &Schedule) -> bool {
+    let largest = match *s {
+        Schedule::Ramp { from, to, .. } => from.max(to),
+        Schedule::Step { before, after, .. } => before.max(after),
+    };
+    let ws = match *weights {
+        TermWeights::One(w) => vec![w],
+        TermWeights::PerForm { direct, potential } => vec![direct, potential],
+    };
+    ws.iter().all(|w| ((w * largest) as f32).is_finite())
+}
+
 /// Gives each term the schedule its `curriculum` names, reporting unknown
 /// terms, second curricula of one term and bad schedules.
 pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut [CheckedTerm]) {
@@ -286,6 +300,20 @@ pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut
         }
         seen.insert(key, c.term.span);
         match schedule(&c.schedule) {
+            Ok(s) if !finite_weights(&term.weights, &s) => checker.report(
+                Diagnostic::new(
+                    Code::BadCurriculum,
+                    format!(
+                        "`{}`'s weight times the schedule's largest factor is not a finite f32",
+                        c.term.name
+                    ),
+                )
+                .label(
+                    c.schedule.span,
+                    "the factor the evaluator would multiply by",
+                )
+                .help("a curriculum scales a weight; keep the product within f32's range"),
+            ),
             Ok(s) => term.curriculum = Some(s),
             Err(d) => checker.report(d),
         }

@@ -316,6 +316,7 @@ mod tests {
             failure_rate: baseline.map(|_| 0.5),
             terms: vec![("lin_vel".into(), baseline)],
             step_terms: Vec::new(),
+            weights: Vec::new(),
             env_steps_per_second: 1.0,
             rollout_seconds: 1.0,
             env_seconds: 1.0,
