@@ -1,6 +1,11 @@
 //! A played robot drawn: the traced env's body poses from a [`PlayRecord`]
 //! turned into animation frames (collision primitives, one bone chain per
 //! leg, a caption), coloured by side and by foot contact.
+//!
+//! A leg is a chain of moving joints that starts at the base; its side is
+//! where its first joint sits on the base (left at +y, the URDF's
+//! convention), so a biped's two legs and a quadruped's four are found and
+//! coloured without reading their names.
 
 use crate::{PlayRecord, RobotPose};
 use pbrsc_plot::{Chain, Frame, Solid, SolidShape};
@@ -14,17 +19,35 @@ const RIGHT_COLOUR: usize = 3;
 const CONTACT_COLOUR: usize = 1;
 
 /// What the colours of a played robot's frames mean.
-pub const ANIMATION_LEGEND: &str =
-    "grey: torso, arms    blue: left leg    orange: right leg    red: foot on the ground";
+pub const ANIMATION_LEGEND: &str = "grey: base and what is welded to it    blue: left legs    orange: right legs    red: foot on the ground";
 
-fn side_colour(name: &str) -> usize {
-    if name.starts_with("left") {
-        LEFT_COLOUR
-    } else if name.starts_with("right") {
-        RIGHT_COLOUR
-    } else {
-        TORSO_COLOUR
-    }
+/// One leg: the bodies its joints move, from the base outwards, and its colour.
+struct Leg {
+    bodies: Vec<usize>,
+    colour: usize,
+}
+
+/// Every chain of moving joints that starts at the base (body 0), followed
+/// through each body's first moving child; coloured by the side of the
+/// base its first joint is on (a joint on the midline is drawn as the base).
+fn legs(model: &RobotModel) -> Vec<Leg> {
+    let first_child = |body: usize| model.joints.iter().find(|j| j.parent == body);
+    let roots = model.joints.iter().filter(|j| j.parent == 0);
+    roots
+        .map(|root| {
+            let mut bodies = vec![root.child];
+            while let Some(next) = first_child(*bodies.last().expect("one body at least")) {
+                bodies.push(next.child);
+            }
+            let y = root.origin.translation.y;
+            let colour = match y {
+                y if y > 1e-6 => LEFT_COLOUR,
+                y if y < -1e-6 => RIGHT_COLOUR,
+                _ => TORSO_COLOUR,
+            };
+            Leg { bodies, colour }
+        })
+        .collect()
 }
 
 /// One frame per recorded step of the traced robot (none without one).
@@ -55,9 +78,16 @@ fn caption(record: &PlayRecord, step: usize, env: usize) -> String {
 
 /// The robot in `pose` as solids and leg chains (no caption).
 fn frame(model: &RobotModel, feet: &[usize], pose: &RobotPose) -> Frame {
+    let legs = legs(model);
+    let mut side = vec![TORSO_COLOUR; model.bodies.len()];
+    for leg in &legs {
+        for &b in &leg.bodies {
+            side[b] = leg.colour;
+        }
+    }
     let colour = |b: usize| match feet.iter().position(|&f| f == b) {
         Some(k) if pose.feet_on_ground[k] => CONTACT_COLOUR,
-        _ => side_colour(&model.bodies[b].name),
+        _ => side[b],
     };
     let mut solids = Vec::new();
     // The first shape of each body, for the sole at the end of a leg chain.
@@ -79,7 +109,7 @@ fn frame(model: &RobotModel, feet: &[usize], pose: &RobotPose) -> Frame {
     let base = pose.bodies[0].translation;
     Frame {
         solids,
-        chains: leg_chains(model, pose, &first_shape),
+        chains: leg_chains(&legs, pose, &first_shape),
         focus: [base.x, base.y, base.z],
         caption: String::new(),
     }
@@ -88,25 +118,23 @@ fn frame(model: &RobotModel, feet: &[usize], pose: &RobotPose) -> Frame {
 /// One chain per leg: the base, then the origin of every body its joints
 /// move (hip, knee, ankle), then the centre of the last body's first shape
 /// (the sole).
-fn leg_chains(
-    model: &RobotModel,
-    pose: &RobotPose,
-    first_shape: &[Option<[f32; 3]>],
-) -> Vec<Chain> {
+fn leg_chains(legs: &[Leg], pose: &RobotPose, first_shape: &[Option<[f32; 3]>]) -> Vec<Chain> {
     let origin = |b: usize| {
         let t = pose.bodies[b].translation;
         [t.x, t.y, t.z]
     };
     let mut chains = Vec::new();
-    for (side, colour) in [("left", LEFT_COLOUR), ("right", RIGHT_COLOUR)] {
-        let bodies: Vec<usize> = (model.joints.iter())
-            .filter(|j| j.name.starts_with(side))
-            .map(|j| j.child)
-            .collect();
-        let Some(&last) = bodies.last() else { continue };
+    for leg in legs {
+        let Some(&last) = leg.bodies.last() else {
+            continue;
+        };
+        let bodies = leg.bodies.iter().copied();
         let mut points: Vec<[f32; 3]> = std::iter::once(0).chain(bodies).map(origin).collect();
         points.extend(first_shape[last]);
-        chains.push(Chain { points, colour });
+        chains.push(Chain {
+            points,
+            colour: leg.colour,
+        });
     }
     chains
 }
@@ -138,4 +166,61 @@ fn solid_shape(geometry: &Geometry) -> (SolidShape, Pose) {
         }
     };
     (solid, Pose::IDENTITY)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pbrsc_sim::urdf::load_urdf;
+    use std::path::Path;
+
+    /// Each leg's joint names and colour.
+    fn legs_of(urdf: &str) -> Vec<(Vec<String>, usize)> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let model = load_urdf(&root.join(urdf)).expect("the URDF loads");
+        let joint_of = |b: usize| {
+            let j = model.bodies[b].parent_joint.expect("a leg body moves");
+            model.joints[j].name.clone()
+        };
+        (legs(&model).iter())
+            .map(|l| (l.bodies.iter().map(|&b| joint_of(b)).collect(), l.colour))
+            .collect()
+    }
+
+    #[test]
+    fn a_quadruped_has_four_legs_two_a_side() {
+        let legs = legs_of("robots/go2/go2.urdf");
+        let names: Vec<&str> = legs.iter().map(|(j, _)| j[0].as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "FL_hip_joint",
+                "FR_hip_joint",
+                "RL_hip_joint",
+                "RR_hip_joint"
+            ]
+        );
+        let colours: Vec<usize> = legs.iter().map(|&(_, c)| c).collect();
+        assert_eq!(
+            colours,
+            [LEFT_COLOUR, RIGHT_COLOUR, LEFT_COLOUR, RIGHT_COLOUR]
+        );
+        assert!(legs.iter().all(|(j, _)| j.len() == 3), "{legs:?}");
+        assert_eq!(legs[0].0[2], "FL_calf_joint");
+    }
+
+    #[test]
+    fn a_biped_has_a_left_and_a_right_leg_to_the_ankle() {
+        let legs = legs_of("assets/mit_humanoid.urdf");
+        assert_eq!(legs.len(), 2, "{legs:?}");
+        assert_eq!(
+            (legs[0].0[0].as_str(), legs[0].1),
+            ("left_hip_yaw", LEFT_COLOUR)
+        );
+        assert_eq!(
+            (legs[1].0[0].as_str(), legs[1].1),
+            ("right_hip_yaw", RIGHT_COLOUR)
+        );
+        assert_eq!(legs[0].0.len(), 5, "{legs:?}");
+    }
 }
