@@ -52,7 +52,7 @@ fn the_shipped_robots_list_their_twelve_joints_with_labels() {
 #[test]
 fn the_shipped_examples_check_clean() {
     for (spec, terms) in [
-        ("examples/go2_walk.reward", "ok, 11 terms"),
+        ("examples/go2_walk.reward", "ok, 10 terms"),
         ("examples/g1_walk.reward", "ok, 16 terms"),
     ] {
         let out = pbrsc_ok(&["check", spec]);
@@ -146,7 +146,7 @@ fn stands(path: &str, up_s: f32, settle: f32) {
 fn the_go2_stands_at_its_default_pose() {
     // legged_gym's A1/Go2 reset height (0.42 m) is above the standing
     // height: the robot drops onto its feet and its legs give under its
-    // 16 kg at kp 20 (to about 0.23 m).
+    // 16 kg at kp 25.
     stands("robots/go2/robot.toml", 2.0, 0.21);
 }
 
