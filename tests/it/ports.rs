@@ -521,21 +521,53 @@ fn xbot_gap(d: f64, lo: f64, hi: f64) -> f64 {
         / 2.0
 }
 
+/// XBot's gait state at one step: feet, knees, the stance mask of
+/// `_get_gait_phase` and the 5 N contact mask.
+struct Gait {
+    feet: [usize; 2],
+    knees: [usize; 2],
+    sine: f64,
+    double: bool,
+    stance: [bool; 2],
+    c: [bool; 2],
+}
+
+impl Gait {
+    fn of(s: &S) -> Gait {
+        let bodies = &s.schema.bodies;
+        let feet = [part(bodies, "L.ankle_roll"), part(bodies, "R.ankle_roll")];
+        let sine = (2.0 * PI * s.get("phase", 0)).sin();
+        let double = sine.abs() < 0.1;
+        Gait {
+            feet,
+            knees: [part(bodies, "L.knee"), part(bodies, "R.knee")],
+            sine,
+            double,
+            stance: [sine >= 0.0 || double, sine < 0.0 || double],
+            c: feet.map(|f| s.force(f)[2] > 5.0),
+        }
+    }
+}
+
+type Terms = HashMap<&'static str, f64>;
+
 /// humanoid-gym's XBot-L terms (humanoid_env.py, XBotLFreeEnv) for one env
 /// of the G1, with the port's resets (examples/xbot_g1.reward's header).
-fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
-    let (bodies, joints) = (&s.schema.bodies, &s.schema.joints);
-    let feet = [part(bodies, "L.ankle_roll"), part(bodies, "R.ankle_roll")];
-    let knees = [part(bodies, "L.knee"), part(bodies, "R.knee")];
-    let pelvis = part(bodies, "pelvis");
-    let (q, qd, a, tau) = (s.vec("q"), s.vec("qd"), s.vec("a"), s.vec("tau"));
-    let (dt, cmd, q0) = (s.get("dt", 0), s.vec("cmd"), s.vec("q_default"));
-    let pos = |b: usize, k: usize| s.get("body_pos", b * 3 + k);
-    let sine = (2.0 * PI * s.get("phase", 0)).sin();
-    let double = sine.abs() < 0.1;
-    let stance = [sine >= 0.0 || double, sine < 0.0 || double];
-    let c = feet.map(|f| s.force(f)[2] > 5.0);
+fn xbot(s: &S, m: &mut Memory) -> Terms {
+    let gait = Gait::of(s);
     let mut r = HashMap::new();
+    xbot_reference(s, m, &gait, &mut r);
+    xbot_feet(s, m, &gait, &mut r);
+    xbot_tracking(s, &mut r);
+    xbot_posture(s, m, &gait, &mut r);
+    xbot_effort(s, m, &mut r);
+    r
+}
+
+/// joint_pos, against the last step's reference.
+fn xbot_reference(s: &S, m: &mut Memory, gait: &Gait, r: &mut Terms) {
+    let (joints, q) = (&s.schema.joints, s.vec("q"));
+    let (sine, double) = (gait.sine, gait.double);
     // joint_pos against the last step's reference.
     let swing_joints = ["hip_pitch", "knee", "ankle_pitch"];
     let mut err2 = 0.0;
@@ -560,6 +592,13 @@ fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         2.0 * k1 * sr,
         k1 * sr,
     ];
+}
+
+/// The feet: clearance, contact pattern, air time, slip, distances, forces.
+fn xbot_feet(s: &S, m: &mut Memory, gait: &Gait, r: &mut Terms) {
+    let (feet, knees, stance, c) = (gait.feet, gait.knees, gait.stance, gait.c);
+    let dt = s.get("dt", 0);
+    let pos = |b: usize, k: usize| s.get("body_pos", b * 3 + k);
     // feet_clearance: lift since the last contact step.
     let z = feet.map(|f| pos(f, 2) - 0.05);
     let last_z = m.foot_z.unwrap_or(z);
@@ -606,6 +645,11 @@ fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         .map(|&f| (norm(&s.force(f)) - 700.0).clamp(0.0, 400.0))
         .sum();
     r.insert("feet_contact_forces", excess);
+}
+
+/// The velocity terms.
+fn xbot_tracking(s: &S, r: &mut Terms) {
+    let cmd = s.vec("cmd");
     let (v, w) = (s.vec("v"), s.vec("omega"));
     let lin2 = (cmd[0] - v[0]).powi(2) + (cmd[1] - v[1]).powi(2);
     r.insert("tracking_lin_vel", (-5.0 * lin2).exp());
@@ -627,6 +671,13 @@ fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
     let (e_lin, e_ang) = (lin2.sqrt(), (cmd[2] - w[2]).abs());
     let hard = ((-10.0 * e_lin).exp() + (-10.0 * e_ang).exp()) / 2.0 - 0.2 * (e_lin + e_ang);
     r.insert("track_vel_hard", hard);
+}
+
+/// Posture: hip deviation, orientation, base height and acceleration.
+fn xbot_posture(s: &S, m: &mut Memory, gait: &Gait, r: &mut Terms) {
+    let (joints, q, q0) = (&s.schema.joints, s.vec("q"), s.vec("q_default"));
+    let (feet, stance) = (gait.feet, gait.stance);
+    let pos = |b: usize, k: usize| s.get("body_pos", b * 3 + k);
     let e: Vec<f64> = (0..q.len()).map(|j| q[j] - q0[j]).collect();
     let hip = |side: &str| {
         let (roll, yaw) = (
@@ -656,6 +707,12 @@ fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
     r.insert("base_acc", (-3.0 * acc2.sqrt()).exp());
     m.v_world = [vw[0], vw[1], vw[2]];
     m.omega_world = [ww[0], ww[1], ww[2]];
+}
+
+/// Effort: action smoothness, torques, joint velocity and acceleration, collision.
+fn xbot_effort(s: &S, m: &mut Memory, r: &mut Terms) {
+    let (qd, a, tau, dt) = (s.vec("qd"), s.vec("a"), s.vec("tau"), s.get("dt", 0));
+    let pelvis = part(&s.schema.bodies, "pelvis");
     let n = a.len();
     let first: f64 = (0..n).map(|j| (a[j] - m.a[j]).powi(2)).sum();
     let second: f64 = (0..n)
@@ -672,7 +729,6 @@ fn xbot(s: &S, m: &mut Memory) -> HashMap<&'static str, f64> {
         "collision",
         f64::from(u8::from(norm(&s.force(pelvis)) > 0.1)),
     );
-    r
 }
 
 /// -1, 0 or 1, as torch.sign.

@@ -199,31 +199,15 @@ fn schedule(e: &ast::Expr) -> Result<Schedule, Diagnostic> {
         .iter()
         .map(number)
         .collect::<Result<Vec<_>, _>>()?;
-    let at_or_after_zero = |i: usize| -> Result<(), Diagnostic> {
-        if figures[i] < 0.0 {
-            return Err(bad(
-                args[i + 1].span,
-                "progress is counted from 0",
-                "a point before training starts",
-            ));
-        }
-        Ok(())
+    let figure = Figures {
+        values: &figures,
+        args: &args[1..],
     };
-    let factor = |i: usize| -> Result<(), Diagnostic> {
-        if figures[i] < 0.0 {
-            return Err(Diagnostic::new(
-                Code::BadCurriculum,
-                "a curriculum's factor must not be negative",
-            )
-            .label(args[i + 1].span, "would flip the term's sign")
-            .help("give the sign in the term's weight; the curriculum scales it"));
-        }
-        Ok(())
-    };
+    // The first figure is a point of progress; the last two are factors.
+    figure.progress(0)?;
+    figure.factor(want - 3)?;
+    figure.factor(want - 2)?;
     if want == 5 {
-        at_or_after_zero(0)?;
-        factor(2)?;
-        factor(3)?;
         if figures[1] <= figures[0] {
             return Err(bad(
                 args[1].span.to(args[2].span),
@@ -239,15 +223,45 @@ fn schedule(e: &ast::Expr) -> Result<Schedule, Diagnostic> {
             to: figures[3],
         });
     }
-    at_or_after_zero(0)?;
-    factor(1)?;
-    factor(2)?;
     Ok(Schedule::Step {
         measure,
         at: figures[0],
         before: figures[1],
         after: figures[2],
     })
+}
+
+/// A schedule's numbers beside the arguments they were written as.
+struct Figures<'a> {
+    values: &'a [f64],
+    args: &'a [ast::Expr],
+}
+
+impl Figures<'_> {
+    /// Figure `i` is a point of progress: not before 0.
+    fn progress(&self, i: usize) -> Result<(), Diagnostic> {
+        if self.values[i] < 0.0 {
+            return Err(bad(
+                self.args[i].span,
+                "progress is counted from 0",
+                "a point before training starts",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Figure `i` is a factor: not negative.
+    fn factor(&self, i: usize) -> Result<(), Diagnostic> {
+        if self.values[i] < 0.0 {
+            return Err(Diagnostic::new(
+                Code::BadCurriculum,
+                "a curriculum's factor must not be negative",
+            )
+            .label(self.args[i].span, "would flip the term's sign")
+            .help("give the sign in the term's weight; the curriculum scales it"));
+        }
+        Ok(())
+    }
 }
 
 /// Whether every weight of the term, times the schedule's largest factor,
@@ -299,38 +313,37 @@ pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut
             continue;
         }
         seen.insert(key, c.term.span);
-        match schedule(&c.schedule) {
-            Ok(s) if !finite_weights(&term.weights, &s) => checker.report(
-                Diagnostic::new(
-                    Code::BadCurriculum,
-                    format!(
-                        "`{}`'s weight times the schedule's largest factor is not a finite f32",
-                        c.term.name
-                    ),
-                )
-                .label(
-                    c.schedule.span,
-                    "the factor the evaluator would multiply by",
-                )
-                .help("a curriculum scales a weight; keep the product within f32's range"),
-            ),
+        match schedule(&c.schedule).and_then(|s| fits(c, &term.weights, s)) {
             Ok(s) => term.curriculum = Some(s),
             Err(d) => checker.report(d),
         }
-        if matches!(term.weights, TermWeights::One(w) if w == 0.0) {
-            checker.report(
-                Diagnostic::new(
-                    Code::BadCurriculum,
-                    format!(
-                        "`{}` has a weight of 0: its curriculum scales nothing",
-                        c.term.name
-                    ),
-                )
-                .label(c.term.span, "a factor on a weight of 0")
-                .help("give the term its full weight; the curriculum sets the factor"),
-            );
-        }
     }
+}
+
+/// `s` if it can scale `weights`: not a weight of 0 (the term is left
+/// out), and no product beyond f32.
+fn fits(c: &ast::Curriculum, weights: &TermWeights, s: Schedule) -> Result<Schedule, Diagnostic> {
+    let name = &c.term.name;
+    if matches!(weights, TermWeights::One(w) if *w == 0.0) {
+        return Err(Diagnostic::new(
+            Code::BadCurriculum,
+            format!("`{name}` has a weight of 0: its curriculum scales nothing"),
+        )
+        .label(c.term.span, "a factor on a weight of 0")
+        .help("give the term its full weight; the curriculum sets the factor"));
+    }
+    if !finite_weights(weights, &s) {
+        return Err(Diagnostic::new(
+            Code::BadCurriculum,
+            format!("`{name}`'s weight times the schedule's largest factor is not a finite f32"),
+        )
+        .label(
+            c.schedule.span,
+            "the factor the evaluator would multiply by",
+        )
+        .help("a curriculum scales a weight; keep the product within f32's range"));
+    }
+    Ok(s)
 }
 
 #[cfg(test)]
