@@ -24,6 +24,7 @@ mod mjcf_mujoco;
 mod no_alloc;
 mod ownership;
 mod ports;
+mod ports_g1;
 mod props;
 mod python_reward;
 mod robots;
