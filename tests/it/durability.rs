@@ -14,7 +14,9 @@ use std::time::{Duration, Instant};
 
 use pbrsc_run::{MetricsLog, RunFolder, read_metrics_log};
 
-use crate::support::binary::{Scratch, TINY_RUN, command, pbrsc, pbrsc_ok, read_csv, str_of, text};
+use crate::support::binary::{
+    Scratch, TINY_RUN, command, outcome, pbrsc, pbrsc_ok, read_csv, str_of, text,
+};
 
 fn start_args(out: &Path, iterations: u64) -> Vec<String> {
     let mut args: Vec<String> = ["train", "specs/pbrs.reward", "--out", str_of(out)]
@@ -184,28 +186,6 @@ fn assert_metrics_complete(run: &Path, n: u64) -> MetricsLog {
     let csv: Vec<u64> = rows.iter().map(|r| r[at].parse().unwrap()).collect();
     assert_eq!(csv, iterations, "metrics.csv and metrics.jsonl differ");
     log
-}
-
-/// A run's metrics without the timings (which differ run to run): every
-/// statistic of what was simulated and learned, bit for bit.
-fn outcome(log: &MetricsLog) -> Vec<serde_json::Value> {
-    let timings = [
-        "wall_seconds",
-        "env_steps_per_second",
-        "rollout_seconds",
-        "env_seconds",
-        "learn_seconds",
-    ];
-    log.rows
-        .iter()
-        .map(|r| {
-            let mut value = serde_json::to_value(r).unwrap();
-            let object = value.as_object_mut().unwrap();
-            object.retain(|k, _| !timings.contains(&k.as_str()));
-            assert!(object.contains_key("entropy") && object.contains_key("terms"));
-            value
-        })
-        .collect()
 }
 
 fn straight_run(scratch: &Scratch, name: &str, n: u64, extra: &[&str]) -> MetricsLog {

@@ -2,7 +2,7 @@
 //! trained with, logged per iteration, and a resumed run continues them
 //! exactly as the uninterrupted run does.
 
-use crate::support::binary::{Scratch, TINY_RUN, pbrsc_ok, read_csv, str_of};
+use crate::support::binary::{Scratch, TINY_RUN, outcome, pbrsc_ok, read_csv, str_of};
 use pbrsc_run::{RunFolder, read_metrics_log};
 
 const SPEC: &str = "tests/data/curriculum.reward";
@@ -15,24 +15,9 @@ fn train(out: &std::path::Path, iterations: u64) {
     pbrsc_ok(&args);
 }
 
-/// Every row's statistics without timings, as JSON values.
-fn outcome(run: &std::path::Path) -> Vec<serde_json::Value> {
-    let log = read_metrics_log(&RunFolder::open(run).unwrap()).unwrap();
-    let timings = [
-        "wall_seconds",
-        "env_steps_per_second",
-        "rollout_seconds",
-        "env_seconds",
-        "learn_seconds",
-    ];
-    let rows = log.rows.iter().map(|r| {
-        let mut v = serde_json::to_value(r).unwrap();
-        v.as_object_mut()
-            .unwrap()
-            .retain(|k, _| !timings.contains(&k.as_str()));
-        v
-    });
-    rows.collect()
+/// Every row's statistics without timings (the shared `outcome`).
+fn outcome_of(run: &std::path::Path) -> Vec<serde_json::Value> {
+    outcome(&read_metrics_log(&RunFolder::open(run).unwrap()).unwrap())
 }
 
 #[test]
@@ -79,5 +64,5 @@ fn scheduled_weights_are_logged_and_a_resume_continues_them() {
         "--iterations",
         "4",
     ]);
-    assert_eq!(outcome(&straight), outcome(&resumed));
+    assert_eq!(outcome_of(&straight), outcome_of(&resumed));
 }

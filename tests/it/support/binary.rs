@@ -155,3 +155,25 @@ pub fn gif_frames(path: &Path) -> usize {
     }
     n
 }
+
+/// A run's metrics without the timings (which differ run to run): every
+/// statistic of what was simulated and learned, bit for bit.
+pub fn outcome(log: &pbrsc_run::MetricsLog) -> Vec<serde_json::Value> {
+    let timings = [
+        "wall_seconds",
+        "env_steps_per_second",
+        "rollout_seconds",
+        "env_seconds",
+        "learn_seconds",
+    ];
+    log.rows
+        .iter()
+        .map(|r| {
+            let mut value = serde_json::to_value(r).unwrap();
+            let object = value.as_object_mut().unwrap();
+            object.retain(|k, _| !timings.contains(&k.as_str()));
+            assert!(object.contains_key("entropy") && object.contains_key("terms"));
+            value
+        })
+        .collect()
+}

@@ -8,7 +8,7 @@
 //! env steps done), so a resumed run continues it by construction.
 
 use super::context::Checker;
-use super::names::{canonical, did_you_mean};
+use super::names::{canonical, unknown_term};
 use super::{CheckedTerm, TermWeights};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
@@ -288,16 +288,13 @@ pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut
             .iter_mut()
             .find(|t| canonical(&t.name) == key.as_str())
         else {
-            let mut names: Vec<&str> = terms.iter().map(|t| t.name.as_str()).collect();
-            names.sort();
-            checker.report(
-                Diagnostic::new(
-                    Code::BadCurriculum,
-                    format!("no term is named `{}`", c.term.name),
-                )
-                .label(c.term.span, "a curriculum scales a term's weight")
-                .maybe_help(did_you_mean(&c.term.name, names)),
-            );
+            let names = terms.iter().map(|t| t.name.as_str()).collect();
+            checker.report(unknown_term(
+                Code::BadCurriculum,
+                &c.term,
+                names,
+                "a curriculum scales a term's weight",
+            ));
             continue;
         };
         if let Some(&first) = seen.get(&key) {

@@ -175,6 +175,20 @@ pub fn foreign_function(name: &str) -> Option<String> {
         .map(|(_, ours)| format!("no `{name}` here: {ours}"))
 }
 
+/// `code` for a name that is no term of the spec (`terms`, any order), with
+/// `label` at it and the closest term as help.
+pub(crate) fn unknown_term(
+    code: crate::diag::Code,
+    ident: &crate::syntax::ast::Ident,
+    mut terms: Vec<&str>,
+    label: &str,
+) -> crate::diag::Diagnostic {
+    terms.sort();
+    crate::diag::Diagnostic::new(code, format!("no term is named `{}`", ident.name))
+        .label(ident.span, label)
+        .maybe_help(did_you_mean(&ident.name, terms))
+}
+
 /// `did you mean `x`?` when there is a close candidate.
 pub fn did_you_mean<'a>(
     name: &str,

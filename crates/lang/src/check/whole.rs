@@ -2,7 +2,6 @@
 
 use super::context::Checker;
 use super::items::let_defs;
-use super::names::did_you_mean;
 use super::{CheckedSpec, CheckedTerm, Settings, Shaping};
 use crate::diag::{Code, Diagnostic, has_errors};
 use crate::source::Span;
@@ -85,16 +84,13 @@ fn exempt_terms(
             exempt.push(key);
             continue;
         }
-        let mut names: Vec<&str> = term_names.keys().map(String::as_str).collect();
-        names.sort();
-        checker.report(
-            Diagnostic::new(
-                Code::UnknownTerm,
-                format!("no term is named `{}`", ident.name),
-            )
-            .label(ident.span, "not a term of this spec")
-            .maybe_help(did_you_mean(&ident.name, names)),
-        );
+        let names = term_names.keys().map(String::as_str).collect();
+        checker.report(super::names::unknown_term(
+            Code::UnknownTerm,
+            ident,
+            names,
+            "not a term of this spec",
+        ));
     }
     exempt
 }

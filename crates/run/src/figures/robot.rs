@@ -19,7 +19,8 @@ const RIGHT_COLOUR: usize = 3;
 const CONTACT_COLOUR: usize = 1;
 
 /// What the colours of a played robot's frames mean.
-pub const ANIMATION_LEGEND: &str = "grey: base and what is welded to it    blue: left legs    orange: right legs    red: foot on the ground";
+pub const ANIMATION_LEGEND: &str =
+    "grey: base    blue: left legs    orange: right legs    red: foot on the ground";
 
 /// One leg: the bodies its joints move, from the base outwards, and its colour.
 struct Leg {
@@ -55,12 +56,32 @@ pub fn robot_frames(record: &PlayRecord) -> Vec<Frame> {
     let (Some(model), Some(traced)) = (&record.robot, record.traced_env) else {
         return Vec::new();
     };
+    let legs = legs(model);
+    let mut side = vec![TORSO_COLOUR; model.bodies.len()];
+    for leg in &legs {
+        for &b in &leg.bodies {
+            side[b] = leg.colour;
+        }
+    }
+    let robot = Robot {
+        model,
+        legs: &legs,
+        side: &side,
+    };
     (record.poses.iter().enumerate())
         .map(|(step, pose)| Frame {
             caption: caption(record, step, traced),
-            ..frame(model, &record.feet, pose)
+            ..frame(&robot, &record.feet, pose)
         })
         .collect()
+}
+
+/// What every frame of one robot shares: its model, legs and body colours.
+struct Robot<'a> {
+    model: &'a RobotModel,
+    legs: &'a [Leg],
+    /// Each body's colour when it is not a foot on the ground.
+    side: &'a [usize],
 }
 
 /// Time, command, forward velocity and height after `step`, and whether it fell.
@@ -77,14 +98,8 @@ fn caption(record: &PlayRecord, step: usize, env: usize) -> String {
 }
 
 /// The robot in `pose` as solids and leg chains (no caption).
-fn frame(model: &RobotModel, feet: &[usize], pose: &RobotPose) -> Frame {
-    let legs = legs(model);
-    let mut side = vec![TORSO_COLOUR; model.bodies.len()];
-    for leg in &legs {
-        for &b in &leg.bodies {
-            side[b] = leg.colour;
-        }
-    }
+fn frame(robot: &Robot, feet: &[usize], pose: &RobotPose) -> Frame {
+    let (model, side) = (robot.model, robot.side);
     let colour = |b: usize| match feet.iter().position(|&f| f == b) {
         Some(k) if pose.feet_on_ground[k] => CONTACT_COLOUR,
         _ => side[b],
@@ -109,7 +124,7 @@ fn frame(model: &RobotModel, feet: &[usize], pose: &RobotPose) -> Frame {
     let base = pose.bodies[0].translation;
     Frame {
         solids,
-        chains: leg_chains(&legs, pose, &first_shape),
+        chains: leg_chains(robot.legs, pose, &first_shape),
         focus: [base.x, base.y, base.z],
         caption: String::new(),
     }
