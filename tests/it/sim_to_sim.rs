@@ -2,7 +2,8 @@
 //! MuJoCo (from the test venv) against pbrsc: on states pbrsc's env reached,
 //! written into MuJoCo, the runner's observation rows equal pbrsc's (no
 //! noise) and the MJCF's actuators give pbrsc's clipped PD torques, for the
-//! humanoid and for a robot file's robot (the toy walker of `robots.rs`).
+//! humanoid, for a robot file's robot (the toy walker of `robots.rs`) and for
+//! the shipped Go2 (mesh feet) and G1 (a declared gait clock).
 
 use pbrsc_env::LeggedEnv;
 use rand::{Rng, SeedableRng};
@@ -157,4 +158,23 @@ fn the_runner_observes_and_actuates_as_pbrsc_does() {
     args.extend_from_slice(&crate::robots::TINY);
     pbrsc_ok(&args);
     check_against_mujoco(&toy_run, &scratch);
+}
+
+#[test]
+#[cfg_attr(
+    not(pbrsc_test_python),
+    ignore = "needs Python with mujoco and onnxruntime: set PBRSC_TEST_PYTHON=1 (.ci/run installs tests/requirements.txt)"
+)]
+fn the_runner_observes_and_actuates_as_pbrsc_does_on_the_shipped_robots() {
+    let scratch = Scratch::new("sim-to-sim-shipped");
+    for (name, spec) in [
+        ("go2", "examples/go2_walk.reward"),
+        ("g1", "examples/g1_walk.reward"),
+    ] {
+        let run = scratch.path(name);
+        let mut args = vec!["train", spec, "--no-progress", "--out", str_of(&run)];
+        args.extend_from_slice(&crate::robots::TINY);
+        pbrsc_ok(&args);
+        check_against_mujoco(&run, &scratch);
+    }
 }
