@@ -23,6 +23,24 @@ fn compare_with_reference(
     n_envs: usize,
     steps: usize,
 ) {
+    compare_along(text, shaping, n_envs, steps, &Along::default());
+}
+
+/// How a comparison moves: an iteration every `iteration_steps` steps (the
+/// progress both are told; 0: never), on the kernels instead of machine code.
+#[derive(Default)]
+struct Along {
+    iteration_steps: usize,
+    kernels: bool,
+}
+
+fn compare_along(
+    text: &str,
+    shaping: Option<pbrsc_lang::Shaping>,
+    n_envs: usize,
+    steps: usize,
+    along: &Along,
+) {
     let options = CompileOptions {
         shaping,
         ..CompileOptions::default()
@@ -32,11 +50,22 @@ fn compare_with_reference(
     let schema = humanoid();
     let mut evaluator = Evaluator::new(&compiled.program, &schema, n_envs).unwrap();
     let mut walker = TreeWalker::new(&compiled.checked, shaping, n_envs);
+    if along.kernels {
+        evaluator.use_kernels();
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let first = random_batch(&mut rng, n_envs, 0.0);
     evaluator.reset_all(&first);
     walker.reset_all(&first);
     for step in 0..steps {
+        if along.iteration_steps > 0 && step % along.iteration_steps == 0 {
+            let progress = pbrsc_lang::check::Progress {
+                iterations: (step / along.iteration_steps) as u64,
+                env_steps: (step * n_envs) as u64,
+            };
+            evaluator.set_progress(progress);
+            walker.set_progress(progress);
+        }
         let batch = random_batch(&mut rng, n_envs, 0.15);
         let want = walker.eval(&batch);
         let got = evaluator.eval(&batch);
@@ -156,6 +185,34 @@ reward slow 0.1 slow + prev(slow, 2)
 #[test]
 fn states_that_start_from_a_value_match_the_reference_across_resets() {
     compare_with_reference(STARTED, None, 70, 12);
+}
+
+/// Constants that curricula move, read directly, through `prev` (whose
+/// history holds values made at an earlier progress), in a potential (its
+/// reset code is compiled again too) and in a `state`.
+const SCHEDULED: &str = "env humanoid
+let clearance = 0.1 m
+let band = 0.5 m
+let k = 2
+curriculum clearance = ramp(iteration, 1, 4, 0.5, 2)
+curriculum band = step(env_step, 150, 1, 0.25)
+curriculum k = ramp(iteration, 0, 6, 0, 1)
+state lifted = prev(lifted) * 0.5 + (z - clearance) from z
+reward near 1 exp(-((z - clearance) / band)^2)
+reward lagged -0.1 (prev(z - clearance, 2) - (z - clearance))^2 / 1 m^2
+reward memory 0.5 lifted / 1 m
+potential level 2.0 -abs(z - clearance) * k / 1 m
+";
+
+#[test]
+fn scheduled_constants_match_the_reference_as_progress_moves() {
+    for kernels in [false, true] {
+        let along = Along {
+            iteration_steps: 3,
+            kernels,
+        };
+        compare_along(SCHEDULED, None, 150, 24, &along);
+    }
 }
 
 #[test]

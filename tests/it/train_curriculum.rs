@@ -1,6 +1,6 @@
-//! Curricula through the binary: the weights a schedule gives are the ones
-//! trained with, logged per iteration, and a resumed run continues them
-//! exactly as the uninterrupted run does.
+//! Curricula through the binary: the weights and constants a schedule gives
+//! are the ones trained with, logged per iteration, and a resumed run
+//! continues them exactly as the uninterrupted run does.
 
 use crate::support::binary::{Scratch, TINY_RUN, outcome, pbrsc_ok, read_csv, str_of};
 use pbrsc_run::{RunFolder, read_metrics_log};
@@ -21,7 +21,7 @@ fn outcome_of(run: &std::path::Path) -> Vec<serde_json::Value> {
 }
 
 #[test]
-fn scheduled_weights_are_logged_and_a_resume_continues_them() {
+fn scheduled_weights_and_constants_are_logged_and_a_resume_continues_them() {
     let scratch = Scratch::new("curriculum");
     let straight = scratch.path("straight");
     train(&straight, 4);
@@ -54,6 +54,14 @@ fn scheduled_weights_are_logged_and_a_resume_continues_them() {
         assert!((a - wa).abs() < 1e-8 && (u - wu).abs() < 1e-8, "{got:?}");
     }
     assert_eq!(got.len(), 4);
+    // clearance (0.5 m): x0.5 at the start, linear to x1.5 at 4 iterations done.
+    let clearance: Vec<f64> = rows
+        .iter()
+        .map(|r| r[col("constant:clearance")].parse().unwrap())
+        .collect();
+    for (got, want) in clearance.iter().zip([0.25, 0.375, 0.5, 0.625]) {
+        assert!((got - want).abs() < 1e-7, "{clearance:?}");
+    }
     let resumed = scratch.path("resumed");
     train(&resumed, 2);
     pbrsc_ok(&[

@@ -61,6 +61,10 @@ pub trait VecEnv {
     fn scheduled_weights(&self) -> Vec<(usize, f64)> {
         Vec::new()
     }
+    /// The constants a curriculum moves, by name, with the value each has now.
+    fn scheduled_constants(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }
 
 /// A saved env state that cannot be restored (or an env that cannot be saved).

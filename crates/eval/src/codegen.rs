@@ -70,9 +70,15 @@ pub struct Code {
     pub tracked: Vec<Vec<Col>>,
 }
 
-/// Compiles the nodes that `roots` need. With `zero_history`, every `prev`
-/// reads 0 (the state right after a reset) and nothing is recorded.
-pub(crate) fn generate(program: &Program, roots: &[Handle], zero_history: bool) -> Code {
+/// Compiles the nodes that `roots` need, scheduled constant `k`'s factor
+/// being `factors[k]`. With `zero_history`, every `prev` reads 0 (the state
+/// right after a reset) and nothing is recorded.
+pub(crate) fn generate(
+    program: &Program,
+    roots: &[Handle],
+    zero_history: bool,
+    factors: &[f32],
+) -> Code {
     let column_of = program.first_columns().iter().map(|&k| k as u32).collect();
     let mut generator = Gen {
         program,
@@ -83,6 +89,7 @@ pub(crate) fn generate(program: &Program, roots: &[Handle], zero_history: bool) 
         slot_nodes: Vec::new(),
         column_of,
         zero_history,
+        factors,
     };
     let root_cols: Vec<Col> = roots.iter().map(|&r| generator.value(r)[0]).collect();
     // What each history slot records; generating it may add slots (a
@@ -116,6 +123,7 @@ struct Gen<'p> {
     slot_nodes: Vec<Handle>,
     column_of: Vec<u32>,
     zero_history: bool,
+    factors: &'p [f32],
 }
 
 impl Gen<'_> {
@@ -214,6 +222,9 @@ impl Gen<'_> {
                 let x = self.value(*x);
                 self.emit(OpKind::Reduce(*op), 1, vec![x])
             }
+            // A constant of this compilation: the evaluator compiles again
+            // when the factor moves.
+            Node::Param(k) => vec![Col::Const(self.factors[*k as usize])],
         }
     }
 

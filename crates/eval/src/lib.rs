@@ -116,6 +116,45 @@ pub struct Evaluator {
     native: Option<native::Native>,
     /// Register columns of the larger program (`code` or `reset_code`).
     n_regs: usize,
+    /// The program, kept to compile again when a scheduled constant moves.
+    program: Program,
+    /// Each scheduled constant's factor, as `code` has it.
+    factors: Vec<f32>,
+    /// `use_kernels` was called: a new compilation makes no machine code.
+    kernels_only: bool,
+}
+
+/// What compiling a program at given factors of its scheduled constants
+/// makes: everything of an evaluator that depends on their values.
+struct Compiled {
+    code: Code,
+    reset_code: Code,
+    reset_columns: Vec<u32>,
+    runs: Vec<epilogue::TermRun>,
+    n_potentials: usize,
+    n_regs: usize,
+}
+
+fn compile(program: &Program, factors: &[f32]) -> Compiled {
+    let values: Vec<_> = program.term_defs().iter().map(|d| d.value).collect();
+    let code = codegen::generate(program, &values, false, factors);
+    let (runs, potential_values) = term_runs(program, &code);
+    // Root `p` of the reset code is potential `p`.
+    let reset_code = codegen::generate(program, &potential_values, true, factors);
+    Compiled {
+        reset_columns: signal_columns_read(&reset_code),
+        n_potentials: potential_values.len(),
+        n_regs: code.n_regs.max(reset_code.n_regs),
+        code,
+        reset_code,
+        runs,
+    }
+}
+
+/// Each scheduled constant's factor at `progress`, as the code multiplies by it.
+fn factors_at(program: &Program, progress: Progress) -> Vec<f32> {
+    let params = program.params().iter();
+    params.map(|p| p.schedule.factor(progress) as f32).collect()
 }
 
 /// What one task of an evaluation writes besides the outputs.
@@ -173,15 +212,16 @@ impl Evaluator {
     /// An evaluator of `program` for `n_envs` envs whose signals `schema` lays out.
     pub fn new(program: &Program, schema: &Schema, n_envs: usize) -> Result<Evaluator, EvalError> {
         let widths = check_schema(program, schema)?;
-        let values: Vec<_> = program.term_defs().iter().map(|d| d.value).collect();
-        let code = codegen::generate(program, &values, false);
-        let (runs, potential_values) = term_runs(program, &code);
-        // Root `p` of the reset code is potential `p`.
-        let reset_code = codegen::generate(program, &potential_values, true);
-        let reset_columns = signal_columns_read(&reset_code);
+        let factors = factors_at(program, Progress::default());
+        let Compiled {
+            code,
+            reset_code,
+            reset_columns,
+            runs,
+            n_potentials,
+            n_regs,
+        } = compile(program, &factors);
         let n_columns: usize = widths.iter().sum();
-        let n_potentials = potential_values.len();
-        let n_regs = code.n_regs.max(reset_code.n_regs);
         let mut evaluator = Evaluator {
             n_envs,
             native: native::Native::new(&code, n_envs),
@@ -207,6 +247,9 @@ impl Evaluator {
             fingerprint: program.fingerprint(),
             isa: Isa::detect(),
             n_regs,
+            program: program.clone(),
+            factors,
+            kernels_only: false,
         };
         evaluator.set_threads(1);
         // Scheduled weights start where their schedules start.
@@ -249,6 +292,10 @@ impl Evaluator {
     /// (the same results; for comparisons).
     pub fn use_kernels(&mut self) {
         self.native = None;
+        self.kernels_only = true;
+        for worker in &mut self.workers {
+            worker.native = None;
+        }
     }
 
     pub fn terms(&self) -> &[TermMeta] {
@@ -256,9 +303,48 @@ impl Evaluator {
     }
 
     /// Tells the evaluator how far training has gone: every term with a
-    /// curriculum takes its weight at that progress from the next `eval` on.
+    /// curriculum takes its weight at that progress from the next `eval` on,
+    /// and every scheduled constant its value (the code is compiled again
+    /// when one moves: once per change of progress, never per step).
     pub fn set_progress(&mut self, progress: Progress) {
+        let factors = factors_at(&self.program, progress);
+        if factors != self.factors {
+            self.recompile(factors);
+        }
         self.epilogue.set_progress(progress);
+    }
+
+    /// The code at new factors of the scheduled constants; the history,
+    /// potentials and outputs carry on (the program's shape is the same).
+    fn recompile(&mut self, factors: Vec<f32>) {
+        let c = compile(&self.program, &factors);
+        debug_assert_eq!(c.code.slots, self.code.slots, "one history layout");
+        self.native = if self.kernels_only {
+            None
+        } else {
+            native::Native::new(&c.code, self.n_envs)
+        };
+        self.epilogue.runs = c.runs;
+        (self.code, self.reset_code, self.reset_columns) = (c.code, c.reset_code, c.reset_columns);
+        self.n_regs = c.n_regs;
+        self.factors = factors;
+        let (n_regs, native) = (self.n_regs, self.native.as_ref());
+        for worker in &mut self.workers {
+            worker.regs.resize(n_regs * codegen::CHUNK, 0.0);
+            worker.native = native.map(native::Native::scratch);
+        }
+    }
+
+    /// The scheduled constants' names, in `Program::params` order.
+    pub fn constant_names(&self) -> impl Iterator<Item = String> + '_ {
+        self.program.params().iter().map(|p| p.name.clone())
+    }
+
+    /// Each scheduled constant's value now (the `let`'s number times its
+    /// factor), in `Program::params` order.
+    pub fn constants(&self) -> Vec<f32> {
+        let params = self.program.params().iter().zip(&self.factors);
+        params.map(|(p, &f)| p.value as f32 * f).collect()
     }
 
     /// The weight each term applies now, in term order (the program's,

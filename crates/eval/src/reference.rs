@@ -6,7 +6,8 @@
 //! the evaluator; the benchmark uses it as the slow baseline.
 
 use pbrsc_lang::check::{
-    CheckedSpec, ExprId, Form, HKind, Leaves, LetId, Shaping, Ty, Value, VariantTerm, evaluate,
+    CheckedSpec, ExprId, Form, HKind, Leaves, LetId, Progress, Shaping, Ty, Value, VariantTerm,
+    evaluate,
 };
 use pbrsc_schema::{SignalBatch, SignalId};
 use std::collections::{HashMap, VecDeque};
@@ -31,6 +32,8 @@ pub struct TreeWalker<'s> {
     state_history: HashMap<LetId, Vec<VecDeque<Value>>>,
     /// `[term][env]`, used by potential terms only.
     potentials: Vec<f64>,
+    /// Each scheduled constant's factor at the progress last set.
+    factors: Vec<f64>,
 }
 
 /// The leaves of one env at one step.
@@ -41,6 +44,7 @@ struct EnvLeaves<'w> {
     prev_index: &'w HashMap<ExprId, usize>,
     history: &'w [Vec<VecDeque<Value>>],
     state_history: &'w HashMap<LetId, Vec<VecDeque<Value>>>,
+    factors: &'w [f64],
 }
 
 impl Leaves for EnvLeaves<'_> {
@@ -71,9 +75,22 @@ impl Leaves for EnvLeaves<'_> {
             .cloned()
             .unwrap_or_else(|| Value::zero(ty))
     }
+
+    fn param(&mut self, k: u16) -> f64 {
+        self.factors[k as usize]
+    }
 }
 
 impl<'s> TreeWalker<'s> {
+    /// Scheduled constants take their values at `progress` from the next
+    /// step on (term weights are the program's: their curricula are the
+    /// evaluator's epilogue's, tested there).
+    pub fn set_progress(&mut self, progress: Progress) {
+        self.factors = (self.spec.params.iter())
+            .map(|p| p.schedule.factor(progress))
+            .collect();
+    }
+
     pub fn new(spec: &'s CheckedSpec, shaping: Option<Shaping>, n_envs: usize) -> Self {
         let terms = spec.variant(shaping).terms;
         let prev_nodes: Vec<ExprId> = spec
@@ -103,6 +120,9 @@ impl<'s> TreeWalker<'s> {
             prev_index,
             potentials: vec![0.0; terms.len() * n_envs],
             terms,
+            factors: (spec.params.iter())
+                .map(|p| p.schedule.factor(Progress::default()))
+                .collect(),
         }
     }
 
@@ -114,6 +134,7 @@ impl<'s> TreeWalker<'s> {
             prev_index: &self.prev_index,
             history: &self.history,
             state_history: &self.state_history,
+            factors: &self.factors,
         };
         for (i, l) in self.spec.lets.iter().enumerate() {
             let v = evaluate(&self.spec.hir, l.expr, &mut leaves);

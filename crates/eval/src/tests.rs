@@ -28,7 +28,7 @@ pub(crate) fn study_code() -> Code {
         .iter()
         .map(|d| d.value)
         .collect();
-    codegen::generate(&compiled.program, &roots, false)
+    codegen::generate(&compiled.program, &roots, false, &[])
 }
 
 #[test]

@@ -37,6 +37,9 @@ pub struct IterationStats {
     /// The terms whose weight a curriculum moves (indices into
     /// `VecEnv::terms()`) and the weight each applied in this iteration.
     pub weights: Vec<(usize, f64)>,
+    /// The constants a curriculum moves, by name, with the value each had
+    /// in this iteration.
+    pub constants: Vec<(String, f64)>,
     /// Wall time of the rollout (env steps and policy inference).
     pub rollout_seconds: f64,
     /// Wall time inside `VecEnv::step`, part of the rollout.

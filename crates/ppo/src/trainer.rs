@@ -369,6 +369,7 @@ impl<E: VecEnv> Trainer<E> {
         // sets the weights the uninterrupted one would have.
         self.env.set_progress(self.iteration, self.total_env_steps);
         let weights = self.env.scheduled_weights();
+        let constants = self.env.scheduled_constants();
         let rollout_start = Instant::now();
         let env_seconds = self.collect_rollout()?;
         let rollout_seconds = rollout_start.elapsed().as_secs_f64();
@@ -385,6 +386,7 @@ impl<E: VecEnv> Trainer<E> {
             episodes: self.tracker.take_period(),
             step_terms: self.tracker.take_steps(),
             weights,
+            constants,
             rollout_seconds,
             env_seconds,
             learn_seconds,

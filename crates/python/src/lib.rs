@@ -253,6 +253,7 @@ fn expression(program: &Program, h: Handle, slots: Option<&[Slot]>) -> String {
         Node::Reduce(op, x) => reduce(*op, &v(*x)),
         Node::Prev { of, lag } => history(*of, *lag),
         Node::Recur { state, lag } => history(program.states()[*state as usize].value, *lag),
+        Node::Param(k) => format!("o.factors[{k}]"),
     }
 }
 
@@ -429,6 +430,12 @@ fn tables(
         .map(|d| d.curriculum.map_or("None".to_owned(), |s| curriculum(&s)))
         .collect();
     let _ = writeln!(out, "_CURRICULA = {}", tuple(&curricula));
+    let constants: Vec<String> = program
+        .params()
+        .iter()
+        .map(|p| curriculum(&p.schedule))
+        .collect();
+    let _ = writeln!(out, "_CONSTANT_CURRICULA = {}", tuple(&constants));
     let clipped: Vec<String> = program
         .term_defs()
         .iter()

@@ -222,11 +222,13 @@ class Reward:
 
     def set_progress(self, iterations, env_steps):
         """Training progress (iterations and env steps done, all envs):
-        terms with a `curriculum` take their weight at it, as pbrsc's
-        trainer sets it before each iteration."""
+        terms with a `curriculum` take their weight at it, and scheduled
+        constants their value, as pbrsc's trainer sets it before each
+        iteration."""
         self.weights = tuple(
             w if c is None else w * _factor(c, iterations, env_steps)
             for w, c in zip(_WEIGHTS, _CURRICULA))
+        self._factors = tuple(_factor(c, iterations, env_steps) for c in _CONSTANT_CURRICULA)
 
     def _signals(self, signals):
         missing = [name for name in SIGNALS if name not in signals]
@@ -236,6 +238,7 @@ class Reward:
                 % (", ".join(missing), ", ".join(SIGNALS)))
         like = signals[next(iter(SIGNALS))] if SIGNALS else next(iter(signals.values()), 0.0)
         o = _Ops(like, self.n_envs)
+        o.factors = self._factors
         out = {}
         for name, width in SIGNALS.items():
             x = o.array(signals[name])

@@ -94,6 +94,9 @@ pub fn scalars(row: &MetricsRow) -> Vec<(String, f64)> {
     for (name, weight) in &row.weights {
         put(&format!("Curriculum/weight_{name}"), Some(*weight));
     }
+    for (name, value) in &row.constants {
+        put(&format!("Curriculum/constant_{name}"), Some(*value));
+    }
     out
 }
 

@@ -42,6 +42,10 @@ pub struct MetricsRow {
     /// iteration (empty when the spec has no curriculum).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub weights: Vec<(String, f64)>,
+    /// The value of every constant a curriculum moves, as the iteration
+    /// used it (empty when the spec schedules none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constants: Vec<(String, f64)>,
     pub env_steps_per_second: f64,
     pub rollout_seconds: f64,
     pub env_seconds: f64,
@@ -98,6 +102,7 @@ impl MetricsRow {
                 .iter()
                 .map(|&(t, w)| (term_names[t].clone(), w))
                 .collect(),
+            constants: stats.constants.clone(),
             env_steps_per_second: stats.env_steps_per_second,
             rollout_seconds: stats.rollout_seconds,
             env_seconds: stats.env_seconds,
@@ -119,7 +124,7 @@ impl MetricsRow {
             .and_then(|(_, v)| *v)
     }
 
-    fn csv_header(term_names: &[String], weight_names: &[String]) -> String {
+    fn csv_header(term_names: &[String], scheduled: &Scheduled) -> String {
         let mut cols: Vec<String> = [
             "iteration",
             "env_steps",
@@ -137,7 +142,8 @@ impl MetricsRow {
         for n in term_names {
             cols.extend([format!("step_mean:{n}"), format!("step_std:{n}")]);
         }
-        cols.extend(weight_names.iter().map(|n| format!("weight:{n}")));
+        cols.extend(scheduled.weights.iter().map(|n| format!("weight:{n}")));
+        cols.extend(scheduled.constants.iter().map(|n| format!("constant:{n}")));
         cols.extend(
             [
                 "env_steps_per_second",
@@ -176,6 +182,7 @@ impl MetricsRow {
             cells.push(opt(step.map(|s| s.std)));
         }
         cells.extend(self.weights.iter().map(|(_, w)| w.to_string()));
+        cells.extend(self.constants.iter().map(|(_, v)| v.to_string()));
         cells.extend(
             [
                 self.env_steps_per_second,
@@ -308,8 +315,15 @@ pub(crate) struct MetricsWriter {
     csv: std::path::PathBuf,
     jsonl: std::path::PathBuf,
     term_names: Vec<String>,
-    /// The terms a curriculum moves: a `weight:` column each.
-    weight_names: Vec<String>,
+    scheduled: Scheduled,
+}
+
+/// What a curriculum moves, by name: a `weight:` column for each term, a
+/// `constant:` column for each constant.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scheduled {
+    pub weights: Vec<String>,
+    pub constants: Vec<String>,
 }
 
 /// The rows a resume keeps, and what it drops, in words.
@@ -320,12 +334,12 @@ pub(crate) struct KeptMetrics {
 }
 
 impl MetricsWriter {
-    pub fn new(folder: &RunFolder, term_names: &[String], weight_names: &[String]) -> Self {
+    pub fn new(folder: &RunFolder, term_names: &[String], scheduled: Scheduled) -> Self {
         MetricsWriter {
             csv: folder.metrics_csv(),
             jsonl: folder.metrics_jsonl(),
             term_names: term_names.to_vec(),
-            weight_names: weight_names.to_vec(),
+            scheduled,
         }
     }
 
@@ -392,7 +406,7 @@ impl MetricsWriter {
     /// written beside these (an events log for TensorBoard) must be cut back
     /// to the same rows here, or a resumed run would show iterations twice.
     pub fn rewrite(&self, rows: &[MetricsRow]) -> Result<(), RunError> {
-        let mut csv = MetricsRow::csv_header(&self.term_names, &self.weight_names);
+        let mut csv = MetricsRow::csv_header(&self.term_names, &self.scheduled);
         csv.push('\n');
         let mut jsonl = String::new();
         for row in rows {
@@ -483,6 +497,7 @@ mod tests {
                 },
             ],
             weights: vec![("lin_vel".into(), -0.1 / 3.0)],
+            constants: vec![("clearance".into(), 0.08 * 0.3)],
             env_steps_per_second: 1e3 / 7.0,
             rollout_seconds: 0.3,
             env_seconds: 0.2,
@@ -502,7 +517,11 @@ mod tests {
         let _ = std::fs::remove_dir_all(&root);
         let (folder, _lock) = RunFolder::create(&root).unwrap();
         let names = ["height".to_string(), "lin_vel".to_string()];
-        let writer = MetricsWriter::new(&folder, &names, &["lin_vel".to_string()]);
+        let scheduled = Scheduled {
+            weights: vec!["lin_vel".to_string()],
+            constants: vec!["clearance".to_string()],
+        };
+        let writer = MetricsWriter::new(&folder, &names, scheduled);
         writer.rewrite(&[]).unwrap();
         for i in 1..=3 {
             writer.append(&row(i)).unwrap();

@@ -208,6 +208,12 @@ impl VecEnv for SpecEnv {
         scheduled.map(|t| (t, f64::from(weights[t]))).collect()
     }
 
+    fn scheduled_constants(&self) -> Vec<(String, f64)> {
+        let names = self.evaluator.constant_names();
+        let values = self.evaluator.constants().into_iter();
+        names.zip(values).map(|(n, v)| (n, f64::from(v))).collect()
+    }
+
     fn load_state(&mut self, state: &[u8]) -> Result<(), EnvStateError> {
         let (env, evaluator) = split_state(state).ok_or(EnvStateError::Truncated)?;
         self.env

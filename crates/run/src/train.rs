@@ -465,7 +465,14 @@ impl Session {
             .iter())
         .map(|&(t, _)| term_names[t].clone())
         .collect();
-        let metrics = MetricsWriter::new(&folder, &term_names, &weight_names);
+        let constant_names = (pbrsc_env::VecEnv::scheduled_constants(trainer.env()).into_iter())
+            .map(|(name, _)| name)
+            .collect();
+        let scheduled = crate::metrics::Scheduled {
+            weights: weight_names,
+            constants: constant_names,
+        };
+        let metrics = MetricsWriter::new(&folder, &term_names, scheduled);
         metrics.rewrite(rows)?;
         // The event file follows the metrics as they were just cut back.
         let events = EventsWriter::open(&folder, rows)?;

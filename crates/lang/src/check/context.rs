@@ -120,6 +120,21 @@ pub struct Checker<'s> {
     pub state_shape: Option<StateShape>,
     /// The `from` value of the state being defined, if it has one.
     pub state_init: Option<ExprId>,
+    /// The `let`s a `curriculum` schedules, by canonical name: each one's
+    /// factor is the leaf `HKind::Param(index)`.
+    pub scheduled: HashMap<String, Scheduled>,
+    /// The scheduled constants that passed their checks, by index.
+    pub params: Vec<super::ParamDef>,
+}
+
+/// A `let` that a `curriculum` names.
+pub struct Scheduled {
+    pub index: u16,
+    /// The name in the `curriculum` line.
+    pub span: crate::source::Span,
+    /// The number its definition writes, once checked (`None` before, or
+    /// when it writes something else).
+    pub value: Option<f64>,
 }
 
 /// Built-in constants, by canonical name.
@@ -148,6 +163,8 @@ impl<'s> Checker<'s> {
             inline_limit_reported: false,
             state_shape: None,
             state_init: None,
+            scheduled: HashMap::new(),
+            params: Vec::new(),
         }
     }
 
@@ -236,6 +253,16 @@ impl<'s> Checker<'s> {
             HKind::Const(c) => Facts {
                 labels,
                 value: Some(Value::Scalar(*c)),
+                forbidden: None,
+                reads_episode: false,
+                max_lag: 0,
+                units: Vec::new(),
+            },
+            // A scheduled constant's factor: not a constant, whatever it
+            // starts at, so nothing that needs one (a lag, an exponent) takes it.
+            HKind::Param(_) => Facts {
+                labels,
+                value: None,
                 forbidden: None,
                 reads_episode: false,
                 max_lag: 0,

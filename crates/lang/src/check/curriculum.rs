@@ -1,19 +1,24 @@
-//! Curricula: a term's weight times a factor that follows training progress, and its checks.
+//! Curricula: a term's weight, or a constant, times a factor that follows training progress, and their checks.
 //!
 //! `curriculum TERM = ramp(iteration, 200, 800, 0.1, 1)` holds the factor at
 //! 0.1 until 200 iterations are done, takes it linearly to 1 at 800, and
 //! holds it there; `step(env_step, 2e7, 1, 0)` switches it from 1 to 0 once
-//! 2e7 env steps are done (Isaac Lab's `modify_reward_weight`). A schedule
-//! is a pure function of the progress a checkpoint carries (iterations and
-//! env steps done), so a resumed run continues it by construction.
+//! 2e7 env steps are done (Isaac Lab's `modify_reward_weight`). Naming a
+//! `let` that writes a number (`let clearance = 0.08 m`) scales that
+//! number instead, wherever the `let` is used (Isaac Lab's
+//! `modify_term_cfg`): its value is built as the number times a leaf,
+//! `HKind::Param`, which the evaluator sets. A schedule is a pure function
+//! of the progress a checkpoint carries (iterations and env steps done), so
+//! a resumed run continues it by construction.
 
-use super::context::Checker;
+use super::context::{Checker, Labels, Scheduled};
+use super::hir::{ExprId, HKind, Ty};
 use super::names::{canonical, unknown_term};
-use super::{CheckedTerm, TermWeights};
+use super::{CheckedTerm, ParamDef, TermWeights};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
-use crate::syntax::ast::{self, ExprKind, UnaryOp};
-use std::collections::HashMap;
+use crate::syntax::ast::{self, BinaryOp, ExprKind, Item, UnaryOp};
+use std::collections::{HashMap, HashSet};
 
 /// What a schedule counts: iterations done, or env steps done (all envs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -257,20 +262,24 @@ impl Figures<'_> {
                 Code::BadCurriculum,
                 "a curriculum's factor must not be negative",
             )
-            .label(self.args[i].span, "would flip the term's sign")
-            .help("give the sign in the term's weight; the curriculum scales it"));
+            .label(self.args[i].span, "would flip the sign of what it scales")
+            .help("give the sign in the term's weight or the constant; the curriculum scales it"));
         }
         Ok(())
+    }
+}
+
+fn largest_factor(s: &Schedule) -> f64 {
+    match *s {
+        Schedule::Ramp { from, to, .. } => from.max(to),
+        Schedule::Step { before, after, .. } => before.max(after),
     }
 }
 
 /// Whether every weight of the term, times the schedule's largest factor,
 /// is a finite f32 (the evaluator's weights are f32).
 fn finite_weights(weights: &TermWeights, s: &Schedule) -> bool {
-    let largest = match *s {
-        Schedule::Ramp { from, to, .. } => from.max(to),
-        Schedule::Step { before, after, .. } => before.max(after),
-    };
+    let largest = largest_factor(s);
     let ws = match *weights {
         TermWeights::One(w) => vec![w],
         TermWeights::PerForm { direct, potential } => vec![direct, potential],
@@ -278,12 +287,117 @@ fn finite_weights(weights: &TermWeights, s: &Schedule) -> bool {
     ws.iter().all(|w| ((w * largest) as f32).is_finite())
 }
 
-/// Gives each term the schedule its `curriculum` names, reporting unknown
-/// terms, second curricula of one term and bad schedules.
-pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut [CheckedTerm]) {
+/// Before any item is checked: which curricula name a `let` rather than a
+/// term, so that the `let`'s value is built with its factor. A name that is
+/// both a term's and a `let`'s is reported (which one was meant is not
+/// for pbrsc to guess); the keys of such names are returned.
+pub fn plan(checker: &mut Checker, items: &[&Item]) -> HashSet<String> {
+    let (mut terms, mut lets) = (HashSet::new(), HashSet::new());
+    for item in items {
+        match item {
+            Item::Term(t) => terms.insert(canonical(&t.name.name).into_owned()),
+            Item::Let(l) => lets.insert(canonical(&l.name.name).into_owned()),
+            _ => false,
+        };
+    }
+    let mut ambiguous = HashSet::new();
+    for item in items {
+        let Item::Curriculum(c) = item else { continue };
+        let key = canonical(&c.term.name).into_owned();
+        if !lets.contains(&key) || checker.scheduled.contains_key(&key) {
+            continue;
+        }
+        if terms.contains(&key) {
+            if ambiguous.insert(key) {
+                checker.report(
+                    Diagnostic::new(
+                        Code::BadCurriculum,
+                        format!("`{}` names both a term and a `let`", c.term.name),
+                    )
+                    .label(c.term.span, "which one this curriculum scales is unclear")
+                    .help("rename the term or the `let`"),
+                );
+            }
+            continue;
+        }
+        let index = checker.scheduled.len() as u16;
+        let span = c.term.span;
+        let s = Scheduled {
+            index,
+            span,
+            value: None,
+        };
+        checker.scheduled.insert(key, s);
+    }
+    ambiguous
+}
+
+/// The number an expression writes out (a sign and a unit allowed).
+fn written_number(e: &ast::Expr) -> Option<f64> {
+    match &e.kind {
+        ExprKind::Number(v) | ExprKind::Quantity { value: v, .. } => Some(*v),
+        ExprKind::Unary(UnaryOp::Neg, inner) => written_number(inner).map(|v| -v),
+        _ => None,
+    }
+}
+
+/// The value of a `let` a curriculum schedules: its number times the
+/// factor leaf. A `let` that does not write a number is reported and keeps
+/// its value unscheduled.
+pub fn scheduled_let(checker: &mut Checker, l: &ast::Let, key: &str, index: u16) -> Option<ExprId> {
+    let value = checker.expr(&l.value)?;
+    let Some(number) = written_number(&l.value) else {
+        let at = checker.scheduled[key].span;
+        checker.report(
+            Diagnostic::new(
+                Code::BadCurriculum,
+                format!("a curriculum scales `{}`, which is not a number", l.name.name),
+            )
+            .label(l.value.span, "a curriculum scales a number written out")
+            .label(at, "the curriculum")
+            .help(format!(
+                "write the number in the `let` (`let {} = 0.5`, a unit allowed) and compute from it elsewhere",
+                l.name.name
+            )),
+        );
+        return Some(value);
+    };
+    if let Some(s) = checker.scheduled.get_mut(key) {
+        s.value = Some(number);
+    }
+    let factor = checker.add(HKind::Param(index), Ty::Scalar, l.value.span, Labels::None);
+    checker.binary(BinaryOp::Mul, value, factor, l.value.span)
+}
+
+/// Gives each term the schedule its `curriculum` names, and each scheduled
+/// `let` its schedule, reporting unknown names, second curricula of one
+/// name and bad schedules.
+pub fn attach(
+    checker: &mut Checker,
+    curricula: &[&ast::Curriculum],
+    terms: &mut [CheckedTerm],
+    ambiguous: &HashSet<String>,
+) {
     let mut seen: HashMap<String, Span> = HashMap::new();
     for c in curricula {
         let key = canonical(&c.term.name).into_owned();
+        if ambiguous.contains(&key) || second(checker, &mut seen, c, &key) {
+            continue;
+        }
+        if let Some(s) = checker.scheduled.get(&key) {
+            let value = s.value;
+            if let Some(value) = value {
+                match schedule(&c.schedule).and_then(|s| fits_constant(c, value, s)) {
+                    Ok(schedule) => checker.params.push(ParamDef {
+                        name: c.term.name.clone(),
+                        value,
+                        schedule,
+                    }),
+                    Err(d) => checker.report(d),
+                }
+            }
+            continue;
+        }
         let Some(term) = terms
             .iter_mut()
             .find(|t| canonical(&t.name) == key.as_str())
@@ -293,28 +407,64 @@ pub fn attach(checker: &mut Checker, curricula: &[&ast::Curriculum], terms: &mut
                 Code::BadCurriculum,
                 &c.term,
                 names,
-                "a curriculum scales a term's weight",
+                "a curriculum scales a term's weight or a `let`'s number",
             ));
             continue;
         };
-        if let Some(&first) = seen.get(&key) {
-            checker.report(
-                Diagnostic::new(
-                    Code::BadCurriculum,
-                    format!("`{}` has two curricula", c.term.name),
-                )
-                .label(c.term.span, "the second")
-                .label(first, "the first")
-                .help("write one schedule per term"),
-            );
-            continue;
-        }
-        seen.insert(key, c.term.span);
         match schedule(&c.schedule).and_then(|s| fits(c, &term.weights, s)) {
             Ok(s) => term.curriculum = Some(s),
             Err(d) => checker.report(d),
         }
     }
+}
+
+/// Whether `c` is a second curriculum of its name (reported), else notes it.
+fn second(
+    checker: &mut Checker,
+    seen: &mut HashMap<String, Span>,
+    c: &ast::Curriculum,
+    key: &str,
+) -> bool {
+    if let Some(&first) = seen.get(key) {
+        checker.report(
+            Diagnostic::new(
+                Code::BadCurriculum,
+                format!("`{}` has two curricula", c.term.name),
+            )
+            .label(c.term.span, "the second")
+            .label(first, "the first")
+            .help("write one schedule per term or constant"),
+        );
+        return true;
+    }
+    seen.insert(key.to_string(), c.term.span);
+    false
+}
+
+/// `s` if it can scale the constant `value`: not 0 (nothing to scale),
+/// and no product beyond f32.
+fn fits_constant(c: &ast::Curriculum, value: f64, s: Schedule) -> Result<Schedule, Diagnostic> {
+    let name = &c.term.name;
+    if value == 0.0 {
+        return Err(Diagnostic::new(
+            Code::BadCurriculum,
+            format!("`{name}` is 0: its curriculum scales nothing"),
+        )
+        .label(c.term.span, "a factor on 0")
+        .help("give the constant its full value; the curriculum sets the factor"));
+    }
+    if !((value * largest_factor(&s)) as f32).is_finite() {
+        return Err(Diagnostic::new(
+            Code::BadCurriculum,
+            format!("`{name}` times the schedule's largest factor is not a finite f32"),
+        )
+        .label(
+            c.schedule.span,
+            "the factor the evaluator would multiply by",
+        )
+        .help("keep the product within f32's range"));
+    }
+    Ok(s)
 }
 
 /// `s` if it can scale `weights`: not a weight of 0 (the term is left

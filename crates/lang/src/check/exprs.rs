@@ -301,7 +301,13 @@ impl Checker<'_> {
         false
     }
 
-    fn binary(&mut self, op: BinaryOp, a: ExprId, b: ExprId, span: Span) -> Option<ExprId> {
+    pub(super) fn binary(
+        &mut self,
+        op: BinaryOp,
+        a: ExprId,
+        b: ExprId,
+        span: Span,
+    ) -> Option<ExprId> {
         let (ty, labels) = self.broadcast(&[a, b])?;
         let divides_by_zero = op == BinaryOp::Div
             && self.value(a).is_none()

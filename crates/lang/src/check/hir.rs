@@ -74,6 +74,9 @@ pub enum HKind {
     /// ago (0 before the episode had that many steps). A leaf: the
     /// recurrence goes through the history.
     Recur(LetId, u32),
+    /// The factor scheduled constant `k` (`CheckedSpec::params`) has at the
+    /// current training progress: a leaf the evaluator sets, never folded.
+    Param(u16),
 }
 
 #[derive(Clone, Debug)]

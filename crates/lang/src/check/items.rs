@@ -182,7 +182,10 @@ impl Checker<'_> {
             self.scope
                 .insert(key.clone(), Binding::Defining { state: None });
         }
-        let value = self.expr(&l.value);
+        let value = match self.scheduled.get(&key).map(|s| s.index) {
+            Some(index) => super::curriculum::scheduled_let(self, l, &key, index),
+            None => self.expr(&l.value),
+        };
         if let Some((why, previous)) = conflict {
             self.report_conflict(&l.name, why, previous);
             return;
@@ -565,6 +568,7 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
             checker.later_lets.entry(key).or_insert(l.name.span);
         }
     }
+    let ambiguous = super::curriculum::plan(&mut checker, items);
     let mut terms = Vec::new();
     let mut term_names = HashMap::new();
     let mut settings = Vec::new();
@@ -586,7 +590,7 @@ pub fn check_items(input: &Input, schema: &Schema) -> (Option<CheckedSpec>, Vec<
             Item::Env(_) | Item::Include(_) => {}
         }
     }
-    super::curriculum::attach(&mut checker, &curricula, &mut terms);
+    super::curriculum::attach(&mut checker, &curricula, &mut terms, &ambiguous);
     let (settings, except) = checker.settings(&settings);
     let broken_term = input
         .broken

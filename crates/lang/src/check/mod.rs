@@ -211,6 +211,16 @@ pub struct CheckedTerm {
     pub curriculum: Option<Schedule>,
 }
 
+/// A constant a `curriculum` schedules: its `let`'s value times the
+/// schedule's factor, which the evaluator reads as `HKind::Param(index)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamDef {
+    pub name: String,
+    /// The number the `let` writes (the value at factor 1).
+    pub value: f64,
+    pub schedule: Schedule,
+}
+
 /// A spec that passed every check.
 #[derive(Clone, Debug)]
 pub struct CheckedSpec {
@@ -220,6 +230,8 @@ pub struct CheckedSpec {
     pub hir: Hir,
     pub lets: Vec<LetDef>,
     pub terms: Vec<CheckedTerm>,
+    /// The scheduled constants, by `HKind::Param` index.
+    pub params: Vec<ParamDef>,
     pub settings: Settings,
     /// The control time step, when the schema has one.
     pub dt_signal: Option<SignalId>,

@@ -46,7 +46,7 @@ impl Checker<'_> {
     pub fn derive_units(&mut self, kind: &HKind, ty: Ty, span: Span) -> Vec<Unit> {
         let width = ty.width();
         match kind {
-            HKind::Const(_) => vec![Unit::Bare],
+            HKind::Const(_) | HKind::Param(_) => vec![Unit::Bare],
             HKind::Signal { signal, components } => {
                 let def = self.schema.signal(*signal);
                 let all = units::parse_signal_units(def.unit, self.schema.width(*signal))

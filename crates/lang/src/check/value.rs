@@ -64,6 +64,8 @@ pub trait Leaves {
     fn prev(&mut self, node: ExprId, lag: u32, ty: Ty) -> Value;
     /// The value `state` had `lag` steps ago.
     fn recur(&mut self, state: LetId, lag: u32, ty: Ty) -> Value;
+    /// The factor of scheduled constant `k` now.
+    fn param(&mut self, k: u16) -> f64;
 }
 
 /// Evaluates `id` and everything below it.
@@ -74,6 +76,7 @@ pub fn evaluate(hir: &Hir, id: ExprId, leaves: &mut dyn Leaves) -> Value {
         HKind::Let(l) => leaves.let_value(*l),
         HKind::Prev(_, lag) => leaves.prev(id, *lag, expr.ty),
         HKind::Recur(state, lag) => leaves.recur(*state, *lag, expr.ty),
+        HKind::Param(k) => Value::Scalar(leaves.param(*k)),
         kind => {
             let args: Vec<Value> = children(kind)
                 .iter()
@@ -87,7 +90,11 @@ pub fn evaluate(hir: &Hir, id: ExprId, leaves: &mut dyn Leaves) -> Value {
 /// The operands of a node, in the order [`apply`] takes their values.
 pub fn children(kind: &HKind) -> Vec<ExprId> {
     match kind {
-        HKind::Const(_) | HKind::Signal { .. } | HKind::Let(_) | HKind::Recur(..) => vec![],
+        HKind::Const(_)
+        | HKind::Signal { .. }
+        | HKind::Let(_)
+        | HKind::Recur(..)
+        | HKind::Param(_) => vec![],
         HKind::Pick { base, .. } => vec![*base],
         HKind::Unary(_, x) | HKind::Prev(x, _) => vec![*x],
         HKind::Binary(_, a, b) => vec![*a, *b],
@@ -122,7 +129,11 @@ pub fn apply(kind: &HKind, ty: Ty, args: &[Value]) -> Value {
         }),
         HKind::Vector(_) => Value::Vector(concat(args)),
         HKind::Call(builtin, _) => call(*builtin, ty, args),
-        HKind::Signal { .. } | HKind::Let(_) | HKind::Prev(..) | HKind::Recur(..) => {
+        HKind::Signal { .. }
+        | HKind::Let(_)
+        | HKind::Prev(..)
+        | HKind::Recur(..)
+        | HKind::Param(_) => {
             unreachable!("leaves are evaluated by the caller")
         }
     }

@@ -64,6 +64,7 @@ pub fn finish(
         hir: std::mem::take(&mut checker.hir),
         lets,
         terms,
+        params: std::mem::take(&mut checker.params),
         settings,
         dt_signal,
         done_signal,

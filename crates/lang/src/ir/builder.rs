@@ -349,6 +349,11 @@ impl Builder {
         self.intern(Node::Prev { of: x, lag }, ty)
     }
 
+    /// Scheduled constant `k`'s factor now.
+    pub fn param(&mut self, k: u16) -> Handle {
+        self.intern(Node::Param(k), Ty::Scalar)
+    }
+
     /// State `state`'s value `lag` steps ago.
     pub fn recur(&mut self, state: u16, lag: u8, ty: Ty) -> Handle {
         self.intern(Node::Recur { state, lag }, ty)

@@ -110,6 +110,10 @@ fn node_text(program: &Program, names: &Names, data: &NodeData) -> Option<String
         Node::Recur { state, lag } => {
             format!("recur {}, {lag}", program.states[*state as usize].name)
         }
+        Node::Param(k) => match program.params.get(*k as usize) {
+            Some(p) => format!("factor {}", p.name),
+            None => format!("factor #{k}"),
+        },
     })
 }
 
@@ -136,6 +140,15 @@ fn header(program: &Program, out: &mut String) {
         let _ = writeln!(out, "potentials zero when {name}");
     }
     let _ = writeln!(out, "only_positive {}", program.only_positive);
+    for p in &program.params {
+        let _ = writeln!(
+            out,
+            "constant {} = {}, times {}",
+            p.name,
+            number(p.value),
+            p.schedule.text()
+        );
+    }
 }
 
 /// A scaled weight says so: the program differs from the spec's.

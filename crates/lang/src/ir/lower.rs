@@ -90,6 +90,7 @@ impl Lowerer<'_> {
                 let state = self.state_index[l];
                 self.b.recur(state, *lag as u8, ty)
             }
+            HKind::Param(k) => self.b.param(*k),
         };
         self.memo.insert(id, h);
         h
@@ -246,6 +247,7 @@ pub fn lower_scaled(
         terms,
         defs,
         states,
+        params: spec.params.clone(),
         shaping: variant.shaping,
         shaping_origin: variant.origin,
         gamma_s: spec.settings.gamma_s,

@@ -107,6 +107,8 @@ pub struct Program {
     pub terms: Vec<TermMeta>,
     pub defs: Vec<TermDef>,
     pub states: Vec<StateInfo>,
+    /// The spec's scheduled constants, by `Node::Param`'s index.
+    pub params: Vec<crate::check::ParamDef>,
     pub shaping: Shaping,
     pub shaping_origin: ShapingOrigin,
     pub gamma_s: f64,
@@ -129,6 +131,12 @@ impl Program {
     /// How each term (same order as [`Program::terms`]) turns its value into reward.
     pub fn term_defs(&self) -> &[TermDef] {
         &self.defs
+    }
+
+    /// The spec's scheduled constants, by `Node::Param`'s index (every one,
+    /// whether or not a term of this variant reads it).
+    pub fn params(&self) -> &[crate::check::ParamDef] {
+        &self.params
     }
 
     /// The spec's states that some node reads back, by `Node::Recur`'s index.

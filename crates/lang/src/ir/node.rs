@@ -120,13 +120,21 @@ pub enum Node {
         state: u16,
         lag: u8,
     },
+    /// The factor scheduled constant `k` (`Program::params`) has at the
+    /// training progress the evaluator was last told: a scalar leaf that is
+    /// never folded.
+    Param(u16),
 }
 
 impl Node {
     /// The operands, in order.
     pub fn operands(&self) -> Vec<Handle> {
         match self {
-            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } | Node::Recur { .. } => vec![],
+            Node::Const(_)
+            | Node::ConstVec(_)
+            | Node::Load { .. }
+            | Node::Recur { .. }
+            | Node::Param(_) => vec![],
             Node::Pick { src, .. } => vec![*src],
             Node::Pack(parts) => parts.clone(),
             Node::Unary(_, x) | Node::Reduce(_, x) | Node::Prev { of: x, .. } => vec![*x],
@@ -138,9 +146,11 @@ impl Node {
     /// The same node with its operands renumbered.
     pub fn map_operands(&self, f: impl Fn(Handle) -> Handle) -> Node {
         match self {
-            Node::Const(_) | Node::ConstVec(_) | Node::Load { .. } | Node::Recur { .. } => {
-                self.clone()
-            }
+            Node::Const(_)
+            | Node::ConstVec(_)
+            | Node::Load { .. }
+            | Node::Recur { .. }
+            | Node::Param(_) => self.clone(),
             Node::Pick { src, components } => Node::Pick {
                 src: f(*src),
                 components: components.clone(),

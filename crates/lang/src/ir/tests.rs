@@ -146,3 +146,34 @@ fn signals_read_lists_loads_dt_and_done() {
         .collect();
     assert_eq!(names, ["z", "v", "dt", "done"]);
 }
+
+#[test]
+fn a_scheduled_constant_is_a_factor_leaf_that_nothing_folds() {
+    let p = program(
+        "let z_des = 0.62 m\n\
+         curriculum z_des = ramp(iteration, 0, 100, 0.5, 1)\n\
+         reward height 1 (z - z_des) * 2 / 1 m",
+    );
+    assert_eq!(
+        nodes(&p),
+        [
+            "%0 = factor z_des : scalar",
+            "%1 = mul %0, 0.62 : scalar",
+            "%2 = load z : scalar",
+            "%3 = sub %2, %1 : scalar",
+            "%4 = mul %3, 2 : scalar",
+        ]
+    );
+    assert!(
+        p.dump()
+            .contains("constant z_des = 0.62, times ramp(iteration, 0, 100, 0.5, 1)"),
+        "{}",
+        p.dump()
+    );
+    assert_eq!(p.params().len(), 1);
+    // Unscheduled, the same `let` folds away.
+    let folded = program("let z_des = 0.62 m\nreward height 1 (z - z_des) * 2 / 1 m");
+    assert!(nodes(&folded).iter().all(|l| !l.contains("factor")));
+    // The schedule changes the program: checkpoints of the two differ.
+    assert_ne!(p.fingerprint(), folded.fingerprint());
+}

@@ -317,6 +317,7 @@ mod tests {
             terms: vec![("lin_vel".into(), baseline)],
             step_terms: Vec::new(),
             weights: Vec::new(),
+            constants: Vec::new(),
             env_steps_per_second: 1.0,
             rollout_seconds: 1.0,
             env_seconds: 1.0,
