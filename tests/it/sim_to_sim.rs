@@ -26,7 +26,8 @@ meta = rm.read_metadata(session)
 model = mujoco.MjModel.from_xml_path(sys.argv[1] + "/robot.xml")
 ctl = rm.Controller(model, session, meta)
 data = mujoco.MjData(model)
-out = {"obs": [], "torque": []}
+ground = model.geom("ground").id
+out = {"obs": [], "torque": [], "contacts": 0, "solref_gap": 0.0}
 for s in json.load(open(sys.argv[2])):
     rot = np.array(s["rotation"]).reshape(3, 3)
     w = np.array(s["angvel"])
@@ -42,10 +43,13 @@ for s in json.load(open(sys.argv[2])):
     mujoco.mj_forward(model, data)
     out["obs"].append(ctl.observe(data, np.array(s["cmd"]), np.array(s["contact"])).tolist())
     out["torque"].append(data.actuator_force[ctl.act_ids].tolist())
+    for c in data.contact[:data.ncon]:
+        out["contacts"] += 1
+        out["solref_gap"] = max(out["solref_gap"], float(abs(c.solref - model.geom_solref[ground]).max()))
 json.dump(out, open(sys.argv[3], "w"))
 "#;
 
-/// States of the run's env after a few random steps, with pbrsc's observation
+/// States of the run's env after 25 random steps, with pbrsc's observation
 /// rows and the PD torques of random targets at them.
 fn states(run: &Path) -> (Vec<serde_json::Value>, Vec<Vec<f32>>, Vec<Vec<f32>>) {
     let loaded = pbrsc_run::load_run(run).unwrap();
@@ -55,7 +59,8 @@ fn states(run: &Path) -> (Vec<serde_json::Value>, Vec<Vec<f32>>, Vec<Vec<f32>>) 
     let mut env = LeggedEnv::new(&config, n, 9).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let nj = env.action_dim();
-    for _ in 0..5 {
+    // Long enough for every shipped robot to land from its reset height.
+    for _ in 0..25 {
         let actions: Vec<f32> = (0..n * nj).map(|_| rng.random_range(-1.0..1.0)).collect();
         env.step(&actions);
     }
@@ -132,6 +137,15 @@ fn check_against_mujoco(run: &Path, scratch: &Scratch) {
         run.display()
     );
     assert!(obs_gap < 1e-6, "observations differ by {obs_gap}");
+    // The exported contact is the ground's, not a mix with the robot's
+    // geoms' default (MuJoCo averages equal priorities).
+    let contacts = theirs["contacts"].as_u64().unwrap();
+    assert!(contacts > 0, "{}: no contact to check", run.display());
+    let solref_gap = theirs["solref_gap"].as_f64().unwrap();
+    assert!(
+        solref_gap < 1e-12,
+        "contacts' solref differs from the ground's by {solref_gap}"
+    );
     assert!(torque_gap < 1e-6, "PD torques differ by {torque_gap}");
 }
 

@@ -75,8 +75,11 @@ pub fn write_mjcf(model: &RobotModel, options: &MjcfOptions) -> Result<String, M
     );
     write_assets(&mut out, model);
     let _ = writeln!(out, "  <worldbody>");
+    // The ground's priority makes its `solref` the contact's: between geoms
+    // of equal priority MuJoCo averages the two (with the robot's default
+    // 0.02 s, a time constant of 0.002 s would become 0.011 s).
     let solref = options.solref.map_or(String::new(), |s| {
-        format!(" solref=\"{} {}\"", num(s[0]), num(s[1]))
+        format!(" solref=\"{} {}\" priority=\"1\"", num(s[0]), num(s[1]))
     });
     let _ = writeln!(
         out,
@@ -319,7 +322,7 @@ mod tests {
             xml.contains("kp=\"20.0\" kv=\"0.5\" forcerange=\"-20.0 20.0\""),
             "{xml}"
         );
-        assert!(xml.contains("solref=\"0.002 1.0\""), "{xml}");
+        assert!(xml.contains("solref=\"0.002 1.0\" priority=\"1\""), "{xml}");
         assert!(xml.contains("timestep=\"0.005\""), "{xml}");
         // The leg's frame turned by the joint origin's yaw of 0.5 rad.
         let w = (0.25f64).cos();
