@@ -9,10 +9,9 @@ use crate::analyse::groups::{
     Group, by_variant, final_failure_rate, first_seen, pooled_spread, spread,
 };
 use crate::analyse::paper::PAPER;
+use crate::analyse::planned::{PlannedTest, planned_tests};
 use crate::analyse::shaping::TrainingTerm;
-use crate::analyse::stats::{
-    EqualVariances, SIGNIFICANCE, Spread, brown_forsythe, smoothed, variance_interval,
-};
+use crate::analyse::stats::{EqualVariances, Spread, brown_forsythe, smoothed, variance_interval};
 use crate::analyse::turns::{TurnFalls, turns_finding};
 use crate::analyse::verdict::{Finding, Verdict};
 use pbrsc_lang::check::Shaping;
@@ -24,10 +23,6 @@ pub(crate) const CONVERGED_FAILURE_RATE: f64 = 0.10;
 /// Resamples of the bootstrap interval of a variance; its seed.
 pub(crate) const RESAMPLES: usize = 10_000;
 const BOOTSTRAP_SEED: u64 = 2023;
-
-/// Seeds a variant needs before its variance is ordered against another's:
-/// as many as the test of equal variances needs.
-pub(crate) const VARIANCE_SEEDS: usize = 3;
 
 /// A probed policy reaches the command when it keeps this share of it.
 pub(crate) const REACHES: f64 = 0.9;
@@ -45,6 +40,10 @@ pub(crate) struct BenchFindings {
     pub shaping_training: Finding<Option<Vec<TrainingTerm>>>,
     pub shaping_functions: Finding<Vec<ShapingTerm>>,
     pub reach: Finding<Vec<Reach>>,
+    /// The statistical plan's tests: higher return, lower variance, faster
+    /// convergence (`planned.rs`); the variance and convergence verdicts
+    /// above are theirs.
+    pub planned: Vec<PlannedTest>,
 }
 
 /// The variances of the final baseline return.
@@ -96,15 +95,56 @@ pub(crate) fn bench_findings(groups: &[Group], window: u64, smooth: usize) -> Be
     let unconverged = |variants: &[Shaping]| unconverged_runs(groups, window, variants);
     let shaped = unconverged(&[Shaping::Direct, Shaping::Potential]);
     let left_out = !unconverged(&[Shaping::Off]).is_empty();
+    let planned = planned_tests(groups, smooth);
+    let variance = Finding {
+        measured: variance_measured(groups, left_out),
+        verdict: planned[1].verdict.clone(),
+    };
+    let convergence = Finding {
+        measured: convergence_measured(groups, smooth),
+        verdict: both(&planned[2].verdict, &planned[0].verdict),
+    };
     BenchFindings {
         unconverged: unconverged(&Shaping::ALL),
-        variance: gated(variance_finding(groups, left_out), &shaped),
-        convergence: gated(convergence_finding(groups, smooth), &shaped),
+        variance: gated(variance, &shaped),
+        convergence: gated(convergence, &shaped),
         height: gated(height_finding(groups), &shaped),
         fast_turns: gated(turns_finding(groups), &shaped),
         shaping_training: gated(training_finding(groups, smooth), &shaped),
         shaping_functions: gated(shaping_finding(groups), &shaped),
         reach: gated(reach_finding(groups), &shaped),
+        planned,
+    }
+}
+
+/// "Converges faster to a higher return": the weaker of the two verdicts,
+/// with both reasons.
+fn both(faster: &Verdict, higher: &Verdict) -> Verdict {
+    let rank = |v: &Verdict| match v {
+        Verdict::NotComparable(_) => 0,
+        Verdict::NotReproduced(_) => 1,
+        Verdict::SameDirection(_) | Verdict::LargerThanPaper(_) => 2,
+        Verdict::Reproduced(_) => 3,
+    };
+    let why = |v: &Verdict| match v {
+        Verdict::NotComparable(w)
+        | Verdict::NotReproduced(w)
+        | Verdict::SameDirection(w)
+        | Verdict::LargerThanPaper(w)
+        | Verdict::Reproduced(w) => w.clone(),
+    };
+    let text = format!("faster: {}; higher: {}", why(faster), why(higher));
+    let weaker = if rank(faster) <= rank(higher) {
+        faster
+    } else {
+        higher
+    };
+    match weaker {
+        Verdict::NotComparable(_) => Verdict::NotComparable(text),
+        Verdict::NotReproduced(_) => Verdict::NotReproduced(text),
+        Verdict::SameDirection(_) => Verdict::SameDirection(text),
+        Verdict::LargerThanPaper(_) => Verdict::LargerThanPaper(text),
+        Verdict::Reproduced(_) => Verdict::Reproduced(text),
     }
 }
 
@@ -157,9 +197,11 @@ fn finals(group: &Group) -> Vec<f64> {
     group.runs.iter().filter_map(|r| r.final_baseline).collect()
 }
 
+/// The variances of the final baseline return, each with a bootstrap
+/// interval, and Brown-Forsythe's test over the variants compared.
 /// `baseline_left_out`: the baseline did not converge, so its variance is
-/// shown but not ordered.
-fn variance_finding(groups: &[Group], baseline_left_out: bool) -> Finding<VarianceMeasured> {
+/// shown but not compared.
+fn variance_measured(groups: &[Group], baseline_left_out: bool) -> VarianceMeasured {
     let (left_out, variants): (Vec<_>, Vec<_>) = by_variant(groups)
         .into_iter()
         .partition(|(v, _)| baseline_left_out && *v == Shaping::Off);
@@ -167,70 +209,27 @@ fn variance_finding(groups: &[Group], baseline_left_out: bool) -> Finding<Varian
         .iter()
         .map(|(v, g)| (*v, Spread::of(&finals(g)).and_then(|s| s.variance)))
         .collect();
-    let mut compared = Vec::new();
-    let mut variances = Vec::new();
-    for (v, g) in &variants {
-        let values = finals(g);
-        let variance = Spread::of(&values).and_then(|s| s.variance);
-        let interval = variance_interval(&values, 0.95, RESAMPLES, BOOTSTRAP_SEED);
-        compared.push((*v, variance, interval));
-        if let Some(x) = variance.filter(|_| values.len() >= VARIANCE_SEEDS) {
-            variances.push((*v, x));
-        }
-    }
+    let compared = variants
+        .iter()
+        .map(|(v, g)| {
+            let values = finals(g);
+            let variance = Spread::of(&values).and_then(|s| s.variance);
+            let interval = variance_interval(&values, 0.95, RESAMPLES, BOOTSTRAP_SEED);
+            (*v, variance, interval)
+        })
+        .collect();
     let samples: Vec<Vec<f64>> = variants.iter().map(|(_, g)| finals(g)).collect();
-    let test = brown_forsythe(&samples);
-    Finding {
-        verdict: variance_verdict(variances, test, baseline_left_out),
-        measured: VarianceMeasured {
-            left_out,
-            compared,
-            test,
-        },
+    VarianceMeasured {
+        left_out,
+        compared,
+        test: brown_forsythe(&samples),
     }
 }
 
-/// The variance finding's verdict from the variances of the variants that
-/// count (those with enough seeds) and the test of equal variances.
-fn variance_verdict(
-    mut variances: Vec<(Shaping, f64)>,
-    test: Option<EqualVariances>,
-    baseline_left_out: bool,
-) -> Verdict {
-    let needed = if baseline_left_out { 2 } else { 3 };
-    if variances.len() < needed {
-        return Verdict::NotComparable(format!(
-            "fewer than {needed} converged variants with {VARIANCE_SEEDS} seeds or more \
-             (the variance of two finals is their one difference, too little to order)"
-        ));
-    }
-    variances.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let order: Vec<&str> = variances.iter().map(|(v, _)| v.label()).collect();
-    let significance = match test {
-        Some(t) if t.p < SIGNIFICANCE => format!("the variances differ (p < {SIGNIFICANCE})"),
-        Some(_) => format!("but the test does not tell the variances apart (p >= {SIGNIFICANCE})"),
-        None => "untested".to_string(),
-    };
-    // Strictly lowest: a tie is not the paper's finding.
-    let lowest = variances[0].0 == Shaping::Potential && variances[1].1 > variances[0].1;
-    let why = format!(
-        "order {}{}; {significance}",
-        order.join(" < "),
-        if baseline_left_out {
-            " (the baseline left out)"
-        } else {
-            ""
-        }
-    );
-    if lowest {
-        Verdict::Reproduced(why)
-    } else {
-        Verdict::NotReproduced(why)
-    }
-}
-
-fn convergence_finding(groups: &[Group], smooth: usize) -> Finding<Vec<Convergence>> {
-    let measured: Vec<Convergence> = by_variant(groups)
+/// Each variant's runs: how many converged by their failure rate, from
+/// which iteration on average, and their mean final return.
+fn convergence_measured(groups: &[Group], smooth: usize) -> Vec<Convergence> {
+    by_variant(groups)
         .into_iter()
         .map(|(variant, g)| {
             let at: Vec<f64> = g
@@ -250,41 +249,7 @@ fn convergence_finding(groups: &[Group], smooth: usize) -> Finding<Vec<Convergen
                 mean_final: spread(g, |r| r.final_baseline).map(|s| s.mean),
             }
         })
-        .collect();
-    Finding {
-        verdict: convergence_verdict(&measured),
-        measured,
-    }
-}
-
-fn convergence_verdict(stats: &[Convergence]) -> Verdict {
-    let Some(pbrs) = stats.iter().find(|s| s.variant == Shaping::Potential) else {
-        return Verdict::NotComparable("no PBRS runs".into());
-    };
-    let others: Vec<_> = stats
-        .iter()
-        .filter(|s| s.variant != Shaping::Potential)
-        .collect();
-    let (Some(at), Some(value)) = (pbrs.mean_at, pbrs.mean_final) else {
-        return Verdict::NotComparable("a PBRS run never fell below the threshold".into());
-    };
-    // Strictly: a tie is neither faster nor higher.
-    let first = others.iter().all(|o| o.mean_at.is_none_or(|x| at < x));
-    let highest = others
-        .iter()
-        .all(|o| o.mean_final.is_none_or(|x| value > x));
-    match (first, highest) {
-        (true, true) => Verdict::Reproduced("PBRS converges first and ends highest".into()),
-        (true, false) => {
-            Verdict::NotReproduced("PBRS converges first but does not end highest".into())
-        }
-        (false, true) => {
-            Verdict::NotReproduced("PBRS ends highest but does not converge first".into())
-        }
-        (false, false) => {
-            Verdict::NotReproduced("PBRS neither converges first nor ends highest".into())
-        }
-    }
+        .collect()
 }
 
 fn height_finding(groups: &[Group]) -> Finding<Vec<(Shaping, Option<f64>)>> {
@@ -414,47 +379,42 @@ fn reach_finding(groups: &[Group]) -> Finding<Vec<Reach>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analyse::fixtures::{converging, three_variants, variant_groups};
+    use crate::analyse::fixtures::{converging, falling, three_variants, variant_groups};
 
     #[test]
-    fn a_baseline_left_out_is_shown_but_not_ordered() {
+    fn a_baseline_left_out_is_shown_but_not_compared() {
         let runs = three_variants();
         let groups = variant_groups(&runs);
-        let finding = variance_finding(&groups, true);
-        let baseline = finding.measured.left_out[0];
+        let measured = variance_measured(&groups, true);
+        let baseline = measured.left_out[0];
         assert_eq!(baseline.0, Shaping::Off);
         assert!((baseline.1.unwrap() - 25.0).abs() < 1e-12, "{baseline:?}");
-        let Verdict::Reproduced(why) = finding.verdict else {
-            panic!("PBRS (0.063) is below DRS (1.000): {:?}", finding.measured);
-        };
-        assert!(
-            why.starts_with("order PBRS < DRS (the baseline left out)"),
-            "{why}"
-        );
-        // With the baseline in, three variants are ordered.
-        let verdict = variance_finding(&groups, false).verdict;
-        assert!(
-            matches!(verdict, Verdict::Reproduced(why) if why.starts_with("order PBRS < DRS < baseline;"))
-        );
-        // Without it, one shaped variant is not enough.
-        let verdict = variance_finding(&groups[..2], true).verdict;
-        assert!(matches!(verdict, Verdict::NotComparable(_)));
-        // Two seeds a variant are shown but not ordered.
-        let two: Vec<Group> = groups
-            .iter()
-            .map(|g| Group {
-                label: g.label.clone(),
-                runs: g.runs[..2].to_vec(),
+        let compared: Vec<Shaping> = measured.compared.iter().map(|c| c.0).collect();
+        assert_eq!(compared, [Shaping::Direct, Shaping::Potential]);
+        assert_eq!(measured.test.unwrap().df, (1, 4));
+        // With the baseline in, three variants are compared.
+        assert_eq!(variance_measured(&groups, false).compared.len(), 3);
+    }
+
+    #[test]
+    fn the_variance_and_convergence_verdicts_are_the_planned_tests() {
+        // Every run converged (its failure rate ends low), so nothing is gated.
+        let runs: Vec<RunData> = three_variants()
+            .into_iter()
+            .map(|r| {
+                let rows = falling(&r.group, r.seed, 0.0, &[0.5, 0.04]).rows;
+                RunData { rows, ..r }
             })
             .collect();
-        let finding = variance_finding(&two, true);
-        let pbrs = finding.measured.compared[1];
-        assert_eq!(pbrs.0, Shaping::Potential);
-        assert!((pbrs.1.unwrap() - 0.125).abs() < 1e-12, "{pbrs:?}");
+        let groups = variant_groups(&runs);
+        let findings = bench_findings(&groups, 1, 1);
+        assert_eq!(findings.variance.verdict, findings.planned[1].verdict);
+        // Three seeds: PBRS's variance is the lowest, but an F test of three
+        // against three cannot establish it.
         assert!(
-            matches!(&finding.verdict, Verdict::NotComparable(why) if why.contains("3 seeds or more")),
+            matches!(&findings.variance.verdict, Verdict::SameDirection(_)),
             "{:?}",
-            finding.verdict
+            findings.variance.verdict
         );
     }
 
@@ -462,16 +422,10 @@ mod tests {
     fn convergence_counts_the_curves_that_end_above_the_threshold() {
         let runs = converging();
         let groups = variant_groups(&runs);
-        let finding = convergence_finding(&groups, 1);
-        let m = &finding.measured;
+        let m = convergence_measured(&groups, 1);
         assert_eq!((m[0].runs, m[0].converged, m[0].mean_at), (2, 1, None));
         assert_eq!(m[0].mean_final, Some(51.0));
         assert_eq!((m[1].mean_at, m[2].mean_at), (Some(3.0), Some(2.0)));
-        assert!(
-            matches!(finding.verdict, Verdict::Reproduced(_)),
-            "{:?}",
-            finding.verdict
-        );
     }
 
     #[test]

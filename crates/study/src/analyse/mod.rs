@@ -14,7 +14,9 @@ pub(crate) mod data;
 #[cfg(test)]
 pub(crate) mod fixtures;
 pub(crate) mod groups;
+pub(crate) mod inference;
 pub(crate) mod paper;
+pub(crate) mod planned;
 pub(crate) mod record;
 pub(crate) mod shaping;
 pub(crate) mod stats;

@@ -5,6 +5,10 @@
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum Verdict {
     Reproduced(String),
+    /// The paper's direction, without a significant test (the plan's rule).
+    SameDirection(String),
+    /// Significant, but larger than the paper's words ("slightly") allow.
+    LargerThanPaper(String),
     NotReproduced(String),
     NotComparable(String),
 }

@@ -9,9 +9,10 @@ use std::path::Path;
 use crate::StudyError;
 use crate::analyse::bench::{
     BenchFindings, CONVERGED_FAILURE_RATE, Convergence, REACHES, RESAMPLES, Reach, ShapingTerm,
-    VARIANCE_SEEDS, VarianceMeasured,
+    VarianceMeasured,
 };
 use crate::analyse::paper::PAPER;
+use crate::analyse::planned::{CONVERGED_SHARE, PlannedTest};
 use crate::analyse::shaping::{CENTRED_FRACTION, Pooled, QUICK_FRACTION, REACHED, TrainingTerm};
 use crate::analyse::stats::SIGNIFICANCE;
 use crate::analyse::tables::{LimitRow, PolicyFunctions, TrainingTable};
@@ -46,8 +47,72 @@ pub(super) fn body(
     training_section(&bench.training, analysis.smooth, dir, md)?;
     let _ = writeln!(md, "## Shaping functions under the final policies\n");
     functions_section(&bench.functions, dir, md)?;
+    planned_section(&bench.findings.planned, md);
     against_the_paper(analysis, bench, md);
+    md.push('\n');
+    md.push_str(PLAN);
     Ok(())
+}
+
+/// The statistical plan, as docs/study/plan.md states it: printed in every report.
+const PLAN: &str = include_str!("../../../../docs/study/plan.md");
+
+/// The plan's tests: per-variant figures, the test over the three, the
+/// pairs (Holm-corrected), the size, the power, the verdict.
+fn planned_section(tests: &[PlannedTest], md: &mut String) {
+    let _ = writeln!(
+        md,
+        "## The planned tests
+
+As the statistical plan (at the end) fixes them: the seed is the \
+         unit; one-sided tests in the paper's direction; PBRS against DRS and against the \
+         baseline, Holm-corrected; level {SIGNIFICANCE}. Converged means the smoothed baseline \
+         return first reaching {:.0} % of the run's final value.\n",
+        CONVERGED_SHARE * 100.0
+    );
+    let _ = writeln!(
+        md,
+        "| finding | per variant: mean ± std (seeds) | over the three | PBRS against (Holm) | size | power | verdict |\n|---|---|---|---|---|---|---|"
+    );
+    for t in tests {
+        let variants: Vec<String> = (t.per_variant.iter())
+            .map(|(v, s)| match s {
+                Some(s) => format!(
+                    "{} {} ± {} ({})",
+                    v.label(),
+                    fixed(Some(s.mean), 3),
+                    fixed(s.std(), 3),
+                    s.n
+                ),
+                None => format!("{} -", v.label()),
+            })
+            .collect();
+        let omnibus = t.omnibus.map_or("-".into(), |o| format!("p = {:.3}", o.p));
+        let pairs: Vec<String> = (t.pairs.iter())
+            .map(|p| match (p.test, p.adjusted) {
+                (Some(x), Some(q)) => {
+                    format!("{}: {:.3} (p {:.3})", p.other.label(), x.statistic, q)
+                }
+                _ => format!("{}: -", p.other.label()),
+            })
+            .collect();
+        let size = t
+            .size
+            .map_or("-".into(), |s| format!("{:+.1} % of DRS", s * 100.0));
+        let power: Vec<String> = (t.power.iter())
+            .map(|(effect, p)| format!("{} at {effect}", fixed(*p, 2)))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {omnibus} | {} | {size} | {} | {} |",
+            t.finding,
+            variants.join("; "),
+            pairs.join("; "),
+            power.join("; "),
+            verdict_cell(&t.verdict)
+        );
+    }
+    md.push('\n');
 }
 
 /// The commands at the limits of the training ranges: one row per group and probe.
@@ -283,12 +348,10 @@ fn finding_rows(f: &BenchFindings) -> [(&'static str, String, String, &Verdict);
 /// The paragraph under the bench's table: the rule behind every verdict.
 fn rules() -> String {
     format!(
-        "\nRules: variance, reproduced when PBRS has the lowest sample variance of the \
-         converged variants with {VARIANCE_SEEDS} seeds or more (the test of \
-         equal variances is Brown-Forsythe's, intervals are 95 % percentile bootstraps of \
-         {RESAMPLES} resamples); convergence, when PBRS's mean iteration from which its failure rate stays \
-         below {:.0} % (curves smoothed as in the figure) is the earliest and its mean \
-         final baseline return the highest; height, when PBRS stands higher than DRS; fast \
+        "\nRules: variance and convergence, by the statistical plan's tests (the planned \
+         tests above; the variance intervals are 95 % percentile bootstraps of {RESAMPLES} \
+         resamples, the iteration from which the failure rate stays below {:.0} % is shown \
+         beside them); height, when PBRS stands higher than DRS; fast \
          turns, when the baseline falls more often than both shaped variants in the \
          fast-turn probes, each by a one-sided Fisher's exact test at p < {SIGNIFICANCE} (robots of \
          every seed pooled); {}; shaping functions, when under DRS every shaping function \

@@ -52,6 +52,10 @@ pub(crate) fn verdict_cell(verdict: &Verdict) -> String {
     match verdict {
         Verdict::Reproduced(why) => format!("**reproduced**: {why}"),
         Verdict::NotReproduced(why) => format!("**not reproduced**: {why}"),
+        Verdict::SameDirection(why) => format!("**same direction, not established**: {why}"),
+        Verdict::LargerThanPaper(why) => {
+            format!("**same direction, larger than the paper says**: {why}")
+        }
         Verdict::NotComparable(why) => format!("**not comparable at this scale**: {why}"),
     }
 }
