@@ -253,7 +253,7 @@ fn check_against_the_paper(out: &Path) {
         ),
         (
             "mean base height",
-            "DRS 0.596 m, PBRS 0.639 m (PBRS higher)",
+            "DRS 0.596 m, PBRS 0.639 m (PBRS higher; the paper's target 0.60 m, the code's and these runs' 0.62 m)",
         ),
         (
             "falls in fast turns",
@@ -275,6 +275,8 @@ fn check_against_the_paper(out: &Path) {
         assert!(
             [
                 "**reproduced**",
+                "**same direction, not established**",
+                "**same direction, larger than the paper says**",
                 "**not reproduced**",
                 "**not comparable at this scale**"
             ]

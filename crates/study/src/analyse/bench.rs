@@ -8,10 +8,13 @@ use crate::analyse::data::{PAPER_REACH_PROBE, RunData};
 use crate::analyse::groups::{
     Group, by_variant, final_failure_rate, first_seen, pooled_spread, spread,
 };
+use crate::analyse::inference::welch_greater;
 use crate::analyse::paper::PAPER;
 use crate::analyse::planned::{PlannedTest, planned_tests};
 use crate::analyse::shaping::TrainingTerm;
-use crate::analyse::stats::{EqualVariances, Spread, brown_forsythe, smoothed, variance_interval};
+use crate::analyse::stats::{
+    EqualVariances, SIGNIFICANCE, Spread, brown_forsythe, smoothed, variance_interval,
+};
 use crate::analyse::turns::{TurnFalls, turns_finding};
 use crate::analyse::verdict::{Finding, Verdict};
 use pbrsc_lang::check::Shaping;
@@ -258,9 +261,23 @@ fn height_finding(groups: &[Group]) -> Finding<Vec<(Shaping, Option<f64>)>> {
         .map(|(v, g)| (v, spread(g, |r| Some(r.policy.mean_height)).map(|s| s.mean)))
         .collect();
     let of = |s: Shaping| heights.iter().find(|h| h.0 == s).and_then(|h| h.1);
+    // The seed is the unit: each run's mean height, PBRS's against DRS's.
+    let per_seed = |s: Shaping| -> Vec<f64> {
+        let group = by_variant(groups).into_iter().find(|(v, _)| *v == s);
+        group.map_or(Vec::new(), |(_, g)| {
+            g.runs.iter().map(|r| r.policy.mean_height).collect()
+        })
+    };
+    let test = welch_greater(&per_seed(Shaping::Potential), &per_seed(Shaping::Direct));
+    let p_text = test.map_or("untested (two seeds with spread needed)".into(), |t| {
+        format!("one-sided Welch t per seed p = {:.3}", t.p)
+    });
     let verdict = match (of(Shaping::Potential), of(Shaping::Direct)) {
+        (Some(p), Some(d)) if p > d && test.is_some_and(|t| t.p < SIGNIFICANCE) => {
+            Verdict::Reproduced(format!("PBRS {:.3} m above DRS, {p_text}", p - d))
+        }
         (Some(p), Some(d)) if p > d => {
-            Verdict::Reproduced(format!("PBRS {:.3} m above DRS", p - d))
+            Verdict::SameDirection(format!("PBRS {:.3} m above DRS, {p_text}", p - d))
         }
         (Some(p), Some(d)) => Verdict::NotReproduced(format!("PBRS {:.3} m below DRS", d - p)),
         _ => Verdict::NotComparable("needs DRS and PBRS runs".into()),

@@ -1,7 +1,7 @@
-//! The few statistics a study report needs: mean and variance over seeds,
-//! a bootstrap interval of a variance, a test of equal variances, a test of
-//! two rates of events, a run's final value over its last iterations, and
-//! smoothed curves.
+//! The few statistics a study report needs besides the plan's tests
+//! (`inference.rs`): mean and variance over seeds, a bootstrap interval of a
+//! variance, a test of equal variances, a run's final value over its last
+//! iterations, and smoothed curves.
 
 use crate::analyse::data::CurveRow;
 
@@ -142,21 +142,6 @@ pub fn brown_forsythe(groups: &[Vec<f64>]) -> Option<EqualVariances> {
 /// verdict that rests on a test.
 pub const SIGNIFICANCE: f64 = 0.05;
 
-/// Fisher's exact test, one-sided: the probability, were both groups one
-/// population, that group a (`a` events of `a_n`) would get `a` or more of
-/// the `a + b` events (group b: `b` of `b_n`). `None` for an empty group.
-pub fn fisher_greater(a: u64, a_n: u64, b: u64, b_n: u64) -> Option<f64> {
-    use statrs::distribution::{DiscreteCDF, Hypergeometric};
-    if a_n == 0 || b_n == 0 || a > a_n || b > b_n {
-        return None;
-    }
-    if a == 0 {
-        return Some(1.0);
-    }
-    let drawn = Hypergeometric::new(a_n + b_n, a + b, a_n).ok()?;
-    Some(drawn.sf(a - 1))
-}
-
 fn median_of_sorted(sorted: &[f64]) -> f64 {
     let n = sorted.len();
     if n == 0 {
@@ -261,18 +246,6 @@ mod tests {
         let curve = smoothed(&rows, 2, |r| r.baseline_return);
         assert!(curve[0].1.is_nan());
         assert_eq!(&curve[1..], &[(2.0, 2.0), (3.0, 3.0)]);
-    }
-
-    #[test]
-    fn fisher_greater_matches_the_hypergeometric_tail() {
-        // Sums of C(K, x) C(N - K, n - x) / C(N, n) over x >= a, by hand.
-        let close = |p: Option<f64>, want: f64| (p.unwrap() - want).abs() < 1e-9;
-        assert!(close(fisher_greater(8, 10, 2, 10), 0.011507068782610578));
-        assert!(close(fisher_greater(4, 128, 2, 128), 0.34188982271333174));
-        assert!(close(fisher_greater(3, 3, 0, 3), 0.05));
-        assert_eq!(fisher_greater(0, 5, 3, 5), Some(1.0));
-        assert_eq!(fisher_greater(1, 0, 0, 5), None);
-        assert_eq!(fisher_greater(6, 5, 0, 5), None);
     }
 
     #[test]

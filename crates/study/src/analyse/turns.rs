@@ -1,11 +1,14 @@
 //! The fast-turn finding (the study's Fig. 5 reading): the baseline's
-//! policies fall in fast turns, the shaped ones less. Robots of every seed's
-//! fast-turn probes are pooled per variant and compared by a one-sided
-//! Fisher's exact test, since a few robots of a few dozen decide nothing.
+//! policies fall in fast turns, the shaped ones less. The seed is the unit
+//! (the statistical plan): each run's share of robots that fell in its
+//! fast-turn probes, compared by one-sided Welch t tests of the baseline
+//! against DRS and against PBRS, Holm-corrected. The pooled counts are
+//! shown beside them.
 
 use crate::analyse::data::LimitProbe;
 use crate::analyse::groups::{Group, by_variant};
-use crate::analyse::stats::{SIGNIFICANCE, fisher_greater};
+use crate::analyse::inference::{holm, welch_greater};
+use crate::analyse::stats::SIGNIFICANCE;
 use crate::analyse::verdict::{Finding, Verdict};
 use pbrsc_lang::check::Shaping;
 
@@ -23,32 +26,48 @@ fn turn_falls(group: &Group) -> Option<TurnFalls> {
     (played > 0).then(|| (turns.iter().map(fell).sum(), played))
 }
 
-/// Reproduced when the baseline falls more often than each shaped variant
-/// by more than chance allows (one-sided Fisher's exact test, p below
-/// [`SIGNIFICANCE`]): a robot or two of a few dozen is no finding.
+/// Each run's share of robots that fell in its fast-turn probes.
+fn seed_rates(group: &Group) -> Vec<f64> {
+    (group.runs.iter())
+        .filter_map(|r| {
+            let one = Group {
+                label: group.label.clone(),
+                runs: vec![r],
+            };
+            turn_falls(&one).map(|(fell, n)| fell as f64 / n as f64)
+        })
+        .collect()
+}
+
+/// Reproduced when the baseline's runs fall more often than each shaped
+/// variant's by the plan's tests (p below [`SIGNIFICANCE`] after Holm);
+/// the direction alone is "same direction, not established".
 pub(crate) fn turns_finding(groups: &[Group]) -> Finding<Vec<(Shaping, Option<TurnFalls>)>> {
-    let falls: Vec<(Shaping, Option<TurnFalls>)> = by_variant(groups)
-        .into_iter()
-        .map(|(v, g)| (v, turn_falls(g)))
-        .collect();
-    let of = |s: Shaping| falls.iter().find(|h| h.0 == s).and_then(|h| h.1);
-    let rate = |(fell, n): TurnFalls| fell as f64 / n as f64;
+    let variants = by_variant(groups);
+    let falls: Vec<(Shaping, Option<TurnFalls>)> =
+        variants.iter().map(|(v, g)| (*v, turn_falls(g))).collect();
+    let rates = |s: Shaping| {
+        let group = variants.iter().find(|(v, _)| *v == s).map(|(_, g)| *g)?;
+        Some(seed_rates(group)).filter(|r| !r.is_empty())
+    };
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
     let verdict = match (
-        of(Shaping::Off),
-        of(Shaping::Direct),
-        of(Shaping::Potential),
+        rates(Shaping::Off),
+        rates(Shaping::Direct),
+        rates(Shaping::Potential),
     ) {
-        (Some(b), Some(d), Some(p)) if rate(b) > rate(d) && rate(b) > rate(p) => {
-            let test = |s: TurnFalls| fisher_greater(b.0, b.1, s.0, s.1).unwrap_or(1.0);
-            let (pd, pp) = (test(d), test(p));
-            let tests =
-                format!("one-sided Fisher's exact test against DRS p = {pd:.2}, PBRS p = {pp:.2}");
-            if pd < SIGNIFICANCE && pp < SIGNIFICANCE {
+        (Some(b), Some(d), Some(p)) if mean(&b) > mean(&d) && mean(&b) > mean(&p) => {
+            // No spread in either sample leaves t undefined: no evidence.
+            let test = |s: &[f64]| welch_greater(&b, s).map_or(1.0, |t| t.p);
+            let q = holm(&[test(&d), test(&p)]);
+            let tests = format!(
+                "per seed, one-sided Welch t against DRS p = {:.3}, PBRS p = {:.3} (Holm)",
+                q[0], q[1]
+            );
+            if q.iter().all(|&q| q < SIGNIFICANCE) {
                 Verdict::Reproduced(format!("the baseline falls most in fast turns ({tests})"))
             } else {
-                Verdict::NotReproduced(format!(
-                    "the baseline falls most, but by no more than chance allows ({tests})"
-                ))
+                Verdict::SameDirection(format!("the baseline falls most ({tests})"))
             }
         }
         (Some(_), Some(_), Some(_)) => {
@@ -72,17 +91,23 @@ mod tests {
     }
 
     #[test]
-    fn a_robot_or_two_more_is_not_the_finding_and_many_more_is() {
-        // 4 of 64 robots against 2 and 0 of 64 (two seeds a variant): the
-        // baseline falls most, by too little (p = 0.34 and 0.06).
-        let f = finding([(1, 1), (1, 0), (0, 0)]);
-        assert_eq!(f.measured[0], (Shaping::Off, Some((4, 64))));
+    fn the_seed_is_the_unit_of_the_fast_turn_test() {
+        // Every seed of a variant falls alike in the fixture: the baseline
+        // falls most, but two seeds with no spread are no evidence.
+        let f = finding([(6, 4), (1, 0), (0, 0)]);
+        assert_eq!(f.measured[0], (Shaping::Off, Some((20, 64))));
         assert!(
-            matches!(&f.verdict, Verdict::NotReproduced(why) if why.contains("no more than chance")),
+            matches!(&f.verdict, Verdict::SameDirection(why) if why.contains("per seed")),
             "{f:?}"
         );
-        // 20 of 64 against 2 and 0 of 64.
-        let f = finding([(6, 4), (1, 0), (0, 0)]);
+        // Seeds that differ: three a variant, the baseline's far above.
+        let mut runs = turning([(6, 4), (1, 0), (0, 0)]);
+        runs.extend(turning([(7, 5), (0, 1), (1, 0)]).into_iter().map(|mut r| {
+            r.seed += 2;
+            r.name = format!("{}-seed{}", r.group, r.seed);
+            r
+        }));
+        let f = turns_finding(&variant_groups(&runs));
         assert!(matches!(&f.verdict, Verdict::Reproduced(_)), "{f:?}");
         let f = finding([(0, 0), (1, 0), (0, 0)]);
         assert!(

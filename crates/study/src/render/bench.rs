@@ -351,10 +351,11 @@ fn rules() -> String {
         "\nRules: variance and convergence, by the statistical plan's tests (the planned \
          tests above; the variance intervals are 95 % percentile bootstraps of {RESAMPLES} \
          resamples, the iteration from which the failure rate stays below {:.0} % is shown \
-         beside them); height, when PBRS stands higher than DRS; fast \
-         turns, when the baseline falls more often than both shaped variants in the \
-         fast-turn probes, each by a one-sided Fisher's exact test at p < {SIGNIFICANCE} (robots of \
-         every seed pooled); {}; shaping functions, when under DRS every shaping function \
+         beside them); height, when PBRS stands higher than DRS by a one-sided Welch t over \
+         seeds at p < {SIGNIFICANCE} (the direction alone: same direction, not established); fast \
+         turns, when the baseline's runs fall more often than both shaped variants' in the \
+         fast-turn probes, by one-sided Welch t tests over seeds, Holm-corrected, at \
+         p < {SIGNIFICANCE} (the pooled robots are shown); {}; shaping functions, when under DRS every shaping function \
          has a higher mean and a smaller spread than under PBRS (DRS maximises its terms, \
          PBRS leaves them free to move); limits reached, when every variant played at the \
          paper's reach keeps {:.0} % of its speed and of its yaw rate.\n\n",
@@ -392,7 +393,11 @@ fn paper_height() -> String {
         .iter()
         .map(|(v, x)| format!("{} {x} m", v.label()))
         .collect();
-    format!("{} (PBRS higher)", paper.join(", "))
+    // The spec's target is the code's 0.62 m, the paper's text 0.60 m.
+    format!(
+        "{} (PBRS higher; the paper's target 0.60 m, the code's and these runs' 0.62 m)",
+        paper.join(", ")
+    )
 }
 
 fn paper_reach() -> String {
