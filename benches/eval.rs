@@ -194,6 +194,49 @@ fn main() {
         kernels: kernels_time,
     };
     report(&compiled, &hand, tree_walk);
+    scheduled_constant(&schema, start, batch, compiled_time, min_sample);
+}
+
+/// What a curriculum on a constant costs: the evaluator compiles its code
+/// again whenever the constant moves (once per iteration at most), and the
+/// constant is a factor the code multiplies by instead of a folded number.
+fn scheduled_constant(
+    schema: &Schema,
+    start: &SignalBatch,
+    batch: &SignalBatch,
+    plain: Duration,
+    min_sample: Duration,
+) {
+    let text = std::fs::read_to_string("specs/shaped.reward").expect("the study's spec")
+        + "\ncurriculum z_des = ramp(iteration, 0, 1000000, 0.9, 1)\n";
+    let options = CompileOptions {
+        shaping: Some(Shaping::Potential),
+        ..CompileOptions::default()
+    };
+    let compiled = pbrsc_lang::compile_source("specs/shaped.reward", &text, &options)
+        .unwrap_or_else(|f| panic!("{f}"));
+    let mut evaluator = Evaluator::new(&compiled.program, schema, N_ENVS).expect("program");
+    evaluator.reset_all(start);
+    let eval = timing::median_time(9, min_sample, || {
+        black_box(evaluator.eval(black_box(batch)));
+    });
+    let mut iteration = 0;
+    let set = timing::median_time(9, min_sample, || {
+        iteration += 1;
+        evaluator.set_progress(pbrsc_lang::check::Progress {
+            iterations: iteration,
+            env_steps: 0,
+        });
+    });
+    println!(
+        "  a constant on a curriculum (z_des): eval {} ({:.2}x the plain spec's); set_progress \
+         when it moves (a compilation, once an iteration at most) {} = {:.2} % of the 24 \
+         evaluations of an iteration (its physics and update, not measured here, take far longer)",
+        timing::pretty(eval),
+        eval.as_secs_f64() / plain.as_secs_f64(),
+        timing::pretty(set),
+        100.0 * set.as_secs_f64() / (24.0 * eval.as_secs_f64())
+    );
 }
 
 /// The compiled evaluator's times: on what `eval` runs by default, and on the kernels.
