@@ -62,6 +62,34 @@ fn scheduled_weights_and_constants_are_logged_and_a_resume_continues_them() {
     for (got, want) in clearance.iter().zip([0.25, 0.375, 0.5, 0.625]) {
         assert!((got - want).abs() < 1e-7, "{clearance:?}");
     }
+    // `pbrsc play` takes the checkpoint's progress: alive's factor is 2/4
+    // at checkpoint 2 and 1 at checkpoint 4, times dt (0.01 s) per step.
+    for (checkpoint, want) in [("2", 0.005), ("4", 0.01)] {
+        let out = scratch.path(&format!("play-{checkpoint}"));
+        pbrsc_ok(&[
+            "play",
+            str_of(&straight),
+            "--checkpoint",
+            checkpoint,
+            "--seconds",
+            "0.05",
+            "--envs",
+            "2",
+            "--no-animation",
+            "--out",
+            str_of(&out),
+        ]);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let alive = summary["mean_term_reward_per_step"]["alive"]
+            .as_f64()
+            .unwrap();
+        assert!(
+            (alive - want).abs() < 1e-7,
+            "checkpoint {checkpoint}: {alive}"
+        );
+    }
     let resumed = scratch.path("resumed");
     train(&resumed, 2);
     pbrsc_ok(&[

@@ -558,6 +558,9 @@ pub(crate) fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CheckpointInfo {
     pub iteration: u64,
+    /// Env steps done by then, all envs (with `iteration`, the training
+    /// progress a curriculum follows).
+    pub total_env_steps: u64,
     pub seed: u64,
     pub n_envs: usize,
     pub spec_hash: String,
@@ -572,6 +575,7 @@ pub fn read_info(path: &Path) -> Result<CheckpointInfo, CheckpointError> {
     let r = Reader::open(path, &bytes)?;
     Ok(CheckpointInfo {
         iteration: r.meta_parse("iteration")?,
+        total_env_steps: r.meta_parse("total_env_steps")?,
         seed: r.meta_parse("seed")?,
         n_envs: r.meta_parse("n_envs")?,
         spec_hash: r.meta("spec_hash")?.to_owned(),

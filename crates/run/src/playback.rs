@@ -406,6 +406,14 @@ pub fn play(
 ) -> Result<PlayRecord, RunError> {
     let mut env = play_env(config, program, settings)?;
     let mut policy = load_policy(checkpoint, &env, settings.seed)?;
+    // A curriculum's weights and constants as the checkpoint's training had
+    // them (what a resume from it would continue with).
+    let info =
+        pbrsc_ppo::read_checkpoint_info(checkpoint).map_err(|source| RunError::Checkpoint {
+            what: "cannot read its progress".into(),
+            source,
+        })?;
+    pbrsc_env::VecEnv::set_progress(&mut env, info.iteration, info.total_env_steps);
     let traced = settings.frames_of_env;
     let schema = env.humanoid().schema().clone();
     let columns = Columns::resolve(&schema)?;
