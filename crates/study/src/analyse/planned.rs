@@ -135,30 +135,7 @@ fn test(finding: &'static str, claim: Claim, values: &[(Shaping, Vec<f64>)]) -> 
         }),
         _ => welch_anova(&samples),
     };
-    let one_sided = |other: &[f64]| match claim {
-        Claim::Higher => welch_greater(pbrs, other),
-        Claim::Fewer => welch_greater(other, pbrs),
-        Claim::LessVariable => variance_smaller(pbrs, other),
-    };
-    let tests = [one_sided(drs), one_sided(base)];
-    let adjusted = tests.iter().all(Option::is_some).then(|| {
-        holm(
-            &tests
-                .iter()
-                .map(|t| t.map_or(1.0, |t| t.p))
-                .collect::<Vec<_>>(),
-        )
-    });
-    planned.pairs = [Shaping::Direct, Shaping::Off]
-        .into_iter()
-        .zip(tests)
-        .enumerate()
-        .map(|(i, (other, test))| Pair {
-            other,
-            test,
-            adjusted: adjusted.as_ref().map(|a| a[i]),
-        })
-        .collect();
+    planned.pairs = pairs(claim, pbrs, [drs, base]);
     let mean = |x: &[f64]| Spread::of(x).map(|s| s.mean);
     planned.size = match (claim, mean(pbrs), mean(drs)) {
         (Claim::LessVariable, ..) => None,
@@ -168,6 +145,35 @@ fn test(finding: &'static str, claim: Claim, values: &[(Shaping, Vec<f64>)]) -> 
     planned.power = power(claim, pbrs.len(), drs.len());
     planned.verdict = verdict(claim, &planned, [pbrs, drs, base]);
     planned
+}
+
+/// PBRS against DRS and against the baseline: each one-sided test in the
+/// paper's direction, and its p after Holm's correction over the two.
+fn pairs(claim: Claim, pbrs: &[f64], [drs, base]: [&[f64]; 2]) -> Vec<Pair> {
+    let one_sided = |other: &[f64]| match claim {
+        Claim::Higher => welch_greater(pbrs, other),
+        Claim::Fewer => welch_greater(other, pbrs),
+        Claim::LessVariable => variance_smaller(pbrs, other),
+    };
+    let tests = [one_sided(drs), one_sided(base)];
+    let adjusted = (tests.iter().all(Option::is_some)).then(|| {
+        holm(
+            &tests
+                .iter()
+                .map(|t| t.map_or(1.0, |t| t.p))
+                .collect::<Vec<_>>(),
+        )
+    });
+    [Shaping::Direct, Shaping::Off]
+        .into_iter()
+        .zip(tests)
+        .enumerate()
+        .map(|(i, (other, test))| Pair {
+            other,
+            test,
+            adjusted: adjusted.as_ref().map(|a| a[i]),
+        })
+        .collect()
 }
 
 /// The power of the pair tests at these seeds, for the effects the plan names.
