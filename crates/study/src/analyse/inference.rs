@@ -78,6 +78,32 @@ pub fn welch_anova(groups: &[Vec<f64>]) -> Option<Tested> {
     })
 }
 
+/// The classic one-way ANOVA: do the groups' means differ? (Equal
+/// variances assumed; the sweep's scales of one form.) `None` below two
+/// groups of two values, or without spread within them.
+pub fn one_way_anova(groups: &[Vec<f64>]) -> Option<Tested> {
+    let m: Vec<(f64, f64, f64)> = groups.iter().map(|g| moments(g)).collect::<Option<_>>()?;
+    let k = m.len() as f64;
+    let total: f64 = m.iter().map(|&(_, _, n)| n).sum();
+    let grand = m.iter().map(|&(mean, _, n)| n * mean).sum::<f64>() / total;
+    let between = m
+        .iter()
+        .map(|&(mean, _, n)| n * (mean - grand).powi(2))
+        .sum::<f64>();
+    let within = m.iter().map(|&(_, var, n)| (n - 1.0) * var).sum::<f64>();
+    if m.len() < 2 || within <= 0.0 {
+        return None;
+    }
+    let df = (k - 1.0, total - k);
+    let statistic = (between / df.0) / (within / df.1);
+    let f = FisherSnedecor::new(df.0, df.1).ok()?;
+    Some(Tested {
+        statistic,
+        df,
+        p: f.sf(statistic),
+    })
+}
+
 /// The F test that `a`'s variance is smaller than `b`'s (one-sided).
 pub fn variance_smaller(a: &[f64], b: &[f64]) -> Option<Tested> {
     let ((_, va, na), (_, vb, nb)) = (moments(a)?, moments(b)?);
@@ -174,6 +200,15 @@ mod tests {
         assert!(near(t.df.1, 5.8163988906274975, 1e-9), "{t:?}");
         assert!(near(t.p, 1.941324500589491e-05, 1e-6), "{t:?}");
         assert!(welch_anova(&[A.to_vec()]).is_none());
+    }
+
+    #[test]
+    fn one_way_anova_matches_scipy() {
+        let groups = [A[..3].to_vec(), B[..3].to_vec(), C[..3].to_vec()];
+        let t = one_way_anova(&groups).unwrap();
+        assert!(near(t.statistic, 13.282279755215539, 1e-9), "{t:?}");
+        assert!(near(t.p, 0.0062548676859038215, 1e-6), "{t:?}");
+        assert!(one_way_anova(&[vec![1.0, 1.0], vec![2.0, 2.0]]).is_none());
     }
 
     #[test]

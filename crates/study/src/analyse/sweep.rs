@@ -4,7 +4,8 @@
 
 use crate::analyse::data::RunData;
 use crate::analyse::groups::{Group, spread};
-use crate::analyse::stats::Spread;
+use crate::analyse::inference::{Tested, one_way_anova};
+use crate::analyse::stats::{SIGNIFICANCE, Spread};
 use crate::analyse::verdict::{Finding, Verdict};
 use crate::orchestrate::plan::PlannedRun;
 use pbrsc_lang::check::Shaping;
@@ -36,6 +37,9 @@ pub(crate) struct SweepAnalysis {
 pub(crate) struct Sensitivity {
     pub forms: Vec<(Shaping, Option<f64>)>,
     pub common: Vec<f64>,
+    /// Each form's one-way ANOVA of the final return over the common
+    /// scales (the statistical plan's test of "far less sensitive").
+    pub tests: Vec<(Shaping, Option<Tested>)>,
 }
 
 /// The cell of the lowest mean final return: form, scale, mean.
@@ -82,7 +86,7 @@ pub(crate) fn sweep_analysis(
         forms: forms.to_vec(),
         weights,
         panels,
-        sensitivity: sensitivity(&means),
+        sensitivity: planned_sensitivity(sensitivity(&means), planned, groups),
         worst_case: (term == "orientation").then(|| worst_case(planned, groups)),
     }
 }
@@ -157,9 +161,61 @@ pub(crate) fn sensitivity(means: &[(Shaping, Vec<(f64, f64)>)]) -> Finding<Sensi
     };
     let forms = means.iter().map(|(f, _)| (*f, of(*f))).collect();
     Finding {
-        measured: Sensitivity { forms, common },
+        measured: Sensitivity {
+            forms,
+            common,
+            tests: Vec::new(),
+        },
         verdict,
     }
+}
+
+/// The plan's rule on top of the ranges: "far less sensitive" needs DRS's
+/// scale effect significant (one-way ANOVA over the common scales, per
+/// form) and PBRS's not; a smaller range without that is the direction only.
+fn planned_sensitivity(
+    mut finding: Finding<Sensitivity>,
+    planned: &[PlannedRun],
+    groups: &[Group],
+) -> Finding<Sensitivity> {
+    let common = finding.measured.common.clone();
+    let tests: Vec<(Shaping, Option<Tested>)> = (finding.measured.forms.iter())
+        .map(|&(form, _)| {
+            let samples: Vec<Vec<f64>> = (common.iter())
+                .map(|&scale| {
+                    let group = groups.iter().find(|g| {
+                        planned
+                            .iter()
+                            .any(|r| r.group == g.label && r.shaping == form && r.scale() == scale)
+                    });
+                    group.map_or(Vec::new(), |g| {
+                        g.runs.iter().filter_map(|r| r.final_baseline).collect()
+                    })
+                })
+                .collect();
+            (form, one_way_anova(&samples))
+        })
+        .collect();
+    let p = |form: Shaping| {
+        let test = tests.iter().find(|(f, _)| *f == form).and_then(|(_, t)| *t);
+        test.map(|t| t.p)
+    };
+    if let Verdict::Reproduced(why) = &finding.verdict {
+        let (d, q) = (p(Shaping::Direct), p(Shaping::Potential));
+        let ps = format!(
+            "one-way ANOVA over the scales: DRS p = {}, PBRS p = {}",
+            d.map_or("-".into(), |x| format!("{x:.3}")),
+            q.map_or("-".into(), |x| format!("{x:.3}"))
+        );
+        finding.verdict = match (d, q) {
+            (Some(d), Some(q)) if d < SIGNIFICANCE && q >= SIGNIFICANCE => {
+                Verdict::Reproduced(format!("{why}; {ps}"))
+            }
+            _ => Verdict::SameDirection(format!("{why}; {ps}")),
+        };
+    }
+    finding.measured.tests = tests;
+    finding
 }
 
 /// Where the lowest mean final return is, over every form and scale, and

@@ -75,7 +75,11 @@ fn against_the_paper(analysis: &Analysis, sweep: &SweepAnalysis, md: &mut String
         md,
         "\nThe sensitivity of a form is the range of its mean final baseline return over \
          the scales that every form has finished runs at, divided by the magnitude of its \
-         mean at the nominal weight (x1). The worst case is compared once the highest DRS \
+         mean at the nominal weight (x1). As the statistical plan says, \"far less \
+         sensitive\" is reproduced when PBRS's range is the smaller and a one-way ANOVA of \
+         the final return over those scales, with the seed as the unit, finds DRS's scale \
+         effect (p < 0.05) and not PBRS's; a smaller range alone is the same direction, not \
+         established. The worst case is compared once the highest DRS \
          weight the sweep plans has finished runs. Unconverged runs are kept: falling at \
          some weights is what sensitivity means.\n"
     );
