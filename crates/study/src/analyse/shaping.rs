@@ -138,12 +138,19 @@ pub(crate) struct TermSummary {
     pub whole: Option<Pooled>,
     pub early: Option<Pooled>,
     pub late: Option<Pooled>,
+    /// At the iteration the paper's Fig. 4 shows ([`FIG4_ITERATION`]),
+    /// when the runs reached it.
+    pub at_fig4: Option<Pooled>,
     /// The iteration from which the smoothed mean stays within 10 % of its final level.
     pub reached: Option<f64>,
     /// The smoothed mean's highest point.
     pub peak: Option<f64>,
     pub last_iteration: f64,
 }
+
+/// The iteration at which the paper's Fig. 4 shows the shaping rewards'
+/// distributions (the statistical plan's protocol for that figure).
+pub(crate) const FIG4_ITERATION: f64 = 500.0;
 
 pub(crate) fn term_summary(group: &Group, term: &str, smooth: usize) -> TermSummary {
     let runs = logging(group, term);
@@ -159,6 +166,9 @@ pub(crate) fn term_summary(group: &Group, term: &str, smooth: usize) -> TermSumm
         whole: over(&runs, term, 0.0, last_iteration),
         early: over(&runs, term, 0.0, tenth),
         late: over(&runs, term, last_iteration - tenth + 1.0, last_iteration),
+        at_fig4: (last_iteration >= FIG4_ITERATION)
+            .then(|| over(&runs, term, FIG4_ITERATION, FIG4_ITERATION))
+            .flatten(),
         reached: reaches_final(&curve),
         peak: curve.iter().map(|p| p.mean).reduce(f64::max),
         last_iteration,

@@ -13,7 +13,9 @@ use crate::analyse::bench::{
 };
 use crate::analyse::paper::PAPER;
 use crate::analyse::planned::{CONVERGED_SHARE, PlannedTest};
-use crate::analyse::shaping::{CENTRED_FRACTION, Pooled, QUICK_FRACTION, REACHED, TrainingTerm};
+use crate::analyse::shaping::{
+    CENTRED_FRACTION, FIG4_ITERATION, Pooled, QUICK_FRACTION, REACHED, TrainingTerm,
+};
 use crate::analyse::stats::SIGNIFICANCE;
 use crate::analyse::tables::{LimitRow, PolicyFunctions, TrainingTable};
 use crate::analyse::turns::TurnFalls;
@@ -172,22 +174,25 @@ fn training_section(
         "The per-step shaping reward each variant trained on (its weight and form applied: \
          `w dt R(s')` under DRS, `w (R(s') - R(s))` under PBRS), over all robots' steps of \
          each iteration, seeds pooled. Mean ± std of the distribution over all of training, \
-         its first and last tenth, and the iteration from which its (smoothed) mean stays \
-         within 10 % of its final level:\n"
+         its first and last tenth, at iteration {} (where the paper's Fig. 4 shows it), \
+         and the iteration from which its (smoothed) mean stays within 10 % of its final \
+         level:\n",
+        FIG4_ITERATION
     );
     let _ = writeln!(
         md,
-        "| variant | term | runs | whole training | first tenth | last tenth | at 90 % of final from |\n\
-         |---|---|---|---|---|---|---|"
+        "| variant | term | runs | whole training | first tenth | last tenth | at iteration {FIG4_ITERATION} | at 90 % of final from |\n\
+         |---|---|---|---|---|---|---|---|"
     );
     for (group, term, s) in &table.rows {
         let _ = writeln!(
             md,
-            "| {group} | {term} | {} | {} | {} | {} | {} |",
+            "| {group} | {term} | {} | {} | {} | {} | {} | {} |",
             s.runs,
             pooled_cell(s.whole),
             pooled_cell(s.early),
             pooled_cell(s.late),
+            pooled_cell(s.at_fig4),
             fixed(s.reached, 0)
         );
     }
