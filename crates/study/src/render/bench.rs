@@ -52,12 +52,9 @@ pub(super) fn body(
     planned_section(&bench.findings.planned, md);
     against_the_paper(analysis, bench, md);
     md.push('\n');
-    md.push_str(PLAN);
+    md.push_str(super::PLAN);
     Ok(())
 }
-
-/// The statistical plan, as docs/study/plan.md states it: printed in every report.
-const PLAN: &str = include_str!("../../../../docs/study/plan.md");
 
 /// The plan's tests: per-variant figures, the test over the three, the
 /// pairs (Holm-corrected), the size, the power, the verdict.

@@ -20,6 +20,10 @@ mod sweep;
 mod tables;
 
 use std::fmt::Write;
+
+/// The statistical plan, as docs/study/plan.md states it: printed at the
+/// end of every report's findings.
+const PLAN: &str = include_str!("../../../../docs/study/plan.md");
 use std::path::{Path, PathBuf};
 
 use crate::StudyError;

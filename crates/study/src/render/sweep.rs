@@ -63,7 +63,10 @@ pub(super) fn body(
     let _ = writeln!(md, "## Trained policies\n");
     policy_table(analysis, "scale", md);
     let _ = writeln!(md, "## Learning curves\n");
-    curves_section(analysis, dir, md)
+    curves_section(analysis, dir, md)?;
+    md.push_str(super::PLAN);
+    md.push('\n');
+    Ok(())
 }
 
 /// How much each form's final return moves over the scales (Fig. 6), and
