@@ -274,3 +274,78 @@ pub(crate) fn worst_verdict(
         verdict,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analyse::fixtures::run;
+    use pbrsc_lang::ir::WeightScale;
+
+    /// Three seeds at x0.1, x1 and x10 of each form, the finals given.
+    fn sweep(finals: [(Shaping, [[f64; 3]; 3]); 2]) -> (Vec<PlannedRun>, Vec<RunData>) {
+        let mut planned = Vec::new();
+        let mut runs = Vec::new();
+        for (form, by_scale) in finals {
+            for (scale, values) in [0.1, 1.0, 10.0].into_iter().zip(by_scale) {
+                let group = format!("{}-x{scale}", form.label());
+                for (seed, value) in (1..).zip(values) {
+                    planned.push(PlannedRun {
+                        name: format!("{group}-seed{seed}"),
+                        group: group.clone(),
+                        shaping: form,
+                        seed,
+                        weight: (scale != 1.0).then(|| WeightScale {
+                            term: "orientation".into(),
+                            scale,
+                        }),
+                        folder: Default::default(),
+                        config: Default::default(),
+                        fingerprint: String::new(),
+                    });
+                    runs.push(run(&group, seed, value));
+                }
+            }
+        }
+        (planned, runs)
+    }
+
+    fn verdict_of(finals: [(Shaping, [[f64; 3]; 3]); 2]) -> Verdict {
+        let (planned, runs) = sweep(finals);
+        let labels: Vec<String> = planned.iter().map(|r| r.group.clone()).collect();
+        let mut groups: Vec<Group> = Vec::new();
+        for label in labels {
+            if groups.iter().all(|g| g.label != label) {
+                let members = runs.iter().filter(|r| r.group == label).collect();
+                groups.push(Group {
+                    label,
+                    runs: members,
+                });
+            }
+        }
+        let forms = [Shaping::Direct, Shaping::Potential];
+        sweep_analysis(&planned, &groups, "height", &forms)
+            .sensitivity
+            .verdict
+    }
+
+    #[test]
+    fn far_less_sensitive_needs_a_drs_effect_and_no_pbrs_effect() {
+        let flat = [[58.0, 58.4, 57.8], [58.1, 58.3, 57.9], [57.9, 58.5, 58.0]];
+        let drs_falls = [[52.0, 52.3, 51.8], [52.1, 52.4, 51.9], [30.0, 31.0, 29.5]];
+        let pbrs_drifts = [[56.0, 56.1, 55.9], [58.1, 58.2, 58.0], [57.0, 57.1, 56.9]];
+        let v = verdict_of([(Shaping::Direct, drs_falls), (Shaping::Potential, flat)]);
+        assert!(
+            matches!(&v, Verdict::Reproduced(why) if why.contains("ANOVA")),
+            "{v:?}"
+        );
+        // PBRS's range is smaller, but its scale effect is significant too.
+        let v = verdict_of([
+            (Shaping::Direct, drs_falls),
+            (Shaping::Potential, pbrs_drifts),
+        ]);
+        assert!(matches!(v, Verdict::SameDirection(_)), "{v:?}");
+        // DRS flat and PBRS moving: not the paper's finding.
+        let v = verdict_of([(Shaping::Direct, flat), (Shaping::Potential, drs_falls)]);
+        assert!(matches!(v, Verdict::NotReproduced(_)), "{v:?}");
+    }
+}
