@@ -623,9 +623,31 @@ impl Checker<'_> {
     }
 
     /// The lag argument of `prev`: a constant whole number from 1 to [`MAX_LAG`].
+    /// Whether `id` reads a constant a curriculum schedules (`HKind::Param`),
+    /// directly or through `let`s.
+    fn reads_schedule(&self, id: ExprId) -> bool {
+        let mut stack = vec![id];
+        let mut seen = std::collections::HashSet::new();
+        while let Some(e) = stack.pop() {
+            if !seen.insert(e) {
+                continue;
+            }
+            match &self.hir.get(e).kind {
+                HKind::Param(_) => return true,
+                HKind::Let(l) => stack.push(self.lets[l.0 as usize].expr),
+                kind => stack.extend(super::value::children(kind)),
+            }
+        }
+        false
+    }
+
     fn lag_value(&mut self, id: ExprId) -> Option<u32> {
         let span = self.span(id);
         let problem = match self.value(id) {
+            None if self.reads_schedule(id) => {
+                "a curriculum moves this value during training: the lag must be a constant"
+                    .to_string()
+            }
             None => "the lag must be a constant".to_string(),
             Some(Value::Vector(_)) => "the lag must be a scalar".to_string(),
             Some(Value::Scalar(k)) if k.fract() != 0.0 || *k < 1.0 || *k > MAX_LAG as f64 => {
