@@ -1,4 +1,4 @@
-//! `pbrsc eval FILE [--shaping ...] --trajectory IN.csv [--out OUT.csv]`: rewards along a logged trajectory.
+//! `pbrsc eval FILE [--shaping ...] --trajectory IN.csv [--out OUT.csv] [--progress N[,STEPS]]`: rewards along a logged trajectory.
 //!
 //! Each row is one control step of one env. The first row, and every row
 //! after one with `done` = 1, starts an episode: the evaluator is reset with
@@ -11,6 +11,7 @@ use anyhow::Context;
 use anyhow::anyhow;
 use clap::Args;
 use pbrsc_eval::{Evaluator, rewards_of_csv};
+use pbrsc_lang::check::Progress;
 use pbrsc_lang::driver::CompileOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,6 +32,24 @@ pub struct EvalArgs {
     /// Write the rewards even if some are NaN or infinite (each is still warned about).
     #[arg(long)]
     pub allow_nonfinite: bool,
+    /// The training progress a curriculum's weights and constants take
+    /// (iterations done, and env steps done; default 0,0).
+    #[arg(long, value_name = "ITERATIONS[,ENV_STEPS]", value_parser = parse_progress)]
+    pub progress: Option<Progress>,
+}
+
+/// `200` or `200,2457600`: iterations done, and env steps done.
+fn parse_progress(text: &str) -> Result<Progress, String> {
+    let (iterations, env_steps) = text.split_once(',').unwrap_or((text, "0"));
+    let count = |s: &str, what: &str| {
+        s.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("`{}`: {what} must be a whole number of 0 or more", s.trim()))
+    };
+    Ok(Progress {
+        iterations: count(iterations, "iterations")?,
+        env_steps: count(env_steps, "env steps")?,
+    })
 }
 
 pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
@@ -53,6 +72,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> Result<ExitCode, CliError> {
     let mut required = program.signals_read();
     required.extend(schema.lookup("done"));
     let mut evaluator = Evaluator::new(program, &schema, 1).map_err(anyhow::Error::new)?;
+    evaluator.set_progress(args.progress.unwrap_or_default());
     let input = std::io::BufReader::new(file);
     let rows = rewards_of_csv(input, &mut evaluator, &schema, &required)
         .with_context(|| format!("`{trajectory_name}`"))?;

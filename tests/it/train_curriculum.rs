@@ -89,6 +89,30 @@ fn scheduled_weights_and_constants_are_logged_and_a_resume_continues_them() {
             (alive - want).abs() < 1e-7,
             "checkpoint {checkpoint}: {alive}"
         );
+        // `pbrsc eval` takes the progress it is given (0 unless told).
+        let trajectory = out.join("trajectory.csv");
+        let rewards = out.join("rewards.csv");
+        for (progress, factor) in [(None, 0.0), (Some(checkpoint), want / 0.01)] {
+            let mut args = vec![
+                "eval",
+                SPEC,
+                "--trajectory",
+                str_of(&trajectory),
+                "--out",
+                str_of(&rewards),
+            ];
+            args.extend(progress.map(|p| ["--progress", p]).into_iter().flatten());
+            pbrsc_ok(&args);
+            let (header, rows) = read_csv(&rewards);
+            let at = header.iter().position(|h| h == "alive").unwrap();
+            for row in &rows {
+                let value: f64 = row[at].parse().unwrap();
+                assert!(
+                    (value - 0.01 * factor).abs() < 1e-7,
+                    "{progress:?}: {value}"
+                );
+            }
+        }
     }
     let resumed = scratch.path("resumed");
     train(&resumed, 2);
