@@ -1,5 +1,6 @@
 //! The language fuzzed (issue 41): a grammar-aware random spec generator
 //! (items, expressions, functions that call functions, units, settings,
+//! curricula on constants and terms (then evaluated again at a later progress),
 //! numbers at f32's and f64's edges, CR and LF endings) and seeded mutations
 //! of every spec in the repository (`specs/`, `examples/`, the bad-spec
 //! corpus), each compiled (and, if it compiles, evaluated one step) with no
@@ -128,6 +129,26 @@ impl Generator {
             }
             4 => *text += &format!("gamma_s = {}", self.pick(NUMBERS)),
             5 => *text += "# a comment",
+            6 => {
+                // A constant and a curriculum on it, or on a term, or on nothing.
+                let n = self.lets;
+                let (number, unit) = (self.pick(NUMBERS), self.pick(UNITS));
+                *text += &format!("let l{n} = {number} {unit} ");
+                self.lets += 1;
+                let name = match self.rng.random_range(0..3) {
+                    0 => format!("l{}", self.rng.random_range(0..self.lets)),
+                    1 => self.pick(&["a", "b", "σ"]).to_string(),
+                    _ => "nothing".to_string(),
+                };
+                let (x, y) = (self.pick(NUMBERS), self.pick(NUMBERS));
+                let schedule = match self.rng.random_range(0..3) {
+                    0 => format!("ramp(iteration, {x}, {y}, 0.5, {x})"),
+                    1 => format!("step(env_step, {x}, {y}, 1)"),
+                    _ => format!("ramp(iteration, 0, {y}, {x}, {y})"),
+                };
+                let end = self.pick(&["\n", "\r\n"]);
+                *text += &format!("{end}curriculum {name} = {schedule}");
+            }
             _ => {
                 let kind = self.pick(&["reward", "potential", "shape"]);
                 let name = self.pick(&["a", "b", "σ", "sigma", "step", "total", "q\u{307}_pen"]);
@@ -226,6 +247,12 @@ fn run_one(loader: &MemoryLoader, text: &str) -> (Duration, usize) {
         if let Ok(mut evaluator) = Evaluator::new(&compiled.program, &schema, 2) {
             let batch = pbrsc_schema::SignalBatch::new(&schema, 2);
             evaluator.reset_all(&batch);
+            let _ = evaluator.eval(&batch);
+            // A curriculum's constants move: the code is compiled again.
+            evaluator.set_progress(pbrsc_lang::check::Progress {
+                iterations: 7,
+                env_steps: 1000,
+            });
             let _ = evaluator.eval(&batch);
         }
     }
