@@ -65,8 +65,8 @@ def export(pbrsc, run, iteration, out):
 
 def within(mine, theirs, command):
     """Whether MuJoCo's settled vx (and yaw rate, if commanded) is within the tolerance of pbrsc's."""
-    pairs = [("settled_vx", 0)] + ([("settled_yaw_rate", 2)] if command[2] != 0 else [])
-    for key, _ in pairs:
+    keys = ["settled_vx"] + (["settled_yaw_rate"] if command[2] != 0 else [])
+    for key in keys:
         if theirs[key] is None or abs(theirs[key] - mine[key]) > TOLERANCE * abs(mine[key]):
             return False
     return True

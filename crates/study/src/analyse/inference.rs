@@ -3,6 +3,7 @@
 //! correction, and the power of the t and F tests at the seeds run. Each
 //! takes the per-seed values of the variants (the seed is the unit).
 
+use crate::analyse::stats::Spread;
 use statrs::distribution::{
     ChiSquared, Continuous, ContinuousCDF, FisherSnedecor, Normal, StudentsT,
 };
@@ -15,16 +16,11 @@ pub struct Tested {
     pub p: f64,
 }
 
-/// Mean, sample variance and size of the finite values; `None` below two.
+/// Mean, sample variance and size of the finite values ([`Spread`]);
+/// `None` below two.
 fn moments(values: &[f64]) -> Option<(f64, f64, f64)> {
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    let n = finite.len() as f64;
-    if finite.len() < 2 {
-        return None;
-    }
-    let mean = finite.iter().sum::<f64>() / n;
-    let var = finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    Some((mean, var, n))
+    let s = Spread::of(values)?;
+    Some((s.mean, s.variance?, s.n as f64))
 }
 
 /// Welch's t test that `a`'s mean is greater than `b`'s (one-sided);

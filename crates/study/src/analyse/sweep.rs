@@ -98,16 +98,24 @@ fn points(
     form: Shaping,
     value: RunValue,
 ) -> Vec<SweepPoint> {
-    groups
-        .iter()
-        .filter_map(|g| {
-            let run = planned.iter().find(|r| r.group == g.label)?;
-            (run.shaping == form).then(|| SweepPoint {
-                scale: run.scale(),
-                spread: spread(g, value),
-            })
+    form_groups(planned, groups, form)
+        .map(|(scale, g)| SweepPoint {
+            scale,
+            spread: spread(g, value),
         })
         .collect()
+}
+
+/// One form's groups with the scale each trained at, in the plan's order.
+fn form_groups<'g, 'r>(
+    planned: &'g [PlannedRun],
+    groups: &'g [Group<'r>],
+    form: Shaping,
+) -> impl Iterator<Item = (f64, &'g Group<'r>)> {
+    groups.iter().filter_map(move |g| {
+        let run = planned.iter().find(|r| r.group == g.label)?;
+        (run.shaping == form).then(|| (run.scale(), g))
+    })
 }
 
 /// `(scale, mean final baseline return)` of one form's groups.
@@ -181,17 +189,9 @@ fn planned_sensitivity(
     let common = finding.measured.common.clone();
     let tests: Vec<(Shaping, Option<Tested>)> = (finding.measured.forms.iter())
         .map(|&(form, _)| {
-            let samples: Vec<Vec<f64>> = (common.iter())
-                .map(|&scale| {
-                    let group = groups.iter().find(|g| {
-                        planned
-                            .iter()
-                            .any(|r| r.group == g.label && r.shaping == form && r.scale() == scale)
-                    });
-                    group.map_or(Vec::new(), |g| {
-                        g.runs.iter().filter_map(|r| r.final_baseline).collect()
-                    })
-                })
+            let samples: Vec<Vec<f64>> = form_groups(planned, groups, form)
+                .filter(|(scale, _)| common.contains(scale))
+                .map(|(_, g)| g.runs.iter().filter_map(|r| r.final_baseline).collect())
                 .collect();
             (form, one_way_anova(&samples))
         })

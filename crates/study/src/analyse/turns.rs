@@ -5,7 +5,7 @@
 //! against DRS and against PBRS, Holm-corrected. The pooled counts are
 //! shown beside them.
 
-use crate::analyse::data::LimitProbe;
+use crate::analyse::data::{LimitProbe, RunData};
 use crate::analyse::groups::{Group, by_variant};
 use crate::analyse::inference::{holm, welch_greater};
 use crate::analyse::stats::SIGNIFICANCE;
@@ -16,9 +16,9 @@ use pbrsc_lang::check::Shaping;
 /// played there.
 pub(crate) type TurnFalls = (u64, u64);
 
-/// A group's [`TurnFalls`] (a probe counts falls, and a fallen robot goes on).
-fn turn_falls(group: &Group) -> Option<TurnFalls> {
-    let probes = group.runs.iter().flat_map(|r| r.limits.iter());
+/// The [`TurnFalls`] of some runs (a probe counts falls, and a fallen robot goes on).
+fn turn_falls<'a>(runs: impl IntoIterator<Item = &'a RunData>) -> Option<TurnFalls> {
+    let probes = runs.into_iter().flat_map(|r| r.limits.iter());
     let turns: Vec<_> = probes.filter(|l| l.name.starts_with("fast turn")).collect();
     let robots = |l: &&LimitProbe| l.summary.n_envs as u64;
     let fell = |l: &&LimitProbe| (l.summary.fall_rate * l.summary.n_envs as f64).round() as u64;
@@ -29,13 +29,7 @@ fn turn_falls(group: &Group) -> Option<TurnFalls> {
 /// Each run's share of robots that fell in its fast-turn probes.
 fn seed_rates(group: &Group) -> Vec<f64> {
     (group.runs.iter())
-        .filter_map(|r| {
-            let one = Group {
-                label: group.label.clone(),
-                runs: vec![r],
-            };
-            turn_falls(&one).map(|(fell, n)| fell as f64 / n as f64)
-        })
+        .filter_map(|&r| turn_falls([r]).map(|(fell, n)| fell as f64 / n as f64))
         .collect()
 }
 
@@ -44,8 +38,10 @@ fn seed_rates(group: &Group) -> Vec<f64> {
 /// the direction alone is "same direction, not established".
 pub(crate) fn turns_finding(groups: &[Group]) -> Finding<Vec<(Shaping, Option<TurnFalls>)>> {
     let variants = by_variant(groups);
-    let falls: Vec<(Shaping, Option<TurnFalls>)> =
-        variants.iter().map(|(v, g)| (*v, turn_falls(g))).collect();
+    let falls: Vec<(Shaping, Option<TurnFalls>)> = variants
+        .iter()
+        .map(|(v, g)| (*v, turn_falls(g.runs.iter().copied())))
+        .collect();
     let rates = |s: Shaping| {
         let group = variants.iter().find(|(v, _)| *v == s).map(|(_, g)| *g)?;
         Some(seed_rates(group)).filter(|r| !r.is_empty())
